@@ -1,0 +1,124 @@
+//! Command-line interface (DESIGN.md §5): `softpid [SUBCOMMAND]`.
+//!
+//! Each subcommand lives in its own file and returns `Result<(), CliError>`; this module maps
+//! the result to the process exit code: 0 success, 2 bad input (one sentence naming the file,
+//! line or field), 1 internal failure. Subcommands owned by later work say so and exit 2.
+
+use std::ffi::OsString;
+use std::fmt;
+
+use clap::{Parser, Subcommand};
+
+pub mod experiment;
+pub mod placeholder;
+
+/// What went wrong in a subcommand, split by who can fix it.
+#[derive(Debug)]
+pub enum CliError {
+    /// The user's input (a file, flag, field or number) is wrong: exit code 2.
+    BadInput(String),
+    /// Something failed inside softpid: exit code 1.
+    Internal(String),
+}
+
+impl CliError {
+    /// A bad-input error from anything printable.
+    pub fn bad(msg: impl fmt::Display) -> Self {
+        Self::BadInput(msg.to_string())
+    }
+
+    /// An internal error from anything printable.
+    pub fn internal(msg: impl fmt::Display) -> Self {
+        Self::Internal(msg.to_string())
+    }
+
+    /// The process exit code for this error.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Self::BadInput(_) => 2,
+            Self::Internal(_) => 1,
+        }
+    }
+}
+
+impl fmt::Display for CliError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::BadInput(m) => write!(f, "error: {m}"),
+            Self::Internal(m) => write!(f, "internal error: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for CliError {}
+
+/// softpid: soft finger → PRBS experiment → ARX/ARMAX model → tuned discrete PID → verified
+/// ramp tracking on the nonlinear finger.
+#[derive(Debug, Parser)]
+#[command(name = "softpid", version, about, long_about = None)]
+pub struct Cli {
+    /// The step to run; without one, the terminal UI opens on the default finger and the
+    /// thesis scenario.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// The subcommands of DESIGN.md §5.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Terminal UI on a session file.
+    Tui(placeholder::Args),
+    /// Desktop window (built with `--features gui`).
+    Gui(placeholder::Args),
+    /// Run a PRBS experiment on a finger and write the dataset.
+    Experiment(experiment::Args),
+    /// Estimate ARX/ARMAX models over a range of orders and recommend one.
+    Identify(placeholder::Args),
+    /// Tune a discrete PID on a model (ultimate point, Ziegler–Nichols and variants).
+    Tune(placeholder::Args),
+    /// Closed-loop simulation of a controller on the finger or on a model.
+    Simulate(placeholder::Args),
+    /// The whole pipeline, headless.
+    Run(placeholder::Args),
+    /// Render a session to an HTML/Markdown report with figures.
+    Report(placeholder::Args),
+}
+
+/// Parse `args` (including the program name), run, print errors, and return the exit code.
+pub fn main_with_args<I, T>(args: I) -> i32
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            // clap prints help/version to stdout (exit 0) and usage errors to stderr (exit 2).
+            let code = e.exit_code();
+            let _ = e.print();
+            return code;
+        }
+    };
+    match run(cli) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("{e}");
+            e.exit_code()
+        }
+    }
+}
+
+/// Dispatch a parsed command line.
+pub fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        None => placeholder::not_available("the terminal UI (softpid without a subcommand)"),
+        Some(Command::Tui(_)) => placeholder::not_available("softpid tui"),
+        Some(Command::Gui(_)) => placeholder::not_available("softpid gui"),
+        Some(Command::Experiment(args)) => experiment::run(args),
+        Some(Command::Identify(_)) => placeholder::not_available("softpid identify"),
+        Some(Command::Tune(_)) => placeholder::not_available("softpid tune"),
+        Some(Command::Simulate(_)) => placeholder::not_available("softpid simulate"),
+        Some(Command::Run(_)) => placeholder::not_available("softpid run"),
+        Some(Command::Report(_)) => placeholder::not_available("softpid report"),
+    }
+}

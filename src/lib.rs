@@ -1,0 +1,25 @@
+//! softpid — from a soft robotic finger to a tuned, verified discrete PID controller.
+//!
+//! Data flows one way (see `../shared/DESIGN.md` §2):
+//!
+//! ```text
+//! plant ── experiment ──> Dataset ──> ident ──> Model ──> control ──> Controller
+//! ```
+//!
+//! * [`plant`] — the pseudo-rigid-body soft finger (reduced-coordinate dynamics, dry friction,
+//!   ΔR output in cm), behind the [`plant::Plant`] trait.
+//! * [`experiment`] — PRBS designs, the experiment runner and [`experiment::Dataset`] I/O.
+//! * [`ident`] — ARX / ARMAX estimation and order selection, producing [`ident::Model`].
+//! * [`control`] — discrete transfer functions, PID, root locus and tuning.
+//!
+//! The core modules are pure and deterministic: no I/O besides explicit file helpers, no UI
+//! types, no global state; every random draw takes an explicit seed.
+//!
+//! Conventions used throughout: sample time `ts` in seconds, input `u` in the finger's
+//! actuation units (SoMo's `action1`), output `y` = ΔR in cm; polynomials in q⁻¹.
+
+pub mod cli;
+pub mod control;
+pub mod experiment;
+pub mod ident;
+pub mod plant;
