@@ -30,3 +30,14 @@ pub trait Plant {
     /// Current simulated time in s.
     fn time(&self) -> f64;
 }
+
+pub mod chain;
+mod finger;
+pub mod friction;
+mod sim;
+
+pub use finger::{
+    Actuation, Environment, FingerDef, FingerError, Joints, LastLink, Links, Measurement,
+    Orientation, PerJoint, SOMO_FINGER_TOML, Tip,
+};
+pub use sim::{Finger, Integrator, SimSettings};

@@ -1,0 +1,352 @@
+//! The simulated finger: integrator, zero-order hold, actuation, measurement.
+//!
+//! Each sample of length `ts` holds the input u (zero-order hold). The input is clamped to
+//! the actuator range, passed through the optional first-order pressure lag
+//! p' = (u − p)/τ (integrated exactly: the torque uses the exact mean of p over each sub-step),
+//! and applied as the torque g_u·p at every joint. Inside the sample, n = ⌈ts/h_max⌉ equal
+//! sub-steps of one of two schemes, both with friction as a velocity-level constraint on
+//! v_{n+1} (see [`super::friction`]), the joint-velocity clamp, and the other forces
+//! (gravity, Coriolis, link damping, tip force, actuation) explicit at the step start:
+//!
+//! * [`Integrator::SymplecticEuler`] — PyBullet's scheme: springs explicit,
+//!   M(v⁺ − v) = h(f − K(q − q0)) + λ, q⁺ = q + h v⁺. Stable only for h < 2/ω_max
+//!   (≈ 0.49 ms for the SoMo finger, ω_max ≈ 2π·654 Hz); used as the fine reference setting.
+//! * [`Integrator::Trapezoidal`] — springs by the trapezoidal rule (linearly implicit):
+//!   (M + hC + h²K/4) v⁺ = M v + h(f − K(q − q0)) − (h²/4)K v + λ, q⁺ = q + h(v + v⁺)/2.
+//!   Unconditionally stable for the spring–mass part, no numerical dissipation (it conserves
+//!   the quadratic energy of the linearised chain exactly), second order.
+//!
+//! The default ([`SimSettings::default`]) runs the first [`SimSettings::start_duration`]
+//! seconds after a fresh start with the fine scheme (the start from the straight finger
+//! excites the high modes violently) and the rest with the trapezoidal scheme at a coarse step.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+use super::chain::{Chain, Workspace};
+use super::finger::{FingerDef, FingerError};
+use super::friction::{FrictionSolver, Slip};
+use super::{Plant, PlantError};
+
+/// Time-stepping scheme of the finger.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Semi-implicit (symplectic) Euler with explicit springs, as PyBullet steps.
+    SymplecticEuler,
+    /// Trapezoidal rule on the springs (linearly implicit), stable at large steps.
+    Trapezoidal,
+}
+
+/// Integration settings of the finger simulation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimSettings {
+    /// Scheme after the start phase.
+    pub integrator: Integrator,
+    /// Largest sub-step after the start phase, s.
+    pub max_step: f64,
+    /// Simulated time after a fresh start that uses the start scheme and step, s.
+    pub start_duration: f64,
+    /// Scheme of the start phase.
+    pub start_integrator: Integrator,
+    /// Largest sub-step of the start phase, s.
+    pub start_step: f64,
+}
+
+impl Default for SimSettings {
+    /// The fast default: 0.3 s at 0.1 ms (symplectic Euler) after a fresh start, then the
+    /// trapezoidal rule at 1 ms.
+    fn default() -> Self {
+        Self {
+            integrator: Integrator::Trapezoidal,
+            max_step: 1e-3,
+            start_duration: 0.3,
+            start_integrator: Integrator::SymplecticEuler,
+            start_step: 1e-4,
+        }
+    }
+}
+
+impl SimSettings {
+    /// The fine reference setting: PyBullet's own scheme and step (symplectic Euler, 0.1 ms).
+    pub fn fine() -> Self {
+        Self {
+            integrator: Integrator::SymplecticEuler,
+            max_step: 1e-4,
+            start_duration: 0.0,
+            start_integrator: Integrator::SymplecticEuler,
+            start_step: 1e-4,
+        }
+    }
+
+    /// One scheme at one step throughout (no start phase).
+    pub fn uniform(integrator: Integrator, step: f64) -> Self {
+        Self {
+            integrator,
+            max_step: step,
+            start_duration: 0.0,
+            start_integrator: integrator,
+            start_step: step,
+        }
+    }
+
+    /// Check the settings; errors name the field.
+    pub fn validate(&self) -> Result<(), FingerError> {
+        let field = |f: &str, v: f64| FingerError::Field {
+            file: "simulation settings".into(),
+            field: f.into(),
+            msg: format!("expected a positive number of seconds, found {v}"),
+        };
+        for (f, v) in [("max_step", self.max_step), ("start_step", self.start_step)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(field(f, v));
+            }
+        }
+        if !(self.start_duration.is_finite() && self.start_duration >= 0.0) {
+            return Err(FingerError::Field {
+                file: "simulation settings".into(),
+                field: "start_duration".into(),
+                msg: format!("expected a number of seconds ≥ 0, found {}", self.start_duration),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The simulated soft finger, a [`Plant`].
+#[derive(Debug, Clone)]
+pub struct Finger {
+    chain: Chain,
+    settings: SimSettings,
+    ws: Workspace,
+    solver: FrictionSolver,
+    q: Vec<f64>,
+    v: Vec<f64>,
+    slip: Vec<Slip>,
+    p: f64,
+    t: f64,
+    lag: f64,
+    u_range: (f64, f64),
+    noise: Option<(ChaCha8Rng, Normal<f64>)>,
+    a: Vec<f64>,
+    r: Vec<f64>,
+    beta: Vec<f64>,
+    vnew: Vec<f64>,
+    steps: u64,
+    fallbacks: u64,
+}
+
+impl Finger {
+    /// A finger at rest, straight (q = 0, as PyBullet loads it), with no input applied yet.
+    pub fn new(def: &FingerDef, settings: &SimSettings) -> Result<Self, FingerError> {
+        settings.validate()?;
+        let chain = Chain::new(def)?;
+        let n = chain.n;
+        let noise = if def.measurement.noise_std > 0.0 {
+            let normal = Normal::new(0.0, def.measurement.noise_std)
+                .map_err(|e| FingerError::Numerics(e.to_string()))?;
+            Some((ChaCha8Rng::seed_from_u64(def.measurement.noise_seed), normal))
+        } else {
+            None
+        };
+        Ok(Self {
+            ws: Workspace::new(n),
+            solver: FrictionSolver::new(n),
+            q: vec![0.0; n],
+            v: vec![0.0; n],
+            slip: vec![Slip::Stuck; n],
+            p: 0.0,
+            t: 0.0,
+            lag: def.actuation.lag,
+            u_range: (
+                def.actuation.u_min.unwrap_or(f64::NEG_INFINITY),
+                def.actuation.u_max.unwrap_or(f64::INFINITY),
+            ),
+            noise,
+            a: vec![0.0; n * n],
+            r: vec![0.0; n],
+            beta: vec![0.0; n],
+            vnew: vec![0.0; n],
+            steps: 0,
+            fallbacks: 0,
+            settings: settings.clone(),
+            chain,
+        })
+    }
+
+    /// A finger at rest in its frictionless static equilibrium under the constant input `u`
+    /// (the lagged pressure already at u), the start phase skipped.
+    pub fn at_rest(def: &FingerDef, settings: &SimSettings, u: f64) -> Result<Self, FingerError> {
+        let mut f = Self::new(def, settings)?;
+        let u = u.clamp(f.u_range.0, f.u_range.1);
+        f.q = f.chain.equilibrium(u)?;
+        f.p = u;
+        f.t = 0.0;
+        f.settings.start_duration = 0.0;
+        Ok(f)
+    }
+
+    /// The precomputed chain.
+    pub fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
+    /// Joint angles in rad.
+    pub fn q(&self) -> &[f64] {
+        &self.q
+    }
+
+    /// Joint velocities in rad/s.
+    pub fn qd(&self) -> &[f64] {
+        &self.v
+    }
+
+    /// Set the joint state (angles and velocities).
+    pub fn set_state(&mut self, q: &[f64], qd: &[f64]) {
+        self.q.copy_from_slice(q);
+        self.v.copy_from_slice(qd);
+    }
+
+    /// The lagged actuation input p currently acting.
+    pub fn pressure(&self) -> f64 {
+        self.p
+    }
+
+    /// Noise-free ΔR in cm.
+    pub fn delta_r(&self) -> f64 {
+        self.chain.delta_r(&self.q)
+    }
+
+    /// Tip position `[forward, up]` in cm from the centre of the base face.
+    pub fn tip_position(&self) -> [f64; 2] {
+        self.chain.tip_position(&self.q)
+    }
+
+    /// Total mechanical energy (sim units) with the current actuation torque taken as a
+    /// constant potential force (meaningful without friction and damping).
+    pub fn energy(&mut self) -> f64 {
+        let tau = self.chain.gain * self.p;
+        self.chain.energy(&self.q, &self.v, tau, &mut self.ws)
+    }
+
+    /// Sub-steps taken so far and how many needed the friction fallback solver.
+    pub fn counters(&self) -> (u64, u64) {
+        (self.steps, self.fallbacks)
+    }
+
+    /// Small-angle modal frequencies (Hz) about the static equilibrium at input `u`.
+    pub fn modal_frequencies_hz(&self, u: f64) -> Result<Vec<f64>, FingerError> {
+        self.chain.modal_frequencies_hz(u)
+    }
+
+    /// One sub-step of length `h` with the commanded (saturated) input `u`.
+    fn substep(&mut self, h: f64, scheme: Integrator, u: f64) {
+        let n = self.chain.n;
+        // Exact first-order lag over the step; the torque uses p's exact mean.
+        let p_mean = if self.lag > 0.0 {
+            let e = (-h / self.lag).exp();
+            let mean = u + (self.p - u) * self.lag / h * (1.0 - e);
+            self.p = u + (self.p - u) * e;
+            mean
+        } else {
+            self.p = u;
+            u
+        };
+        let c = &self.chain;
+        let ws = &mut self.ws;
+        c.angles(&self.q, ws);
+        c.mass_matrix(ws);
+        c.explicit_forces(&self.v, c.gain * p_mean, ws);
+        let m = &ws.m;
+        let quarter = 0.25 * h * h;
+        for a in 0..n {
+            let mut mv = 0.0;
+            for b in 0..n {
+                let x = m[a + b * n];
+                mv += x * self.v[b];
+                self.a[a + b * n] = x;
+            }
+            let k = c.stiffness[a];
+            let spring = -k * (self.q[a] - c.neutral[a]);
+            self.a[a + a * n] += h * c.viscous[a];
+            self.r[a] = mv + h * (ws.f[a] + spring);
+            if scheme == Integrator::Trapezoidal {
+                self.a[a + a * n] += quarter * k;
+                self.r[a] -= quarter * k * self.v[a];
+            }
+            self.beta[a] = h * c.friction[a];
+        }
+        let rep = self
+            .solver
+            .solve(&self.a, &self.r, &self.beta, &mut self.slip, &mut self.vnew);
+        if rep.fallback {
+            self.fallbacks += 1;
+        }
+        let vmax = c.velocity_limit;
+        for a in 0..n {
+            let vn = self.vnew[a].clamp(-vmax, vmax);
+            self.q[a] += match scheme {
+                Integrator::SymplecticEuler => h * vn,
+                Integrator::Trapezoidal => 0.5 * h * (self.v[a] + vn),
+            };
+            self.v[a] = vn;
+        }
+        self.steps += 1;
+    }
+}
+
+impl Plant for Finger {
+    fn channel_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = (1..=self.chain.n).map(|i| format!("q{i}")).collect();
+        names.push("tip_x".into());
+        names.push("tip_y".into());
+        names
+    }
+
+    fn measure(&mut self, channels: &mut Vec<f64>) -> f64 {
+        channels.clear();
+        channels.extend_from_slice(&self.q);
+        channels.extend_from_slice(&self.chain.tip_position(&self.q));
+        let y = self.chain.delta_r(&self.q);
+        match &mut self.noise {
+            Some((rng, normal)) => y + normal.sample(rng),
+            None => y,
+        }
+    }
+
+    fn advance(&mut self, u: f64, ts: f64) -> Result<(), PlantError> {
+        if !u.is_finite() {
+            return Err(PlantError::BadInput(u));
+        }
+        if !(ts.is_finite() && ts > 0.0) {
+            return Err(PlantError::BadInput(ts));
+        }
+        let u = u.clamp(self.u_range.0, self.u_range.1);
+        let (scheme, hmax) = if self.t + 1e-12 < self.settings.start_duration {
+            (self.settings.start_integrator, self.settings.start_step)
+        } else {
+            (self.settings.integrator, self.settings.max_step)
+        };
+        let nsub = ((ts / hmax) - 1e-9).ceil().max(1.0) as usize;
+        let h = ts / nsub as f64;
+        for _ in 0..nsub {
+            self.substep(h, scheme, u);
+        }
+        self.t += ts;
+        let bad = self
+            .q
+            .iter()
+            .chain(self.v.iter())
+            .any(|x| !x.is_finite() || x.abs() > 1e6);
+        if bad {
+            return Err(PlantError::Diverged { t: self.t });
+        }
+        Ok(())
+    }
+
+    fn time(&self) -> f64 {
+        self.t
+    }
+}
