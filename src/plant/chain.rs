@@ -196,32 +196,45 @@ impl Chain {
         }
     }
 
-    /// Joint-space mass matrix M(q) = Tᵀ M^φ T into `ws.m` (column-major); needs
-    /// [`Chain::angles`] first.
+    /// Joint-space mass matrix M(q) = Tᵀ M^φ T into `ws.m` (column-major, full symmetric);
+    /// needs [`Chain::angles`] first.
+    ///
+    /// O(N²) without forming M^φ: with C_a = Σ_{j≥a} hρⱼ cos φⱼ, S_a = Σ_{j≥a} hρⱼ sin φⱼ and
+    /// prefix sums Pc_k = Σ_{l<k} cos φ_l, Ps_k = Σ_{l<k} sin φ_l,
+    /// M_aa = M_{a+1,a+1} + M^φ_aa + 2(cos φ_a C_{a+1} + sin φ_a S_{a+1}) and, for b < a,
+    /// M_ab = M_aa + C_a (Pc_a − Pc_b) + S_a (Ps_a − Ps_b).
     pub fn mass_matrix(&self, ws: &mut Workspace) {
         let n = self.n;
         let h = self.h;
-        let (cos, sin, m) = (&ws.cos, &ws.sin, &mut ws.m);
-        // M^φ, upper triangle then mirrored.
-        for l in 0..n {
-            let hr = h * self.rho[l];
-            for j in 0..l {
-                let v = hr * (cos[j] * cos[l] + sin[j] * sin[l]);
-                m[j + l * n] = v;
-                m[l + j * n] = v;
-            }
-            m[l + l * n] = self.mdiag[l];
+        let (cos, sin) = (&ws.cos[..n], &ws.sin[..n]);
+        let (cs, ss) = (&mut ws.px[..n], &mut ws.py[..n]);
+        // cs[a] = C_a, ss[a] = S_a (suffix sums).
+        let (mut c_acc, mut s_acc) = (0.0, 0.0);
+        for a in (0..n).rev() {
+            let hr = h * self.rho[a];
+            c_acc += hr * cos[a];
+            s_acc += hr * sin[a];
+            cs[a] = c_acc;
+            ss[a] = s_acc;
         }
-        // Suffix sums over rows then columns: (TᵀXT)_ab = Σ_{j≥a} Σ_{l≥b} X_jl.
-        for col in 0..n {
-            let c = &mut m[col * n..(col + 1) * n];
-            for a in (0..n - 1).rev() {
-                c[a] += c[a + 1];
-            }
+        let m = &mut ws.m[..n * n];
+        let mut d_next = 0.0;
+        for a in (0..n).rev() {
+            let (cn, sn) = if a + 1 < n { (cs[a + 1], ss[a + 1]) } else { (0.0, 0.0) };
+            let d = d_next + self.mdiag[a] + 2.0 * (cos[a] * cn + sin[a] * sn);
+            m[a + a * n] = d;
+            d_next = d;
         }
-        for b in (0..n - 1).rev() {
-            for a in 0..n {
-                m[a + b * n] += m[a + (b + 1) * n];
+        for a in 1..n {
+            let (ca, sa, maa) = (cs[a], ss[a], m[a + a * n]);
+            // Walk b downwards from a−1 accumulating Σ_{l=b}^{a−1} cos, sin.
+            let (mut pc, mut ps) = (0.0, 0.0);
+            for b in (0..a).rev() {
+                pc += cos[b];
+                ps += sin[b];
+                let v = maa + ca * pc + sa * ps;
+                m[a + b * n] = v;
+                m[b + a * n] = v;
             }
         }
     }
@@ -230,35 +243,40 @@ impl Chain {
     /// at every joint, excluding springs, viscous damping and friction (treated by the
     /// integrator): −Coriolis − gravity + link damping + tip force + g_u·p. Result in `ws.f`;
     /// needs [`Chain::angles`] first.
+    ///
+    /// The Coriolis sum is O(N) by splitting l > j (weight hρ_l) from l < j (weight hρⱼ):
+    /// Σ_{l≠j} hρ_max(j,l) sin(φⱼ − φ_l) φ̇_l² with sin(φⱼ − φ_l) = sⱼc_l − cⱼs_l.
     pub fn explicit_forces(&self, qd: &[f64], tau_u: f64, ws: &mut Workspace) {
         let n = self.n;
         let h = self.h;
         let mut w = 0.0;
-        for j in 0..n {
-            w += qd[j];
-            ws.phid[j] = w;
+        for (p, &v) in ws.phid[..n].iter_mut().zip(&qd[..n]) {
+            w += v;
+            *p = w;
         }
-        let (cos, sin, phid, f) = (&ws.cos, &ws.sin, &ws.phid, &mut ws.f);
-        // Coriolis: Σ_{l≠j} h ρ_max(j,l) sin(φⱼ − φ_l) φ̇_l², antisymmetric in the sine.
+        let (cos, sin, phid, f) = (&ws.cos[..n], &ws.sin[..n], &ws.phid[..n], &mut ws.f[..n]);
+        // Gravity and the l < j part of Coriolis (prefix sums), then the l > j part (suffix).
+        let (mut pc, mut ps) = (0.0, 0.0);
         for j in 0..n {
-            f[j] = -self.gravity * self.rho[j] * cos[j];
+            let hr = h * self.rho[j];
+            f[j] = -self.gravity * self.rho[j] * cos[j] - hr * (sin[j] * pc - cos[j] * ps);
+            let w2 = phid[j] * phid[j];
+            pc += w2 * cos[j];
+            ps += w2 * sin[j];
         }
-        for l in 0..n {
-            let wl2 = phid[l] * phid[l];
-            for j in 0..l {
-                let hr = h * self.rho[l];
-                let sjl = sin[j] * cos[l] - cos[j] * sin[l];
-                // term in row j: h ρ_l sin(φj−φl) φ̇l² ; row l: h ρ_l sin(φl−φj) φ̇j²
-                f[j] -= hr * sjl * wl2;
-                f[l] += hr * sjl * phid[j] * phid[j];
-            }
+        let (mut sc, mut sss) = (0.0, 0.0);
+        for j in (0..n).rev() {
+            f[j] -= sin[j] * sc - cos[j] * sss;
+            let hw2 = h * self.rho[j] * phid[j] * phid[j];
+            sc += hw2 * cos[j];
+            sss += hw2 * sin[j];
         }
         let (c1, c2) = self.link_damping;
         if c1 > 0.0 || c2 > 0.0 {
             // Joint velocities P_k = Σ_{j<k} h φ̇ⱼ e⊥(φⱼ) forward, centre-of-mass velocities
             // v_k = P_k + c_k φ̇_k e⊥(φ_k), then the damping forces back to the joints:
             // Q_j = e⊥(φⱼ)·(cⱼF_j + h Σ_{k>j} F_k) + τ_j, with e⊥ = (−sin, cos).
-            let (px, py) = (&mut ws.px, &mut ws.py);
+            let (px, py) = (&mut ws.px[..n], &mut ws.py[..n]);
             let (mut vx, mut vy) = (0.0, 0.0);
             for k in 0..n {
                 px[k] = vx;
@@ -292,11 +310,10 @@ impl Chain {
             }
         }
         // To joint space: suffix sums, then the actuation torque at every joint.
-        for j in (0..n - 1).rev() {
-            f[j] += f[j + 1];
-        }
-        for fj in f.iter_mut() {
-            *fj += tau_u;
+        let mut acc = 0.0;
+        for fj in f.iter_mut().rev() {
+            acc += *fj;
+            *fj = acc + tau_u;
         }
     }
 

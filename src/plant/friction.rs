@@ -38,9 +38,10 @@ pub struct SolveReport {
 #[derive(Debug, Clone)]
 pub struct FrictionSolver {
     free: Vec<usize>,
+    /// Free block of A, row-major, overwritten by its Cholesky factor.
     sub: Vec<f64>,
+    inv_diag: Vec<f64>,
     rhs: Vec<f64>,
-    lambda: Vec<f64>,
 }
 
 impl FrictionSolver {
@@ -49,14 +50,18 @@ impl FrictionSolver {
         Self {
             free: Vec::with_capacity(n),
             sub: vec![0.0; n * n],
+            inv_diag: vec![0.0; n],
             rhs: vec![0.0; n],
-            lambda: vec![0.0; n],
         }
     }
 
     /// Solve A v = r + λ with Coulomb complementarity; `a` is n×n column-major SPD, `beta`
     /// the impulse bounds, `slip` the warm start (updated to the solution's pattern), `v` the
     /// output velocities.
+    ///
+    /// For a stick/slip pattern the sliding joints carry λᵢ = ∓βᵢ and the stuck ones vᵢ = 0;
+    /// one Cholesky solve of the free block A_FF v_F = r_F + λ_F gives v, and
+    /// λ_S = A_SF v_F − r_S the stiction impulses, checked against their bounds.
     pub fn solve(
         &mut self,
         a: &[f64],
@@ -66,21 +71,7 @@ impl FrictionSolver {
         v: &mut [f64],
     ) -> SolveReport {
         let n = r.len();
-        if beta.iter().all(|&b| b == 0.0) {
-            slip.iter_mut().for_each(|s| *s = Slip::Forward);
-            self.free.clear();
-            self.free.extend(0..n);
-            self.lambda[..n].iter_mut().for_each(|l| *l = 0.0);
-            self.solve_free(a, r, v);
-            for i in 0..n {
-                slip[i] = if v[i] >= 0.0 { Slip::Forward } else { Slip::Backward };
-            }
-            return SolveReport {
-                iterations: 1,
-                fallback: false,
-            };
-        }
-        // A joint without friction can never stick.
+        // A joint without friction never sticks.
         for i in 0..n {
             if beta[i] == 0.0 && slip[i] == Slip::Stuck {
                 slip[i] = Slip::Forward;
@@ -91,34 +82,19 @@ impl FrictionSolver {
         let vtol = 1e-13 * vscale.max(1e-300);
         let cap = 4 * n + 16;
         for it in 1..=cap {
-            self.free.clear();
-            for i in 0..n {
-                match slip[i] {
-                    Slip::Stuck => self.lambda[i] = 0.0,
-                    Slip::Forward => {
-                        self.free.push(i);
-                        self.lambda[i] = -beta[i];
-                    }
-                    Slip::Backward => {
-                        self.free.push(i);
-                        self.lambda[i] = beta[i];
-                    }
-                }
-            }
-            self.solve_free(a, r, v);
-            // Check consistency; collect violations.
+            self.solve_pattern(a, r, beta, slip, v);
+            // Consistency of the pattern: all violators change at once for the first
+            // iterations (fast in practice), then only the lowest-index one (Murty's rule).
+            let all_at_once = it <= n + 2;
             let mut first_violation = None;
             let mut any = false;
-            let all_at_once = it <= n + 2;
             for i in 0..n {
                 let new = match slip[i] {
                     Slip::Forward if v[i] < -vtol && beta[i] > 0.0 => Some(Slip::Stuck),
                     Slip::Backward if v[i] > vtol && beta[i] > 0.0 => Some(Slip::Stuck),
                     Slip::Stuck => {
-                        let mut av = 0.0;
-                        for &j in &self.free {
-                            av += a[i + j * n] * v[j];
-                        }
+                        let col = &a[i * n..(i + 1) * n]; // row i of symmetric A
+                        let av: f64 = self.free.iter().map(|&j| col[j] * v[j]).sum();
                         let lam = av - r[i];
                         let tol = beta[i] * 1e-12 + 1e-300;
                         if lam > beta[i] + tol {
@@ -141,11 +117,6 @@ impl FrictionSolver {
                 }
             }
             if !any {
-                for i in 0..n {
-                    if slip[i] == Slip::Stuck {
-                        v[i] = 0.0;
-                    }
-                }
                 return SolveReport {
                     iterations: it,
                     fallback: false,
@@ -155,7 +126,7 @@ impl FrictionSolver {
                 slip[i] = s;
             }
         }
-        self.coordinate_descent(a, r, beta, v);
+        coordinate_descent(a, r, beta, v);
         for i in 0..n {
             slip[i] = if v[i] > 0.0 {
                 Slip::Forward
@@ -171,93 +142,104 @@ impl FrictionSolver {
         }
     }
 
-    /// Solve the free block A_FF v_F = r_F + λ_F (λ of sliding joints), v = 0 elsewhere,
-    /// by an in-place Cholesky factorisation of the sub-matrix.
-    fn solve_free(&mut self, a: &[f64], r: &[f64], v: &mut [f64]) {
+    /// v for one pattern: v_S = 0, A_FF v_F = r_F + λ_F.
+    fn solve_pattern(&mut self, a: &[f64], r: &[f64], beta: &[f64], slip: &[Slip], v: &mut [f64]) {
         let n = r.len();
-        let f = &self.free;
-        let m = f.len();
-        for x in v.iter_mut() {
-            *x = 0.0;
+        self.free.clear();
+        for i in 0..n {
+            v[i] = 0.0;
+            if slip[i] != Slip::Stuck {
+                self.free.push(i);
+            }
         }
+        let m = self.free.len();
         if m == 0 {
             return;
         }
-        let s = &mut self.sub;
-        for (cj, &j) in f.iter().enumerate() {
-            for (ci, &i) in f.iter().enumerate().skip(cj) {
-                s[ci + cj * m] = a[i + j * n];
+        let sub = &mut self.sub[..m * m];
+        for (ci, &i) in self.free.iter().enumerate() {
+            let row = &mut sub[ci * m..ci * m + ci + 1];
+            let col = &a[i * n..(i + 1) * n]; // symmetric: column i = row i
+            for (x, &j) in row.iter_mut().zip(&self.free) {
+                *x = col[j];
             }
+            self.rhs[ci] = r[i]
+                + match slip[i] {
+                    Slip::Forward => -beta[i],
+                    Slip::Backward => beta[i],
+                    Slip::Stuck => 0.0,
+                };
         }
-        // Lower Cholesky, column by column.
-        for j in 0..m {
-            let mut d = s[j + j * m];
-            for k in 0..j {
-                d -= s[j + k * m] * s[j + k * m];
-            }
-            let d = d.max(1e-300).sqrt();
-            s[j + j * m] = d;
-            let inv = 1.0 / d;
-            for i in j + 1..m {
-                let mut x = s[i + j * m];
-                for k in 0..j {
-                    x -= s[i + k * m] * s[j + k * m];
-                }
-                s[i + j * m] = x * inv;
-            }
-        }
-        let y = &mut self.rhs;
-        for (ci, &i) in f.iter().enumerate() {
-            y[ci] = r[i] + self.lambda[i];
-        }
-        // Forward then backward substitution.
-        for i in 0..m {
-            let mut x = y[i];
-            for k in 0..i {
-                x -= s[i + k * m] * y[k];
-            }
-            y[i] = x / s[i + i * m];
-        }
-        for i in (0..m).rev() {
-            let mut x = y[i];
-            for k in i + 1..m {
-                x -= s[k + i * m] * y[k];
-            }
-            y[i] = x / s[i + i * m];
-        }
-        for (ci, &i) in f.iter().enumerate() {
-            v[i] = y[ci];
+        cholesky_in_place(sub, m, &mut self.inv_diag[..m]);
+        chol_solve(sub, &self.inv_diag[..m], m, &mut self.rhs[..m]);
+        for (ci, &i) in self.free.iter().enumerate() {
+            v[i] = self.rhs[ci];
         }
     }
+}
 
-    /// Cyclic coordinate descent on min ½vᵀAv − rᵀv + Σβᵢ|vᵢ| (soft thresholding), from the
-    /// current `v`, until the largest update is below round-off or 100 000 sweeps.
-    fn coordinate_descent(&mut self, a: &[f64], r: &[f64], beta: &[f64], v: &mut [f64]) {
-        let n = r.len();
-        let scale = v.iter().map(|x| x.abs()).fold(1e-300, f64::max);
-        for _ in 0..100_000 {
-            let mut change: f64 = 0.0;
-            for i in 0..n {
-                let mut g = r[i];
-                for j in 0..n {
-                    if j != i {
-                        g -= a[i + j * n] * v[j];
-                    }
+/// Solve L Lᵀ x = b in place (row-major lower L, reciprocal diagonal given).
+fn chol_solve(l: &[f64], inv_diag: &[f64], n: usize, b: &mut [f64]) {
+    for i in 0..n {
+        let row = &l[i * n..i * n + i];
+        let dot: f64 = row.iter().zip(&b[..i]).map(|(x, y)| x * y).sum();
+        b[i] = (b[i] - dot) * inv_diag[i];
+    }
+    for i in (0..n).rev() {
+        let xi = b[i] * inv_diag[i];
+        b[i] = xi;
+        let row = &l[i * n..i * n + i];
+        for (bk, lik) in b[..i].iter_mut().zip(row) {
+            *bk -= lik * xi;
+        }
+    }
+}
+
+/// In-place Cholesky of a row-major symmetric `m`×`m` matrix (lower factor overwrites the
+/// lower triangle), with the reciprocal diagonal.
+fn cholesky_in_place(s: &mut [f64], m: usize, inv_diag: &mut [f64]) {
+    for i in 0..m {
+        let (done, row_i) = s.split_at_mut(i * m);
+        let row_i = &mut row_i[..m];
+        for j in 0..i {
+            let row_j = &done[j * m..j * m + j];
+            let dot: f64 = row_i[..j].iter().zip(row_j).map(|(x, y)| x * y).sum();
+            row_i[j] = (row_i[j] - dot) * inv_diag[j];
+        }
+        let sq: f64 = row_i[..i].iter().map(|x| x * x).sum();
+        let d = (row_i[i] - sq).max(1e-300).sqrt();
+        row_i[i] = d;
+        inv_diag[i] = 1.0 / d;
+    }
+}
+
+/// Cyclic coordinate descent on min ½vᵀAv − rᵀv + Σβᵢ|vᵢ| (soft thresholding), from the
+/// current `v`, until the largest update is below round-off or 100 000 sweeps.
+fn coordinate_descent(a: &[f64], r: &[f64], beta: &[f64], v: &mut [f64]) {
+    let n = r.len();
+    let scale = v.iter().map(|x| x.abs()).fold(1e-300, f64::max);
+    for _ in 0..100_000 {
+        let mut change: f64 = 0.0;
+        for i in 0..n {
+            let mut g = r[i];
+            for j in 0..n {
+                if j != i {
+                    g -= a[i + j * n] * v[j];
                 }
-                let aii = a[i + i * n];
-                let new = if g > beta[i] {
-                    (g - beta[i]) / aii
-                } else if g < -beta[i] {
-                    (g + beta[i]) / aii
-                } else {
-                    0.0
-                };
-                change = change.max((new - v[i]).abs());
-                v[i] = new;
             }
-            if change <= 1e-15 * scale {
-                break;
-            }
+            let aii = a[i + i * n];
+            let new = if g > beta[i] {
+                (g - beta[i]) / aii
+            } else if g < -beta[i] {
+                (g + beta[i]) / aii
+            } else {
+                0.0
+            };
+            change = change.max((new - v[i]).abs());
+            v[i] = new;
+        }
+        if change <= 1e-15 * scale {
+            break;
         }
     }
 }

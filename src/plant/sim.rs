@@ -136,6 +136,7 @@ pub struct Finger {
     vnew: Vec<f64>,
     steps: u64,
     fallbacks: u64,
+    iterations: u64,
 }
 
 impl Finger {
@@ -171,6 +172,7 @@ impl Finger {
             vnew: vec![0.0; n],
             steps: 0,
             fallbacks: 0,
+            iterations: 0,
             settings: settings.clone(),
             chain,
         })
@@ -231,9 +233,10 @@ impl Finger {
         self.chain.energy(&self.q, &self.v, tau, &mut self.ws)
     }
 
-    /// Sub-steps taken so far and how many needed the friction fallback solver.
-    pub fn counters(&self) -> (u64, u64) {
-        (self.steps, self.fallbacks)
+    /// Sub-steps taken so far, friction active-set iterations over them, and how many steps
+    /// needed the friction fallback solver.
+    pub fn counters(&self) -> (u64, u64, u64) {
+        (self.steps, self.iterations, self.fallbacks)
     }
 
     /// Small-angle modal frequencies (Hz) about the static equilibrium at input `u`.
@@ -284,6 +287,7 @@ impl Finger {
         if rep.fallback {
             self.fallbacks += 1;
         }
+        self.iterations += rep.iterations as u64;
         let vmax = c.velocity_limit;
         for a in 0..n {
             let vn = self.vnew[a].clamp(-vmax, vmax);
