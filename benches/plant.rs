@@ -17,7 +17,9 @@ fn prbs_levels(n: usize) -> Vec<f64> {
     (0..n)
         .map(|k| {
             if k % 10 == 0 {
-                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
             }
             if (x >> 33) & 1 == 1 { 30.0 } else { 25.0 }
         })
@@ -43,7 +45,8 @@ fn bench_steady(c: &mut Criterion) {
         // SoMo scales stiffness with N to keep the finger's overall stiffness.
         def.set("joints.stiffness", &format!("{}", 168.8 * n as f64 / 10.0))
             .expect("stiffness");
-        def.set("links.length", &format!("{}", 2.0 / n as f64)).expect("length");
+        def.set("links.length", &format!("{}", 2.0 / n as f64))
+            .expect("length");
         let start = settled(&def);
         g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
             b.iter_batched_ref(

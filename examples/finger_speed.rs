@@ -4,7 +4,10 @@
 use softpid::plant::{Finger, FingerDef, Plant, SimSettings};
 
 fn main() {
-    let secs: usize = std::env::args().nth(1).map(|s| s.parse().unwrap()).unwrap_or(10);
+    let secs: usize = std::env::args()
+        .nth(1)
+        .map(|s| s.parse().unwrap())
+        .unwrap_or(10);
     let def = FingerDef::default_finger();
     let mut f = Finger::new(&def, &SimSettings::default()).unwrap();
     for _ in 0..250 {
@@ -19,5 +22,9 @@ fn main() {
         f.advance(u, 0.01).unwrap();
     }
     let el = t0.elapsed().as_secs_f64();
-    println!("{:.3} ms wall per simulated s (acc {acc:.6}, {:?})", el * 1e3 / secs as f64, f.counters());
+    println!(
+        "{:.3} ms wall per simulated s (acc {acc:.6}, {:?})",
+        el * 1e3 / secs as f64,
+        f.counters()
+    );
 }

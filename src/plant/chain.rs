@@ -220,7 +220,11 @@ impl Chain {
         let m = &mut ws.m[..n * n];
         let mut d_next = 0.0;
         for a in (0..n).rev() {
-            let (cn, sn) = if a + 1 < n { (cs[a + 1], ss[a + 1]) } else { (0.0, 0.0) };
+            let (cn, sn) = if a + 1 < n {
+                (cs[a + 1], ss[a + 1])
+            } else {
+                (0.0, 0.0)
+            };
             let d = d_next + self.mdiag[a] + 2.0 * (cos[a] * cn + sin[a] * sn);
             m[a + a * n] = d;
             d_next = d;
@@ -333,7 +337,11 @@ impl Chain {
         let mut y = 0.5 * self.h * s0;
         for (j, qj) in q.iter().enumerate() {
             phi += qj;
-            let len = if j + 1 == self.n { self.last_len } else { self.h };
+            let len = if j + 1 == self.n {
+                self.last_len
+            } else {
+                self.h
+            };
             let (s, c) = phi.sin_cos();
             x += len * c;
             y += len * s;
@@ -417,11 +425,9 @@ impl Chain {
             if norm <= 1e-13 * scale {
                 return Ok(q);
             }
-            let step = jac
-                .clone()
-                .lu()
-                .solve(&r)
-                .ok_or_else(|| FingerError::Numerics("singular stiffness in the static solve".into()))?;
+            let step = jac.clone().lu().solve(&r).ok_or_else(|| {
+                FingerError::Numerics("singular stiffness in the static solve".into())
+            })?;
             let mut alpha = 1.0;
             loop {
                 for i in 0..n {

@@ -40,4 +40,4 @@ pub use finger::{
     Actuation, Environment, FingerDef, FingerError, Joints, LastLink, Links, Measurement,
     Orientation, PerJoint, SOMO_FINGER_TOML, Tip,
 };
-pub use sim::{Finger, Integrator, SimSettings};
+pub use sim::{DIVERGED_ANGLE, DIVERGED_CLAMP_STEPS, Finger, Integrator, SimSettings};

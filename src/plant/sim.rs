@@ -30,14 +30,25 @@ use super::finger::{FingerDef, FingerError};
 use super::friction::{FrictionSolver, Slip};
 use super::{Plant, PlantError};
 
+/// Joint angle (rad) beyond which the simulation is reported as diverged: a full turn.
+pub const DIVERGED_ANGLE: f64 = 2.0 * std::f64::consts::PI;
+
+/// Consecutive sub-steps with a joint velocity at the clamp after which the simulation is
+/// reported as diverged.
+pub const DIVERGED_CLAMP_STEPS: usize = 50;
+
 /// Time-stepping scheme of the finger.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
     /// Semi-implicit (symplectic) Euler with explicit springs, as PyBullet steps.
     SymplecticEuler,
-    /// Trapezoidal rule on the springs (linearly implicit), stable at large steps.
+    /// Trapezoidal rule on the springs (linearly implicit), the other terms at the predicted
+    /// midpoint: one pass of [`Integrator::ImplicitMidpoint`]. Stable at large steps.
     Trapezoidal,
+    /// The implicit midpoint rule, iterated to convergence (≤ 50 passes per step): symmetric
+    /// and second order, with no energy drift; the accurate reference for conservation tests.
+    ImplicitMidpoint,
 }
 
 /// Integration settings of the finger simulation.
@@ -108,7 +119,10 @@ impl SimSettings {
             return Err(FingerError::Field {
                 file: "simulation settings".into(),
                 field: "start_duration".into(),
-                msg: format!("expected a number of seconds ≥ 0, found {}", self.start_duration),
+                msg: format!(
+                    "expected a number of seconds ≥ 0, found {}",
+                    self.start_duration
+                ),
             });
         }
         Ok(())
@@ -134,9 +148,13 @@ pub struct Finger {
     r: Vec<f64>,
     beta: Vec<f64>,
     vnew: Vec<f64>,
+    qmid: Vec<f64>,
+    vmid: Vec<f64>,
+    vguess: Vec<f64>,
     steps: u64,
     fallbacks: u64,
     iterations: u64,
+    clamp_run: usize,
 }
 
 impl Finger {
@@ -148,7 +166,10 @@ impl Finger {
         let noise = if def.measurement.noise_std > 0.0 {
             let normal = Normal::new(0.0, def.measurement.noise_std)
                 .map_err(|e| FingerError::Numerics(e.to_string()))?;
-            Some((ChaCha8Rng::seed_from_u64(def.measurement.noise_seed), normal))
+            Some((
+                ChaCha8Rng::seed_from_u64(def.measurement.noise_seed),
+                normal,
+            ))
         } else {
             None
         };
@@ -170,9 +191,13 @@ impl Finger {
             r: vec![0.0; n],
             beta: vec![0.0; n],
             vnew: vec![0.0; n],
+            qmid: vec![0.0; n],
+            vmid: vec![0.0; n],
+            vguess: vec![0.0; n],
             steps: 0,
             fallbacks: 0,
             iterations: 0,
+            clamp_run: 0,
             settings: settings.clone(),
             chain,
         })
@@ -244,6 +269,56 @@ impl Finger {
         self.chain.modal_frequencies_hz(u)
     }
 
+    /// Assemble A v⁺ = r + λ for one pass of a sub-step and solve it with friction into
+    /// `vnew`. Configuration- and velocity-dependent terms are evaluated at the midpoint
+    /// q + (h/4)(v + v̂), (v + v̂)/2 with v̂ = `vguess` (= v on the first pass) for the
+    /// trapezoidal and midpoint schemes, at (q, v) for symplectic Euler.
+    fn assemble_and_solve(&mut self, h: f64, scheme: Integrator, p_mean: f64) {
+        let n = self.chain.n;
+        let c = &self.chain;
+        let ws = &mut self.ws;
+        match scheme {
+            Integrator::SymplecticEuler => {
+                c.angles(&self.q, ws);
+                c.mass_matrix(ws);
+                c.explicit_forces(&self.v, c.gain * p_mean, ws);
+            }
+            Integrator::Trapezoidal | Integrator::ImplicitMidpoint => {
+                for a in 0..n {
+                    self.qmid[a] = self.q[a] + 0.25 * h * (self.v[a] + self.vguess[a]);
+                    self.vmid[a] = 0.5 * (self.v[a] + self.vguess[a]);
+                }
+                c.angles(&self.qmid, ws);
+                c.mass_matrix(ws);
+                c.explicit_forces(&self.vmid, c.gain * p_mean, ws);
+            }
+        }
+        let m = &ws.m;
+        let quarter = if scheme == Integrator::SymplecticEuler {
+            0.0
+        } else {
+            0.25 * h * h
+        };
+        for a in 0..n {
+            let col = &m[a * n..(a + 1) * n]; // symmetric: column a = row a
+            let arow = &mut self.a[a * n..(a + 1) * n];
+            arow.copy_from_slice(col);
+            let mv: f64 = col.iter().zip(&self.v).map(|(x, v)| x * v).sum();
+            let k = c.stiffness[a];
+            let spring = -k * (self.q[a] - c.neutral[a]);
+            arow[a] += h * c.viscous[a] + quarter * k;
+            self.r[a] = mv + h * (ws.f[a] + spring) - quarter * k * self.v[a];
+            self.beta[a] = h * c.friction[a];
+        }
+        let rep = self
+            .solver
+            .solve(&self.a, &self.r, &self.beta, &mut self.slip, &mut self.vnew);
+        if rep.fallback {
+            self.fallbacks += 1;
+        }
+        self.iterations += rep.iterations as u64;
+    }
+
     /// One sub-step of length `h` with the commanded (saturated) input `u`.
     fn substep(&mut self, h: f64, scheme: Integrator, u: f64) {
         let n = self.chain.n;
@@ -257,46 +332,44 @@ impl Finger {
             self.p = u;
             u
         };
+        let n_pass = if scheme == Integrator::ImplicitMidpoint {
+            50
+        } else {
+            1
+        };
+        self.vguess.copy_from_slice(&self.v);
+        for pass in 0..n_pass {
+            self.assemble_and_solve(h, scheme, p_mean);
+            if scheme != Integrator::ImplicitMidpoint {
+                break;
+            }
+            let scale = self.vnew.iter().map(|x| x.abs()).fold(1e-12, f64::max);
+            let change = self
+                .vnew
+                .iter()
+                .zip(&self.vguess)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            self.vguess.copy_from_slice(&self.vnew);
+            if change <= 1e-14 * scale || pass + 1 == n_pass {
+                break;
+            }
+        }
         let c = &self.chain;
-        let ws = &mut self.ws;
-        c.angles(&self.q, ws);
-        c.mass_matrix(ws);
-        c.explicit_forces(&self.v, c.gain * p_mean, ws);
-        let m = &ws.m;
-        let quarter = 0.25 * h * h;
-        for a in 0..n {
-            let mut mv = 0.0;
-            for b in 0..n {
-                let x = m[a + b * n];
-                mv += x * self.v[b];
-                self.a[a + b * n] = x;
-            }
-            let k = c.stiffness[a];
-            let spring = -k * (self.q[a] - c.neutral[a]);
-            self.a[a + a * n] += h * c.viscous[a];
-            self.r[a] = mv + h * (ws.f[a] + spring);
-            if scheme == Integrator::Trapezoidal {
-                self.a[a + a * n] += quarter * k;
-                self.r[a] -= quarter * k * self.v[a];
-            }
-            self.beta[a] = h * c.friction[a];
-        }
-        let rep = self
-            .solver
-            .solve(&self.a, &self.r, &self.beta, &mut self.slip, &mut self.vnew);
-        if rep.fallback {
-            self.fallbacks += 1;
-        }
-        self.iterations += rep.iterations as u64;
         let vmax = c.velocity_limit;
+        let mut clamped = false;
         for a in 0..n {
             let vn = self.vnew[a].clamp(-vmax, vmax);
+            clamped |= vn != self.vnew[a];
             self.q[a] += match scheme {
                 Integrator::SymplecticEuler => h * vn,
-                Integrator::Trapezoidal => 0.5 * h * (self.v[a] + vn),
+                Integrator::Trapezoidal | Integrator::ImplicitMidpoint => {
+                    0.5 * h * (self.v[a] + vn)
+                }
             };
             self.v[a] = vn;
         }
+        self.clamp_run = if clamped { self.clamp_run + 1 } else { 0 };
         self.steps += 1;
     }
 }
@@ -339,11 +412,15 @@ impl Plant for Finger {
             self.substep(h, scheme, u);
         }
         self.t += ts;
+        // A joint past a full turn means the chain folded through itself, outside the model; a
+        // velocity held at the clamp for many sub-steps means the integration lost the physics
+        // (an explicit scheme beyond its stability limit saturates there instead of blowing up).
         let bad = self
             .q
             .iter()
-            .chain(self.v.iter())
-            .any(|x| !x.is_finite() || x.abs() > 1e6);
+            .any(|x| !x.is_finite() || x.abs() > DIVERGED_ANGLE)
+            || self.v.iter().any(|x| !x.is_finite())
+            || self.clamp_run >= DIVERGED_CLAMP_STEPS;
         if bad {
             return Err(PlantError::Diverged { t: self.t });
         }
