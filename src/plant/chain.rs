@@ -489,3 +489,117 @@ impl Chain {
         Ok(f)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    fn chain() -> Chain {
+        let mut def = FingerDef::default_finger();
+        def.set("tip.mass", "0.003").unwrap();
+        def.set("environment.orientation", "20.0").unwrap();
+        Chain::new(&def).unwrap()
+    }
+
+    /// Kinetic energy from the link velocities directly: ½Σ m|v_com|² + ½Σ I ω².
+    fn kinetic_from_links(c: &Chain, q: &[f64], qd: &[f64]) -> f64 {
+        let (mut phi, mut w) = (c.base_angle, 0.0);
+        let (mut jx, mut jy) = (0.0, 0.0); // joint velocity
+        let mut t = 0.0;
+        for j in 0..c.n {
+            phi += q[j];
+            w += qd[j];
+            let (s, co) = phi.sin_cos();
+            let vx = jx - c.com[j] * w * s;
+            let vy = jy + c.com[j] * w * co;
+            t += 0.5 * c.mass[j] * (vx * vx + vy * vy) + 0.5 * c.inertia[j] * w * w;
+            jx -= c.h * w * s;
+            jy += c.h * w * co;
+        }
+        t
+    }
+
+    #[test]
+    fn mass_matrix_reproduces_the_kinetic_energy_of_the_links() {
+        let c = chain();
+        let mut ws = Workspace::new(c.n);
+        for trial in 0..20 {
+            let q: Vec<f64> = (0..c.n)
+                .map(|i| ((i * 13 + trial * 7) % 11) as f64 * 0.07 - 0.3)
+                .collect();
+            let qd: Vec<f64> = (0..c.n)
+                .map(|i| ((i * 5 + trial * 3) % 7) as f64 * 0.9 - 2.5)
+                .collect();
+            c.angles(&q, &mut ws);
+            c.mass_matrix(&mut ws);
+            let n = c.n;
+            let mut t = 0.0;
+            for a in 0..n {
+                for b in 0..n {
+                    t += 0.5 * qd[a] * ws.m[a + b * n] * qd[b];
+                    assert_eq!(ws.m[a + b * n], ws.m[b + a * n], "symmetric");
+                }
+            }
+            let t_ref = kinetic_from_links(&c, &q, &qd);
+            assert!(
+                (t - t_ref).abs() < 1e-12 * t_ref.max(1e-12),
+                "{t} vs {t_ref}"
+            );
+        }
+    }
+
+    #[test]
+    fn gravity_and_tip_force_are_the_gradient_of_their_potential() {
+        let mut def = FingerDef::default_finger();
+        def.set("environment.tip_force", "[0.3, -0.7]").unwrap();
+        let c = Chain::new(&def).unwrap();
+        let mut ws = Workspace::new(c.n);
+        let q: Vec<f64> = (0..c.n).map(|i| 0.05 * i as f64 - 0.2).collect();
+        let zero = vec![0.0; c.n];
+        c.angles(&q, &mut ws);
+        c.explicit_forces(&zero, 0.0, &mut ws);
+        let f = ws.f.clone();
+        // E at rest with u = 0 is the spring + gravity + tip-force potential; its gradient
+        // minus the spring part must equal −(explicit forces).
+        for i in 0..c.n {
+            let eps = 1e-6;
+            let mut qp = q.clone();
+            qp[i] += eps;
+            let mut qm = q.clone();
+            qm[i] -= eps;
+            let dv = (c.energy(&qp, &zero, 0.0, &mut ws) - c.energy(&qm, &zero, 0.0, &mut ws))
+                / (2.0 * eps);
+            let spring = c.stiffness[i] * (q[i] - c.neutral[i]);
+            assert!(
+                (dv - spring + f[i]).abs() < 1e-7,
+                "joint {i}: {dv} {spring} {}",
+                f[i]
+            );
+        }
+    }
+
+    #[test]
+    fn bending_series_and_closed_form_agree_at_the_switch() {
+        let (l, d): (f64, f64) = (0.2, 0.17);
+        for th in [1e-4f64 * (1.0 - 1e-12), -1e-4 * (1.0 - 1e-12)] {
+            let closed = th * (l / (th / 2.0).tan() + d) - 2.0 * l;
+            assert!((segment_bend(th, l, d) - closed).abs() < 1e-15);
+        }
+        assert_eq!(segment_bend(0.0, l, d), 0.0);
+    }
+
+    #[test]
+    fn static_equilibrium_balances_springs_against_input_and_gravity() {
+        let c = chain();
+        let q = c.equilibrium(27.5).unwrap();
+        let mut r = DVector::zeros(c.n);
+        let mut j = DMatrix::zeros(c.n, c.n);
+        c.static_residual(&q, c.gain * 27.5, &mut r, &mut j);
+        assert!(r.norm() < 1e-9, "{}", r.norm());
+        // Gravity pulls a horizontal finger down: less bending than u/k alone.
+        let flat = Chain::new(&FingerDef::default_finger()).unwrap();
+        let qf = flat.equilibrium(27.5).unwrap();
+        assert!(qf.iter().sum::<f64>() < 10.0 * 27.5 / 168.8);
+    }
+}

@@ -464,16 +464,16 @@ impl FingerDef {
         }
         let per_joint =
             |field: &str, p: &PerJoint, check: &dyn Fn(&str, f64) -> Result<(), FingerError>| {
-                if let PerJoint::Each(v) = p {
-                    if v.len() != n {
-                        return Err(err(
-                            field,
-                            format!(
-                                "expected one value or a list of {n} (links.count), found {}",
-                                v.len()
-                            ),
-                        ));
-                    }
+                if let PerJoint::Each(v) = p
+                    && v.len() != n
+                {
+                    return Err(err(
+                        field,
+                        format!(
+                            "expected one value or a list of {n} (links.count), found {}",
+                            v.len()
+                        ),
+                    ));
                 }
                 for i in 0..n {
                     let v = p.at(i).unwrap_or(f64::NAN);
@@ -497,13 +497,13 @@ impl FingerDef {
         if let Some(v) = self.actuation.u_max {
             finite("actuation.u_max", v)?;
         }
-        if let (Some(a), Some(b)) = (self.actuation.u_min, self.actuation.u_max) {
-            if a >= b {
-                return Err(err(
-                    "actuation.u_max",
-                    format!("must be greater than actuation.u_min ({a}), found {b}"),
-                ));
-            }
+        if let (Some(a), Some(b)) = (self.actuation.u_min, self.actuation.u_max)
+            && a >= b
+        {
+            return Err(err(
+                "actuation.u_max",
+                format!("must be greater than actuation.u_min ({a}), found {b}"),
+            ));
         }
         nonneg("actuation.lag", self.actuation.lag)?;
         nonneg("environment.gravity", self.environment.gravity)?;

@@ -1,5 +1,6 @@
 //! Explore finger integration settings against the PyBullet reference (development aid):
-//! `cargo run --release --example finger_fit -- SCHEME STEP START_S`.
+//! `cargo run --release --example finger_agreement -- [se|tr|mid] STEP_S START_S` prints the
+//! ΔR fit (whole record and t ≥ 2.5 s) and the joint-angle fits on `prbs_seed1_q.csv`.
 #![allow(clippy::unwrap_used)]
 use softpid::plant::{Finger, FingerDef, Integrator, Plant, SimSettings};
 
