@@ -434,13 +434,25 @@ fn saturation_clamps_the_input_and_the_pressure_lag_slows_the_response() {
 }
 
 #[test]
-fn an_unstable_step_reports_divergence_instead_of_nan() {
-    // Symplectic Euler beyond its stability limit (2/ω_max ≈ 0.49 ms) blows up.
+fn symplectic_euler_is_kept_within_its_stability_limit() {
+    // Asked for 2 ms (beyond 2/ω_max ≈ 0.49 ms), the sub-step is cut to 1/ω_max.
     let s = SimSettings::uniform(Integrator::SymplecticEuler, 2e-3);
     let mut f = Finger::new(&FingerDef::default_finger(), &s).unwrap();
+    let wmax = 2.0 * std::f64::consts::PI * f.modal_frequencies_hz(0.0).unwrap()[9];
+    assert!((f.sub_steps().0 - 1.0 / wmax).abs() < 1e-12);
+    for _ in 0..300 {
+        f.advance(27.5, 0.01).unwrap();
+    }
+    assert!((f.delta_r() - 1.27).abs() < 0.1, "{}", f.delta_r());
+}
+
+#[test]
+fn a_folding_chain_reports_divergence_instead_of_nan() {
+    // An input far beyond the finger's range drives every joint past a full turn.
+    let mut f = Finger::new(&FingerDef::default_finger(), &SimSettings::default()).unwrap();
     let mut outcome = Ok(());
-    for _ in 0..2000 {
-        outcome = f.advance(27.5, 0.01);
+    for _ in 0..500 {
+        outcome = f.advance(5000.0, 0.01);
         if outcome.is_err() {
             break;
         }
@@ -453,4 +465,82 @@ fn an_unstable_step_reports_divergence_instead_of_nan() {
         f.advance(f64::NAN, 0.01),
         Err(PlantError::BadInput(_))
     ));
+}
+
+/// Agreement on fingers and seeds beyond `shared/reference` (`tests/data/pybullet/`, made with
+/// the peers' PyBullet script; see its README).
+fn agreement(finger: Option<&str>, file: &str, settings: &SimSettings) -> (f64, f64, Vec<f64>) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/pybullet")
+        .join(file);
+    let text = std::fs::read_to_string(path).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let def = match finger {
+        Some(f) => {
+            FingerDef::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(f)).unwrap()
+        }
+        None => FingerDef::default_finger(),
+    };
+    let u: Vec<f64> = rows.iter().map(|r| r[1]).collect();
+    let y_ref: Vec<f64> = rows.iter().map(|r| r[2]).collect();
+    let mut f = Finger::new(&def, settings).unwrap();
+    let (y, q) = replay_held_before(&mut f, &u);
+    let joints = (0..def.links.count)
+        .map(|j| {
+            let a: Vec<f64> = rows[250..].iter().map(|r| r[3 + j]).collect();
+            let b: Vec<f64> = q[250..].iter().map(|r| r[j]).collect();
+            fit_percent(&a, &b)
+        })
+        .collect();
+    (
+        fit_percent(&y_ref[250..], &y[250..]),
+        fit_percent(&y_ref, &y),
+        joints,
+    )
+}
+
+#[test]
+fn other_fingers_and_seeds_agree_with_pybullet_at_the_default_settings() {
+    for (finger, file) in [
+        (None, "somo_prbs_seed2.csv"),
+        (
+            Some("assets/fingers/stiff-short.toml"),
+            "stiff_short_prbs_seed1.csv",
+        ),
+        (
+            Some("assets/fingers/tip-mass.toml"),
+            "tip_mass_prbs_seed1.csv",
+        ),
+    ] {
+        let (prbs, all, _) = agreement(finger, file, &SimSettings::default());
+        assert!(prbs >= 97.0, "{file}: fit for t ≥ 2.5 s {prbs:.2} %");
+        assert!(all >= 90.0, "{file}: whole-record fit {all:.2} %");
+    }
+}
+
+#[test]
+fn other_fingers_and_seeds_agree_with_pybullet_at_the_fine_setting() {
+    for (finger, file, bound) in [
+        (None, "somo_prbs_seed2.csv", 99.5),
+        (
+            Some("assets/fingers/stiff-short.toml"),
+            "stiff_short_prbs_seed1.csv",
+            99.0,
+        ),
+        (
+            Some("assets/fingers/tip-mass.toml"),
+            "tip_mass_prbs_seed1.csv",
+            99.5,
+        ),
+    ] {
+        let (prbs, _, joints) = agreement(finger, file, &SimSettings::fine());
+        assert!(prbs >= bound, "{file}: fit for t ≥ 2.5 s {prbs:.2} %");
+        for (j, fj) in joints.iter().enumerate() {
+            assert!(*fj >= 97.0, "{file}: joint q{} fit {fj:.2} %", j + 1);
+        }
+    }
 }

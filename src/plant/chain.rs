@@ -23,7 +23,11 @@
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
-use super::finger::{FingerDef, FingerError, LastLink};
+use super::finger::{FingerDef, FingerError, LastLink, TipInertia};
+
+/// PyBullet's default URDF collision margin (sim units), which enters the inertia it computes
+/// for links made of several shapes.
+const PYBULLET_MARGIN: f64 = 0.001;
 
 /// Physical constants of one chain, precomputed from a [`FingerDef`].
 #[derive(Debug, Clone)]
@@ -137,13 +141,32 @@ impl Chain {
         if def.tip.mass > 0.0 {
             // Merge the tip sphere (centred at the tip point) into the last link.
             let mt = def.tip.mass;
-            let it = 0.4 * mt * def.tip.radius * def.tip.radius;
+            let r = def.tip.radius;
             let (ml, cl, il) = (mass[n - 1], com[n - 1], inertia[n - 1]);
             let mm = ml + mt;
-            let cm = (ml * cl + mt * last_len) / mm;
-            inertia[n - 1] = il + ml * (cl - cm).powi(2) + it + mt * (last_len - cm).powi(2);
+            let (cm, im) = match def.tip.inertia {
+                TipInertia::Exact => {
+                    let cm = (ml * cl + mt * last_len) / mm;
+                    let it = 0.4 * mt * r * r;
+                    (
+                        cm,
+                        il + ml * (cl - cm).powi(2) + it + mt * (last_len - cm).powi(2),
+                    )
+                }
+                TipInertia::Pybullet => {
+                    // PyBullet 3.2.7's merged link (read back with getDynamicsInfo): the centre
+                    // of mass weighs the box at the link origin, and the inertia is that of a
+                    // solid box filling the bounding box of both shapes, each side grown by
+                    // twice the URDF collision margin (0.001).
+                    let cm = mt * last_len / mm;
+                    let ly = t.max(2.0 * r) + 2.0 * PYBULLET_MARGIN;
+                    let lz = (last_len + r) - (last_len - r).min(0.0) + 2.0 * PYBULLET_MARGIN;
+                    (cm, mm * (ly * ly + lz * lz) / 12.0)
+                }
+            };
             mass[n - 1] = mm;
             com[n - 1] = cm;
+            inertia[n - 1] = im;
         }
         let mut rho = vec![0.0; n];
         let mut mdiag = vec![0.0; n];

@@ -250,6 +250,19 @@ fn zero2() -> [f64; 2] {
     [0.0, 0.0]
 }
 
+/// How the inertia of the last link carrying the tip sphere is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TipInertia {
+    /// As PyBullet computes it for the merged link (URDF_MERGE_FIXED_LINKS without
+    /// URDF_USE_INERTIA_FROM_FILE): the inertia of a solid box filling the axis-aligned
+    /// bounding box of the box and the sphere, with the merged mass, about the merged centre
+    /// of mass. What SoMo simulates.
+    Pybullet,
+    /// The exact rigid-body sum: box and sphere (0.4·m·r²) with the parallel-axis terms.
+    Exact,
+}
+
 /// Optional tip: a sphere welded to the end of the last link.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -257,9 +270,16 @@ pub struct Tip {
     /// Mass in kg (0 = no tip).
     #[serde(default)]
     pub mass: f64,
-    /// Sphere radius (sim units), for its inertia 0.4·m·r².
+    /// Sphere radius (sim units).
     #[serde(default = "default_tip_radius")]
     pub radius: f64,
+    /// Inertia model of the merged last link.
+    #[serde(default = "default_tip_inertia")]
+    pub inertia: TipInertia,
+}
+
+fn default_tip_inertia() -> TipInertia {
+    TipInertia::Pybullet
 }
 
 fn default_tip_radius() -> f64 {
@@ -271,6 +291,7 @@ impl Default for Tip {
         Self {
             mass: 0.0,
             radius: default_tip_radius(),
+            inertia: TipInertia::Pybullet,
         }
     }
 }

@@ -38,6 +38,6 @@ mod sim;
 
 pub use finger::{
     Actuation, Environment, FingerDef, FingerError, Joints, LastLink, Links, Measurement,
-    Orientation, PerJoint, SOMO_FINGER_TOML, Tip,
+    Orientation, PerJoint, SOMO_FINGER_TOML, Tip, TipInertia,
 };
 pub use sim::{DIVERGED_ANGLE, DIVERGED_CLAMP_STEPS, Finger, Integrator, SimSettings};

@@ -64,18 +64,25 @@ pub struct SimSettings {
     pub start_integrator: Integrator,
     /// Largest sub-step of the start phase, s.
     pub start_step: f64,
+    /// Accuracy rule for the implicit schemes: the sub-step is also limited to
+    /// `mode_phase / ω₁` (ω₁ the finger's first modal frequency in rad/s at u = 0), which
+    /// bounds the trapezoidal period error of the first mode, (ω₁h)²/12. `None`: no limit.
+    /// Symplectic Euler is always limited to h ≤ 1/ω_max (its stability bound is 2/ω_max).
+    #[serde(default)]
+    pub mode_phase: Option<f64>,
 }
 
 impl Default for SimSettings {
     /// The fast default: 0.3 s at 0.1 ms (symplectic Euler) after a fresh start, then the
-    /// trapezoidal rule at 1 ms.
+    /// trapezoidal rule at 1.25 ms, or finer for stiff fingers (ω₁h ≤ 0.05).
     fn default() -> Self {
         Self {
             integrator: Integrator::Trapezoidal,
-            max_step: 1e-3,
+            max_step: 1.25e-3,
             start_duration: 0.3,
             start_integrator: Integrator::SymplecticEuler,
             start_step: 1e-4,
+            mode_phase: Some(0.05),
         }
     }
 }
@@ -89,6 +96,7 @@ impl SimSettings {
             start_duration: 0.0,
             start_integrator: Integrator::SymplecticEuler,
             start_step: 1e-4,
+            mode_phase: None,
         }
     }
 
@@ -100,6 +108,7 @@ impl SimSettings {
             start_duration: 0.0,
             start_integrator: integrator,
             start_step: step,
+            mode_phase: None,
         }
     }
 
@@ -114,6 +123,15 @@ impl SimSettings {
             if !(v.is_finite() && v > 0.0) {
                 return Err(field(f, v));
             }
+        }
+        if let Some(m) = self.mode_phase
+            && !(m.is_finite() && m > 0.0)
+        {
+            return Err(FingerError::Field {
+                file: "simulation settings".into(),
+                field: "mode_phase".into(),
+                msg: format!("expected a positive number of radians, found {m}"),
+            });
         }
         if !(self.start_duration.is_finite() && self.start_duration >= 0.0) {
             return Err(FingerError::Field {
@@ -134,6 +152,8 @@ impl SimSettings {
 pub struct Finger {
     chain: Chain,
     settings: SimSettings,
+    /// Effective largest sub-steps (main phase, start phase) after the mode rules.
+    steps_max: (f64, f64),
     ws: Workspace,
     solver: FrictionSolver,
     q: Vec<f64>,
@@ -163,6 +183,7 @@ impl Finger {
         settings.validate()?;
         let chain = Chain::new(def)?;
         let n = chain.n;
+        let steps_max = effective_steps(&chain, settings);
         let noise = if def.measurement.noise_std > 0.0 {
             let normal = Normal::new(0.0, def.measurement.noise_std)
                 .map_err(|e| FingerError::Numerics(e.to_string()))?;
@@ -199,6 +220,7 @@ impl Finger {
             iterations: 0,
             clamp_run: 0,
             settings: settings.clone(),
+            steps_max,
             chain,
         })
     }
@@ -213,6 +235,12 @@ impl Finger {
         f.t = 0.0;
         f.settings.start_duration = 0.0;
         Ok(f)
+    }
+
+    /// Largest sub-steps in s actually used (after the start phase, during it), after the
+    /// accuracy and stability rules of [`SimSettings`].
+    pub fn sub_steps(&self) -> (f64, f64) {
+        self.steps_max
     }
 
     /// The precomputed chain.
@@ -374,6 +402,33 @@ impl Finger {
     }
 }
 
+/// Apply the mode rules of [`SimSettings`] to its step bounds: implicit schemes h ≤
+/// mode_phase/ω₁, symplectic Euler h ≤ 1/ω_max (modes at u = 0; unchanged when the modal
+/// analysis fails).
+fn effective_steps(chain: &Chain, s: &SimSettings) -> (f64, f64) {
+    let modes = chain.modal_frequencies_hz(0.0).ok();
+    let limit = |scheme: Integrator, h: f64| -> f64 {
+        let Some(f) = modes.as_ref() else { return h };
+        let two_pi = 2.0 * std::f64::consts::PI;
+        match scheme {
+            Integrator::SymplecticEuler => match f.last() {
+                Some(&fmax) if fmax > 0.0 => h.min(1.0 / (two_pi * fmax)),
+                _ => h,
+            },
+            Integrator::Trapezoidal | Integrator::ImplicitMidpoint => {
+                match (s.mode_phase, f.first()) {
+                    (Some(m), Some(&f1)) if f1 > 0.0 => h.min(m / (two_pi * f1)),
+                    _ => h,
+                }
+            }
+        }
+    };
+    (
+        limit(s.integrator, s.max_step),
+        limit(s.start_integrator, s.start_step),
+    )
+}
+
 impl Plant for Finger {
     fn channel_names(&self) -> Vec<String> {
         let mut names: Vec<String> = (1..=self.chain.n).map(|i| format!("q{i}")).collect();
@@ -402,9 +457,9 @@ impl Plant for Finger {
         }
         let u = u.clamp(self.u_range.0, self.u_range.1);
         let (scheme, hmax) = if self.t + 1e-12 < self.settings.start_duration {
-            (self.settings.start_integrator, self.settings.start_step)
+            (self.settings.start_integrator, self.steps_max.1)
         } else {
-            (self.settings.integrator, self.settings.max_step)
+            (self.settings.integrator, self.steps_max.0)
         };
         let nsub = ((ts / hmax) - 1e-9).ceil().max(1.0) as usize;
         let h = ts / nsub as f64;
