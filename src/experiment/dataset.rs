@@ -51,6 +51,16 @@ pub enum DatasetError {
         /// Total rows.
         len: usize,
     },
+    /// A line of a file could not be parsed (`line` is 1-based, as an editor shows it).
+    #[error("{file}:{line}: {msg}")]
+    Parse {
+        /// Path as given.
+        file: String,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong on that line.
+        msg: String,
+    },
     /// A file could not be read or parsed.
     #[error("{file}: {msg}")]
     File {

@@ -4,7 +4,13 @@
 //! angles) in the MATLAB `iddata` timing convention (DESIGN.md §3): row k holds y(t_k),
 //! measured at t_k, and u_k, the input held from t_k until t_{k+1} (zero-order hold). `ts` is
 //! in seconds, `u` in actuation units, `y` = ΔR in cm.
+//!
+//! * [`csv_io`] — dataset CSV read/write ([`read_csv`], [`write_csv`], `--held-before`).
 
+pub mod csv_io;
 mod dataset;
 
+pub use csv_io::{
+    ReadOptions, format_f64, parse_csv_str, read_csv, to_csv_string, write_atomic, write_csv,
+};
 pub use dataset::{Channel, Dataset, DatasetError, DatasetMeta};

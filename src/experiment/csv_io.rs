@@ -1,0 +1,588 @@
+//! Dataset CSV files: read and write `t,u,y[,channels…]`.
+//!
+//! # Format
+//!
+//! ```text
+//! # softpid dataset
+//! # ts = 0.01
+//! # warmup_rows = 250
+//! # source = experiment
+//! t,u,y,q1,q2
+//! 0,27.5,0,0,0
+//! 0.01,27.5,0.5288396191,-0.168,-0.063
+//! ```
+//!
+//! * One header line naming the columns, then one row per sample, comma-separated. Columns
+//!   `t` (s), `u` (input) and `y` (ΔR, cm) are found by name (case-insensitive, surrounding
+//!   spaces and quotes ignored), in any order; every other column becomes an extra
+//!   [`Channel`] (e.g. joint angles `q1…qN` in rad) in file order.
+//! * Lines starting with `#` are comments. Before the header, `# key = value` comments carry
+//!   metadata that [`write_csv`] writes and [`read_csv`] restores: `ts`, `warmup_rows`,
+//!   `source`, `finger`, `seed`, `design`. Files without them (measured data, other tools) are
+//!   read the same way. Other tools skip them with `pandas.read_csv(f, comment="#")` or
+//!   MATLAB `readtable(f, "CommentStyle", "#")`.
+//! * Floats are written with Rust's shortest round-trip formatting (`{}`, or `{:e}` for very
+//!   small or large magnitudes), so reading a written file gives back the identical `f64`s.
+//! * Time must be strictly increasing with a constant step `ts` (relative tolerance 1e-6);
+//!   `ts` is the `# ts` comment when present, else `(t_last − t_0)/(N − 1)`.
+//!
+//! # Timing and `held_before`
+//!
+//! softpid's convention (DESIGN.md §3, MATLAB `iddata`): row k holds y(t_k) and u_k, the input
+//! applied on [t_k, t_{k+1}). Files logged by PyBullet/SoMo hold in row k the input held during
+//! (t_{k−1}, t_k] instead. With [`ReadOptions::held_before`] the input column is shifted one
+//! row earlier on import: u_k := u_file[k+1]. The input of the file's first row (held before
+//! t_0) is discarded, and the **last row is dropped**, because the input applied after the
+//! last sample is not in the file. A file of N rows gives a dataset of N − 1 rows.
+//!
+//! # Errors
+//!
+//! Every error names the file, and the line (1-based, as an editor shows it) when one line is
+//! at fault: non-numeric, empty, NaN or infinite values, rows with the wrong number of fields,
+//! non-increasing or non-uniform time, missing or duplicate columns, empty files.
+
+use std::path::Path;
+
+use super::dataset::{Channel, Dataset, DatasetError, DatasetMeta};
+
+/// How to read a dataset CSV file.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ReadOptions {
+    /// The file holds in row k the input held during (t_{k−1}, t_k] (PyBullet/SoMo logs): shift
+    /// the input one row earlier and drop the last row (see the module docs).
+    pub held_before: bool,
+    /// Sample time in s. Required when the file has no `t` column (then t_k = k·ts); when the
+    /// file has one, it must agree with the file's step (relative tolerance 1e-6).
+    pub ts: Option<f64>,
+    /// Warm-up duration in s to exclude from identification: the rows with
+    /// t_k − t_0 < warmup_s. Overrides the file's `# warmup_rows` comment.
+    pub warmup_s: Option<f64>,
+}
+
+/// Relative tolerance on the time step, the same as [`Dataset::validate`].
+const TS_RTOL: f64 = 1e-6;
+
+/// Read a dataset CSV file (format and `held_before` in the module docs).
+///
+/// Errors name `path` and the offending line.
+pub fn read_csv(path: &Path, opts: &ReadOptions) -> Result<Dataset, DatasetError> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| DatasetError::File {
+        file: name.clone(),
+        msg: format!("cannot read the file: {e}"),
+    })?;
+    let text = String::from_utf8(bytes).map_err(|e| DatasetError::File {
+        file: name.clone(),
+        msg: format!(
+            "not a UTF-8 text file (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
+        ),
+    })?;
+    let mut d = parse_csv_str(&text, &name, opts)?;
+    if d.meta.source.is_empty() {
+        d.meta.source = name;
+    }
+    Ok(d)
+}
+
+fn parse_err(file: &str, line: usize, msg: impl Into<String>) -> DatasetError {
+    DatasetError::Parse {
+        file: file.to_string(),
+        line,
+        msg: msg.into(),
+    }
+}
+
+fn file_err(file: &str, msg: impl Into<String>) -> DatasetError {
+    DatasetError::File {
+        file: file.to_string(),
+        msg: msg.into(),
+    }
+}
+
+/// Metadata found in `# key = value` comments before the header.
+#[derive(Default)]
+struct Comments {
+    ts: Option<(f64, usize)>,
+    warmup_rows: Option<(usize, usize)>,
+    meta: DatasetMeta,
+}
+
+fn parse_comment(
+    c: &mut Comments,
+    body: &str,
+    file: &str,
+    line: usize,
+) -> Result<(), DatasetError> {
+    let Some((key, value)) = body.split_once('=') else {
+        return Ok(());
+    };
+    let (key, value) = (key.trim(), value.trim());
+    match key {
+        "ts" => {
+            let v: f64 = value.parse().map_err(|_| {
+                parse_err(
+                    file,
+                    line,
+                    format!("comment `ts`: `{value}` is not a number"),
+                )
+            })?;
+            c.ts = Some((v, line));
+        }
+        "warmup_rows" => {
+            let v: usize = value.parse().map_err(|_| {
+                parse_err(
+                    file,
+                    line,
+                    format!("comment `warmup_rows`: `{value}` is not a row count"),
+                )
+            })?;
+            c.warmup_rows = Some((v, line));
+        }
+        "seed" => {
+            let v: u64 = value.parse().map_err(|_| {
+                parse_err(
+                    file,
+                    line,
+                    format!("comment `seed`: `{value}` is not a seed"),
+                )
+            })?;
+            c.meta.seed = Some(v);
+        }
+        "source" => c.meta.source = value.to_string(),
+        "finger" => c.meta.finger = Some(value.to_string()),
+        "design" => c.meta.design = Some(value.to_string()),
+        _ => {}
+    }
+    Ok(())
+}
+
+/// A number for messages: 12 significant digits, no trailing zeros.
+fn short(v: f64) -> String {
+    let s = format!("{v:.12e}");
+    let parsed: f64 = s.parse().unwrap_or(v);
+    format!("{parsed}")
+}
+
+fn clean_name(s: &str) -> String {
+    s.trim().trim_matches('"').trim().to_string()
+}
+
+/// Parse dataset CSV text; `name` is used in error messages (a path, or e.g. `"<stdin>"`).
+///
+/// ```
+/// use softpid::experiment::{parse_csv_str, ReadOptions};
+/// let text = "t,u,y\n0,27.5,0\n0.01,25,0.5\n0.02,30,0.7\n";
+/// let d = parse_csv_str(text, "inline.csv", &ReadOptions::default()).unwrap();
+/// assert_eq!(d.u, vec![27.5, 25.0, 30.0]);
+/// assert!((d.ts - 0.01).abs() < 1e-15);
+///
+/// // PyBullet/SoMo logs hold the previous input in each row: shift it, drop the last row.
+/// let opts = ReadOptions { held_before: true, ..ReadOptions::default() };
+/// let d = parse_csv_str(text, "inline.csv", &opts).unwrap();
+/// assert_eq!(d.u, vec![25.0, 30.0]);
+/// assert_eq!(d.y, vec![0.0, 0.5]);
+///
+/// let err = parse_csv_str("t,u,y\n0,1,x\n", "bad.csv", &ReadOptions::default()).unwrap_err();
+/// assert_eq!(err.to_string(), "bad.csv:2: column `y`: `x` is not a number");
+/// ```
+pub fn parse_csv_str(text: &str, name: &str, opts: &ReadOptions) -> Result<Dataset, DatasetError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut comments = Comments::default();
+    let mut header: Option<(usize, Vec<String>)> = None;
+    // Columns as read; row → line number for error messages.
+    let mut cols: Vec<Vec<f64>> = Vec::new();
+    let mut lines: Vec<usize> = Vec::new();
+
+    for (i, raw) in text.lines().enumerate() {
+        let line_no = i + 1;
+        let line = raw.trim();
+        if line.is_empty() {
+            continue;
+        }
+        if let Some(body) = line.strip_prefix('#') {
+            if header.is_none() {
+                parse_comment(&mut comments, body, name, line_no)?;
+            }
+            continue;
+        }
+        match &header {
+            None => {
+                let names: Vec<String> = line.split(',').map(clean_name).collect();
+                if names.len() == 1 && (line.contains(';') || line.contains('\t')) {
+                    return Err(parse_err(
+                        name,
+                        line_no,
+                        "the header has a single column; the file must be comma-separated",
+                    ));
+                }
+                if let Some(j) = names.iter().position(String::is_empty) {
+                    return Err(parse_err(
+                        name,
+                        line_no,
+                        format!("header column {} has no name", j + 1),
+                    ));
+                }
+                for (j, a) in names.iter().enumerate() {
+                    if names[..j].iter().any(|b| b.eq_ignore_ascii_case(a)) {
+                        return Err(parse_err(
+                            name,
+                            line_no,
+                            format!("column `{a}` appears twice in the header"),
+                        ));
+                    }
+                }
+                let find = |c: &str| names.iter().position(|n| n.eq_ignore_ascii_case(c));
+                let (it, iu, iy) = (find("t"), find("u"), find("y"));
+                let missing: Vec<&str> = [("t", it), ("u", iu), ("y", iy)]
+                    .iter()
+                    .filter(|(c, i)| i.is_none() && !(*c == "t" && opts.ts.is_some()))
+                    .map(|(c, _)| *c)
+                    .collect();
+                if !missing.is_empty() {
+                    let quoted: Vec<String> = missing.iter().map(|c| format!("`{c}`")).collect();
+                    let list = match quoted.split_last() {
+                        Some((last, rest)) if !rest.is_empty() => {
+                            format!("{} or {last}", rest.join(", "))
+                        }
+                        _ => quoted.join(""),
+                    };
+                    let hint = if it.is_none() && iy.is_none() && iu.is_some() {
+                        " (this looks like a static map or table, not a time series)"
+                    } else if it.is_none() {
+                        " (give the sample time to read a file without a time column)"
+                    } else {
+                        ""
+                    };
+                    return Err(parse_err(
+                        name,
+                        line_no,
+                        format!(
+                            "the header has no {list} column; a dataset needs columns t,u,y, found {}{hint}",
+                            names.join(",")
+                        ),
+                    ));
+                }
+                cols = vec![Vec::new(); names.len()];
+                header = Some((line_no, names));
+            }
+            Some((_, names)) => {
+                let fields: Vec<&str> = line.split(',').collect();
+                if fields.len() != names.len() {
+                    return Err(parse_err(
+                        name,
+                        line_no,
+                        format!(
+                            "{} fields, but the header names {} columns",
+                            fields.len(),
+                            names.len()
+                        ),
+                    ));
+                }
+                for (j, f) in fields.iter().enumerate() {
+                    let f = f.trim().trim_matches('"').trim();
+                    let col = &names[j];
+                    if f.is_empty() {
+                        return Err(parse_err(
+                            name,
+                            line_no,
+                            format!("column `{col}`: empty value"),
+                        ));
+                    }
+                    let v: f64 = f.parse().map_err(|_| {
+                        parse_err(
+                            name,
+                            line_no,
+                            format!("column `{col}`: `{f}` is not a number"),
+                        )
+                    })?;
+                    if !v.is_finite() {
+                        return Err(parse_err(
+                            name,
+                            line_no,
+                            format!("column `{col}`: `{f}` is not a finite number"),
+                        ));
+                    }
+                    cols[j].push(v);
+                }
+                lines.push(line_no);
+            }
+        }
+    }
+
+    let Some((_, names)) = header else {
+        return Err(file_err(
+            name,
+            "the file is empty: expected a header line `t,u,y` and data rows",
+        ));
+    };
+    let find = |c: &str| names.iter().position(|n| n.eq_ignore_ascii_case(c));
+    let (it, iu, iy) = (find("t"), find("u"), find("y"));
+    let (Some(iu), Some(iy)) = (iu, iy) else {
+        return Err(file_err(name, "missing column `u` or `y`"));
+    };
+    let n_file = lines.len();
+    if n_file == 0 {
+        return Err(file_err(name, "the file has a header but no data rows"));
+    }
+    if n_file < 2 + usize::from(opts.held_before) {
+        return Err(file_err(
+            name,
+            format!(
+                "{n_file} data row(s); a dataset needs at least 2{}",
+                if opts.held_before {
+                    " (3 with held-before, which drops the last row)"
+                } else {
+                    ""
+                }
+            ),
+        ));
+    }
+
+    if let Some(ts) = opts.ts
+        && !(ts.is_finite() && ts > 0.0)
+    {
+        return Err(file_err(
+            name,
+            format!("sample time ts = {ts} s must be a positive number"),
+        ));
+    }
+    let (t, ts) = match it {
+        Some(it) => {
+            let t = std::mem::take(&mut cols[it]);
+            let span_ts = (t[n_file - 1] - t[0]) / (n_file - 1) as f64;
+            // Check each step against the comment's ts, else the first step; the dataset's ts
+            // is then the comment's, or the mean step (less round-off than any single one).
+            let ts_ref = comments.ts.map(|(v, _)| v).unwrap_or(t[1] - t[0]);
+            let ts = comments.ts.map(|(v, _)| v).unwrap_or(span_ts);
+            if let Some((v, l)) = comments.ts
+                && !(v.is_finite() && v > 0.0)
+            {
+                return Err(parse_err(
+                    name,
+                    l,
+                    format!("comment `ts`: {v} is not a positive sample time"),
+                ));
+            }
+            for k in 1..n_file {
+                let step = t[k] - t[k - 1];
+                if step <= 0.0 {
+                    return Err(parse_err(
+                        name,
+                        lines[k],
+                        format!(
+                            "time does not increase: t = {} after t = {} on line {}",
+                            t[k],
+                            t[k - 1],
+                            lines[k - 1]
+                        ),
+                    ));
+                }
+                if (step - ts_ref).abs() > TS_RTOL * ts_ref + 1e-9 * t[k].abs() {
+                    return Err(parse_err(
+                        name,
+                        lines[k],
+                        format!(
+                            "time is not uniformly sampled: step {} s from the previous row, expected {} s",
+                            short(step),
+                            short(ts_ref)
+                        ),
+                    ));
+                }
+            }
+            if let Some(given) = opts.ts
+                && (given - ts).abs() > TS_RTOL * ts
+            {
+                return Err(file_err(
+                    name,
+                    format!(
+                        "sample time ts = {given} s was given, but the file's t column steps by {ts} s"
+                    ),
+                ));
+            }
+            (t, ts)
+        }
+        None => {
+            let ts = opts.ts.unwrap_or(f64::NAN);
+            ((0..n_file).map(|k| k as f64 * ts).collect(), ts)
+        }
+    };
+
+    let mut u = std::mem::take(&mut cols[iu]);
+    let mut y = std::mem::take(&mut cols[iy]);
+    let mut t = t;
+    let mut channels: Vec<Channel> = names
+        .iter()
+        .zip(cols)
+        .enumerate()
+        .filter(|(j, _)| Some(*j) != it && *j != iu && *j != iy)
+        .map(|(_, (n, values))| Channel {
+            name: n.clone(),
+            values,
+        })
+        .collect();
+
+    if opts.held_before {
+        u.remove(0);
+        t.pop();
+        y.pop();
+        for c in &mut channels {
+            c.values.pop();
+        }
+    }
+    let n = t.len();
+
+    let warmup = match (opts.warmup_s, comments.warmup_rows) {
+        (Some(w), _) => {
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(file_err(
+                    name,
+                    format!("warm-up of {w} s must be a non-negative number"),
+                ));
+            }
+            t.iter()
+                .take_while(|&&tk| tk - t[0] < w - 1e-9 * ts)
+                .count()
+        }
+        (None, Some((rows, _))) => rows,
+        (None, None) => 0,
+    };
+    if warmup >= n {
+        let at = comments.warmup_rows.map(|(_, l)| l);
+        let msg = format!("the warm-up of {warmup} rows leaves no data in a record of {n} rows");
+        return Err(match (opts.warmup_s, at) {
+            (None, Some(l)) => parse_err(name, l, msg),
+            _ => file_err(name, msg),
+        });
+    }
+
+    let d = Dataset {
+        ts,
+        t,
+        u,
+        y,
+        channels,
+        warmup,
+        meta: comments.meta,
+    };
+    d.validate().map_err(|e| file_err(name, e.to_string()))?;
+    Ok(d)
+}
+
+/// Format a float so that parsing it gives back the identical `f64` (shortest round trip),
+/// in plain notation for ordinary magnitudes and scientific notation otherwise.
+pub fn format_f64(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && !(1e-5..1e16).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+fn one_line(s: &str) -> String {
+    s.replace(['\n', '\r'], " ")
+}
+
+/// The CSV text of a dataset: metadata comments, header `t,u,y,<channels>`, one row per sample
+/// (see the module docs). Reading it back with [`parse_csv_str`] gives an identical dataset.
+pub fn to_csv_string(d: &Dataset) -> String {
+    let mut s = String::with_capacity(32 * d.len() * (3 + d.channels.len()));
+    s.push_str("# softpid dataset\n");
+    s.push_str(&format!("# ts = {}\n", format_f64(d.ts)));
+    s.push_str(&format!("# warmup_rows = {}\n", d.warmup));
+    if !d.meta.source.is_empty() {
+        s.push_str(&format!("# source = {}\n", one_line(&d.meta.source)));
+    }
+    if let Some(f) = &d.meta.finger {
+        s.push_str(&format!("# finger = {}\n", one_line(f)));
+    }
+    if let Some(seed) = d.meta.seed {
+        s.push_str(&format!("# seed = {seed}\n"));
+    }
+    if let Some(design) = &d.meta.design {
+        s.push_str(&format!("# design = {}\n", one_line(design)));
+    }
+    s.push_str("t,u,y");
+    for c in &d.channels {
+        s.push(',');
+        s.push_str(&c.name);
+    }
+    s.push('\n');
+    for k in 0..d.len() {
+        s.push_str(&format_f64(d.t[k]));
+        s.push(',');
+        s.push_str(&format_f64(d.u[k]));
+        s.push(',');
+        s.push_str(&format_f64(d.y[k]));
+        for c in &d.channels {
+            s.push(',');
+            s.push_str(&format_f64(c.values[k]));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// Write a dataset as CSV (see [`to_csv_string`]). The dataset is validated first; the file is
+/// written to a temporary file in the same directory and renamed, so an existing file is
+/// replaced only by a complete one.
+pub fn write_csv(d: &Dataset, path: &Path) -> Result<(), DatasetError> {
+    let name = path.display().to_string();
+    d.validate()
+        .map_err(|e| file_err(&name, format!("not written: {e}")))?;
+    for c in &d.channels {
+        if c.name.is_empty() || c.name.contains([',', '\n', '\r', '"']) || c.name.trim() != c.name {
+            return Err(file_err(
+                &name,
+                format!(
+                    "not written: channel name `{}` cannot be a CSV column name",
+                    c.name
+                ),
+            ));
+        }
+        if ["t", "u", "y"]
+            .iter()
+            .any(|r| r.eq_ignore_ascii_case(&c.name))
+            || d.channels
+                .iter()
+                .filter(|o| o.name.eq_ignore_ascii_case(&c.name))
+                .count()
+                > 1
+        {
+            return Err(file_err(
+                &name,
+                format!("not written: channel name `{}` is used twice", c.name),
+            ));
+        }
+    }
+    write_atomic(path, to_csv_string(d).as_bytes())
+}
+
+/// Write `bytes` to `path` through a temporary file in the same directory and a rename, so that
+/// `path` is never left half-written and an error leaves any existing file untouched.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DatasetError> {
+    use std::io::Write;
+    let name = path.display().to_string();
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let file_name = path
+        .file_name()
+        .ok_or_else(|| file_err(&name, "not a file name"))?
+        .to_string_lossy()
+        .into_owned();
+    let tmp = dir.join(format!(".{file_name}.{}.tmp", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        drop(f);
+        std::fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        file_err(&name, format!("cannot write the file: {e}"))
+    })
+}
