@@ -5,12 +5,16 @@
 //! measured at t_k, and u_k, the input held from t_k until t_{k+1} (zero-order hold). `ts` is
 //! in seconds, `u` in actuation units, `y` = ΔR in cm.
 //!
+//! * [`prbs`] — excitation designs ([`PrbsDesign`]: random binary or maximum-length LFSR, after
+//!   a warm-up), sampled on the `ts` grid.
 //! * [`csv_io`] — dataset CSV read/write ([`read_csv`], [`write_csv`], `--held-before`).
 
 pub mod csv_io;
 mod dataset;
+pub mod prbs;
 
 pub use csv_io::{
     ReadOptions, format_f64, parse_csv_str, read_csv, to_csv_string, write_atomic, write_csv,
 };
 pub use dataset::{Channel, Dataset, DatasetError, DatasetMeta};
+pub use prbs::{DesignError, Lfsr, MAX_SAMPLES, PrbsDesign, PrbsKind, lfsr_taps};
