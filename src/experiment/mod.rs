@@ -7,14 +7,21 @@
 //!
 //! * [`prbs`] — excitation designs ([`PrbsDesign`]: random binary or maximum-length LFSR, after
 //!   a warm-up), sampled on the `ts` grid.
+//! * [`spectrum`] — excitation spectrum ([`welch`]) and [`InputStats`].
+//! * [`checks`] — design warnings ([`check_design`]): hold vs plant time scale, persistence of
+//!   excitation, actuator range.
 //! * [`csv_io`] — dataset CSV read/write ([`read_csv`], [`write_csv`], `--held-before`).
 
+pub mod checks;
 pub mod csv_io;
 mod dataset;
 pub mod prbs;
+pub mod spectrum;
 
+pub use checks::{CheckParams, DesignWarning, check_design};
 pub use csv_io::{
     ReadOptions, format_f64, parse_csv_str, read_csv, to_csv_string, write_atomic, write_csv,
 };
 pub use dataset::{Channel, Dataset, DatasetError, DatasetMeta};
 pub use prbs::{DesignError, Lfsr, MAX_SAMPLES, PrbsDesign, PrbsKind, lfsr_taps};
+pub use spectrum::{InputStats, Spectrum, SpectrumError, fft_in_place, input_stats, welch};
