@@ -1,16 +1,322 @@
-//! `softpid experiment`: run a PRBS design on a finger and write the dataset.
+//! `softpid experiment`: run a PRBS design (or replay a recorded input) on a finger and write
+//! the dataset as CSV or MAT (DESIGN.md §5).
+//!
+//! Order of work, so that bad input never costs a simulation and never touches the output:
+//! parse and check every flag, load the finger and apply `--set`, build and validate the
+//! design (or read `--input-from`), check the output directory; then print the design
+//! warnings to stderr, run, and write the file atomically (temporary file + rename).
+
+use std::path::{Path, PathBuf};
+
+use clap::ValueEnum;
 
 use super::CliError;
+use crate::experiment::{
+    self, CheckParams, Dataset, DesignError, PrbsDesign, PrbsKind, ReadOptions, check_design,
+    input_stats,
+};
+use crate::plant::{Finger, FingerDef, SimSettings};
 
-/// Flags of `softpid experiment` (DESIGN.md §5).
+/// Sequence kind of `--kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Kind {
+    /// Random binary sequence: a seeded fair coin per hold block.
+    Random,
+    /// Maximum-length LFSR sequence, clocked every `--hold` s.
+    Mls,
+}
+
+/// Output format of `--format`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    /// `t,u,y,q1…,tip_x,tip_y` with `#` metadata comments.
+    Csv,
+    /// MAT-file level 5 (MATLAB `load`).
+    Mat,
+}
+
+/// Default register length of `--kind mls`.
+pub const DEFAULT_REGISTER_LENGTH: u32 = 7;
+/// Default model order of the persistence-of-excitation check (top of identify's 1..10).
+pub const DEFAULT_CHECK_ORDER: usize = 10;
+
+/// `softpid experiment`'s flags, boxed so the subcommand enum stays small.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Ignored until the subcommand is available.
-    #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
-    pub rest: Vec<String>,
+    /// The flags.
+    #[command(flatten)]
+    pub flags: Box<Flags>,
+}
+
+/// Flags of `softpid experiment` (DESIGN.md §5). Defaults are the thesis design: 2.5 s at
+/// 27.5, then a random binary sequence 25/30 with hold 0.1 s for 8 s, seed 1, ts = 0.01 s.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Examples:\n  \
+    softpid experiment --out prbs.csv\n  \
+    softpid experiment --kind mls --register-length 6 --hold 0.05 --format mat --out mls.mat\n  \
+    softpid experiment --input-from prbs_seed1.csv --held-before --out replay.csv\n  \
+    softpid experiment --set joints.stiffness=200 --seed 3 --out stiff.csv")]
+pub struct Flags {
+    /// Finger definition (TOML); default: the built-in somo-finger.toml.
+    #[arg(long, value_name = "F.toml")]
+    pub finger: Option<PathBuf>,
+    /// Override one finger field for this run, e.g. `joints.stiffness=200` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Sequence kind.
+    #[arg(long, value_enum, default_value_t = Kind::Random)]
+    pub kind: Kind,
+    /// Low input level [default: 25].
+    #[arg(long, allow_negative_numbers = true)]
+    pub low: Option<f64>,
+    /// High input level [default: 30].
+    #[arg(long, allow_negative_numbers = true)]
+    pub high: Option<f64>,
+    /// Hold time of the random sequence / clock period of the MLS, s [default: 0.1].
+    #[arg(long, allow_negative_numbers = true)]
+    pub hold: Option<f64>,
+    /// LFSR register length n, 2..=31 (`--kind mls`; period 2ⁿ−1 clocks) [default: 7].
+    #[arg(long)]
+    pub register_length: Option<u32>,
+    /// Length of the sequence after the warm-up, s [default: 8; mls: one period].
+    #[arg(long, allow_negative_numbers = true)]
+    pub duration: Option<f64>,
+    /// Warm-up at a constant level, logged and marked as excluded, s [default: 2.5].
+    /// With --input-from: how many seconds of the recording to mark as warm-up.
+    #[arg(long, allow_negative_numbers = true)]
+    pub warmup: Option<f64>,
+    /// Input level during the warm-up [default: 27.5].
+    #[arg(long, allow_negative_numbers = true)]
+    pub warmup_level: Option<f64>,
+    /// Sample time, s [default: 0.01].
+    #[arg(long, allow_negative_numbers = true)]
+    pub ts: Option<f64>,
+    /// Seed of the random sequence (`--kind random`) [default: 1].
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Replay the input column of a recorded dataset instead of a design.
+    #[arg(long, value_name = "FILE.csv", conflicts_with_all = [
+        "kind", "low", "high", "hold", "register_length", "duration", "warmup_level", "ts", "seed"
+    ])]
+    pub input_from: Option<PathBuf>,
+    /// The --input-from file holds in row k the input held during (t_{k-1}, t_k] (PyBullet/SoMo
+    /// logs): shift it one row earlier, dropping the last row.
+    #[arg(long, requires = "input_from")]
+    pub held_before: bool,
+    /// Model order the design must support (persistence-of-excitation check only).
+    #[arg(long, default_value_t = DEFAULT_CHECK_ORDER)]
+    pub order: usize,
+    /// Simulate with the fine reference setting (PyBullet's scheme at 0.1 ms; slower).
+    #[arg(long)]
+    pub fine: bool,
+    /// Output format; default from the --out extension (`.mat` → mat, otherwise csv).
+    #[arg(long, value_enum)]
+    pub format: Option<Format>,
+    /// Output file.
+    #[arg(long, value_name = "DATA.csv")]
+    pub out: PathBuf,
+}
+
+/// The command-line flag of a design field.
+fn flag(field: &str) -> &'static str {
+    match field {
+        "ts" => "--ts",
+        "hold" => "--hold",
+        "duration" => "--duration",
+        "warmup" => "--warmup",
+        "low" => "--low",
+        "high" => "--high",
+        "warmup_level" => "--warmup-level",
+        "register_length" => "--register-length",
+        _ => "the design",
+    }
+}
+
+fn design_error(e: &DesignError) -> CliError {
+    let f = match e {
+        DesignError::NotFinite { field, .. }
+        | DesignError::NotPositive { field, .. }
+        | DesignError::Negative { field, .. }
+        | DesignError::NotMultipleOfTs { field, .. } => flag(field),
+        DesignError::LevelsNotOrdered { .. } => "--low/--high",
+        DesignError::RegisterLength(_) => "--register-length",
+        DesignError::TooManySamples { .. } => "--duration",
+    };
+    CliError::bad(format!("{f}: {e}"))
+}
+
+/// Build the design from the flags (thesis defaults for anything not given).
+pub fn design_from_args(a: &Flags) -> Result<PrbsDesign, CliError> {
+    let base = PrbsDesign::default();
+    let kind = match a.kind {
+        Kind::Random => {
+            if a.register_length.is_some() {
+                return Err(CliError::bad(
+                    "--register-length applies to --kind mls only",
+                ));
+            }
+            PrbsKind::Random {
+                seed: a.seed.unwrap_or(1),
+            }
+        }
+        Kind::Mls => {
+            if a.seed.is_some() {
+                return Err(CliError::bad(
+                    "--seed applies to --kind random only (an MLS is deterministic)",
+                ));
+            }
+            PrbsKind::Mls {
+                register_length: a.register_length.unwrap_or(DEFAULT_REGISTER_LENGTH),
+            }
+        }
+    };
+    let mut d = PrbsDesign {
+        kind,
+        low: a.low.unwrap_or(base.low),
+        high: a.high.unwrap_or(base.high),
+        hold: a.hold.unwrap_or(base.hold),
+        duration: base.duration,
+        warmup: a.warmup.unwrap_or(base.warmup),
+        warmup_level: a.warmup_level.unwrap_or(base.warmup_level),
+        ts: a.ts.unwrap_or(base.ts),
+    };
+    d.duration = match (a.duration, d.mls_period()) {
+        (Some(v), _) => v,
+        (None, Some(period)) => period,
+        (None, None) => base.duration,
+    };
+    d.validate().map_err(|e| design_error(&e))?;
+    Ok(d)
+}
+
+/// Load the finger and apply the `--set` overrides; returns it with a name for the metadata.
+fn finger_from_args(a: &Flags) -> Result<(FingerDef, String), CliError> {
+    let mut def = match &a.finger {
+        Some(p) => FingerDef::load(p).map_err(CliError::bad)?,
+        None => FingerDef::default_finger(),
+    };
+    let mut name = match &a.finger {
+        Some(p) => format!("{} ({})", def.name, p.display()),
+        None => def.name.clone(),
+    };
+    for kv in &a.set {
+        let (k, v) = kv.split_once('=').ok_or_else(|| {
+            CliError::bad(format!(
+                "--set {kv}: expected KEY=VALUE, e.g. joints.stiffness=200"
+            ))
+        })?;
+        def.set(k.trim(), v.trim()).map_err(CliError::bad)?;
+    }
+    if !a.set.is_empty() {
+        name.push_str(&format!(" with --set {}", a.set.join(", ")));
+    }
+    Ok((def, name))
+}
+
+fn output_format(a: &Flags) -> Format {
+    a.format.unwrap_or_else(|| {
+        let mat = a
+            .out
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("mat"));
+        if mat { Format::Mat } else { Format::Csv }
+    })
+}
+
+/// Fail before simulating if the output cannot be written there.
+fn check_output(out: &Path) -> Result<(), CliError> {
+    if out.is_dir() {
+        return Err(CliError::bad(format!(
+            "--out {}: is a directory, expected a file name",
+            out.display()
+        )));
+    }
+    let dir = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(CliError::bad(format!(
+            "--out {}: the directory {} does not exist",
+            out.display(),
+            dir.display()
+        )));
+    }
+    Ok(())
+}
+
+fn warn(msg: impl std::fmt::Display) {
+    eprintln!("warning: {msg}");
 }
 
 /// Run the subcommand.
-pub fn run(_args: Args) -> Result<(), CliError> {
-    super::placeholder::not_available("softpid experiment")
+pub fn run(args: Args) -> Result<(), CliError> {
+    let a = &*args.flags;
+    let (def, finger_name) = finger_from_args(a)?;
+    let format = output_format(a);
+    check_output(&a.out)?;
+    let settings = if a.fine {
+        SimSettings::fine()
+    } else {
+        SimSettings::default()
+    };
+    let mut finger = Finger::new(&def, &settings).map_err(CliError::bad)?;
+
+    let data: Dataset = if let Some(path) = &a.input_from {
+        let opts = ReadOptions {
+            held_before: a.held_before,
+            ts: None,
+            warmup_s: a.warmup,
+        };
+        let recorded = experiment::read_csv(path, &opts).map_err(CliError::bad)?;
+        if let (Some((lo, hi)), Some(s)) =
+            (def.input_range(), input_stats(&recorded.u, recorded.ts))
+            && (s.min < lo || s.max > hi)
+        {
+            warn(format!(
+                "the recorded input spans [{}, {}], outside the actuator range [{lo}, {hi}]: it will saturate",
+                s.min, s.max
+            ));
+        }
+        experiment::replay(&mut finger, &recorded, Some(&finger_name), &mut |_, _| {})
+            .map_err(CliError::internal)?
+    } else {
+        let design = design_from_args(a)?;
+        let timescale = match finger.modal_frequencies_hz(0.5 * (design.low + design.high)) {
+            Ok(f) => f.first().copied().filter(|f| *f > 0.0).map(|f| 1.0 / f),
+            Err(e) => {
+                warn(format!(
+                    "no modal frequencies for the hold-time check ({e}); check skipped"
+                ));
+                None
+            }
+        };
+        let params = CheckParams {
+            timescale_s: timescale,
+            model_order: Some(a.order),
+            input_range: def.input_range(),
+        };
+        for w in check_design(&design, &params).map_err(|e| design_error(&e))? {
+            warn(w);
+        }
+        experiment::run_design(&mut finger, &design, Some(&finger_name))
+            .map_err(CliError::internal)?
+    };
+
+    match format {
+        Format::Csv => experiment::write_csv(&data, &a.out),
+        Format::Mat => experiment::write_mat(&data, &a.out),
+    }
+    .map_err(CliError::bad)?;
+    let names: Vec<&str> = data.channels.iter().map(|c| c.name.as_str()).collect();
+    println!(
+        "wrote {}: {} rows ({} warm-up), ts = {} s, columns t,u,y{}{}",
+        a.out.display(),
+        data.len(),
+        data.warmup,
+        data.ts,
+        if names.is_empty() { "" } else { "," },
+        names.join(",")
+    );
+    Ok(())
 }
