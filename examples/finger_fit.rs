@@ -5,10 +5,7 @@ use softpid::plant::{Finger, FingerDef, Integrator, Plant, SimSettings};
 
 fn read(path: &str) -> Vec<Vec<f64>> {
     let text = std::fs::read_to_string(path).unwrap();
-    text.lines()
-        .skip(1)
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect()
+    text.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect()
 }
 
 fn fit(y: &[f64], yh: &[f64]) -> f64 {
@@ -20,11 +17,7 @@ fn fit(y: &[f64], yh: &[f64]) -> f64 {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let scheme = if args.get(1).map(|s| s.as_str()) == Some("se") {
-        Integrator::SymplecticEuler
-    } else {
-        Integrator::Trapezoidal
-    };
+    let scheme = if args.get(1).map(|s| s.as_str()) == Some("se") { Integrator::SymplecticEuler } else { Integrator::Trapezoidal };
     let step: f64 = args.get(2).map(|s| s.parse().unwrap()).unwrap_or(1e-3);
     let start: f64 = args.get(3).map(|s| s.parse().unwrap()).unwrap_or(0.3);
     let rows = read("../shared/reference/finger/prbs_seed1_q.csv");
@@ -47,13 +40,8 @@ fn main() {
     }
     let el = t0.elapsed().as_secs_f64();
     let y: Vec<f64> = rows.iter().map(|r| r[2]).collect();
-    println!(
-        "scheme {scheme:?} step {step} start {start}: fit all {:.2} %, t>=2.5 {:.2} %  ({:.3} ms wall, {:?})",
-        fit(&y, &yh),
-        fit(&y[250..], &yh[250..]),
-        el * 1e3,
-        f.counters()
-    );
+    println!("scheme {scheme:?} step {step} start {start}: fit all {:.2} %, t>=2.5 {:.2} %  ({:.3} ms wall, {:?})",
+        fit(&y, &yh), fit(&y[250..], &yh[250..]), el * 1e3, f.counters());
     let mut qf = Vec::new();
     for j in 0..10 {
         let a: Vec<f64> = rows[250..].iter().map(|r| r[3 + j]).collect();

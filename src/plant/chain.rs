@@ -316,11 +316,7 @@ impl Chain {
         let mut y = 0.5 * self.h * s0;
         for (j, qj) in q.iter().enumerate() {
             phi += qj;
-            let len = if j + 1 == self.n {
-                self.last_len
-            } else {
-                self.h
-            };
+            let len = if j + 1 == self.n { self.last_len } else { self.h };
             let (s, c) = phi.sin_cos();
             x += len * c;
             y += len * s;
@@ -404,9 +400,11 @@ impl Chain {
             if norm <= 1e-13 * scale {
                 return Ok(q);
             }
-            let step = jac.clone().lu().solve(&r).ok_or_else(|| {
-                FingerError::Numerics("singular stiffness in the static solve".into())
-            })?;
+            let step = jac
+                .clone()
+                .lu()
+                .solve(&r)
+                .ok_or_else(|| FingerError::Numerics("singular stiffness in the static solve".into()))?;
             let mut alpha = 1.0;
             loop {
                 for i in 0..n {

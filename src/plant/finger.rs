@@ -368,17 +368,14 @@ impl FingerDef {
             msg,
         };
         let parsed: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
-            Ok(mut t) => t
-                .remove("v")
-                .ok_or_else(|| bad("empty value".to_string()))?,
+            Ok(mut t) => t.remove("v").ok_or_else(|| bad("empty value".to_string()))?,
             Err(_) => toml::Value::String(value.to_string()),
         };
-        let mut root = toml::Value::try_from(&*self).map_err(|e| bad(format!("internal: {e}")))?;
+        let mut root =
+            toml::Value::try_from(&*self).map_err(|e| bad(format!("internal: {e}")))?;
         let parts: Vec<&str> = key.split('.').collect();
         if parts.iter().any(|p| p.is_empty()) {
-            return Err(bad(
-                "expected a dotted field name such as joints.stiffness".into()
-            ));
+            return Err(bad("expected a dotted field name such as joints.stiffness".into()));
         }
         let mut node = &mut root;
         for (i, part) in parts.iter().enumerate() {
@@ -462,33 +459,25 @@ impl FingerDef {
         if let Some(d) = self.links.neutral_axis_offset {
             nonneg("links.neutral_axis_offset", d)?;
         }
-        let per_joint =
-            |field: &str, p: &PerJoint, check: &dyn Fn(&str, f64) -> Result<(), FingerError>| {
-                if let PerJoint::Each(v) = p {
-                    if v.len() != n {
-                        return Err(err(
-                            field,
-                            format!(
-                                "expected one value or a list of {n} (links.count), found {}",
-                                v.len()
-                            ),
-                        ));
-                    }
+        let per_joint = |field: &str, p: &PerJoint, check: &dyn Fn(&str, f64) -> Result<(), FingerError>| {
+            if let PerJoint::Each(v) = p {
+                if v.len() != n {
+                    return Err(err(
+                        field,
+                        format!("expected one value or a list of {n} (links.count), found {}", v.len()),
+                    ));
                 }
-                for i in 0..n {
-                    let v = p.at(i).unwrap_or(f64::NAN);
-                    check(&format!("{field}[{i}]"), v)?;
-                }
-                Ok(())
-            };
+            }
+            for i in 0..n {
+                let v = p.at(i).unwrap_or(f64::NAN);
+                check(&format!("{field}[{i}]"), v)?;
+            }
+            Ok(())
+        };
         per_joint("joints.stiffness", &self.joints.stiffness, &positive)?;
         per_joint("joints.neutral_angle", &self.joints.neutral_angle, &finite)?;
         per_joint("joints.friction", &self.joints.friction, &nonneg)?;
-        per_joint(
-            "joints.viscous_damping",
-            &self.joints.viscous_damping,
-            &nonneg,
-        )?;
+        per_joint("joints.viscous_damping", &self.joints.viscous_damping, &nonneg)?;
         positive("joints.velocity_limit", self.joints.velocity_limit)?;
         finite("actuation.gain", self.actuation.gain)?;
         if let Some(v) = self.actuation.u_min {
@@ -516,14 +505,8 @@ impl FingerDef {
                 ),
             ));
         }
-        nonneg(
-            "environment.linear_damping",
-            self.environment.linear_damping,
-        )?;
-        nonneg(
-            "environment.angular_damping",
-            self.environment.angular_damping,
-        )?;
+        nonneg("environment.linear_damping", self.environment.linear_damping)?;
+        nonneg("environment.angular_damping", self.environment.angular_damping)?;
         finite("environment.tip_force[0]", self.environment.tip_force[0])?;
         finite("environment.tip_force[1]", self.environment.tip_force[1])?;
         nonneg("tip.mass", self.tip.mass)?;
@@ -575,11 +558,7 @@ mod tests {
         let mut f = FingerDef::default_finger();
         let e = f.set("joints.stiffness", "[1.0, 2.0]").unwrap_err();
         assert!(e.to_string().contains("joints.stiffness"), "{e}");
-        assert_eq!(
-            f,
-            FingerDef::default_finger(),
-            "a failed override changes nothing"
-        );
+        assert_eq!(f, FingerDef::default_finger(), "a failed override changes nothing");
     }
 
     #[test]
@@ -596,10 +575,7 @@ mod tests {
         f.set("joints.stiffness", "200").unwrap();
         assert_eq!(f.joints.stiffness, PerJoint::All(200.0));
         f.set("environment.orientation", "up").unwrap();
-        assert_eq!(
-            f.environment.orientation.radians(),
-            Some(std::f64::consts::FRAC_PI_2)
-        );
+        assert_eq!(f.environment.orientation.radians(), Some(std::f64::consts::FRAC_PI_2));
         f.set("links.count", "5").unwrap();
         assert_eq!(f.links.count, 5);
         assert!(f.set("links.count", "0").is_err());

@@ -73,11 +73,7 @@ impl FrictionSolver {
             self.lambda[..n].iter_mut().for_each(|l| *l = 0.0);
             self.solve_free(a, r, v);
             for i in 0..n {
-                slip[i] = if v[i] >= 0.0 {
-                    Slip::Forward
-                } else {
-                    Slip::Backward
-                };
+                slip[i] = if v[i] >= 0.0 { Slip::Forward } else { Slip::Backward };
             }
             return SolveReport {
                 iterations: 1,
@@ -91,10 +87,7 @@ impl FrictionSolver {
             }
         }
         let vscale = r.iter().map(|x| x.abs()).fold(0.0, f64::max)
-            / (0..n)
-                .map(|i| a[i + i * n])
-                .fold(f64::INFINITY, f64::min)
-                .max(1e-300);
+            / (0..n).map(|i| a[i + i * n]).fold(f64::INFINITY, f64::min).max(1e-300);
         let vtol = 1e-13 * vscale.max(1e-300);
         let cap = 4 * n + 16;
         for it in 1..=cap {

@@ -108,10 +108,7 @@ impl SimSettings {
             return Err(FingerError::Field {
                 file: "simulation settings".into(),
                 field: "start_duration".into(),
-                msg: format!(
-                    "expected a number of seconds ≥ 0, found {}",
-                    self.start_duration
-                ),
+                msg: format!("expected a number of seconds ≥ 0, found {}", self.start_duration),
             });
         }
         Ok(())
@@ -150,10 +147,7 @@ impl Finger {
         let noise = if def.measurement.noise_std > 0.0 {
             let normal = Normal::new(0.0, def.measurement.noise_std)
                 .map_err(|e| FingerError::Numerics(e.to_string()))?;
-            Some((
-                ChaCha8Rng::seed_from_u64(def.measurement.noise_seed),
-                normal,
-            ))
+            Some((ChaCha8Rng::seed_from_u64(def.measurement.noise_seed), normal))
         } else {
             None
         };
