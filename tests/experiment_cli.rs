@@ -339,3 +339,28 @@ fn bad_output_path_exits_2_before_simulating() {
     );
     rejects(&["--out", "."], &["is a directory"]);
 }
+
+#[test]
+fn replay_of_a_file_without_time_needs_ts() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec: String = std::iter::once("u,y\n".to_string())
+        .chain((0..30).map(|k| format!("{},0\n", if k % 6 < 3 { 25 } else { 30 })))
+        .collect();
+    std::fs::write(dir.path().join("not.csv"), &rec).unwrap();
+    let o = softpid(
+        &["--input-from", "not.csv", "--ts", "0.02", "--out", "o.csv"],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d = read_csv(&dir.path().join("o.csv"), &ReadOptions::default()).unwrap();
+    assert_eq!((d.len(), d.ts), (30, 0.02));
+    assert_eq!(d.meta.design.unwrap(), "replay of the input of not.csv");
+    std::fs::write(dir.path().join("keep_rec.csv"), &rec).unwrap();
+    rejects(
+        &[
+            "--input-from",
+            dir.path().join("keep_rec.csv").to_str().unwrap(),
+        ],
+        &["keep_rec.csv:1:", "no `t` column", "--ts"],
+    );
+}

@@ -88,7 +88,8 @@ pub struct Flags {
     /// Input level during the warm-up [default: 27.5].
     #[arg(long, allow_negative_numbers = true)]
     pub warmup_level: Option<f64>,
-    /// Sample time, s [default: 0.01].
+    /// Sample time, s [default: 0.01]. With --input-from: the file's sample time, needed only
+    /// when it has no `t` column (otherwise it must agree with the file).
     #[arg(long, allow_negative_numbers = true)]
     pub ts: Option<f64>,
     /// Seed of the random sequence (`--kind random`) [default: 1].
@@ -96,7 +97,7 @@ pub struct Flags {
     pub seed: Option<u64>,
     /// Replay the input column of a recorded dataset instead of a design.
     #[arg(long, value_name = "FILE.csv", conflicts_with_all = [
-        "kind", "low", "high", "hold", "register_length", "duration", "warmup_level", "ts", "seed"
+        "kind", "low", "high", "hold", "register_length", "duration", "warmup_level", "seed"
     ])]
     pub input_from: Option<PathBuf>,
     /// The --input-from file holds in row k the input held during (t_{k-1}, t_k] (PyBullet/SoMo
@@ -265,10 +266,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let data: Dataset = if let Some(path) = &a.input_from {
         let opts = ReadOptions {
             held_before: a.held_before,
-            ts: None,
+            ts: a.ts,
             warmup_s: a.warmup,
         };
-        let recorded = experiment::read_csv(path, &opts).map_err(CliError::bad)?;
+        let mut recorded = experiment::read_csv(path, &opts).map_err(CliError::bad)?;
+        recorded.meta.source = path.display().to_string();
         if let (Some((lo, hi)), Some(s)) =
             (def.input_range(), input_stats(&recorded.u, recorded.ts))
             && (s.min < lo || s.max > hi)

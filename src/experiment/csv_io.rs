@@ -250,7 +250,7 @@ pub fn parse_csv_str(text: &str, name: &str, opts: &ReadOptions) -> Result<Datas
                     let hint = if it.is_none() && iy.is_none() && iu.is_some() {
                         " (this looks like a static map or table, not a time series)"
                     } else if it.is_none() {
-                        " (give the sample time to read a file without a time column)"
+                        " (give the sample time, e.g. --ts, to read a file without a time column)"
                     } else {
                         ""
                     };
@@ -465,7 +465,13 @@ pub fn parse_csv_str(text: &str, name: &str, opts: &ReadOptions) -> Result<Datas
         warmup,
         meta: comments.meta,
     };
-    d.validate().map_err(|e| file_err(name, e.to_string()))?;
+    d.validate().map_err(|e| match e {
+        // Rows before the held-before shift and after it share their line numbers.
+        DatasetError::NonUniform { row, .. } if row < lines.len() => {
+            parse_err(name, lines[row], e.to_string())
+        }
+        _ => file_err(name, e.to_string()),
+    })?;
     Ok(d)
 }
 
