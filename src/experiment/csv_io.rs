@@ -478,12 +478,21 @@ pub fn parse_csv_str(text: &str, name: &str, opts: &ReadOptions) -> Result<Datas
 /// Format a float so that parsing it gives back the identical `f64` (shortest round trip),
 /// in plain notation for ordinary magnitudes and scientific notation otherwise.
 pub fn format_f64(v: f64) -> String {
+    let mut s = String::new();
+    push_f64(&mut s, v);
+    s
+}
+
+/// Append [`format_f64`]`(v)` to `s` without an intermediate allocation.
+fn push_f64(s: &mut String, v: f64) {
+    use std::fmt::Write;
     let a = v.abs();
-    if a != 0.0 && !(1e-5..1e16).contains(&a) {
-        format!("{v:e}")
+    // Writing into a String cannot fail.
+    let _ = if a != 0.0 && !(1e-5..1e16).contains(&a) {
+        write!(s, "{v:e}")
     } else {
-        format!("{v}")
-    }
+        write!(s, "{v}")
+    };
 }
 
 fn one_line(s: &str) -> String {
@@ -516,14 +525,14 @@ pub fn to_csv_string(d: &Dataset) -> String {
     }
     s.push('\n');
     for k in 0..d.len() {
-        s.push_str(&format_f64(d.t[k]));
+        push_f64(&mut s, d.t[k]);
         s.push(',');
-        s.push_str(&format_f64(d.u[k]));
+        push_f64(&mut s, d.u[k]);
         s.push(',');
-        s.push_str(&format_f64(d.y[k]));
+        push_f64(&mut s, d.y[k]);
         for c in &d.channels {
             s.push(',');
-            s.push_str(&format_f64(c.values[k]));
+            push_f64(&mut s, c.values[k]);
         }
         s.push('\n');
     }
