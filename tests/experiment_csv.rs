@@ -10,20 +10,14 @@ use softpid::experiment::{
     to_csv_string, write_csv,
 };
 
-fn reference(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/reference")
-        .join(rel)
-}
-
+/// The shared reference data (`shared/reference` beside the repository), when present.
 fn reference_dir() -> Option<PathBuf> {
-    // The worktree may sit at /work/<name>; the shared folder is /work/shared.
-    let candidates = [
+    [
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference"),
-        reference(""),
         PathBuf::from("/work/shared/reference"),
-    ];
-    candidates.into_iter().find(|p| p.join("finger").is_dir())
+    ]
+    .into_iter()
+    .find(|p| p.join("finger").is_dir())
 }
 
 fn held_before() -> ReadOptions {
