@@ -1,5 +1,6 @@
 //! Finger simulation speed: simulated seconds per wall second at the default settings (the
-//! trapezoidal rule at 1 ms after a 0.3 s fine start), for N = 5, 10, 20, 40 segments.
+//! trapezoidal rule at 1.25 ms, or finer by the first-mode rule, after a 0.3 s fine start), for
+//! N = 5, 10, 20, 40 segments of the same finger.
 //!
 //! Each iteration simulates 1 s (100 samples of 10 ms) of the thesis PRBS levels (25/30,
 //! 0.1 s hold) from a settled finger, so the fine start phase is not part of the steady-state
