@@ -173,12 +173,68 @@ impl FrictionSolver {
                     Slip::Stuck => 0.0,
                 };
         }
-        cholesky_in_place(sub, m, &mut self.inv_diag[..m]);
-        chol_solve(sub, &self.inv_diag[..m], m, &mut self.rhs[..m]);
+        let rhs = &mut self.rhs[..m];
+        // Fixed-size kernels for the usual chain lengths (fully unrolled, no bounds checks),
+        // the general one otherwise; both compute the same factorisation in the same order.
+        macro_rules! fixed {
+            ($($k:literal)*) => {
+                match m {
+                    $($k => spd_solve_fixed::<$k>(sub, rhs),)*
+                    _ => {
+                        cholesky_in_place(sub, m, &mut self.inv_diag[..m]);
+                        chol_solve(sub, &self.inv_diag[..m], m, rhs);
+                    }
+                }
+            };
+        }
+        fixed!(1 2 3 4 5 6 7 8 9 10 11 12);
         for (ci, &i) in self.free.iter().enumerate() {
             v[i] = self.rhs[ci];
         }
     }
+}
+
+/// Solve the `M`×`M` SPD system whose lower triangle is in `s` (row-major) in place in `b`
+/// by Cholesky, with compile-time size. Same arithmetic order as the general kernels.
+fn spd_solve_fixed<const M: usize>(s: &[f64], b: &mut [f64]) {
+    let mut l = [[0.0f64; M]; M];
+    for i in 0..M {
+        l[i][..=i].copy_from_slice(&s[i * M..i * M + i + 1]);
+    }
+    let mut inv = [0.0f64; M];
+    for i in 0..M {
+        for j in 0..i {
+            let mut dot = 0.0;
+            for k in 0..j {
+                dot += l[i][k] * l[j][k];
+            }
+            l[i][j] = (l[i][j] - dot) * inv[j];
+        }
+        let mut sq = 0.0;
+        for k in 0..i {
+            sq += l[i][k] * l[i][k];
+        }
+        let d = (l[i][i] - sq).max(1e-300).sqrt();
+        l[i][i] = d;
+        inv[i] = 1.0 / d;
+    }
+    let mut x = [0.0f64; M];
+    x.copy_from_slice(&b[..M]);
+    for i in 0..M {
+        let mut dot = 0.0;
+        for k in 0..i {
+            dot += l[i][k] * x[k];
+        }
+        x[i] = (x[i] - dot) * inv[i];
+    }
+    for i in (0..M).rev() {
+        let xi = x[i] * inv[i];
+        x[i] = xi;
+        for k in 0..i {
+            x[k] -= l[i][k] * xi;
+        }
+    }
+    b[..M].copy_from_slice(&x);
 }
 
 /// Solve L Lᵀ x = b in place (row-major lower L, reciprocal diagonal given).
