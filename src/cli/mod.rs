@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 
 pub mod experiment;
 pub mod placeholder;
+pub mod tune;
 
 /// What went wrong in a subcommand, split by who can fix it.
 #[derive(Debug)]
@@ -75,7 +76,7 @@ pub enum Command {
     /// Estimate ARX/ARMAX models over a range of orders and recommend one.
     Identify(placeholder::Args),
     /// Tune a discrete PID on a model (ultimate point, Ziegler–Nichols and variants).
-    Tune(placeholder::Args),
+    Tune(tune::Args),
     /// Closed-loop simulation of a controller on the finger or on a model.
     Simulate(placeholder::Args),
     /// The whole pipeline, headless.
@@ -116,7 +117,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Some(Command::Gui(_)) => placeholder::not_available("softpid gui"),
         Some(Command::Experiment(args)) => experiment::run(args),
         Some(Command::Identify(_)) => placeholder::not_available("softpid identify"),
-        Some(Command::Tune(_)) => placeholder::not_available("softpid tune"),
+        Some(Command::Tune(args)) => tune::run(args),
         Some(Command::Simulate(_)) => placeholder::not_available("softpid simulate"),
         Some(Command::Run(_)) => placeholder::not_available("softpid run"),
         Some(Command::Report(_)) => placeholder::not_available("softpid report"),

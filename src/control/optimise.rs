@@ -107,7 +107,7 @@ impl Problem<'_> {
             return None;
         }
         let (ms, _) = max_sensitivity(l.num(), l.den()).ok()??;
-        if ms > self.opt.ms_max {
+        if ms > self.opt.ms_max * (1.0 + 1e-9) {
             return None;
         }
         for p in &self.opt.robust_set {
@@ -116,7 +116,7 @@ impl Problem<'_> {
                 return None;
             }
             let (m, _) = max_sensitivity(lr.num(), lr.den()).ok()??;
-            if m > self.opt.ms_max {
+            if m > self.opt.ms_max * (1.0 + 1e-9) {
                 return None;
             }
         }

@@ -1,0 +1,417 @@
+//! `softpid tune`: ultimate point, tuning rule or optimiser, and loop analysis of a discrete
+//! PID on a model file (DESIGN.md §5).
+//!
+//! The ultimate point (ku, ωu in rad/s, Pu in s) is that of the P-only loop kp·G, or
+//! kp·Ts/(z−1)·G with `--extra-integrator` (the thesis workflow). The chosen rule turns it
+//! into gains in the parallel form C = kp + ki·Ts/(z−1) + kd·(z−1)/Ts; `--gains` overrides
+//! the rule. The report covers the loop L = C·G (times Ts/(z−1) with the extra integrator)
+//! exactly as the closed-loop runner simulates it. In `--json`, `null` stands for an
+//! infinite or absent value (no finite ultimate gain, infinite margin or error constant);
+//! the `notes` array says which.
+
+use std::path::PathBuf;
+
+use serde_json::{Value, json};
+
+use super::CliError;
+use crate::control::analysis::LoopAnalysis;
+use crate::control::optimise::{OptimiseOptions, optimise};
+use crate::control::response::{closed_loop_response, step_metrics, thesis_ramp, tracking_metrics};
+use crate::control::ultimate::ultimate_p_only;
+use crate::control::{Derivative, Gains, Integrator, Pid, PidConfig, Tf, TuningRule};
+use crate::ident::Model;
+
+/// Flags of `softpid tune`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Model file (JSON: structure, ts, nk, a, b, c).
+    #[arg(long, value_name = "MODEL.json")]
+    pub model: PathBuf,
+    /// Tuning method: zn, zn-pi, zn-p, tyreus-luyben, tyreus-luyben-pi, pessen,
+    /// some-overshoot, no-overshoot, optimise (alias optimize).
+    #[arg(long, default_value = "zn")]
+    pub method: String,
+    /// Add the extra integrator Ts/(z−1) (type-2 loop, zero ramp error).
+    #[arg(long)]
+    pub extra_integrator: bool,
+    /// Use these gains instead of a rule: kp,ki,kd.
+    #[arg(long, value_name = "KP,KI,KD", allow_hyphen_values = true)]
+    pub gains: Option<String>,
+    /// Derivative discretisation: forward (needs --extra-integrator; the default with it),
+    /// backward (the default without it) or filtered.
+    #[arg(long)]
+    pub derivative: Option<String>,
+    /// Filter coefficient N (rad/s) of the filtered derivative.
+    #[arg(long, default_value_t = 100.0)]
+    pub filter_n: f64,
+    /// Integrator discretisation: forward, backward or trapezoidal.
+    #[arg(long, default_value = "forward")]
+    pub integrator: String,
+    /// Ms bound of the optimiser (default: the Ms of the Ziegler–Nichols gains).
+    #[arg(long)]
+    pub ms_max: Option<f64>,
+    /// Print one JSON document on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// A finite number or null.
+fn num(x: f64) -> Value {
+    if x.is_finite() { json!(x) } else { Value::Null }
+}
+
+fn opt(x: Option<f64>) -> Value {
+    x.map_or(Value::Null, num)
+}
+
+/// Read, parse and validate a model file; every failure names the file.
+pub fn load_model(path: &std::path::Path) -> Result<Model, CliError> {
+    let shown = path.display();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::bad(format!("cannot read model file {shown}: {e}")))?;
+    let m: Model = serde_json::from_str(&text)
+        .map_err(|e| CliError::bad(format!("model file {shown} is not a valid model: {e}")))?;
+    m.validate()
+        .map_err(|e| CliError::bad(format!("model file {shown}: {e}")))?;
+    Ok(m)
+}
+
+fn parse_gains(s: &str) -> Result<Gains, CliError> {
+    let v: Vec<&str> = s.split(',').map(str::trim).collect();
+    let bad = || {
+        CliError::bad(format!(
+            "--gains expects three finite numbers kp,ki,kd, got `{s}`"
+        ))
+    };
+    if v.len() != 3 {
+        return Err(bad());
+    }
+    let mut g = [0.0; 3];
+    for (gi, t) in g.iter_mut().zip(&v) {
+        *gi = t.parse::<f64>().map_err(|_| bad())?;
+        if !gi.is_finite() {
+            return Err(bad());
+        }
+    }
+    Ok(Gains {
+        kp: g[0],
+        ki: g[1],
+        kd: g[2],
+    })
+}
+
+/// Run the subcommand.
+pub fn run(args: Args) -> Result<(), CliError> {
+    let model = load_model(&args.model)?;
+    let shown = args.model.display().to_string();
+    let plant =
+        Tf::from_model(&model).map_err(|e| CliError::bad(format!("model file {shown}: {e}")))?;
+    let ts = plant.ts();
+
+    let integrator = match args.integrator.as_str() {
+        "forward" => Integrator::ForwardEuler,
+        "backward" => Integrator::BackwardEuler,
+        "trapezoidal" => Integrator::Trapezoidal,
+        other => {
+            return Err(CliError::bad(format!(
+                "--integrator must be forward, backward or trapezoidal, got `{other}`"
+            )));
+        }
+    };
+    let derivative = match args.derivative.as_deref() {
+        None if args.extra_integrator => Derivative::Forward,
+        None => Derivative::Backward,
+        Some("forward") => Derivative::Forward,
+        Some("backward") => Derivative::Backward,
+        Some("filtered") => Derivative::Filtered { n: args.filter_n },
+        Some(other) => {
+            return Err(CliError::bad(format!(
+                "--derivative must be forward, backward or filtered, got `{other}`"
+            )));
+        }
+    };
+    let method = args.method.as_str();
+    let optimising = matches!(method, "optimise" | "optimize");
+    let rule = if optimising {
+        None
+    } else {
+        Some(TuningRule::from_name(method).ok_or_else(|| {
+            CliError::bad(format!(
+                "--method must be one of zn, zn-pi, zn-p, tyreus-luyben, tyreus-luyben-pi, pessen, some-overshoot, no-overshoot, optimise; got `{method}`"
+            ))
+        })?)
+    };
+    if let Some(m) = args.ms_max
+        && !(m.is_finite() && m >= 1.0)
+    {
+        return Err(CliError::bad(format!(
+            "--ms-max must be a finite number ≥ 1, got {m}"
+        )));
+    }
+
+    let up = ultimate_p_only(&plant, args.extra_integrator).map_err(CliError::internal)?;
+    let mut notes: Vec<String> = Vec::new();
+    let p_loop = if args.extra_integrator {
+        "kp·Ts/(z−1)·G"
+    } else {
+        "kp·G"
+    };
+    match &up {
+        None => notes.push(format!(
+            "ku, wu, pu are null: the P-only loop {p_loop} never reaches the unit circle (no finite ultimate gain)"
+        )),
+        Some(u) if u.at_minus_one => notes.push(format!(
+            "the P-only loop {p_loop} reaches the unit circle at z = −1 (Nyquist frequency): Pu = 2·ts"
+        )),
+        Some(u) if u.pu.is_none() => notes.push(format!(
+            "the P-only loop {p_loop} reaches the unit circle at z = 1: pu is null (no oscillation)"
+        )),
+        _ => {}
+    }
+
+    let cfg = PidConfig {
+        integrator,
+        derivative,
+        extra_integrator: args.extra_integrator,
+        ..PidConfig::new(0.0, 0.0, 0.0, ts)
+    };
+    let template = Pid::new(cfg.clone()).map_err(CliError::bad)?;
+    let rule_gains = |r: TuningRule| -> Result<Gains, CliError> {
+        let u = up.ok_or_else(|| {
+            CliError::bad(format!(
+                "model file {shown}: the P-only loop never reaches the unit circle, so there is no ultimate point to tune from; pass --gains kp,ki,kd"
+            ))
+        })?;
+        let pu = u.pu.ok_or_else(|| {
+            CliError::bad(format!(
+                "model file {shown}: the P-only loop crosses the unit circle at z = 1 (no ultimate period); pass --gains kp,ki,kd"
+            ))
+        })?;
+        r.gains(u.ku, pu).map_err(CliError::bad)
+    };
+    let mut optimiser_report = Value::Null;
+    let gains = if let Some(g) = &args.gains {
+        parse_gains(g)?
+    } else if let Some(r) = rule {
+        rule_gains(r)?
+    } else {
+        let zn = rule_gains(TuningRule::ZnPid)?;
+        let zn_pid = template.with_gains(zn).map_err(CliError::bad)?;
+        let zn_loop = zn_pid
+            .tf()
+            .and_then(|c| c.series(&plant))
+            .map_err(CliError::internal)?;
+        let zn_an = LoopAnalysis::new(&zn_loop).map_err(CliError::internal)?;
+        let ms_max = match (args.ms_max, zn_an.margins.ms, zn_an.stable) {
+            (Some(m), _, _) => m,
+            (None, Some(m), true) => m,
+            _ => {
+                return Err(CliError::bad(format!(
+                    "model file {shown}: the Ziegler–Nichols loop is unstable, so it gives no Ms bound; pass --ms-max"
+                )));
+            }
+        };
+        let res = optimise(&template, &plant, zn, &OptimiseOptions::new(ms_max))
+            .map_err(CliError::bad)?;
+        let zn_rmse = closed_loop_response(&zn_loop, &thesis_ramp(ts))
+            .map(|y| tracking_metrics(&thesis_ramp(ts), &y).rmse)
+            .map_err(CliError::internal)?;
+        optimiser_report = json!({
+            "objective": "ramp_rmse",
+            "ms_max": num(ms_max),
+            "start": {"kp": num(zn.kp), "ki": num(zn.ki), "kd": num(zn.kd)},
+            "start_ramp_rmse": num(zn_rmse),
+            "ramp_rmse": num(res.rmse),
+            "ms": num(res.ms),
+            "evaluations": res.evaluations,
+        });
+        res.gains
+    };
+    let pid = template.with_gains(gains).map_err(CliError::bad)?;
+    let c = pid.tf().map_err(CliError::internal)?;
+    let l = c.series(&plant).map_err(CliError::internal)?;
+    let an = LoopAnalysis::new(&l).map_err(CliError::internal)?;
+    let k = an.constants;
+    let ramp_slope = 0.1;
+    let ramp_ess = if an.stable {
+        k.ramp_error(ramp_slope)
+    } else {
+        None
+    };
+    if an.margins.gm.is_none() {
+        notes.push(
+            "margins.gm is null: infinite gain margin (no phase crossover with K > 1)".into(),
+        );
+    }
+    if an.margins.pm.is_none() {
+        notes.push("margins.pm is null: |L| never equals 1 (infinite phase margin)".into());
+    }
+    if an.margins.ms.is_none() {
+        notes.push(
+            "margins.ms is null: a closed-loop pole is on the unit circle (Ms infinite)".into(),
+        );
+    }
+    if !an.stable {
+        notes.push("the closed loop is unstable: ramp_ess and the responses are null".into());
+    }
+    if an.stable && ramp_ess.is_none() {
+        notes.push(
+            "ramp_ess is null: the loop is type 0, the ramp error grows without bound".into(),
+        );
+    }
+    if k.kv.is_none() {
+        notes.push("a null error constant is infinite".into());
+    }
+    let (step_json, ramp_json) = if an.stable {
+        let n_step = (5.0 / ts).round() as usize + 1;
+        let y = closed_loop_response(&l, &vec![1.0; n_step]).map_err(CliError::internal)?;
+        let sm = step_metrics(&y, 1.0, ts);
+        let r = thesis_ramp(ts);
+        let yr = closed_loop_response(&l, &r).map_err(CliError::internal)?;
+        let tm = tracking_metrics(&r, &yr);
+        (
+            json!({"overshoot_pct": num(sm.overshoot_pct), "peak_time": num(sm.peak_time),
+                   "rise_time": opt(sm.rise_time), "settling_time": opt(sm.settling_time),
+                   "duration": 5.0}),
+            json!({"rmse": num(tm.rmse), "max_abs_error": num(tm.max_abs_error),
+                   "slope": ramp_slope, "half_period": 5.0, "duration": 30.0}),
+        )
+    } else {
+        (Value::Null, Value::Null)
+    };
+    let m = &an.margins;
+    let doc = json!({
+        "model": shown,
+        "method": if args.gains.is_some() { "gains".to_string() } else { method.to_string() },
+        "ku": opt(up.map(|u| u.ku)),
+        "wu": opt(up.map(|u| u.wu)),
+        "pu": opt(up.and_then(|u| u.pu)),
+        "ultimate_at_minus_one": up.map(|u| u.at_minus_one),
+        "ultimate_loop": p_loop,
+        "gains": {"kp": num(gains.kp), "ki": num(gains.ki), "kd": num(gains.kd)},
+        "extra_integrator": args.extra_integrator,
+        "integrator": args.integrator,
+        "derivative": match derivative { Derivative::Forward => "forward", Derivative::Backward => "backward", Derivative::Filtered { .. } => "filtered" },
+        "loop_type": k.loop_type,
+        "error_constants": {"kp": opt(k.kp), "kv": opt(k.kv), "ka": opt(k.ka)},
+        "step_ess": if an.stable { num(k.step_error()) } else { Value::Null },
+        "ramp_slope": ramp_slope,
+        "ramp_ess": opt(ramp_ess),
+        "margins": {"gm": opt(m.gm), "gm_db": opt(m.gm_db), "wpc": opt(m.wpc), "gm_lower": opt(m.gm_lower),
+                    "pm": opt(m.pm), "wgc": opt(m.wgc), "ms": opt(m.ms), "wms": opt(m.wms)},
+        "closed_loop_poles": an.poles.iter().map(|p| json!([num(p.re), num(p.im)])).collect::<Vec<_>>(),
+        "closed_loop_pole_details": an.poles.iter().map(|p| json!({"abs": num(p.abs), "zeta": opt(p.zeta), "wn": opt(p.wn)})).collect::<Vec<_>>(),
+        "stable": an.stable,
+        "step_response": step_json,
+        "ramp_response": ramp_json,
+        "optimiser": optimiser_report,
+        "notes": notes,
+    });
+    if args.json {
+        let s = serde_json::to_string_pretty(&doc).map_err(CliError::internal)?;
+        println!("{s}");
+        return Ok(());
+    }
+    print_text(&doc);
+    Ok(())
+}
+
+fn fmt(v: &Value) -> String {
+    match v {
+        Value::Null => "—".into(),
+        Value::Number(n) => n
+            .as_f64()
+            .map_or_else(|| n.to_string(), |x| format!("{x:.6}")),
+        other => other.to_string(),
+    }
+}
+
+fn print_text(d: &Value) {
+    println!("model            {}", d["model"].as_str().unwrap_or(""));
+    println!(
+        "ultimate point   ku = {}  ωu = {} rad/s  Pu = {} s   (P-only loop {})",
+        fmt(&d["ku"]),
+        fmt(&d["wu"]),
+        fmt(&d["pu"]),
+        d["ultimate_loop"].as_str().unwrap_or("")
+    );
+    let g = &d["gains"];
+    println!(
+        "gains ({})  kp = {}  ki = {}  kd = {}   extra integrator: {}",
+        d["method"].as_str().unwrap_or(""),
+        fmt(&g["kp"]),
+        fmt(&g["ki"]),
+        fmt(&g["kd"]),
+        d["extra_integrator"]
+    );
+    let k = &d["error_constants"];
+    println!(
+        "loop type {}      Kp = {}  Kv = {} 1/s  Ka = {} 1/s²  (— = ∞)",
+        d["loop_type"],
+        fmt(&k["kp"]),
+        fmt(&k["kv"]),
+        fmt(&k["ka"])
+    );
+    println!(
+        "ramp e_ss        {} (slope {} per s)",
+        fmt(&d["ramp_ess"]),
+        fmt(&d["ramp_slope"])
+    );
+    let m = &d["margins"];
+    println!(
+        "margins          GM = {} at {} rad/s   PM = {}° at {} rad/s   Ms = {} at {} rad/s",
+        fmt(&m["gm"]),
+        fmt(&m["wpc"]),
+        fmt(&m["pm"]),
+        fmt(&m["wgc"]),
+        fmt(&m["ms"]),
+        fmt(&m["wms"])
+    );
+    println!("closed loop      stable: {}", d["stable"]);
+    if let (Some(p), Some(det)) = (
+        d["closed_loop_poles"].as_array(),
+        d["closed_loop_pole_details"].as_array(),
+    ) {
+        for (z, x) in p.iter().zip(det) {
+            println!(
+                "  pole {:>10} {:>+10}j   |z| = {}  ζ = {}  ωn = {} rad/s",
+                fmt(&z[0]),
+                fmt(&z[1]),
+                fmt(&x["abs"]),
+                fmt(&x["zeta"]),
+                fmt(&x["wn"])
+            );
+        }
+    }
+    let s = &d["step_response"];
+    if !s.is_null() {
+        println!(
+            "step response    overshoot {} %  rise {} s  settling (2 %) {} s",
+            fmt(&s["overshoot_pct"]),
+            fmt(&s["rise_time"]),
+            fmt(&s["settling_time"])
+        );
+        let r = &d["ramp_response"];
+        println!(
+            "thesis ramp      RMSE {}  max |e| {}",
+            fmt(&r["rmse"]),
+            fmt(&r["max_abs_error"])
+        );
+    }
+    let o = &d["optimiser"];
+    if !o.is_null() {
+        println!(
+            "optimiser        ramp RMSE {} (start {}), Ms {} ≤ {}, {} evaluations",
+            fmt(&o["ramp_rmse"]),
+            fmt(&o["start_ramp_rmse"]),
+            fmt(&o["ms"]),
+            fmt(&o["ms_max"]),
+            o["evaluations"]
+        );
+    }
+    if let Some(n) = d["notes"].as_array() {
+        for x in n {
+            println!("note: {}", x.as_str().unwrap_or(""));
+        }
+    }
+}
