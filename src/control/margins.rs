@@ -13,8 +13,10 @@
 //!   equals 1, i.e. infinite phase margin).
 //! * Maximum sensitivity Ms = max_θ |1/(1 + L)| = max √(|D|²/|D + N|²): the stationary points
 //!   of the ratio of two cosine polynomials are the real roots of A′B − AB′, plus θ = 0, π;
-//!   `None` when a closed-loop pole is on the circle (Ms = ∞). A coarse 128-point grid
-//!   guards the candidate set.
+//!   `None` when a closed-loop pole is on the circle (Ms = ∞). Lightly damped closed-loop
+//!   poles make that polynomial ill-conditioned near x = 1, so its roots, the closed-loop
+//!   pole angles and the maxima of a 256-point grid only seed a climb on the exact
+//!   derivative of ln|S| evaluated in z ([`max_sensitivity`]).
 //!
 //! Frequencies are in rad/s (ω = θ/ts), margins as factors, phases in degrees.
 
@@ -68,7 +70,7 @@ pub fn margins(l: &Tf) -> Result<Margins, ControlError> {
     // Gain crossovers.
     let g = &re_poly(n, n) - &re_poly(d, d);
     let mut gcs: Vec<(f64, f64)> = Vec::new();
-    for th in real_roots_in_unit_interval(&g, 1e-6)? {
+    for th in real_roots_in_unit_interval(&g, 1e-3)? {
         let th = polish_mag_root(n, d, th);
         let lz = l.eval(unit(th));
         if !(lz.norm() - 1.0).abs().lt(&1e-6) {
@@ -110,48 +112,104 @@ fn sens(n: &Poly, d: &Poly, th: f64) -> f64 {
     dv.norm() / cv.norm()
 }
 
+/// h(θ) = ½·d/dθ ln|S|² = Im(z·C′/C) − Im(z·D′/D), C = D + N, evaluated pointwise in z
+/// (accurate even where |D| and |C| are tiny, unlike the monomial coefficients in x).
+fn dlog_sens(c: &Poly, d: &Poly, th: f64) -> f64 {
+    let z = unit(th);
+    let (cv, dc) = c.eval_with_derivative(z);
+    let (dv, dd) = d.eval_with_derivative(z);
+    if dv.norm() == 0.0 {
+        return f64::INFINITY;
+    }
+    (z * dc / cv).im - (z * dd / dv).im
+}
+
+/// Climb to the local maximum of |S| nearest to θ0: bracket a +/− sign change of h by
+/// doubling steps, then bisect. Returns the angle (clamped to [0, π]).
+fn climb(c: &Poly, d: &Poly, th0: f64) -> f64 {
+    let pi = std::f64::consts::PI;
+    let h0 = dlog_sens(c, d, th0);
+    if h0 == 0.0 || h0.is_nan() {
+        return th0;
+    }
+    let dir = if h0 > 0.0 { 1.0 } else { -1.0 };
+    let mut step = 1e-6;
+    let mut b = th0;
+    let mut a;
+    loop {
+        let t = (b + dir * step).clamp(0.0, pi);
+        let h = dlog_sens(c, d, t);
+        if (h > 0.0) != (dir > 0.0) {
+            a = b;
+            b = t;
+            break;
+        }
+        if t == 0.0 || t == pi {
+            return t;
+        }
+        b = t;
+        step *= 2.0;
+        if step > 1.0 {
+            return b;
+        }
+    }
+    // h(a) has the sign of dir, h(b) the other: bisect.
+    for _ in 0..60 {
+        let m = 0.5 * (a + b);
+        if (dlog_sens(c, d, m) > 0.0) == (dir > 0.0) {
+            a = m;
+        } else {
+            b = m;
+        }
+        if (b - a).abs() < 1e-15 {
+            break;
+        }
+    }
+    0.5 * (a + b)
+}
+
 /// (Ms, θ at the maximum), `None` when D + N vanishes on the circle.
+///
+/// Candidates: the stationary points from the real roots of A′B − AB′ (x = cos θ, accepted
+/// loosely, since near-circle closed-loop poles make that polynomial ill-conditioned), the
+/// angles of the closed-loop poles, θ = 0, π and the local maxima of a 256-point grid;
+/// each is then climbed to its local maximum on the exact derivative of ln|S| (evaluated
+/// in z), so the result is a true local maximum wherever the candidates came from.
 pub fn max_sensitivity(n: &Poly, d: &Poly) -> Result<Option<(f64, f64)>, ControlError> {
     let pi = std::f64::consts::PI;
     let c = d + n;
     let a = re_poly(d, d);
     let b = re_poly(&c, &c);
-    // Closed-loop pole on the circle ⇔ B has a root in [−1, 1] with |D + N| = 0 there.
+    // Closed-loop pole on the circle ⇔ |D + N| = 0 somewhere on it.
     let cn: f64 = c.coeffs().iter().map(|x| x.abs()).sum();
-    for th in real_roots_in_unit_interval(&b, 1e-6)? {
-        if c.eval_complex(unit(th)).norm() <= 1e-9 * cn {
+    let poles = c.roots()?;
+    for p in &poles {
+        if (p.norm() - 1.0).abs() < 1e-12
+            && c.eval_complex(unit(p.arg().abs())).norm() <= 1e-12 * cn
+        {
             return Ok(None);
         }
     }
     let stat = &(&a.derivative() * &b) - &(&a * &b.derivative());
     let mut cands = vec![0.0, pi];
-    cands.extend(real_roots_in_unit_interval(&stat, 1e-6)?);
-    let mut best = (f64::NEG_INFINITY, 0.0);
-    for th in cands {
-        let s = sens(n, d, th);
-        if s > best.0 {
-            best = (s, th);
+    cands.extend(real_roots_in_unit_interval(&stat, 0.1)?);
+    cands.extend(poles.iter().map(|p| p.arg().abs()));
+    let m = 256;
+    let grid: Vec<f64> = (0..=m)
+        .map(|i| sens(n, d, pi * i as f64 / m as f64))
+        .collect();
+    for i in 1..m {
+        if grid[i] >= grid[i - 1] && grid[i] >= grid[i + 1] {
+            cands.push(pi * i as f64 / m as f64);
         }
     }
-    // Guard grid; refine by golden section if it finds more than the candidates.
-    let m = 128;
-    for i in 0..=m {
-        let th = pi * i as f64 / m as f64;
-        let s = sens(n, d, th);
-        if s > best.0 * (1.0 + 1e-12) {
-            let (mut lo, mut hi) = ((th - pi / m as f64).max(0.0), (th + pi / m as f64).min(pi));
-            let gr = 0.5 * (5f64.sqrt() - 1.0);
-            for _ in 0..80 {
-                let x1 = hi - gr * (hi - lo);
-                let x2 = lo + gr * (hi - lo);
-                if sens(n, d, x1) > sens(n, d, x2) {
-                    hi = x2;
-                } else {
-                    lo = x1;
-                }
+    let mut best = (f64::NEG_INFINITY, 0.0);
+    for th in cands {
+        for t in [th, climb(&c, d, th)] {
+            let s = sens(n, d, t);
+            if s > best.0 {
+                best = (s, t);
             }
-            let t = 0.5 * (lo + hi);
-            best = (sens(n, d, t).max(s), t);
         }
     }
     if !best.0.is_finite() {

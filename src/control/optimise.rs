@@ -5,8 +5,9 @@
 //! Search: a small Nelder–Mead (reflection 1, expansion 2, contraction ½, shrink ½) in
 //! log-gains ln kp, ln ki, ln kd, with gains that are zero in the start kept at zero (a PI
 //! start stays PI); infeasible points cost +∞, so every accepted vertex is feasible and
-//! the result is never worse than a feasible start. Several starts (the given gains and
-//! scaled copies), each capped at `max_iter` iterations. The Ms constraint is evaluated
+//! the result is never worse than a feasible start. Starts: the given gains and a lattice
+//! of scaled copies (overall ×e^{0, ±0.3, −0.7, −1.4, −2.1}, integral gain ×e^{0, −0.7, −1.6});
+//! the three best feasible ones each run Nelder–Mead capped at `max_iter` iterations. The Ms constraint is evaluated
 //! exactly ([`super::margins::max_sensitivity`]), stability by Schur–Cohn.
 //!
 //! [`tradeoff`] repeats the search over a list of Ms bounds: the Pareto view
@@ -255,13 +256,28 @@ pub fn optimise(
         .filter(|(_, m)| *m)
         .map(|(g, _)| g.ln())
         .collect();
-    let mut best: Option<(Vec<f64>, f64)> = None;
-    // Starts: the gains themselves, then softer and sharper copies.
-    for scale in [0.0, -0.3, 0.3, -0.7] {
-        let x0: Vec<f64> = base.iter().map(|v| v + scale).collect();
-        if !pb.cost(&x0).is_finite() {
-            continue;
+    // Starts: the gains themselves and a small lattice of scaled copies (overall scale,
+    // and the integral gain alone); the three best feasible ones seed Nelder–Mead.
+    let mut seeds: Vec<(Vec<f64>, f64)> = Vec::new();
+    for s_all in [0.0, -0.3, 0.3, -0.7, -1.4, -2.1] {
+        for s_i in [0.0, -0.7, -1.6] {
+            let mut x0: Vec<f64> = base.iter().map(|v| v + s_all).collect();
+            if mask[1] && s_i != 0.0 {
+                let idx = usize::from(mask[0]);
+                x0[idx] += s_i;
+            } else if s_i != 0.0 {
+                continue;
+            }
+            let c = pb.cost(&x0);
+            if c.is_finite() {
+                seeds.push((x0, c));
+            }
         }
+    }
+    seeds.sort_by(|a, b| a.1.total_cmp(&b.1));
+    seeds.truncate(3);
+    let mut best: Option<(Vec<f64>, f64)> = None;
+    for (x0, _) in seeds {
         let (x, v) = nelder_mead(&mut |x| pb.cost(x), &x0, 0.25, opt.max_iter);
         if best.as_ref().is_none_or(|b| v < b.1) {
             best = Some((x, v));

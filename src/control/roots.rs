@@ -118,7 +118,7 @@ pub fn polish(p: &Poly, mut z: C64) -> C64 {
         }
         let zn = z - f / df;
         let (fzn, _) = p.eval_with_derivative(zn);
-        if !(fzn.norm() < fz.norm()) {
+        if fzn.norm() >= fz.norm() || fzn.norm().is_nan() {
             break;
         }
         z = zn;

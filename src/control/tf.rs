@@ -233,13 +233,12 @@ impl Tf {
                 num = num.div_rem(&f)?.0;
                 den = den.div_rem(&f)?.0;
                 ps.remove(i);
-                if c.im != 0.0 {
-                    if let Some(j) = ps
+                if c.im != 0.0
+                    && let Some(j) = ps
                         .iter()
                         .position(|q| (q - p.conj()).norm() <= 1e-9 * p.norm().max(1.0))
-                    {
-                        ps.remove(j);
-                    }
+                {
+                    ps.remove(j);
                 }
             }
         }

@@ -32,6 +32,17 @@ pub struct Gains {
     pub kd: f64,
 }
 
+impl Gains {
+    /// All three gains times `s` (a softer or sharper copy of a design).
+    pub fn scaled(self, s: f64) -> Gains {
+        Gains {
+            kp: self.kp * s,
+            ki: self.ki * s,
+            kd: self.kd * s,
+        }
+    }
+}
+
 /// A tuning rule of the table in the module header.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]

@@ -62,7 +62,7 @@ pub struct UltimatePoint {
 
 /// Tolerance on |Im x| for a root x of S to count as real (tangential contacts split a
 /// double root into a near-real pair; every candidate is verified afterwards).
-const IM_TOL: f64 = 1e-6;
+const IM_TOL: f64 = 1e-3;
 
 /// All crossings K > 0 of P₀ + K·P₁ with the unit circle, ascending in K.
 pub fn crossings(p0: &Poly, p1: &Poly, ts: f64) -> Result<Vec<Crossing>, ControlError> {

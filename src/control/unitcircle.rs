@@ -149,7 +149,7 @@ pub fn polish_im_root(p: &Poly, q: &Poly, mut theta: f64) -> f64 {
         }
         let tn = (theta - v / dv).clamp(0.0, std::f64::consts::PI);
         let (vn, _) = f(tn);
-        if !(vn.abs() < fv.abs()) {
+        if vn.abs() >= fv.abs() || vn.is_nan() {
             break;
         }
         theta = tn;
@@ -179,7 +179,7 @@ pub fn polish_mag_root(p: &Poly, q: &Poly, mut theta: f64) -> f64 {
         }
         let tn = (theta - v / dv).clamp(0.0, std::f64::consts::PI);
         let (vn, _) = g(tn);
-        if !(vn.abs() < gv.abs()) {
+        if vn.abs() >= gv.abs() || vn.is_nan() {
             break;
         }
         theta = tn;

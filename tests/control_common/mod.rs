@@ -8,7 +8,10 @@ use softpid::ident::Model;
 
 /// Path of a reference closed-loop model.
 pub fn closedloop_path(name: &str) -> String {
-    format!("{}/../shared/reference/closedloop/{name}.json", env!("CARGO_MANIFEST_DIR"))
+    format!(
+        "{}/../shared/reference/closedloop/{name}.json",
+        env!("CARGO_MANIFEST_DIR")
+    )
 }
 
 /// Load and validate a reference model (unknown keys such as `note` are ignored).
