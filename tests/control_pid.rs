@@ -240,12 +240,11 @@ fn closed_loop_with_the_pid_difference_equation_equals_the_transfer_function() {
             let y_tf = closed_loop_response(&l, &r).unwrap();
             let run = simulate_loop(&mut pid, &g, &r).unwrap();
             let scale = y_tf.iter().fold(1e-3f64, |m, x| m.max(x.abs()));
-            for k in 0..r.len() {
+            assert_eq!(run.y.len(), r.len());
+            for (k, (a, b)) in run.y.iter().zip(&y_tf).enumerate() {
                 assert!(
-                    (run.y[k] - y_tf[k]).abs() <= 1e-9 * scale,
-                    "{name} {cfg:?} k = {k}: {} vs {}",
-                    run.y[k],
-                    y_tf[k]
+                    (a - b).abs() <= 1e-9 * scale,
+                    "{name} {cfg:?} k = {k}: {a} vs {b}"
                 );
             }
         }
