@@ -21,7 +21,10 @@ fn setup() -> (Tf, Tf, Vec<f64>, Vec<f64>) {
         0.01,
     )
     .expect("anchor plant");
-    let l1 = Tf::integrator(0.01).expect("integrator").series(&g).expect("L1");
+    let l1 = Tf::integrator(0.01)
+        .expect("integrator")
+        .series(&g)
+        .expect("L1");
     let pid = Pid::new(PidConfig::thesis(148.95, 1325.45, 4.19, 0.01)).expect("pid");
     let l = pid.tf().expect("C").series(&g).expect("C·G");
     let gains: Vec<f64> = (0..1000).map(|i| 500.0 * i as f64 / 999.0).collect();

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use super::ControlError;
 use super::pid::Pid;
 use super::poly::{C64, Poly};
-use super::roots::{aberth, is_schur_stable};
+use super::roots::{aberth, aberth_refine, is_schur_stable};
 use super::tf::Tf;
 use super::ultimate::{self, Crossing, UltimatePoint};
 
@@ -230,18 +230,41 @@ impl LocusProblem {
     /// Poles at the given gains (ascending order recommended), sorted into branches.
     pub fn locus(&self, gains: &[f64]) -> Result<RootLocus, ControlError> {
         let n = self.degree();
+        let c0: Vec<f64> = (0..=n).map(|k| self.p0.coeff(k)).collect();
+        let c1: Vec<f64> = (0..=n).map(|k| self.p1.coeff(k)).collect();
+        let scale = c0.iter().chain(&c1).fold(0.0f64, |m, c| m.max(c.abs()));
+        let mut coef = vec![0.0; n + 1];
         let mut branches = vec![Vec::with_capacity(gains.len()); n];
-        let mut prev: Option<Vec<C64>> = None;
+        let mut prev: Vec<C64> = Vec::new();
+        let mut cur: Vec<C64> = vec![C64::new(0.0, 0.0); n];
+        let mut used = vec![false; n];
         for &k in gains {
-            let r = self.roots_at(k, prev.as_deref())?;
-            let r = match &prev {
-                Some(p) => match_to(p, r),
-                None => r,
+            for (i, c) in coef.iter_mut().enumerate() {
+                *c = c0[i] + k * c1[i];
+            }
+            let healthy = coef[n].abs() > 1e-13 * scale.max(k.abs() * scale);
+            let r = if !prev.is_empty() && healthy {
+                cur.copy_from_slice(&prev);
+                if aberth_refine(&coef, &mut cur, 60) {
+                    None
+                } else {
+                    Some(self.roots_at(k, Some(&prev))?)
+                }
+            } else {
+                Some(self.roots_at(k, (!prev.is_empty()).then_some(&prev[..]))?)
             };
-            for (b, z) in r.iter().enumerate() {
+            if prev.is_empty() {
+                prev = r.unwrap_or_else(|| cur.clone());
+            } else {
+                let found = r.as_deref().unwrap_or(&cur);
+                if found.len() != n {
+                    return Err(ControlError::RootsNotConverged { degree: n });
+                }
+                match_into(&mut prev, found, &mut used);
+            }
+            for (b, z) in prev.iter().enumerate() {
                 branches[b].push(*z);
             }
-            prev = Some(r);
         }
         Ok(RootLocus {
             gains: gains.to_vec(),
@@ -322,6 +345,41 @@ fn max_move(a: &[C64], b: &[C64]) -> f64 {
         .zip(b)
         .map(|(x, y)| (x - y).norm() / x.norm().max(1.0))
         .fold(0.0, f64::max)
+}
+
+/// Overwrite `prev` with `cur` reordered to follow it (greedy minimum-distance assignment,
+/// O(n³) scans, no allocation; `used` is scratch of length n).
+fn match_into(prev: &mut [C64], cur: &[C64], used: &mut [bool]) {
+    let n = prev.len();
+    used.iter_mut().for_each(|u| *u = false);
+    let mut assigned = [false; 64];
+    let mut out_small = [C64::new(0.0, 0.0); 64];
+    if n > 64 {
+        let v = match_to(prev, cur.to_vec());
+        prev.copy_from_slice(&v);
+        return;
+    }
+    for _ in 0..n {
+        let mut best = (f64::INFINITY, 0, 0);
+        for (i, p) in prev.iter().enumerate() {
+            if assigned[i] {
+                continue;
+            }
+            for (j, c) in cur.iter().enumerate() {
+                if !used[j] {
+                    let d = (p - c).norm_sqr();
+                    if d < best.0 {
+                        best = (d, i, j);
+                    }
+                }
+            }
+        }
+        let (_, i, j) = best;
+        assigned[i] = true;
+        used[j] = true;
+        out_small[i] = cur[j];
+    }
+    prev.copy_from_slice(&out_small[..n]);
 }
 
 /// Reorder `cur` to follow `prev` (greedy minimum-distance assignment over all pairs).

@@ -192,6 +192,58 @@ pub fn aberth(p: &Poly, init: Option<&[C64]>, max_iter: usize) -> Option<Vec<C64
     None
 }
 
+/// Warm-started Aberth–Ehrlich refinement in place, allocation-free: `coeffs` ascending
+/// (degree n = `z.len()`, leading coefficient ≠ 0), `z` the starting points on entry and
+/// the roots on success. Returns false (z unspecified) if not converged in `max_iter`
+/// sweeps — the caller then falls back to [`roots`]. Used along a root locus, where the
+/// roots at the previous gain are excellent starting points.
+pub fn aberth_refine(coeffs: &[f64], z: &mut [C64], max_iter: usize) -> bool {
+    let n = z.len();
+    if coeffs.len() != n + 1 || n == 0 || n > 64 {
+        return false;
+    }
+    // Bit k set: root k converged (its last step was at round-off level).
+    let mut done: u64 = 0;
+    let all_done: u64 = if n == 64 { u64::MAX } else { (1u64 << n) - 1 };
+    for _ in 0..max_iter {
+        for k in 0..n {
+            if done & (1 << k) != 0 {
+                continue;
+            }
+            let zk = z[k];
+            let mut p = C64::new(0.0, 0.0);
+            let mut dp = C64::new(0.0, 0.0);
+            for c in coeffs.iter().rev() {
+                dp = dp * zk + p;
+                p = p * zk + c;
+            }
+            if p.norm_sqr() == 0.0 {
+                done |= 1 << k;
+                continue;
+            }
+            let w = p / dp;
+            let mut s = C64::new(0.0, 0.0);
+            for (j, zj) in z.iter().enumerate() {
+                if j != k {
+                    s += (zk - zj).inv();
+                }
+            }
+            let step = w / (C64::new(1.0, 0.0) - w * s);
+            if !(step.re.is_finite() && step.im.is_finite()) {
+                return false;
+            }
+            z[k] = zk - step;
+            if step.norm() <= 1e-14 * (1.0 + z[k].norm()) {
+                done |= 1 << k;
+            }
+        }
+        if done == all_done {
+            return true;
+        }
+    }
+    false
+}
+
 /// True when every root of `p` lies strictly inside the unit circle (Schur–Cohn–Jury
 /// recursion; roots on the circle count as unstable). The zero polynomial is not stable.
 pub fn is_schur_stable(p: &Poly) -> bool {
