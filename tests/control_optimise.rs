@@ -103,3 +103,25 @@ fn covariance_draws_are_seeded_and_small_spread_keeps_the_design_stable() {
     assert!(rep.worst_ms.unwrap() > 2.0 && rep.worst_ms.unwrap() < 2.6);
     assert!(draw_models(&m, &DMatrix::zeros(2, 2), 1, 1).is_err());
 }
+
+#[test]
+fn robust_optimisation_keeps_every_model_of_the_set_within_the_bound() {
+    // Worst case over the other ARMAX models as the constraint (issue 4, robust tuning).
+    let (g, zn) = zn_thesis("armax2");
+    let set: Vec<Tf> = ["armax3", "armax4"]
+        .iter()
+        .map(|n| Tf::from_model(&load_model(n)).unwrap())
+        .collect();
+    let bound = 3.0;
+    let opt = OptimiseOptions {
+        robust_set: set.clone(),
+        max_iter: 120,
+        ..OptimiseOptions::new(bound)
+    };
+    let res = optimise(&zn, &g, zn.gains().scaled(0.5), &opt).unwrap();
+    let pid = zn.with_gains(res.gains).unwrap();
+    let rep = robust_check(&pid, &set).unwrap();
+    assert_eq!(rep.fraction_stable, 1.0);
+    assert!(rep.worst_ms.unwrap() <= bound * (1.0 + 1e-9));
+    assert!(res.ms <= bound * (1.0 + 1e-9));
+}
