@@ -325,3 +325,32 @@ fn anchor_plant_pid_loops_match_python_control_forced_response() {
         (r.iter().zip(&y).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / r.len() as f64).sqrt();
     assert!((rmse - 0.012888909254547864).abs() < 1e-9);
 }
+
+#[test]
+fn clamping_also_freezes_the_extra_integrator() {
+    // Thesis form with limits ±1: 100 samples of e = 10, then e = −1. Without anti-windup
+    // both integrators (w and I) wind up and u stays at the limit for many samples.
+    let run = |aw: AntiWindup| -> usize {
+        let cfg = PidConfig {
+            limits: Some((-1.0, 1.0)),
+            anti_windup: aw,
+            ..PidConfig::thesis(1.0, 1.0, 0.01, 0.01)
+        };
+        let mut pid = Pid::new(cfg).unwrap();
+        for _ in 0..100 {
+            pid.step_error(10.0);
+        }
+        (0..10_000)
+            .position(|_| pid.step_error(-1.0) < 1.0)
+            .unwrap_or(10_000)
+    };
+    let free = run(AntiWindup::None);
+    let clamped = run(AntiWindup::Clamping);
+    let back = run(AntiWindup::BackCalculation { tt: 0.1 });
+    println!("samples at the limit after the error changed sign: none {free}, clamping {clamped}, back-calculation {back}");
+    assert!(free > 50, "{free}");
+    assert!(
+        clamped < free / 5 && back < free / 5,
+        "free {free}, clamped {clamped}, back {back}"
+    );
+}

@@ -172,3 +172,34 @@ proptest! {
         prop_assert_eq!(is_schur_stable(&p), rmax < 1.0);
     }
 }
+
+#[test]
+fn nalgebra_issue_611_companion_matrix_falls_back_and_terminates() {
+    // dimforge/nalgebra#611: the companion matrix of 434.396 z¹⁰ − 770.970 makes the
+    // unshifted Schur iteration cycle (sebcrozet: "loops indefinitely"). With the cap,
+    // Schur gives up and Aberth–Ehrlich finds the ten roots of modulus (770.97/434.40)^(1/10).
+    let p = Poly::monomial(434.3959909081459, 10) - Poly::constant(770.9700059294701);
+    let m = nalgebra::DMatrix::from_fn(10, 10, |i, j| {
+        if i == 0 {
+            -p.coeff(9 - j) / p.leading()
+        } else if i == j + 1 {
+            1.0
+        } else {
+            0.0
+        }
+    });
+    let schur_converged = nalgebra::Schur::try_new(m, f64::EPSILON, 600).is_some();
+    let r = p.roots().unwrap();
+    assert_eq!(r.len(), 10);
+    let modulus = (770.9700059294701f64 / 434.3959909081459).powf(0.1);
+    for z in &r {
+        assert!((z.norm() - modulus).abs() < 1e-12, "{z}");
+        assert!(p.eval_complex(*z).norm() < 1e-9);
+    }
+    // This test exists to exercise the fallback: if a newer nalgebra converges here, find
+    // another cycling matrix for it.
+    assert!(
+        !schur_converged,
+        "nalgebra 0.35 Schur cycles on this matrix; the fallback path is what is tested"
+    );
+}
