@@ -347,7 +347,9 @@ fn clamping_also_freezes_the_extra_integrator() {
     let free = run(AntiWindup::None);
     let clamped = run(AntiWindup::Clamping);
     let back = run(AntiWindup::BackCalculation { tt: 0.1 });
-    println!("samples at the limit after the error changed sign: none {free}, clamping {clamped}, back-calculation {back}");
+    println!(
+        "samples at the limit after the error changed sign: none {free}, clamping {clamped}, back-calculation {back}"
+    );
     assert!(free > 50, "{free}");
     assert!(
         clamped < free / 5 && back < free / 5,

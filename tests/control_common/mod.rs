@@ -1,6 +1,7 @@
-//! Shared helpers of the control tests: the reference models of
-//! `../shared/reference/closedloop/*.json` (model-file shape plus a `note` key, which the
-//! loader ignores) and the python-control anchor plant of `../shared/reference/README.md`.
+//! Shared helpers of the control tests: the reference models (copies of
+//! `shared/reference/closedloop/*.json` in `tests/control_data/`: model-file shape plus a
+//! `note` key, which the loader ignores) and the python-control anchor plant of
+//! `shared/reference/README.md`.
 #![allow(dead_code, clippy::unwrap_used)]
 
 use softpid::control::{Poly, Tf};
