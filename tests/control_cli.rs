@@ -84,6 +84,25 @@ fn optimise_method_improves_on_ziegler_nichols() {
     let o = &d["optimiser"];
     assert!(o["ramp_rmse"].as_f64().unwrap() < o["start_ramp_rmse"].as_f64().unwrap());
     assert!(o["ms"].as_f64().unwrap() <= o["ms_max"].as_f64().unwrap() * (1.0 + 1e-9));
+    // The Pareto view: each feasible point respects its bound; looser bounds do better here.
+    let curve = o["tradeoff"].as_array().unwrap();
+    assert_eq!(curve.len(), 5);
+    let feasible: Vec<(f64, f64, f64)> = curve
+        .iter()
+        .filter(|p| !p["ramp_rmse"].is_null())
+        .map(|p| {
+            (
+                p["ms_max"].as_f64().unwrap(),
+                p["ms"].as_f64().unwrap(),
+                p["ramp_rmse"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    assert!(feasible.len() >= 3);
+    for w in feasible.windows(2) {
+        assert!(w[1].2 < w[0].2, "{feasible:?}");
+    }
+    assert!(feasible.iter().all(|(b, ms, _)| *ms <= b * (1.0 + 1e-9)));
 }
 
 #[test]

@@ -15,7 +15,7 @@ use serde_json::{Value, json};
 
 use super::CliError;
 use crate::control::analysis::LoopAnalysis;
-use crate::control::optimise::{OptimiseOptions, optimise};
+use crate::control::optimise::{OptimiseOptions, optimise, tradeoff};
 use crate::control::response::{closed_loop_response, step_metrics, thesis_ramp, tracking_metrics};
 use crate::control::ultimate::ultimate_p_only;
 use crate::control::{Derivative, Gains, Integrator, Pid, PidConfig, Tf, TuningRule};
@@ -216,7 +216,32 @@ pub fn run(args: Args) -> Result<(), CliError> {
         let zn_rmse = closed_loop_response(&zn_loop, &thesis_ramp(ts))
             .map(|y| tracking_metrics(&thesis_ramp(ts), &y).rmse)
             .map_err(CliError::internal)?;
+        // Pareto view: best ramp RMSE for Ms bounds from 1.3 up to the bound used.
+        let bounds: Vec<f64> = (0..5)
+            .map(|i| 1.3 + (ms_max - 1.3).max(0.0) * i as f64 / 4.0)
+            .collect();
+        let curve: Vec<Value> = tradeoff(
+            &template,
+            &plant,
+            zn,
+            &bounds,
+            &OptimiseOptions {
+                max_iter: 120,
+                ..OptimiseOptions::new(ms_max)
+            },
+        )
+        .into_iter()
+        .map(|(b, r)| match r {
+            Some(r) => json!({"ms_max": num(b), "ramp_rmse": num(r.rmse), "ms": num(r.ms),
+                              "gains": {"kp": num(r.gains.kp), "ki": num(r.gains.ki), "kd": num(r.gains.kd)}}),
+            None => json!({"ms_max": num(b), "ramp_rmse": Value::Null, "ms": Value::Null, "gains": Value::Null}),
+        })
+        .collect();
+        if curve.iter().any(|p| p["ramp_rmse"].is_null()) {
+            notes.push("optimiser.tradeoff entries with null ramp_rmse: no stable gains found within that Ms bound".into());
+        }
         optimiser_report = json!({
+            "tradeoff": curve,
             "objective": "ramp_rmse",
             "ms_max": num(ms_max),
             "start": {"kp": num(zn.kp), "ki": num(zn.ki), "kd": num(zn.kd)},
@@ -408,6 +433,15 @@ fn print_text(d: &Value) {
             fmt(&o["ms_max"]),
             o["evaluations"]
         );
+        if let Some(c) = o["tradeoff"].as_array() {
+            for p in c {
+                println!(
+                    "  trade-off      Ms ≤ {}: ramp RMSE {}",
+                    fmt(&p["ms_max"]),
+                    fmt(&p["ramp_rmse"])
+                );
+            }
+        }
     }
     if let Some(n) = d["notes"].as_array() {
         for x in n {
