@@ -55,6 +55,13 @@ fn zn_with_extra_integrator_on_armax2_reports_the_design_keys() {
     let poles = d["closed_loop_poles"].as_array().unwrap();
     assert_eq!(poles.len(), 4);
     assert!(poles.iter().all(|p| p.as_array().unwrap().len() == 2));
+    // The design gain lies in a stable interval whose upper end is the gain margin.
+    let gm = d["margins"]["gm"].as_f64().unwrap();
+    let iv = d["stable_gain_factors"].as_array().unwrap();
+    assert!(
+        iv.iter()
+            .any(|v| v[0].as_f64().unwrap() < 1.0 && rel(v[1].as_f64().unwrap(), gm) < 1e-12)
+    );
     // Ramp RMSE of ZN on its model: shared/reference/README.md, 0.00580 cm.
     assert!((d["ramp_response"]["rmse"].as_f64().unwrap() - 0.0058).abs() < 5e-6);
 }

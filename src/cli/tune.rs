@@ -5,7 +5,9 @@
 //! kp·Ts/(z−1)·G with `--extra-integrator` (the thesis workflow). The chosen rule turns it
 //! into gains in the parallel form C = kp + ki·Ts/(z−1) + kd·(z−1)/Ts; `--gains` overrides
 //! the rule. The report covers the loop L = C·G (times Ts/(z−1) with the extra integrator)
-//! exactly as the closed-loop runner simulates it. In `--json`, `null` stands for an
+//! exactly as the closed-loop runner simulates it; `stable_gain_factors` lists the open
+//! intervals of a factor K on the whole loop (K = 1 is the design) with a stable closed
+//! loop, `[lo, null]` meaning unbounded. In `--json`, `null` stands for an
 //! infinite or absent value (no finite ultimate gain, infinite margin or error constant);
 //! the `notes` array says which.
 
@@ -18,7 +20,7 @@ use crate::control::analysis::LoopAnalysis;
 use crate::control::optimise::{OptimiseOptions, optimise, tradeoff};
 use crate::control::response::{closed_loop_response, step_metrics, thesis_ramp, tracking_metrics};
 use crate::control::ultimate::ultimate_p_only;
-use crate::control::{Derivative, Gains, Integrator, Pid, PidConfig, Tf, TuningRule};
+use crate::control::{Derivative, Gains, Integrator, LocusProblem, Pid, PidConfig, Tf, TuningRule};
 use crate::ident::Model;
 
 /// Flags of `softpid tune`.
@@ -304,8 +306,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
     } else {
         (Value::Null, Value::Null)
     };
+    // Every factor K on the whole loop (K = 1: the design) that keeps the loop stable.
+    let intervals: Vec<Value> = LocusProblem::of_loop(&l)
+        .stable_intervals()
+        .map_err(CliError::internal)?
+        .iter()
+        .map(|v| json!([num(v.lo), opt(v.hi)]))
+        .collect();
     let m = &an.margins;
     let doc = json!({
+        "stable_gain_factors": intervals,
         "model": shown,
         "method": if args.gains.is_some() { "gains".to_string() } else { method.to_string() },
         "ku": opt(up.map(|u| u.ku)),
@@ -393,6 +403,30 @@ fn print_text(d: &Value) {
         fmt(&m["wms"])
     );
     println!("closed loop      stable: {}", d["stable"]);
+    if let Some(iv) = d["stable_gain_factors"].as_array() {
+        let parts: Vec<String> = iv
+            .iter()
+            .map(|v| {
+                format!(
+                    "({}, {})",
+                    fmt(&v[0]),
+                    if v[1].is_null() {
+                        "∞".into()
+                    } else {
+                        fmt(&v[1])
+                    }
+                )
+            })
+            .collect();
+        println!(
+            "stable for K·L   K ∈ {}",
+            if parts.is_empty() {
+                "none".into()
+            } else {
+                parts.join(" ∪ ")
+            }
+        );
+    }
     if let (Some(p), Some(det)) = (
         d["closed_loop_poles"].as_array(),
         d["closed_loop_pole_details"].as_array(),
