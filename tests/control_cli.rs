@@ -267,3 +267,46 @@ fn bad_input_exits_2_with_a_sentence_naming_the_problem() {
         assert_eq!(err.trim().lines().count(), 1, "one sentence: {err}");
     }
 }
+
+#[test]
+fn robust_models_flag_reports_the_baseline_as_unstable_elsewhere() {
+    // shared/reference/README.md: the ZN-PI designed on ARX(2,2) is called unstable by every
+    // other identified model.
+    let others = ["armax2", "armax3", "armax4", "arx4"]
+        .map(closedloop_path)
+        .join(",");
+    let d = tune_json(&[
+        "--model",
+        &closedloop_path("arx2"),
+        "--method",
+        "zn-pi",
+        "--robust-models",
+        &others,
+    ]);
+    assert_eq!(d["robust"]["n_models"], 4);
+    assert_eq!(d["robust"]["n_stable"], 0);
+    assert!(d["robust"]["worst_ms"].is_null());
+    // Robust optimisation of the thesis PID over ARMAX(3) and ARMAX(4), Ms ≤ 3.
+    let set = ["armax3", "armax4"].map(closedloop_path).join(",");
+    let d = tune_json(&[
+        "--model",
+        &closedloop_path("armax2"),
+        "--extra-integrator",
+        "--method",
+        "optimise",
+        "--ms-max",
+        "3",
+        "--robust-models",
+        &set,
+    ]);
+    assert_eq!(d["robust"]["n_stable"], 2);
+    assert!(d["robust"]["worst_ms"].as_f64().unwrap() <= 3.0 * (1.0 + 1e-9));
+    let (code, _, err) = tune(&[
+        "--model",
+        &closedloop_path("armax2"),
+        "--robust-models",
+        "/nonexistent/x.json",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("/nonexistent/x.json"));
+}

@@ -19,6 +19,7 @@ use super::CliError;
 use crate::control::analysis::LoopAnalysis;
 use crate::control::optimise::{OptimiseOptions, optimise, tradeoff};
 use crate::control::response::{closed_loop_response, step_metrics, thesis_ramp, tracking_metrics};
+use crate::control::robust::robust_check;
 use crate::control::ultimate::ultimate_p_only;
 use crate::control::{Derivative, Gains, Integrator, LocusProblem, Pid, PidConfig, Tf, TuningRule};
 use crate::ident::Model;
@@ -52,6 +53,10 @@ pub struct Args {
     /// Ms bound of the optimiser (default: the Ms of the Ziegler–Nichols gains).
     #[arg(long)]
     pub ms_max: Option<f64>,
+    /// Other models (comma-separated files) to check the design against: fraction of
+    /// stable closed loops and worst Ms; with `--method optimise` they are also constraints.
+    #[arg(long, value_name = "M1.json,M2.json", value_delimiter = ',')]
+    pub robust_models: Vec<PathBuf>,
     /// Print one JSON document on stdout.
     #[arg(long)]
     pub json: bool,
@@ -109,6 +114,22 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let plant =
         Tf::from_model(&model).map_err(|e| CliError::bad(format!("model file {shown}: {e}")))?;
     let ts = plant.ts();
+
+    let mut robust_set: Vec<Tf> = Vec::with_capacity(args.robust_models.len());
+    for p in &args.robust_models {
+        let m = load_model(p)?;
+        if (m.ts - ts).abs() > 1e-12 * ts {
+            return Err(CliError::bad(format!(
+                "model file {}: ts = {} s differs from the design model's {ts} s",
+                p.display(),
+                m.ts
+            )));
+        }
+        robust_set.push(
+            Tf::from_model(&m)
+                .map_err(|e| CliError::bad(format!("model file {}: {e}", p.display())))?,
+        );
+    }
 
     let integrator = match args.integrator.as_str() {
         "forward" => Integrator::ForwardEuler,
@@ -213,8 +234,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 )));
             }
         };
-        let res = optimise(&template, &plant, zn, &OptimiseOptions::new(ms_max))
-            .map_err(CliError::bad)?;
+        let opt = OptimiseOptions {
+            robust_set: robust_set.clone(),
+            ..OptimiseOptions::new(ms_max)
+        };
+        let res = optimise(&template, &plant, zn, &opt).map_err(CliError::bad)?;
         let zn_rmse = closed_loop_response(&zn_loop, &thesis_ramp(ts))
             .map(|y| tracking_metrics(&thesis_ramp(ts), &y).rmse)
             .map_err(CliError::internal)?;
@@ -229,7 +253,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             &bounds,
             &OptimiseOptions {
                 max_iter: 120,
-                ..OptimiseOptions::new(ms_max)
+                ..opt.clone()
             },
         )
         .into_iter()
@@ -313,8 +337,23 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .iter()
         .map(|v| json!([num(v.lo), opt(v.hi)]))
         .collect();
+    let robust = if robust_set.is_empty() {
+        Value::Null
+    } else {
+        let r = robust_check(&pid, &robust_set).map_err(CliError::internal)?;
+        if r.worst_ms.is_none() {
+            notes.push(
+                "robust.worst_ms is null: at least one of the --robust-models loops is unstable"
+                    .into(),
+            );
+        }
+        json!({"models": args.robust_models.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+               "n_models": r.n_models, "n_stable": r.n_stable,
+               "fraction_stable": num(r.fraction_stable), "worst_ms": opt(r.worst_ms)})
+    };
     let m = &an.margins;
     let doc = json!({
+        "robust": robust,
         "stable_gain_factors": intervals,
         "model": shown,
         "method": if args.gains.is_some() { "gains".to_string() } else { method.to_string() },
@@ -476,6 +515,15 @@ fn print_text(d: &Value) {
                 );
             }
         }
+    }
+    let r = &d["robust"];
+    if !r.is_null() {
+        println!(
+            "robust check     {} of {} models stable, worst Ms {}",
+            r["n_stable"],
+            r["n_models"],
+            fmt(&r["worst_ms"])
+        );
     }
     if let Some(n) = d["notes"].as_array() {
         for x in n {
