@@ -1,0 +1,395 @@
+//! Sessions: the user's whole work in one serde struct, saved as one JSON file.
+//!
+//! A [`Session`] holds every step's inputs and results (DESIGN.md §2): the finger definition
+//! (an inline copy plus the path it came from) and its simulation settings, the experiment
+//! design and seed with the dataset (generated or imported, inline), the identification
+//! settings with the order table and the chosen model, the controller settings with the
+//! tuning method, the gains and the loop analysis, the closed-loop simulation settings and
+//! results, notes, timestamps and the softpid version that wrote the file.
+//!
+//! File format (schema version [`SCHEMA_VERSION`]):
+//!
+//! * JSON, `"format": "softpid-session"`, `"schema_version": 1`, keys in the declaration
+//!   order of the structs (no hash maps), so files diff cleanly and a second save of a
+//!   loaded file is byte-identical;
+//! * floats round-trip exactly (shortest representation on write, `float_roundtrip` on
+//!   read); NaN and ±∞ are never written: [`Session::save`] validates first, and values that
+//!   can be infinite or absent (margins, error constants) are `Option`s, written as `null`;
+//! * units as everywhere in softpid: `ts` and times in s, `u` in actuation units, `y` = ΔR in
+//!   cm, frequencies in rad/s, polynomials in q⁻¹.
+//!
+//! Sections added by later schema revisions are `#[serde(default)]`, so a file written
+//! before a section existed still loads (the section is empty). Unknown fields — from a newer
+//! softpid — are dropped with a [`Warning`] naming their JSON path; a file whose
+//! `schema_version` is newer than [`SCHEMA_VERSION`] is refused. Older versions are
+//! migrated on load ([`migrate`]).
+//!
+//! * [`store`] — atomic save (temp file, fsync, rename, `NAME.json.bak`), validated load,
+//!   [`Autosave`].
+//! * [`validate`] — every field checked, errors carry the JSON path
+//!   (`experiment.design.hold: expected a positive number, found -1`).
+//! * [`migrate`] — schema migrations (v0 → v1).
+//! * [`pipeline`] — re-run a session's steps from its settings and seeds (reproducibility,
+//!   the example session).
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::{AntiWindup, Derivative, Gains, Integrator, PidConfig, TuningRule};
+use crate::experiment::{Dataset, PrbsDesign};
+use crate::ident::{Model, Structure};
+use crate::plant::{FingerDef, SimSettings};
+
+mod error;
+pub mod migrate;
+pub mod pipeline;
+pub mod store;
+pub mod validate;
+
+pub use error::{SessionError, Warning};
+pub use store::{Autosave, DEFAULT_DIR, MAX_FILE_BYTES};
+
+/// The value of the `format` field of every session file.
+pub const FORMAT: &str = "softpid-session";
+
+/// The schema version this softpid writes (and the newest it reads).
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// The softpid version compiled into this binary (written to `softpid_version`).
+pub const SOFTPID_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The user's whole work: every step's inputs and results.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Session {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// Always [`SCHEMA_VERSION`] in memory (older files are migrated on load).
+    pub schema_version: u32,
+    /// The softpid version that last modified the session.
+    pub softpid_version: String,
+    /// Session name (also the default file stem in `sessions/`).
+    pub name: String,
+    /// Free-form notes of the user.
+    #[serde(default)]
+    pub notes: String,
+    /// Creation and modification times.
+    #[serde(default)]
+    pub timestamps: Timestamps,
+    /// The finger and how it is simulated.
+    pub finger: FingerStep,
+    /// The excitation experiment and its dataset.
+    pub experiment: ExperimentStep,
+    /// Identification settings and results.
+    #[serde(default)]
+    pub identification: IdentStep,
+    /// Controller settings and the tuned controller.
+    #[serde(default)]
+    pub controller: ControllerStep,
+}
+
+/// Creation and modification times, RFC 3339 in UTC (`2026-12-12T09:30:00Z`); `None` in
+/// generated files that must be reproducible (the example session).
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Timestamps {
+    /// When the session was created.
+    pub created: Option<String>,
+    /// When the session was last modified ([`Session::touch`]).
+    pub modified: Option<String>,
+}
+
+/// The finger step: the definition used (inline) and the simulation settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FingerStep {
+    /// The file the definition was loaded from (`assets/fingers/somo-finger.toml`), or
+    /// `None` for the built-in default. The inline copy is what the session uses.
+    pub source: Option<String>,
+    /// The finger definition (same fields as the TOML file).
+    pub definition: FingerDef,
+    /// Integration settings of the finger simulation.
+    pub sim: SimSettings,
+}
+
+/// Where the experiment's dataset comes from.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum DataSource {
+    /// Simulated on the session's finger with the session's design (reproducible).
+    Generated,
+    /// Imported from a file (kept inline; cannot be re-run).
+    Imported {
+        /// The file as given.
+        path: String,
+        /// The file was logged with the input held before the sample (`--held-before`).
+        held_before: bool,
+    },
+}
+
+/// The experiment step: the PRBS design (with its seed) and the logged dataset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExperimentStep {
+    /// Where the dataset comes from.
+    pub source: DataSource,
+    /// The excitation design (the seed is inside `kind`).
+    pub design: PrbsDesign,
+    /// The dataset, once the experiment has run (or a file was imported).
+    pub dataset: Option<Dataset>,
+}
+
+/// Identification settings: what the order table estimates.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IdentSettings {
+    /// ARX or ARMAX.
+    pub structure: Structure,
+    /// Smallest order n of the table (na = nb = nc = n).
+    pub min_order: usize,
+    /// Largest order n of the table.
+    pub max_order: usize,
+    /// Input delay nk in samples; `None`: estimated from the data.
+    pub nk: Option<usize>,
+    /// Random restarts per order (ARMAX).
+    pub trials: usize,
+    /// Seed of the restarts.
+    pub seed: u64,
+    /// Remove the means of u and y before estimation.
+    pub detrend: bool,
+    /// Fraction of the (post-warm-up) record used for estimation; the rest validates.
+    pub estimation_fraction: f64,
+}
+
+impl Default for IdentSettings {
+    /// The thesis workflow: ARMAX orders 1–6, delay from the data, 4 trials, seed 1,
+    /// detrended, 70 % estimation / 30 % validation.
+    fn default() -> Self {
+        Self {
+            structure: Structure::Armax,
+            min_order: 1,
+            max_order: 6,
+            nk: None,
+            trials: 4,
+            seed: 1,
+            detrend: true,
+            estimation_fraction: 0.7,
+        }
+    }
+}
+
+/// The identification step.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct IdentStep {
+    /// What to estimate.
+    pub settings: IdentSettings,
+    /// The chosen model (recommended or picked by the user).
+    pub model: Option<Model>,
+}
+
+/// How the controller gains were obtained.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum TuningMethod {
+    /// A rule on the ultimate point (ku, Pu).
+    Rule {
+        /// The rule.
+        rule: TuningRule,
+    },
+    /// The optimiser (ramp RMSE subject to an Ms bound).
+    Optimise {
+        /// Ms bound; `None`: the Ms of the Ziegler–Nichols gains.
+        ms_max: Option<f64>,
+    },
+    /// Gains entered by the user.
+    Manual {
+        /// The gains.
+        gains: Gains,
+    },
+}
+
+/// Controller settings: everything but the gains (which the tuning produces).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControllerSettings {
+    /// How the gains are obtained.
+    pub method: TuningMethod,
+    /// Extra integrator Ts/(z−1) (zero ramp error).
+    pub extra_integrator: bool,
+    /// Integrator discretisation.
+    pub integrator: Integrator,
+    /// Derivative discretisation.
+    pub derivative: Derivative,
+    /// Output limits (u_min, u_max) in actuation units.
+    pub limits: Option<(f64, f64)>,
+    /// Anti-windup scheme.
+    pub anti_windup: AntiWindup,
+    /// Integrator dead-band on |e| in cm (0 = off).
+    pub dead_band: f64,
+}
+
+impl Default for ControllerSettings {
+    /// The thesis controller: Ziegler–Nichols PID on the loop with the extra integrator,
+    /// forward Euler integrator and derivative, no limits.
+    fn default() -> Self {
+        Self {
+            method: TuningMethod::Rule {
+                rule: TuningRule::ZnPid,
+            },
+            extra_integrator: true,
+            integrator: Integrator::ForwardEuler,
+            derivative: Derivative::Forward,
+            limits: None,
+            anti_windup: AntiWindup::None,
+            dead_band: 0.0,
+        }
+    }
+}
+
+impl ControllerSettings {
+    /// The full PID configuration with gains `g` at sample time `ts`.
+    pub fn pid_config(&self, g: Gains, ts: f64) -> PidConfig {
+        PidConfig {
+            kp: g.kp,
+            ki: g.ki,
+            kd: g.kd,
+            ts,
+            integrator: self.integrator,
+            derivative: self.derivative,
+            extra_integrator: self.extra_integrator,
+            limits: self.limits,
+            anti_windup: self.anti_windup,
+            dead_band: self.dead_band,
+        }
+    }
+}
+
+/// The ultimate point of the P-only loop (kp·G, or kp·Ts/(z−1)·G with the extra integrator).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Ultimate {
+    /// Ultimate gain ku.
+    pub ku: f64,
+    /// ωu in rad/s.
+    pub wu: f64,
+    /// Pu in s; `None` for a crossing at z = 1.
+    pub pu: Option<f64>,
+}
+
+/// Stability margins of the designed loop; `None` = infinite or absent.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct MarginsRecord {
+    /// Gain margin (factor).
+    pub gm: Option<f64>,
+    /// Phase-crossover frequency, rad/s.
+    pub wpc: Option<f64>,
+    /// Phase margin, degrees.
+    pub pm: Option<f64>,
+    /// Gain-crossover frequency, rad/s.
+    pub wgc: Option<f64>,
+    /// Peak sensitivity Ms.
+    pub ms: Option<f64>,
+}
+
+/// The tuned controller and the analysis of its loop L = C·G.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControllerResult {
+    /// The ultimate point the rule used (`None` without a finite one).
+    pub ultimate: Option<Ultimate>,
+    /// The controller exactly as simulated (gains, ts, discretisation, limits).
+    pub pid: PidConfig,
+    /// Closed loop stable.
+    pub stable: bool,
+    /// Number of integrators in L.
+    pub loop_type: usize,
+    /// Steady-state error to the thesis ramp (0.1 cm/s), cm; `None` if unbounded.
+    pub ramp_ess: Option<f64>,
+    /// Stability margins.
+    pub margins: MarginsRecord,
+    /// Closed-loop poles as `[re, im]`.
+    pub closed_loop_poles: Vec<[f64; 2]>,
+}
+
+/// The controller step.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ControllerStep {
+    /// Settings.
+    pub settings: ControllerSettings,
+    /// The tuned controller, once tuned.
+    pub result: Option<ControllerResult>,
+}
+
+impl Session {
+    /// The default thesis scenario on the built-in `somo-finger.toml`: the thesis PRBS
+    /// design (seed 1), ARMAX orders 1–6, Ziegler–Nichols PID with the extra integrator.
+    /// Inputs only: no step has run yet (see [`pipeline::run_all`]).
+    pub fn default_scenario() -> Self {
+        Self {
+            format: FORMAT.to_string(),
+            schema_version: SCHEMA_VERSION,
+            softpid_version: SOFTPID_VERSION.to_string(),
+            name: "thesis".to_string(),
+            notes: String::new(),
+            timestamps: Timestamps::default(),
+            finger: FingerStep {
+                source: Some("assets/fingers/somo-finger.toml".to_string()),
+                definition: FingerDef::default_finger(),
+                sim: SimSettings::default(),
+            },
+            experiment: ExperimentStep {
+                source: DataSource::Generated,
+                design: PrbsDesign::default(),
+                dataset: None,
+            },
+            identification: IdentStep::default(),
+            controller: ControllerStep::default(),
+        }
+    }
+
+    /// Mark the session as modified now by this softpid (sets `timestamps.modified`, and
+    /// `created` when unset, and `softpid_version`).
+    pub fn touch(&mut self) {
+        let now = store::now_rfc3339();
+        if self.timestamps.created.is_none() {
+            self.timestamps.created = Some(now.clone());
+        }
+        self.timestamps.modified = Some(now);
+        self.softpid_version = SOFTPID_VERSION.to_string();
+    }
+
+    /// The default file of this session: `sessions/NAME.json` (the name reduced to
+    /// letters, digits, `-` and `_`).
+    pub fn default_path(&self) -> std::path::PathBuf {
+        std::path::Path::new(DEFAULT_DIR).join(format!("{}.json", store::file_stem(&self.name)))
+    }
+
+    /// Save atomically to `path` (see [`store::save`]): validated first, written to a
+    /// temporary file in the same directory, fsynced and renamed over `path`; the previous
+    /// file is kept as `NAME.json.bak`. Refuses to overwrite a file that is not a loadable
+    /// session. Parent directories are created.
+    pub fn save(&self, path: impl AsRef<std::path::Path>) -> Result<(), SessionError> {
+        store::save(self, path.as_ref())
+    }
+
+    /// Save to [`Session::default_path`] (creating `sessions/`); returns the path.
+    pub fn save_default(&self) -> Result<std::path::PathBuf, SessionError> {
+        let p = self.default_path();
+        self.save(&p)?;
+        Ok(p)
+    }
+
+    /// Load, migrate and validate a session file; unknown fields come back as warnings.
+    pub fn load(
+        path: impl AsRef<std::path::Path>,
+    ) -> Result<(Session, Vec<Warning>), SessionError> {
+        store::load(path.as_ref())
+    }
+
+    /// Parse, migrate and validate a session from JSON text (`file` names it in errors).
+    pub fn from_json_str(text: &str, file: &str) -> Result<(Session, Vec<Warning>), SessionError> {
+        store::from_json_str(text, file)
+    }
+
+    /// The file contents [`Session::save`] writes (pretty JSON, trailing newline), after
+    /// validation.
+    pub fn to_json_string(&self) -> Result<String, SessionError> {
+        store::to_json_string(self)
+    }
+
+    /// Check every field (see [`validate`]); the error names the JSON path.
+    pub fn validate(&self) -> Result<(), SessionError> {
+        validate::session(self, "<in memory>")
+    }
+}
