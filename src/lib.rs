@@ -11,6 +11,7 @@
 //! * [`experiment`] — PRBS designs, the experiment runner and [`experiment::Dataset`] I/O.
 //! * [`ident`] — ARX / ARMAX estimation and order selection, producing [`ident::Model`].
 //! * [`control`] — discrete transfer functions, PID, root locus and tuning.
+//! * [`report`] — HTML/Markdown reports with SVG figures and the controller as C.
 //! * [`session`] — the user's whole work in one file: atomic save, validated load, migration.
 //!
 //! The core modules are pure and deterministic: no I/O besides explicit file helpers, no UI
@@ -24,4 +25,5 @@ pub mod control;
 pub mod experiment;
 pub mod ident;
 pub mod plant;
+pub mod report;
 pub mod session;

@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 
 pub mod experiment;
 pub mod placeholder;
+pub mod report;
 pub mod tune;
 
 /// What went wrong in a subcommand, split by who can fix it.
@@ -82,7 +83,7 @@ pub enum Command {
     /// The whole pipeline, headless.
     Run(placeholder::Args),
     /// Render a session to an HTML/Markdown report with figures.
-    Report(placeholder::Args),
+    Report(report::Args),
 }
 
 /// Parse `args` (including the program name), run, print errors, and return the exit code.
@@ -120,6 +121,6 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Some(Command::Tune(args)) => tune::run(args),
         Some(Command::Simulate(_)) => placeholder::not_available("softpid simulate"),
         Some(Command::Run(_)) => placeholder::not_available("softpid run"),
-        Some(Command::Report(_)) => placeholder::not_available("softpid report"),
+        Some(Command::Report(args)) => report::run(args),
     }
 }

@@ -1,0 +1,53 @@
+//! `softpid report SESSION.json --out DIR`: render a session to `DIR/report.html`,
+//! `DIR/report.md`, the SVG figures and `DIR/softpid_controller.c` (DESIGN.md §5).
+//!
+//! A session that does not load exits 2 with the loader's sentence, which names the file and
+//! the JSON path of the bad field; load warnings (unknown fields) go to stderr.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use super::CliError;
+use crate::report::{ReportError, write_report};
+use crate::session::Session;
+
+/// Flags of `softpid report`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The session file.
+    #[arg(value_name = "SESSION.json")]
+    pub session: PathBuf,
+    /// Directory to write the report into (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+/// Run the subcommand.
+pub fn run(args: Args) -> Result<(), CliError> {
+    let (session, warnings) = Session::load(&args.session).map_err(|e| {
+        if e.is_bad_input() {
+            CliError::bad(e)
+        } else {
+            CliError::internal(e)
+        }
+    })?;
+    for w in &warnings {
+        eprintln!("warning: {}: {w}", args.session.display());
+    }
+    let written = write_report(&session, &args.out).map_err(|e| match e {
+        ReportError::Session(e) => CliError::bad(e),
+        ReportError::Io { .. } => CliError::bad(e),
+        ReportError::Render(_) => CliError::internal(e),
+    })?;
+    // A closed pipe (`| head`) is not an error of the report.
+    let mut out = std::io::stdout().lock();
+    let mut files = vec![written.html, written.markdown];
+    files.extend(written.figures);
+    files.extend(written.c_source);
+    for f in &files {
+        if writeln!(out, "wrote {}", f.display()).is_err() {
+            break;
+        }
+    }
+    Ok(())
+}
