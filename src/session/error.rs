@@ -34,10 +34,12 @@ pub enum SessionError {
         max: u64,
     },
     /// The file is not JSON, or is truncated.
-    #[error("session file {file} is not valid JSON (line {line}, column {column}): {msg}")]
+    #[error("session file {file} is not valid JSON{} (line {line}, column {column}): {msg}", at.as_ref().map(|p| format!(" at {p}")).unwrap_or_default())]
     Syntax {
         /// The file.
         file: String,
+        /// JSON path where the parser stopped, when known (`experiment.dataset.u[512]`).
+        at: Option<String>,
         /// 1-based line.
         line: usize,
         /// 1-based column.

@@ -217,6 +217,7 @@ pub fn load(path: &Path) -> Result<(Session, Vec<Warning>), SessionError> {
     let bytes = fs::read(path).map_err(io_err(path, "read"))?;
     let text = String::from_utf8(bytes).map_err(|e| SessionError::Syntax {
         file: file.clone(),
+        at: None,
         line: 0,
         column: 0,
         msg: format!(
@@ -241,9 +242,10 @@ pub fn from_json_str(text: &str, file: &str) -> Result<(Session, Vec<Warning>), 
     }
     let mut value: Value = serde_json::from_str(text).map_err(|e| SessionError::Syntax {
         file: file.into(),
+        at: syntax_path(text),
         line: e.line(),
         column: e.column(),
-        msg: e.to_string(),
+        msg: strip_position(&e.to_string()),
     })?;
     let obj = value.as_object().ok_or_else(|| SessionError::NotASession {
         file: file.into(),
@@ -317,8 +319,11 @@ fn typed(
                 // Strict structs (the finger definition) reject unknown fields: drop the
                 // field and retry, so a newer file still loads with a warning.
                 if let Some(name) = unknown_field_name(&msg) {
-                    let parent = if path == "." {
+                    // serde_path_to_error's path ends with the unknown key itself.
+                    let parent = if path == "." || path == name {
                         String::new()
+                    } else if let Some(p) = path.strip_suffix(&format!(".{name}")) {
+                        p.to_string()
                     } else {
                         path.clone()
                     };
@@ -348,6 +353,27 @@ fn typed(
             "more than {MAX_UNKNOWN_FIELDS} unknown fields; is this a session of a much newer softpid?"
         ),
     })
+}
+
+/// Where a streaming typed parse of `text` stops: the JSON path of a syntax error (a
+/// truncated file, an out-of-range number, `NaN`), when the error is inside a field.
+fn syntax_path(text: &str) -> Option<String> {
+    let mut de = serde_json::Deserializer::from_str(text);
+    match serde_path_to_error::deserialize::<_, Session>(&mut de) {
+        Ok(_) => None,
+        Err(e) => {
+            let p = e.path().to_string();
+            (p != ".").then_some(p)
+        }
+    }
+}
+
+/// serde_json's message without its trailing " at line L column C" (shown separately).
+fn strip_position(msg: &str) -> String {
+    match msg.rfind(" at line ") {
+        Some(i) => msg[..i].to_string(),
+        None => msg.to_string(),
+    }
 }
 
 fn unknown_field_warning(path: String) -> Warning {
