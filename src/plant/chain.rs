@@ -93,6 +93,10 @@ pub struct Workspace {
     pub px: Vec<f64>,
     /// Joint y-velocities (damping).
     pub py: Vec<f64>,
+    /// Absolute angles φⱼ of the last [`Chain::angles`] call, whose cos/sin are cached.
+    pub phi: Vec<f64>,
+    /// Calls since cos/sin were last computed exactly (`usize::MAX`: cache empty).
+    pub since_exact: usize,
 }
 
 impl Workspace {
@@ -106,8 +110,34 @@ impl Workspace {
             f: vec![0.0; n],
             px: vec![0.0; n],
             py: vec![0.0; n],
+            phi: vec![0.0; n],
+            since_exact: usize::MAX,
         }
     }
+}
+
+/// Calls of [`Chain::angles`] between exact evaluations of cos/sin.
+const EXACT_EVERY: usize = 16;
+/// Largest angle change (rad) done by rotation; beyond it cos/sin are computed exactly.
+const ROTATE_MAX: f64 = 0.25;
+
+/// (sin d, cos d) for |d| ≤ 0.25 by their Taylor series to d¹¹ and d¹² (truncation
+/// below 1e-17).
+#[inline]
+fn sin_cos_small(d: f64) -> (f64, f64) {
+    let d2 = d * d;
+    let s = d
+        * (1.0
+            + d2 * (-1.0 / 6.0
+                + d2 * (1.0 / 120.0
+                    + d2 * (-1.0 / 5040.0 + d2 * (1.0 / 362_880.0 + d2 * (-1.0 / 39_916_800.0))))));
+    let c = 1.0
+        + d2 * (-0.5
+            + d2 * (1.0 / 24.0
+                + d2 * (-1.0 / 720.0
+                    + d2 * (1.0 / 40_320.0
+                        + d2 * (-1.0 / 3_628_800.0 + d2 * (1.0 / 479_001_600.0))))));
+    (s, c)
 }
 
 /// Smooth thesis bending of one joint: sᵢ = θ(l / tan(θ/2) + d) − 2l, by its series
@@ -208,14 +238,45 @@ impl Chain {
     }
 
     /// Fill `ws.cos`, `ws.sin` with the absolute link angles of `q`.
+    ///
+    /// Successive calls move the angles little (one sub-step), so the cached cos/sin are
+    /// rotated by the change d (sin d, cos d from their Taylor series) instead of calling
+    /// the library functions; every 16th call, or after a change above 0.25 rad, they are
+    /// computed exactly, which bounds the accumulated rounding to ~1e-15.
     #[inline]
     pub fn angles(&self, q: &[f64], ws: &mut Workspace) {
+        let n = self.n;
         let mut phi = self.base_angle;
-        for j in 0..self.n {
-            phi += q[j];
-            let (s, c) = phi.sin_cos();
-            ws.sin[j] = s;
-            ws.cos[j] = c;
+        let mut rotate = ws.since_exact < EXACT_EVERY;
+        if rotate {
+            for j in 0..n {
+                phi += q[j];
+                if (phi - ws.phi[j]).abs() > ROTATE_MAX {
+                    rotate = false;
+                    break;
+                }
+            }
+        }
+        phi = self.base_angle;
+        if rotate {
+            for j in 0..n {
+                phi += q[j];
+                let (sd, cd) = sin_cos_small(phi - ws.phi[j]);
+                let (s, c) = (ws.sin[j], ws.cos[j]);
+                ws.sin[j] = s * cd + c * sd;
+                ws.cos[j] = c * cd - s * sd;
+                ws.phi[j] = phi;
+            }
+            ws.since_exact += 1;
+        } else {
+            for j in 0..n {
+                phi += q[j];
+                let (s, c) = phi.sin_cos();
+                ws.sin[j] = s;
+                ws.cos[j] = c;
+                ws.phi[j] = phi;
+            }
+            ws.since_exact = 0;
         }
     }
 
