@@ -664,6 +664,29 @@ mod tests {
     }
 
     #[test]
+    fn rotated_angle_cache_stays_within_round_off_of_exact_sin_cos() {
+        let c = chain();
+        let mut ws = Workspace::new(c.n);
+        let mut q = vec![0.1; c.n];
+        for step in 0..1000 {
+            for (i, qi) in q.iter_mut().enumerate() {
+                *qi += 0.01 * ((step * (i + 3)) as f64 * 0.37).sin();
+            }
+            c.angles(&q, &mut ws);
+            let mut phi = c.base_angle;
+            for j in 0..c.n {
+                phi += q[j];
+                assert!((ws.sin[j] - phi.sin()).abs() < 1e-14, "step {step} joint {j}");
+                assert!((ws.cos[j] - phi.cos()).abs() < 1e-14, "step {step} joint {j}");
+            }
+        }
+        // A large jump falls back to the exact functions.
+        q.iter_mut().for_each(|x| *x += 1.0);
+        c.angles(&q, &mut ws);
+        assert_eq!(ws.since_exact, 0);
+    }
+
+    #[test]
     fn bending_series_and_closed_form_agree_at_the_switch() {
         let (l, d): (f64, f64) = (0.2, 0.17);
         for th in [1e-4f64 * (1.0 - 1e-12), -1e-4 * (1.0 - 1e-12)] {
