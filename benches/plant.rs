@@ -27,6 +27,17 @@ fn prbs_levels(n: usize) -> Vec<f64> {
         .collect()
 }
 
+/// Measure and advance through the inputs `u` (10 ms samples); the sum of the outputs.
+fn play(f: &mut Finger, u: &[f64]) -> f64 {
+    let mut ch = Vec::new();
+    let mut acc = 0.0;
+    for &uk in u {
+        acc += f.measure(&mut ch);
+        f.advance(uk, 0.01).expect("advance");
+    }
+    black_box(acc)
+}
+
 fn settled(def: &FingerDef) -> Finger {
     let s = SimSettings::default();
     let mut f = Finger::new(def, &s).expect("finger");
@@ -52,15 +63,7 @@ fn bench_steady(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
             b.iter_batched_ref(
                 || start.clone(),
-                |f| {
-                    let mut ch = Vec::new();
-                    let mut acc = 0.0;
-                    for &uk in &u {
-                        acc += f.measure(&mut ch);
-                        f.advance(uk, 0.01).expect("advance");
-                    }
-                    black_box(acc)
-                },
+                |f| play(f, &u),
                 criterion::BatchSize::SmallInput,
             )
         });
@@ -77,13 +80,7 @@ fn bench_record(c: &mut Criterion) {
     g.bench_function("prbs_record_10_5_s", |b| {
         b.iter(|| {
             let mut f = Finger::new(&def, &SimSettings::default()).expect("finger");
-            let mut ch = Vec::new();
-            let mut acc = 0.0;
-            for &uk in &u {
-                acc += f.measure(&mut ch);
-                f.advance(uk, 0.01).expect("advance");
-            }
-            black_box(acc)
+            play(&mut f, &u)
         })
     });
     g.finish();
