@@ -1,0 +1,219 @@
+//! Fit criteria of a model on a window of data: one-step prediction errors, simulation, and
+//! the scores of DESIGN.md §3.
+//!
+//! One-step predictor (ARMAX, ARX with C = 1): ε(t) = (A y − B q⁻ⁿᵏ u)(t) / C for
+//! t = n₀ … L−1, n₀ = max(na, nk+nb−1) (no regressor before the window); the nc initial
+//! states of the 1/C filter are estimated by least squares (as the PEM estimator does), so
+//! the start-up transient of a C with a root near −1 does not inflate the loss.
+//! V = (1/N) Σ ε², N = L − n₀, d = na + nb + nc:
+//! RMSE = √V, AIC = N ln V + 2d, BIC = N ln V + d ln N, FPE = V (1 + d/N)/(1 − d/N).
+//! Simulation: ŷ = (B/A) q⁻ⁿᵏ u from t = 0 with the input before the window held at u(0) and
+//! the na initial output states estimated by least squares (MATLAB `compare`, initial
+//! condition "estimate"); fit % = 100 (1 − ‖y − ŷ‖ / ‖y − ȳ‖). Units: y in cm, V in cm².
+
+use std::ops::Range;
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use super::IdentError;
+use super::arx::lstsq;
+use super::data::{self, Window};
+use super::model::Model;
+use crate::experiment::Dataset;
+
+/// Criteria of one model on one window.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Scores {
+    /// Number of one-step prediction errors N.
+    pub n: usize,
+    /// Number of parameters d = na + nb + nc.
+    pub d: usize,
+    /// V = (1/N) Σ ε² (cm²).
+    pub v: f64,
+    /// √V (cm).
+    pub rmse: f64,
+    /// N ln V + 2d.
+    pub aic: f64,
+    /// N ln V + d ln N.
+    pub bic: f64,
+    /// V (1 + d/N)/(1 − d/N) (cm²).
+    pub fpe: f64,
+    /// Simulation fit % (MATLAB `compare` style).
+    pub fit: f64,
+}
+
+/// Rows consumed by the lags of the model's predictor.
+pub(crate) fn model_n0(m: &Model) -> usize {
+    m.na().max(m.nk + m.nb() - 1)
+}
+
+/// w(t) = A y − B q⁻ⁿᵏ u for t = n₀ … L−1 (length L − n₀).
+pub(crate) fn equation_error(m: &Model, u: &[f64], y: &[f64]) -> Vec<f64> {
+    let n0 = model_n0(m);
+    (n0..y.len())
+        .map(|t| {
+            let mut w = y[t];
+            for (i, ai) in m.a.iter().enumerate().skip(1) {
+                w += ai * y[t - i];
+            }
+            for (j, bj) in m.b.iter().enumerate() {
+                w -= bj * u[t - m.nk - j];
+            }
+            w
+        })
+        .collect()
+}
+
+/// Filter `w` by 1/C with the pre-sample outputs `x` (x[k−1] = ε(−k)).
+pub(crate) fn inv_c_filter(c: &[f64], w: &[f64], x: &[f64]) -> Vec<f64> {
+    let nc = c.len() - 1;
+    let mut e = vec![0.0; w.len()];
+    for t in 0..w.len() {
+        let mut v = w[t];
+        for k in 1..=nc {
+            let prev = if t >= k { e[t - k] } else { x[k - t - 1] };
+            v -= c[k] * prev;
+        }
+        e[t] = v;
+    }
+    e
+}
+
+/// One-step prediction errors on a window, initial states of 1/C estimated (module header).
+pub fn prediction_errors(m: &Model, u: &[f64], y: &[f64]) -> Vec<f64> {
+    let w = equation_error(m, u, y);
+    let nc = m.nc();
+    let zero = vec![0.0; nc];
+    let e0 = inv_c_filter(&m.c, &w, &zero);
+    if nc == 0 || w.len() <= 2 * nc {
+        return e0;
+    }
+    // Free responses of 1/C to each initial state.
+    let cols: Vec<Vec<f64>> = (0..nc)
+        .map(|k| {
+            let mut x = vec![0.0; nc];
+            x[k] = 1.0;
+            inv_c_filter(&m.c, &vec![0.0; w.len()], &x)
+        })
+        .collect();
+    let g = DMatrix::from_fn(w.len(), nc, |t, k| cols[k][t]);
+    let rhs = DVector::from_iterator(w.len(), e0.iter().map(|v| -v));
+    match lstsq(g, &rhs) {
+        Ok(sol) => sol.resid.iter().map(|v| -v).collect(),
+        Err(_) => e0,
+    }
+}
+
+/// Simulated output (B/A) q⁻ⁿᵏ u on a window; when `y` is given, the na initial output states
+/// are fitted to it by least squares, else they are zero.
+pub fn simulate(m: &Model, u: &[f64], y: Option<&[f64]>) -> Vec<f64> {
+    let na = m.na();
+    let l = u.len();
+    let u0 = u.first().copied().unwrap_or(0.0);
+    let run = |x: &[f64], with_input: bool| {
+        let mut out = vec![0.0; l];
+        for t in 0..l {
+            let mut v = 0.0;
+            if with_input {
+                for (j, bj) in m.b.iter().enumerate() {
+                    let s = t as isize - (m.nk + j) as isize;
+                    v += bj * if s >= 0 { u[s as usize] } else { u0 };
+                }
+            }
+            for i in 1..=na {
+                let prev = if t >= i { out[t - i] } else { x[i - t - 1] };
+                v -= m.a[i] * prev;
+            }
+            out[t] = v;
+        }
+        out
+    };
+    let zero = vec![0.0; na];
+    let base = run(&zero, true);
+    let Some(y) = y else {
+        return base;
+    };
+    if na == 0 || l <= 2 * na {
+        return base;
+    }
+    let cols: Vec<Vec<f64>> = (0..na)
+        .map(|k| {
+            let mut x = vec![0.0; na];
+            x[k] = 1.0;
+            run(&x, false)
+        })
+        .collect();
+    let f = DMatrix::from_fn(l, na, |t, k| cols[k][t]);
+    let rhs = DVector::from_iterator(l, y.iter().zip(&base).map(|(a, b)| a - b));
+    match lstsq(f, &rhs) {
+        Ok(sol) => base
+            .iter()
+            .zip(rhs.iter().zip(sol.resid.iter()))
+            .map(|(b, (r, e))| b + r - e)
+            .collect(),
+        Err(_) => base,
+    }
+}
+
+/// MATLAB `compare` fit %: 100 (1 − ‖y − ŷ‖ / ‖y − ȳ‖).
+pub fn fit_percent(y: &[f64], yhat: &[f64]) -> f64 {
+    let m = data::mean(y);
+    let num: f64 = y.iter().zip(yhat).map(|(a, b)| (a - b).powi(2)).sum();
+    let den: f64 = y.iter().map(|a| (a - m).powi(2)).sum();
+    100.0 * (1.0 - (num / den.max(f64::MIN_POSITIVE)).sqrt())
+}
+
+/// AIC, BIC, FPE, RMSE from prediction errors and the parameter count.
+pub fn scores_from_errors(eps: &[f64], d: usize, fit: f64) -> Scores {
+    let n = eps.len();
+    let v = eps.iter().map(|e| e * e).sum::<f64>() / n.max(1) as f64;
+    let nf = n as f64;
+    let lv = v.max(f64::MIN_POSITIVE).ln();
+    let df = d as f64;
+    let fpe = if d < n {
+        v * (1.0 + df / nf) / (1.0 - df / nf)
+    } else {
+        f64::MAX
+    };
+    Scores {
+        n,
+        d,
+        v,
+        rmse: v.sqrt(),
+        aic: nf * lv + 2.0 * df,
+        bic: nf * lv + df * nf.max(1.0).ln(),
+        fpe,
+        fit,
+    }
+}
+
+pub(crate) fn scores_on_window(m: &Model, w: &Window) -> Result<Scores, IdentError> {
+    let n0 = model_n0(m);
+    if w.u.len() <= n0 + 1 {
+        return Err(IdentError::NotEnoughSamples {
+            needed: n0 + 2,
+            found: w.u.len(),
+        });
+    }
+    let eps = prediction_errors(m, &w.u, &w.y);
+    let yhat = simulate(m, &w.u, Some(&w.y));
+    let s = scores_from_errors(&eps, m.n_params(), fit_percent(&w.y, &yhat));
+    if [s.v, s.aic, s.bic, s.fit].iter().all(|v| v.is_finite()) {
+        Ok(s)
+    } else {
+        Err(IdentError::Numerical("criteria (the model diverges on these data)"))
+    }
+}
+
+/// Scores of `m` on dataset rows `range` (the model's detrending means are removed first).
+pub fn scores(m: &Model, ds: &Dataset, range: Range<usize>) -> Result<Scores, IdentError> {
+    if (m.ts - ds.ts).abs() > 1e-9 * m.ts {
+        return Err(IdentError::SampleTimeMismatch {
+            expected: m.ts,
+            found: ds.ts,
+        });
+    }
+    let w = data::window(ds, Some(range), false, m.offsets())?;
+    scores_on_window(m, &w)
+}
