@@ -6,8 +6,14 @@
 //! values ε(n₀−k) = xₖ that are estimated with θ (MATLAB's "estimate initial condition"): with
 //! a C root near −1 the 1/C transient would otherwise bias c and inflate the loss.
 //!
-//! Minimise Σ ε² over ϑ = [a₁…a_na, b₀…b_{nb−1}, c₁…c_nc, x₁…x_nc] by Levenberg–Marquardt
-//! (Marquardt scaling by diag(JᵀJ)) with the analytic Jacobian: C ∂ε/∂aᵢ = y(t−i),
+//! The xₖ are the pre-sample innovations e(n₀−k) ~ N(0, λ), so the exact Gaussian likelihood
+//! (conditional on the first n₀ outputs) is maximised by minimising
+//! N ln S + ln det(I + GᵀG), S = Σ ε² + Σ x², G = ∂ε/∂x (the 1/C free responses). Without the
+//! determinant term ĉ is biased towards the unit circle (by ≈ 0.2 CRB on the reference design);
+//! with it the estimator reaches the bound. As in Ansley's method the objective is the sum of
+//! squares of r̃ = f·[ε; x], f = det(I + GᵀG)^{1/(2N)}, minimised over
+//! ϑ = [a₁…a_na, b₀…b_{nb−1}, c₁…c_nc, x₁…x_nc] by Levenberg–Marquardt (Marquardt scaling by
+//! diag(J̃ᵀJ̃)) with the analytic Jacobian J̃ = f (J_r + r dᵀ), d = ∇ ln f, where J_r is: C ∂ε/∂aᵢ = y(t−i),
 //! C ∂ε/∂bⱼ = −u(t−nk−j), C ∂ε/∂cₖ = −ε(t−k), C ∂ε/∂xₘ = 0 with a unit initial state — the
 //! regressors filtered by 1/C. Start: a high-order ARX (orders 2·max(na,nb,nc)+4) gives
 //! residuals ê, then the pseudo-linear regression of y on [−y, u, ê] lags gives (A, B, C)
@@ -15,7 +21,7 @@
 //! circle (radius capped at 0.999). Stop when the Gauss–Newton step promises a relative loss
 //! improvement below `tolerance` (converged), when no damped step lowers the loss
 //! (converged at a stationary point), or at `max_iterations` (not converged, reported).
-//! λ = Σε²/(N − dim ϑ); cov θ = λ (JᵀJ)⁻¹ (θ block) at the optimum; V = Σε²/N.
+//! λ = Σε²/(N − dim ϑ); cov θ = λ (J_rᵀJ_r)⁻¹ (θ block) at the optimum; V = Σε²/N.
 
 use nalgebra::{Cholesky, DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -281,29 +287,111 @@ impl Problem<'_> {
         Ok(())
     }
 
-    /// Levenberg–Marquardt from ϑ₀.
+    /// Exact-likelihood objective pieces at ϑ (module header), `None` if not finite.
+    fn evaluate(&self, th: &[f64]) -> Option<Eval> {
+        let (na, nb, nc) = (self.na, self.nb, self.nc);
+        let eps = self.eps(th);
+        let x = &th[na + nb + nc..];
+        let s = sumsq(&eps) + sumsq(x);
+        let mut lndet = 0.0;
+        if nc > 0 {
+            let c = &th[na + nb..na + nb + nc];
+            let g = free_responses(c, eps.len());
+            let m = DMatrix::from_fn(nc, nc, |i, k| {
+                g[i].iter().zip(&g[k]).map(|(a, b)| a * b).sum::<f64>() + f64::from(i == k)
+            });
+            let ch = Cholesky::new(m)?;
+            lndet = 2.0 * ch.l().diagonal().iter().map(|v| v.ln()).sum::<f64>();
+        }
+        let f = (lndet / (2.0 * eps.len() as f64)).exp();
+        let obj = f * f * s;
+        obj.is_finite().then_some(Eval { eps, f, obj })
+    }
+
+    /// Residuals r̃ = f·[ε; x] and their Jacobian J̃ = f (J_r + r dᵀ), plus the unscaled
+    /// J_r = ∂[ε; x]/∂ϑ (for the covariance).
+    fn scaled_system(&self, th: &[f64], ev: &Eval) -> (DVector<f64>, DMatrix<f64>, DMatrix<f64>) {
+        let (na, nb, nc) = (self.na, self.nb, self.nc);
+        let n = ev.eps.len();
+        let dim = self.dim();
+        let je = self.jacobian(th, &ev.eps);
+        let mut jr = DMatrix::<f64>::zeros(n + nc, dim);
+        jr.view_mut((0, 0), (n, dim)).copy_from(&je);
+        for m in 0..nc {
+            jr[(n + m, na + nb + nc + m)] = 1.0;
+        }
+        let x = &th[na + nb + nc..];
+        let r = DVector::from_iterator(n + nc, ev.eps.iter().chain(x.iter()).copied());
+        let mut jt = jr.clone();
+        if nc > 0 {
+            // d ln det(I + GᵀG)/d c_k = 2 tr(M⁻¹ Gᵀ ∂G/∂c_k); G = the x columns of J_ε.
+            let c = &th[na + nb..na + nb + nc];
+            let g: Vec<&[f64]> = (0..nc)
+                .map(|m| {
+                    let idx = na + nb + nc + m;
+                    &je.as_slice()[idx * n..(idx + 1) * n]
+                })
+                .collect();
+            let mm = DMatrix::from_fn(nc, nc, |i, k| {
+                g[i].iter().zip(g[k]).map(|(a, b)| a * b).sum::<f64>() + f64::from(i == k)
+            });
+            if let Some(minv) = Cholesky::new(mm).map(|ch| ch.inverse()) {
+                for k in 1..=nc {
+                    let mut tr = 0.0;
+                    for m in 0..nc {
+                        // C d = −g_m(t−k), pre-sample g_m(−j) = δ(j−1 = m), d(pre) = 0.
+                        let mut d = vec![0.0; n];
+                        for t in 0..n {
+                            let mut v = -(if t >= k {
+                                g[m][t - k]
+                            } else {
+                                f64::from(k - t - 1 == m)
+                            });
+                            for (kk, ck) in c.iter().enumerate() {
+                                if t > kk {
+                                    v -= ck * d[t - kk - 1];
+                                }
+                            }
+                            d[t] = v;
+                        }
+                        for (mp, gmp) in g.iter().enumerate() {
+                            let dotp: f64 = gmp.iter().zip(&d).map(|(a, b)| a * b).sum();
+                            tr += minv[(m, mp)] * dotp;
+                        }
+                    }
+                    let dj = 2.0 * tr / (2.0 * n as f64);
+                    let col = na + nb + k - 1;
+                    for row in 0..n + nc {
+                        jt[(row, col)] += r[row] * dj;
+                    }
+                }
+            }
+        }
+        jt *= ev.f;
+        (r * ev.f, jt, jr)
+    }
+
+    /// Levenberg–Marquardt from ϑ₀ on the exact-likelihood least-squares form.
     fn lm(&self, mut th: Vec<f64>, max_iter: usize, tol: f64) -> Result<Solution, IdentError> {
         let dim = self.dim();
-        let mut e = self.eps(&th);
-        let mut loss = sumsq(&e);
-        if !loss.is_finite() {
-            return Err(IdentError::Numerical("ARMAX start value"));
-        }
+        let mut ev = self
+            .evaluate(&th)
+            .ok_or(IdentError::Numerical("ARMAX start value"))?;
         let mut mu = 1e-3;
         let mut converged = false;
         let mut iterations = 0;
-        let mut jm = self.jacobian(&th, &e);
+        let (mut r, mut jm, mut jr) = self.scaled_system(&th, &ev);
         for it in 0..max_iter {
             iterations = it + 1;
             let h = jm.tr_mul(&jm);
-            let g = jm.tr_mul(&DVector::from_column_slice(&e));
+            let g = jm.tr_mul(&r);
             let dg: Vec<f64> = (0..dim).map(|i| h[(i, i)]).collect();
             let dmax = dg.iter().fold(0.0f64, |m, v| m.max(*v));
             let floor = 1e-14 * dmax.max(f64::MIN_POSITIVE);
-            // Expected improvement of the undamped Gauss–Newton step.
+            // Expected improvement of the (almost) undamped Gauss–Newton step.
             if let Some(delta) = solve_damped(&h, &g, &dg, 1e-12, floor) {
                 let pred = -delta.dot(&g);
-                if pred <= tol * loss {
+                if pred <= tol * ev.obj {
                     converged = true;
                     break;
                 }
@@ -311,40 +399,70 @@ impl Problem<'_> {
             let mut accepted = false;
             while mu < 1e12 {
                 if let Some(delta) = solve_damped(&h, &g, &dg, mu, floor) {
-                    let mut cand: Vec<f64> = th.iter().zip(delta.iter()).map(|(a, d)| a + d).collect();
+                    let mut cand: Vec<f64> =
+                        th.iter().zip(delta.iter()).map(|(a, d)| a + d).collect();
                     self.stabilise(&mut cand)?;
-                    let ec = self.eps(&cand);
-                    let lc = sumsq(&ec);
-                    if lc.is_finite() && lc < loss {
-                        th = cand;
-                        e = ec;
-                        loss = lc;
-                        mu = (mu * 0.1).max(1e-12);
-                        accepted = true;
-                        break;
+                    if let Some(ec) = self.evaluate(&cand) {
+                        if ec.obj < ev.obj {
+                            th = cand;
+                            ev = ec;
+                            mu = (mu * 0.1).max(1e-12);
+                            accepted = true;
+                            break;
+                        }
                     }
                 }
                 mu *= 10.0;
             }
             if !accepted {
-                // No damped step lowers the loss: a stationary point to working precision.
+                // No damped step lowers the objective: a stationary point to working precision.
                 converged = true;
                 break;
             }
-            jm = self.jacobian(&th, &e);
+            (r, jm, jr) = self.scaled_system(&th, &ev);
         }
-        if !converged {
-            jm = self.jacobian(&th, &e);
-        }
-        let cov_unscaled = inverse_normal(&jm)?;
+        let cov_unscaled = inverse_normal(&jr)?;
         Ok(Solution {
+            loss: sumsq(&ev.eps),
             theta: th,
-            loss,
             cov_unscaled,
             iterations,
             converged,
         })
     }
+}
+
+/// Objective pieces at one ϑ.
+struct Eval {
+    eps: Vec<f64>,
+    /// det(I + GᵀG)^{1/(2N)}.
+    f: f64,
+    /// f² (Σε² + Σx²).
+    obj: f64,
+}
+
+/// Free responses g_m of 1/C to a unit initial state ε(−m−1) = 1 (m = 0…nc−1).
+pub(crate) fn free_responses(c: &[f64], n: usize) -> Vec<Vec<f64>> {
+    let nc = c.len();
+    (0..nc)
+        .map(|m| {
+            let mut g = vec![0.0; n];
+            for t in 0..n {
+                let mut v = 0.0;
+                for (k, ck) in c.iter().enumerate() {
+                    let lag = k + 1;
+                    let prev = if t >= lag {
+                        g[t - lag]
+                    } else {
+                        f64::from(lag - t - 1 == m)
+                    };
+                    v -= ck * prev;
+                }
+                g[t] = v;
+            }
+            g
+        })
+        .collect()
 }
 
 fn sumsq(e: &[f64]) -> f64 {

@@ -3,8 +3,9 @@
 //!
 //! One-step predictor (ARMAX, ARX with C = 1): ε(t) = (A y − B q⁻ⁿᵏ u)(t) / C for
 //! t = n₀ … L−1, n₀ = max(na, nk+nb−1) (no regressor before the window); the nc initial
-//! states of the 1/C filter are estimated by least squares (as the PEM estimator does), so
-//! the start-up transient of a C with a root near −1 does not inflate the loss.
+//! states x of the 1/C filter (the pre-sample innovations) are estimated as the PEM estimator
+//! does, minimising Σ ε² + Σ x² (their N(0, λ) prior), so the start-up transient of a C with
+//! a root near −1 does not inflate the loss.
 //! V = (1/N) Σ ε², N = L − n₀, d = na + nb + nc:
 //! RMSE = √V, AIC = N ln V + 2d, BIC = N ln V + d ln N, FPE = V (1 + d/N)/(1 − d/N).
 //! Simulation: ŷ = (B/A) q⁻ⁿᵏ u from t = 0 with the input before the window held at u(0) and
@@ -97,10 +98,17 @@ pub fn prediction_errors(m: &Model, u: &[f64], y: &[f64]) -> Vec<f64> {
             inv_c_filter(&m.c, &vec![0.0; w.len()], &x)
         })
         .collect();
-    let g = DMatrix::from_fn(w.len(), nc, |t, k| cols[k][t]);
-    let rhs = DVector::from_iterator(w.len(), e0.iter().map(|v| -v));
+    let n = w.len();
+    let g = DMatrix::from_fn(n + nc, nc, |t, k| {
+        if t < n {
+            cols[k][t]
+        } else {
+            f64::from(t - n == k)
+        }
+    });
+    let rhs = DVector::from_iterator(n + nc, e0.iter().map(|v| -v).chain(zero.iter().copied()));
     match lstsq(g, &rhs) {
-        Ok(sol) => sol.resid.iter().map(|v| -v).collect(),
+        Ok(sol) => sol.resid.iter().take(n).map(|v| -v).collect(),
         Err(_) => e0,
     }
 }
