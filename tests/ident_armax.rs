@@ -26,8 +26,8 @@ fn armax_recovers_reference_truth_within_3_crb() {
     }
     let info = m.estimation.as_ref().unwrap();
     assert!(info.converged);
-    let fit = criteria::scores(&m, &ds, 800..1050).unwrap().fit;
-    let fit_true = criteria::scores(&truth(), &ds, 800..1050).unwrap().fit;
+    let fit = criteria::scores(&m, &ds, 800..1050).unwrap().fit.unwrap();
+    let fit_true = criteria::scores(&truth(), &ds, 800..1050).unwrap().fit.unwrap();
     eprintln!("val fit {fit:.3} true {fit_true:.3}");
     assert!((fit - fit_true).abs() < 1.0);
 }

@@ -512,3 +512,57 @@ fn inverse_normal(j: &DMatrix<f64>) -> Result<DMatrix<f64>, IdentError> {
         Err(IdentError::Numerical("parameter covariance"))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    fn problem_data() -> (Vec<f64>, Vec<f64>) {
+        let n = 300;
+        let mut u = vec![0.0; n];
+        let mut e = vec![0.0; n];
+        let mut s: u64 = 12345;
+        for k in 0..n {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            u[k] = if (s >> 40) & 1 == 1 { 1.0 } else { -1.0 };
+            e[k] = ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.2;
+        }
+        let mut y = vec![0.0; n];
+        for t in 2..n {
+            y[t] = 1.5 * y[t - 1] - 0.7 * y[t - 2] + 0.5 * u[t - 1] + 0.3 * u[t - 2] + e[t]
+                + 0.8 * e[t - 1]
+                + 0.1 * e[t - 2];
+        }
+        (u, y)
+    }
+
+    #[test]
+    fn analytic_gradient_matches_finite_differences() {
+        let (u, y) = problem_data();
+        for (na, nb, nc) in [(2, 2, 1), (2, 2, 2), (3, 3, 3)] {
+            let p = Problem { u: &u, y: &y, na, nb, nc, nk: 1, n0: arx_n0(na, nb, 1) };
+            let mut th = p.start().unwrap();
+            for (i, v) in th.iter_mut().enumerate() {
+                *v += 0.01 * ((i * 7 % 5) as f64 - 2.0);
+            }
+            p.stabilise(&mut th).unwrap();
+            let ev = p.evaluate(&th).unwrap();
+            let (r, jt, _) = p.scaled_system(&th, &ev);
+            let g = jt.tr_mul(&r) * 2.0;
+            for i in 0..p.dim() {
+                let h = 1e-6 * th[i].abs().max(1e-3);
+                let mut tp = th.clone();
+                tp[i] += h;
+                let mut tm = th.clone();
+                tm[i] -= h;
+                let fd = (p.evaluate(&tp).unwrap().obj - p.evaluate(&tm).unwrap().obj) / (2.0 * h);
+                assert!(
+                    (fd - g[i]).abs() <= 1e-5 * (fd.abs() + g.norm()),
+                    "({na},{nb},{nc}) param {i}: fd {fd} analytic {}",
+                    g[i]
+                );
+            }
+        }
+    }
+}

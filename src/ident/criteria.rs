@@ -40,8 +40,9 @@ pub struct Scores {
     pub bic: f64,
     /// V (1 + d/N)/(1 − d/N) (cm²).
     pub fpe: f64,
-    /// Simulation fit % (MATLAB `compare` style).
-    pub fit: f64,
+    /// Simulation fit % (MATLAB `compare` style); `None` when the simulation diverges
+    /// (unstable A).
+    pub fit: Option<f64>,
 }
 
 /// Rows consumed by the lags of the model's predictor.
@@ -173,7 +174,7 @@ pub fn fit_percent(y: &[f64], yhat: &[f64]) -> f64 {
 }
 
 /// AIC, BIC, FPE, RMSE from prediction errors and the parameter count.
-pub fn scores_from_errors(eps: &[f64], d: usize, fit: f64) -> Scores {
+pub fn scores_from_errors(eps: &[f64], d: usize, fit: Option<f64>) -> Scores {
     let n = eps.len();
     let v = eps.iter().map(|e| e * e).sum::<f64>() / n.max(1) as f64;
     let nf = n as f64;
@@ -196,6 +197,7 @@ pub fn scores_from_errors(eps: &[f64], d: usize, fit: f64) -> Scores {
     }
 }
 
+/// Scores of `m` on an already cut (and offset) window.
 pub(crate) fn scores_on_window(m: &Model, w: &Window) -> Result<Scores, IdentError> {
     let n0 = model_n0(m);
     if w.u.len() <= n0 + 1 {
@@ -206,11 +208,12 @@ pub(crate) fn scores_on_window(m: &Model, w: &Window) -> Result<Scores, IdentErr
     }
     let eps = prediction_errors(m, &w.u, &w.y);
     let yhat = simulate(m, &w.u, Some(&w.y));
-    let s = scores_from_errors(&eps, m.n_params(), fit_percent(&w.y, &yhat));
-    if [s.v, s.aic, s.bic, s.fit].iter().all(|v| v.is_finite()) {
+    let fit = Some(fit_percent(&w.y, &yhat)).filter(|f| f.is_finite() && *f > -1e6);
+    let s = scores_from_errors(&eps, m.n_params(), fit);
+    if [s.v, s.aic, s.bic, s.fpe].iter().all(|v| v.is_finite()) {
         Ok(s)
     } else {
-        Err(IdentError::Numerical("criteria (the model diverges on these data)"))
+        Err(IdentError::Numerical("criteria (non-finite prediction errors)"))
     }
 }
 

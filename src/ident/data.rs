@@ -47,7 +47,7 @@ impl Default for FitOptions {
             range: None,
             detrend: false,
             max_iterations: 100,
-            tolerance: 1e-10,
+            tolerance: 1e-7,
         }
     }
 }
