@@ -18,9 +18,11 @@
 //! regressors filtered by 1/C. Start: a high-order ARX (orders 2·max(na,nb,nc)+4) gives
 //! residuals ê, then the pseudo-linear regression of y on [−y, u, ê] lags gives (A, B, C)
 //! (Hannan–Rissanen). Every trial C is made stable by reflecting roots on or outside the unit
-//! circle (radius capped at 0.999). Stop when the Gauss–Newton step promises a relative loss
-//! improvement below `tolerance` (converged), when no damped step lowers the loss
-//! (converged at a stationary point), or at `max_iterations` (not converged, reported).
+//! circle (radius capped at 0.999). Stop when the Gauss–Newton step promises a relative
+//! improvement below `tolerance`, when three accepted steps in a row improve by less than
+//! `tolerance` (relative; a minimum on the stability boundary of C, where the undamped step
+//! points outside, ends this way), or when no damped step improves (all three: converged);
+//! or at `max_iterations` (not converged, reported).
 //! λ = Σε²/(N − dim ϑ); cov θ = λ (J_rᵀJ_r)⁻¹ (θ block) at the optimum; V = Σε²/N.
 
 use nalgebra::{Cholesky, DMatrix, DVector};
@@ -380,6 +382,7 @@ impl Problem<'_> {
         let mut mu = 1e-3;
         let mut converged = false;
         let mut iterations = 0;
+        let mut stalled = 0;
         let (mut r, mut jm, mut jr) = self.scaled_system(&th, &ev);
         for it in 0..max_iter {
             iterations = it + 1;
@@ -404,6 +407,11 @@ impl Problem<'_> {
                     self.stabilise(&mut cand)?;
                     if let Some(ec) = self.evaluate(&cand) {
                         if ec.obj < ev.obj {
+                            if ev.obj - ec.obj <= tol * ev.obj {
+                                stalled += 1;
+                            } else {
+                                stalled = 0;
+                            }
                             th = cand;
                             ev = ec;
                             mu = (mu * 0.1).max(1e-12);
@@ -414,8 +422,9 @@ impl Problem<'_> {
                 }
                 mu *= 10.0;
             }
-            if !accepted {
-                // No damped step lowers the objective: a stationary point to working precision.
+            if !accepted || stalled >= 3 {
+                // No damped step lowers the objective, or three steps in a row lowered it by
+                // less than `tol` (relative): a (possibly constrained) minimum.
                 converged = true;
                 break;
             }
@@ -524,13 +533,18 @@ mod tests {
         let mut e = vec![0.0; n];
         let mut s: u64 = 12345;
         for k in 0..n {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             u[k] = if (s >> 40) & 1 == 1 { 1.0 } else { -1.0 };
             e[k] = ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.2;
         }
         let mut y = vec![0.0; n];
         for t in 2..n {
-            y[t] = 1.5 * y[t - 1] - 0.7 * y[t - 2] + 0.5 * u[t - 1] + 0.3 * u[t - 2] + e[t]
+            y[t] = 1.5 * y[t - 1] - 0.7 * y[t - 2]
+                + 0.5 * u[t - 1]
+                + 0.3 * u[t - 2]
+                + e[t]
                 + 0.8 * e[t - 1]
                 + 0.1 * e[t - 2];
         }
@@ -541,7 +555,15 @@ mod tests {
     fn analytic_gradient_matches_finite_differences() {
         let (u, y) = problem_data();
         for (na, nb, nc) in [(2, 2, 1), (2, 2, 2), (3, 3, 3)] {
-            let p = Problem { u: &u, y: &y, na, nb, nc, nk: 1, n0: arx_n0(na, nb, 1) };
+            let p = Problem {
+                u: &u,
+                y: &y,
+                na,
+                nb,
+                nc,
+                nk: 1,
+                n0: arx_n0(na, nb, 1),
+            };
             let mut th = p.start().unwrap();
             for (i, v) in th.iter_mut().enumerate() {
                 *v += 0.01 * ((i * 7 % 5) as f64 - 2.0);

@@ -11,9 +11,9 @@
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
+use super::IdentError;
 use super::data::{self, FitOptions, MAX_DELAY, MAX_ORDER};
 use super::model::{EstimationInfo, Model, ModelStd, Structure};
-use super::IdentError;
 use crate::experiment::Dataset;
 
 /// Relative threshold on the diagonal of the column-scaled R below which a regression is

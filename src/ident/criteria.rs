@@ -213,7 +213,9 @@ pub(crate) fn scores_on_window(m: &Model, w: &Window) -> Result<Scores, IdentErr
     if [s.v, s.aic, s.bic, s.fpe].iter().all(|v| v.is_finite()) {
         Ok(s)
     } else {
-        Err(IdentError::Numerical("criteria (non-finite prediction errors)"))
+        Err(IdentError::Numerical(
+            "criteria (non-finite prediction errors)",
+        ))
     }
 }
 

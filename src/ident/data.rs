@@ -153,7 +153,14 @@ pub fn excitation_order(u: &[f64], max: usize) -> usize {
     let scale = u.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-300);
     let max = max.min(n - 1);
     let r: Vec<f64> = (0..max)
-        .map(|k| d[k..].iter().zip(&d[..n - k]).map(|(a, b)| a * b).sum::<f64>() / n as f64)
+        .map(|k| {
+            d[k..]
+                .iter()
+                .zip(&d[..n - k])
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                / n as f64
+        })
         .collect();
     if r[0] <= (1e-12 * scale).powi(2) {
         return 0;
@@ -207,6 +214,12 @@ mod tests {
         let mut ds = Dataset::new(0.01, vec![1.0; 10], vec![0.0; 10]).unwrap();
         ds.y[7] = f64::NAN;
         let e = window(&ds, Some(2..10), false, None).unwrap_err();
-        assert_eq!(e, IdentError::NotFinite { signal: "y", row: 7 });
+        assert_eq!(
+            e,
+            IdentError::NotFinite {
+                signal: "y",
+                row: 7
+            }
+        );
     }
 }

@@ -12,7 +12,9 @@ use super::model::ModelError;
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum IdentError {
     /// The estimation window is too short for the orders asked for.
-    #[error("not enough samples: the model needs at least {needed} rows in the window, found {found}")]
+    #[error(
+        "not enough samples: the model needs at least {needed} rows in the window, found {found}"
+    )]
     NotEnoughSamples {
         /// Rows needed (parameters + the rows consumed by the lags + 1).
         needed: usize,

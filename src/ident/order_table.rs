@@ -519,7 +519,10 @@ fn flags(r: &OrderRow) -> String {
         f.push("unstable".to_string());
     }
     if r.cancellation_trials * 2 > r.fitted {
-        f.push(format!("{} near pole-zero cancellation(s)", r.cancellations));
+        f.push(format!(
+            "{} near pole-zero cancellation(s)",
+            r.cancellations
+        ));
     }
     if !r.white {
         f.push("residuals not white".to_string());
@@ -550,9 +553,10 @@ pub fn recommend(rows: &[OrderRow], n_est: usize) -> Option<Recommendation> {
     let clean_canc = |r: &OrderRow| r.cancellation_trials * 2 <= r.fitted;
     let base = |r: &OrderRow| r.failures == 0 && r.stable && bic(r).is_some();
     let tiers: [(&str, &dyn Fn(&OrderRow) -> bool); 4] = [
-        ("stable, without near cancellations, with white residuals", &|r| {
-            base(r) && clean_canc(r) && r.white
-        }),
+        (
+            "stable, without near cancellations, with white residuals",
+            &|r| base(r) && clean_canc(r) && r.white,
+        ),
         (
             "stable, without near cancellations (whiteness dropped: no such order has white residuals)",
             &|r| base(r) && clean_canc(r),
@@ -561,7 +565,9 @@ pub fn recommend(rows: &[OrderRow], n_est: usize) -> Option<Recommendation> {
             "stable (cancellation test dropped: every stable order shows near cancellations)",
             &|r| base(r),
         ),
-        ("fitted (no order is stable in every trial)", &|r| bic(r).is_some()),
+        ("fitted (no order is stable in every trial)", &|r| {
+            bic(r).is_some()
+        }),
     ];
     let (chosen, best_adm, why) = tiers.iter().find_map(|(why, ok)| {
         let adm: Vec<&OrderRow> = rows.iter().filter(|r| ok(r)).collect();
@@ -578,18 +584,17 @@ pub fn recommend(rows: &[OrderRow], n_est: usize) -> Option<Recommendation> {
     let (best_bic_adm_row, best_bic) = best_adm;
     let mut reason = format!(
         "n = {}: the lowest order within {:.0} (= {}·N) of the best mean BIC {:.1} (n = {}) among the orders that are {}",
-        chosen.n,
-        margin,
-        BIC_MARGIN_PER_SAMPLE,
-        best_bic,
-        best_bic_adm_row.n,
-        why
+        chosen.n, margin, BIC_MARGIN_PER_SAMPLE, best_bic, best_bic_adm_row.n, why
     );
     if let Some(r) = best_aic_row.filter(|r| r.n != chosen.n) {
         reason.push_str(&format!("; AIC prefers n = {} ({})", r.n, flags(r)));
     }
     if best_bic_row.n != chosen.n {
-        reason.push_str(&format!("; BIC prefers n = {} ({})", best_bic_row.n, flags(best_bic_row)));
+        reason.push_str(&format!(
+            "; BIC prefers n = {} ({})",
+            best_bic_row.n,
+            flags(best_bic_row)
+        ));
     }
     if let Some(v) = chosen.val_fit {
         reason.push_str(&format!("; validation fit {:.1} %", v.mean));

@@ -34,7 +34,9 @@ fn horner(p: &[f64], z: C64) -> (C64, C64) {
 /// decreasing imaginary part. Leading exact zeros are dropped (lower degree).
 pub(crate) fn roots(p: &[f64]) -> Result<Vec<C64>, IdentError> {
     if p.iter().any(|v| !v.is_finite()) {
-        return Err(IdentError::Numerical("polynomial roots (non-finite coefficient)"));
+        return Err(IdentError::Numerical(
+            "polynomial roots (non-finite coefficient)",
+        ));
     }
     let first = p.iter().position(|&v| v != 0.0);
     let Some(first) = first else {

@@ -88,7 +88,11 @@ pub struct Cancellation {
     pub distance: f64,
 }
 
-fn roots_with_std(p: &[f64], cov: Option<Vec<Vec<f64>>>, monic: bool) -> Result<Vec<Root>, IdentError> {
+fn roots_with_std(
+    p: &[f64],
+    cov: Option<Vec<Vec<f64>>>,
+    monic: bool,
+) -> Result<Vec<Root>, IdentError> {
     let r = roots::roots(p)?;
     let n = p.len() - 1;
     Ok(r.into_iter()
@@ -208,7 +212,11 @@ pub fn frequency_response(m: &Model, n: usize) -> FrequencyResponse {
         }
         phase_deg.push(ph);
     }
-    FrequencyResponse { w, mag_db, phase_deg }
+    FrequencyResponse {
+        w,
+        mag_db,
+        phase_deg,
+    }
 }
 
 /// A sample correlation function with its 99 % bound.
@@ -227,7 +235,11 @@ pub struct Correlation {
 /// Residual autocorrelation at lags 0…max_lag.
 pub fn residual_acf(eps: &[f64], max_lag: usize) -> Correlation {
     let n = eps.len();
-    let r0: f64 = eps.iter().map(|e| e * e).sum::<f64>().max(f64::MIN_POSITIVE);
+    let r0: f64 = eps
+        .iter()
+        .map(|e| e * e)
+        .sum::<f64>()
+        .max(f64::MIN_POSITIVE);
     let max_lag = max_lag.min(n.saturating_sub(1));
     let values: Vec<f64> = (0..=max_lag)
         .map(|k| eps[k..].iter().zip(eps).map(|(a, b)| a * b).sum::<f64>() / r0)

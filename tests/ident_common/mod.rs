@@ -72,7 +72,14 @@ pub fn make_record(seed: u64) -> Dataset {
     make_record_with(seed, &A_TRUE, &B_TRUE, &C_TRUE, 0, SIGMA_E)
 }
 
-pub fn make_record_with(seed: u64, a: &[f64], b: &[f64], c: &[f64], nk: usize, sigma: f64) -> Dataset {
+pub fn make_record_with(
+    seed: u64,
+    a: &[f64],
+    b: &[f64],
+    c: &[f64],
+    nk: usize,
+    sigma: f64,
+) -> Dataset {
     let n_total = 1050;
     let n_warm = 250;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -86,7 +93,13 @@ pub fn make_record_with(seed: u64, a: &[f64], b: &[f64], c: &[f64], nk: usize, s
     }
     let normal = Normal::new(0.0, sigma.max(1e-300)).unwrap();
     let e: Vec<f64> = (0..n_total)
-        .map(|_| if sigma > 0.0 { normal.sample(&mut rng) } else { 0.0 })
+        .map(|_| {
+            if sigma > 0.0 {
+                normal.sample(&mut rng)
+            } else {
+                0.0
+            }
+        })
         .collect();
     let gain = b.iter().sum::<f64>() / a.iter().sum::<f64>();
     let y0 = gain * 27.5;
