@@ -146,11 +146,11 @@ impl Problem<'_> {
         (self.n0..self.y.len())
             .map(|t| {
                 let mut v = self.y[t];
-                for i in 0..na {
-                    v += th[i] * self.y[t - 1 - i];
+                for (i, ai) in th[..na].iter().enumerate() {
+                    v += ai * self.y[t - 1 - i];
                 }
-                for j in 0..nb {
-                    v -= th[na + j] * self.u[t - self.nk - j];
+                for (j, bj) in th[na..na + nb].iter().enumerate() {
+                    v -= bj * self.u[t - self.nk - j];
                 }
                 v
             })
@@ -405,19 +405,17 @@ impl Problem<'_> {
                     let mut cand: Vec<f64> =
                         th.iter().zip(delta.iter()).map(|(a, d)| a + d).collect();
                     self.stabilise(&mut cand)?;
-                    if let Some(ec) = self.evaluate(&cand) {
-                        if ec.obj < ev.obj {
-                            if ev.obj - ec.obj <= tol * ev.obj {
-                                stalled += 1;
-                            } else {
-                                stalled = 0;
-                            }
-                            th = cand;
-                            ev = ec;
-                            mu = (mu * 0.1).max(1e-12);
-                            accepted = true;
-                            break;
+                    if let Some(ec) = self.evaluate(&cand).filter(|ec| ec.obj < ev.obj) {
+                        if ev.obj - ec.obj <= tol * ev.obj {
+                            stalled += 1;
+                        } else {
+                            stalled = 0;
                         }
+                        th = cand;
+                        ev = ec;
+                        mu = (mu * 0.1).max(1e-12);
+                        accepted = true;
+                        break;
                     }
                 }
                 mu *= 10.0;

@@ -537,6 +537,9 @@ fn flags(r: &OrderRow) -> String {
     }
 }
 
+/// A predicate on a table row.
+type RowTest<'a> = dyn Fn(&OrderRow) -> bool + 'a;
+
 /// The recommendation rule of the module header; `n_est` is N of the estimation rows.
 pub fn recommend(rows: &[OrderRow], n_est: usize) -> Option<Recommendation> {
     let bic = |r: &OrderRow| r.bic.map(|s| s.mean);
@@ -545,14 +548,13 @@ pub fn recommend(rows: &[OrderRow], n_est: usize) -> Option<Recommendation> {
         rows.iter()
             .filter_map(|r| key(r).map(|v| (r, v)))
             .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(r, v)| (r, v))
     };
     let (best_bic_row, _) = best_by(&bic)?;
     let best_aic_row = best_by(&aic).map(|(r, _)| r);
     let margin = BIC_MARGIN_PER_SAMPLE * n_est as f64;
     let clean_canc = |r: &OrderRow| r.cancellation_trials * 2 <= r.fitted;
     let base = |r: &OrderRow| r.failures == 0 && r.stable && bic(r).is_some();
-    let tiers: [(&str, &dyn Fn(&OrderRow) -> bool); 4] = [
+    let tiers: [(&str, &RowTest<'_>); 4] = [
         (
             "stable, without near cancellations, with white residuals",
             &|r| base(r) && clean_canc(r) && r.white,

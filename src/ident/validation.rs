@@ -157,15 +157,13 @@ pub fn cancellations(pz: &PoleZero, threshold: f64) -> Vec<Cancellation> {
                 .iter()
                 .map(|z| (z, ((p.re - z.re).powi(2) + (p.im - z.im).powi(2)).sqrt()))
                 .min_by(|a, b| a.1.total_cmp(&b.1));
-            if let Some((z, d)) = best {
-                if d < threshold {
-                    out.push(Cancellation {
-                        pole: *p,
-                        zero: *z,
-                        kind,
-                        distance: d,
-                    });
-                }
+            if let Some((z, d)) = best.filter(|b| b.1 < threshold) {
+                out.push(Cancellation {
+                    pole: *p,
+                    zero: *z,
+                    kind,
+                    distance: d,
+                });
             }
         }
     }
@@ -268,10 +266,10 @@ pub fn input_residual_ccf(u: &[f64], eps: &[f64], max_lag: usize) -> Correlation
     let mut values = Vec::new();
     for tau in -(max_lag as i64)..=(max_lag as i64) {
         let mut s = 0.0;
-        for t in 0..n {
+        for (t, e) in eps[..n].iter().enumerate() {
             let j = t as i64 - tau;
             if j >= 0 && (j as usize) < n {
-                s += eps[t] * ud[j as usize];
+                s += e * ud[j as usize];
             }
         }
         lags.push(tau);
