@@ -15,10 +15,11 @@
 //! ϑ = [a₁…a_na, b₀…b_{nb−1}, c₁…c_nc, x₁…x_nc] by Levenberg–Marquardt (Marquardt scaling by
 //! diag(J̃ᵀJ̃)) with the analytic Jacobian J̃ = f (J_r + r dᵀ), d = ∇ ln f, where J_r is: C ∂ε/∂aᵢ = y(t−i),
 //! C ∂ε/∂bⱼ = −u(t−nk−j), C ∂ε/∂cₖ = −ε(t−k), C ∂ε/∂xₘ = 0 with a unit initial state — the
-//! regressors filtered by 1/C. Start: a high-order ARX (orders 2·max(na,nb,nc)+4) gives
+//! regressors filtered by 1/C. Start: a high-order ARX (orders max(na,nb)+nc+3) gives
 //! residuals ê, then the pseudo-linear regression of y on [−y, u, ê] lags gives (A, B, C)
-//! (Hannan–Rissanen). Every trial C is made stable by reflecting roots on or outside the unit
-//! circle (radius capped at 0.999). Stop when the Gauss–Newton step promises a relative
+//! (Hannan–Rissanen). Every trial C is kept minimum phase with a margin: roots of modulus
+//! ≥ 0.999 are reflected to 1/z̄ with the modulus capped at 0.999 (without the cap, over-fitted
+//! orders spend most iterations creeping a C root towards the unit circle). Stop when the Gauss–Newton step promises a relative
 //! improvement below `tolerance`, when three accepted steps in a row improve by less than
 //! `tolerance` (relative; a minimum on the stability boundary of C, where the undamped step
 //! points outside, ends this way), or when no damped step improves (all three: converged);
@@ -73,9 +74,17 @@ impl ArmaxSpec {
             nc,
             nk,
             n0,
+            exact: false,
         };
         let th0 = prob.start()?;
-        let sol = prob.lm(th0, opts.max_iterations, opts.tolerance)?;
+        // The exact likelihood is optimised from the start value directly: starting it from
+        // the conditional optimum (biased towards the unit circle) lets it stick at the
+        // stationary point of the likelihood at |c| = 1 more often.
+        let sol = Problem {
+            exact: opts.exact && nc > 0,
+            ..prob
+        }
+        .lm(th0, opts.max_iterations, opts.tolerance)?;
         let n = prob.n();
         let ssr = sol.loss;
         let dim = prob.dim();
@@ -120,6 +129,7 @@ struct Solution {
 }
 
 /// One PEM problem on a window.
+#[derive(Clone, Copy)]
 struct Problem<'a> {
     u: &'a [f64],
     y: &'a [f64],
@@ -128,6 +138,9 @@ struct Problem<'a> {
     nc: usize,
     nk: usize,
     n0: usize,
+    /// Include the ln det term (exact likelihood); `false` = conditional likelihood with the
+    /// x prior (Σε² + Σx²).
+    exact: bool,
 }
 
 impl Problem<'_> {
@@ -230,18 +243,23 @@ impl Problem<'_> {
     fn start(&self) -> Result<Vec<f64>, IdentError> {
         let (na, nb, nc, nk) = (self.na, self.nb, self.nc, self.nk);
         let mut th = vec![0.0; self.dim()];
-        let plain = arx_ls(self.u, self.y, na, nb, nk)?;
-        th[..na + nb].copy_from_slice(plain.theta.as_slice());
+        let plain = |th: &mut Vec<f64>| -> Result<(), IdentError> {
+            let fit = arx_ls(self.u, self.y, na, nb, nk)?;
+            th[..na + nb].copy_from_slice(fit.theta.as_slice());
+            Ok(())
+        };
         if nc == 0 {
+            plain(&mut th)?;
             return Ok(th);
         }
         let len = self.y.len();
-        let mut nh = 2 * na.max(nb).max(nc) + 4;
+        let mut nh = na.max(nb) + nc + 3;
         // Keep the long ARX well determined.
         while nh > 1 && len < arx_n0(nh, nh, nk) + 4 * (2 * nh) {
             nh -= 1;
         }
         let Ok(long) = arx_ls(self.u, self.y, nh, nh, nk) else {
+            plain(&mut th)?;
             return Ok(th);
         };
         let h0 = arx_n0(nh, nh, nk);
@@ -249,6 +267,7 @@ impl Problem<'_> {
         ehat[h0..].copy_from_slice(long.resid.as_slice());
         let s0 = (h0 + nc).max(self.n0);
         if len <= s0 + 2 * (na + nb + nc) {
+            plain(&mut th)?;
             return Ok(th);
         }
         let rows = len - s0;
@@ -264,12 +283,12 @@ impl Problem<'_> {
             }
         });
         let rhs = DVector::from_column_slice(&self.y[s0..]);
-        if let Ok(sol) = lstsq(phi, &rhs) {
-            let cand = sol.theta.as_slice();
-            if cand.iter().all(|v| v.is_finite()) {
-                th[..p].copy_from_slice(cand);
+        match lstsq(phi, &rhs) {
+            Ok(sol) if sol.theta.iter().all(|v| v.is_finite()) => {
+                th[..p].copy_from_slice(sol.theta.as_slice());
                 self.stabilise(&mut th)?;
             }
+            _ => plain(&mut th)?,
         }
         Ok(th)
     }
@@ -282,7 +301,7 @@ impl Problem<'_> {
         }
         let mut c = vec![1.0];
         c.extend_from_slice(&th[na + nb..na + nb + nc]);
-        if !roots::is_stable(&c) {
+        if !roots::within_radius(&c, roots::MAX_REFLECTED_RADIUS * (1.0 + 1e-9)) {
             let r = roots::reflect_unstable(&c)?;
             th[na + nb..na + nb + nc].copy_from_slice(&r[1..]);
         }
@@ -296,7 +315,7 @@ impl Problem<'_> {
         let x = &th[na + nb + nc..];
         let s = sumsq(&eps) + sumsq(x);
         let mut lndet = 0.0;
-        if nc > 0 {
+        if nc > 0 && self.exact {
             let c = &th[na + nb..na + nb + nc];
             let g = free_responses(c, eps.len());
             let m = DMatrix::from_fn(nc, nc, |i, k| {
@@ -337,29 +356,45 @@ impl Problem<'_> {
             let mm = DMatrix::from_fn(nc, nc, |i, k| {
                 g[i].iter().zip(g[k]).map(|(a, b)| a * b).sum::<f64>() + f64::from(i == k)
             });
-            if let Some(minv) = Cholesky::new(mm).map(|ch| ch.inverse()) {
+            if let Some(minv) = Cholesky::new(mm)
+                .map(|ch| ch.inverse())
+                .filter(|_| self.exact)
+            {
+                // ⟨g_m', C⁻¹ s⟩ = ⟨C⁻ᵀ g_m', s⟩: one backward (adjoint) filter per m', then
+                // q_m = Σ_m' M⁻¹[m, m'] C⁻ᵀ g_m' and tr_k = −Σ_m ⟨q_m, s_km⟩ with
+                // s_km(t) = g_m(t−k) (t ≥ k) and the unit pre-sample value at t = k−1−m.
+                let h: Vec<Vec<f64>> = g
+                    .iter()
+                    .map(|gm| {
+                        let mut h = vec![0.0; n];
+                        for t in (0..n).rev() {
+                            let mut v = gm[t];
+                            for (j, cj) in c.iter().enumerate() {
+                                if let Some(hv) = h.get(t + j + 1) {
+                                    v -= cj * hv;
+                                }
+                            }
+                            h[t] = v;
+                        }
+                        h
+                    })
+                    .collect();
+                let q: Vec<Vec<f64>> = (0..nc)
+                    .map(|m| {
+                        let mut qm = vec![0.0; n];
+                        for (mp, hmp) in h.iter().enumerate() {
+                            let w = minv[(m, mp)];
+                            qm.iter_mut().zip(hmp).for_each(|(a, b)| *a += w * b);
+                        }
+                        qm
+                    })
+                    .collect();
                 for k in 1..=nc {
                     let mut tr = 0.0;
                     for m in 0..nc {
-                        // C d = −g_m(t−k), pre-sample g_m(−j) = δ(j−1 = m), d(pre) = 0.
-                        let mut d = vec![0.0; n];
-                        for t in 0..n {
-                            let mut v = -(if t >= k {
-                                g[m][t - k]
-                            } else {
-                                f64::from(k - t - 1 == m)
-                            });
-                            for (kk, ck) in c.iter().enumerate() {
-                                if t > kk {
-                                    v -= ck * d[t - kk - 1];
-                                }
-                            }
-                            d[t] = v;
-                        }
-                        for (mp, gmp) in g.iter().enumerate() {
-                            let dotp: f64 = gmp.iter().zip(&d).map(|(a, b)| a * b).sum();
-                            tr += minv[(m, mp)] * dotp;
-                        }
+                        let dot: f64 = q[m][k..].iter().zip(g[m]).map(|(a, b)| a * b).sum();
+                        let pre = if m < k { q[m][k - 1 - m] } else { 0.0 };
+                        tr -= dot + pre;
                     }
                     let dj = 2.0 * tr / (2.0 * n as f64);
                     let col = na + nb + k - 1;
@@ -561,6 +596,7 @@ mod tests {
                 nc,
                 nk: 1,
                 n0: arx_n0(na, nb, 1),
+                exact: true,
             };
             let mut th = p.start().unwrap();
             for (i, v) in th.iter_mut().enumerate() {

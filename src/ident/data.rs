@@ -39,6 +39,10 @@ pub struct FitOptions {
     pub max_iterations: usize,
     /// Relative tolerance on the expected loss improvement of a Gauss–Newton step (ARMAX).
     pub tolerance: f64,
+    /// ARMAX: maximise the exact Gaussian likelihood (with the ln det term of the initial
+    /// states) after the conditional one; `false` stops at the conditional likelihood (faster
+    /// at high orders, ĉ slightly biased towards the unit circle when a C root is near it).
+    pub exact: bool,
 }
 
 impl Default for FitOptions {
@@ -48,6 +52,7 @@ impl Default for FitOptions {
             detrend: false,
             max_iterations: 100,
             tolerance: 1e-7,
+            exact: true,
         }
     }
 }

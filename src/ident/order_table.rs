@@ -76,6 +76,11 @@ pub struct TableSpec {
     pub detrend: bool,
     /// Iteration cap of the ARMAX optimiser.
     pub max_iterations: usize,
+    /// ARMAX cells by the exact likelihood ([`FitOptions::exact`]); the default `false` uses
+    /// the conditional likelihood, 2–3× faster at high orders, with criteria that differ by
+    /// far less than the margin of the recommendation rule. Refit the chosen order with
+    /// `exact` for the final model.
+    pub exact: bool,
 }
 
 impl Default for TableSpec {
@@ -89,6 +94,7 @@ impl Default for TableSpec {
             validation: None,
             detrend: false,
             max_iterations: 100,
+            exact: false,
         }
     }
 }
@@ -111,6 +117,7 @@ impl TableSpec {
             range: self.estimation.clone(),
             detrend: self.detrend,
             max_iterations: self.max_iterations,
+            exact: self.exact,
             ..FitOptions::default()
         };
         match self.structure {

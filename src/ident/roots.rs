@@ -194,6 +194,20 @@ pub(crate) fn is_stable(c: &[f64]) -> bool {
     true
 }
 
+/// True when every z-root of the monic `c` has modulus < `rho` (Schur–Cohn on c(ρz)).
+pub(crate) fn within_radius(c: &[f64], rho: f64) -> bool {
+    let mut s = 1.0;
+    let scaled: Vec<f64> = c
+        .iter()
+        .map(|v| {
+            let out = v * s;
+            s /= rho;
+            out
+        })
+        .collect();
+    is_stable(&scaled)
+}
+
 /// Monic real polynomial (descending powers) with the given roots (conjugate pairs assumed).
 pub(crate) fn poly_from_roots(r: &[C64]) -> Vec<f64> {
     let mut p = vec![C64::new(1.0, 0.0)];
@@ -208,11 +222,11 @@ pub(crate) fn poly_from_roots(r: &[C64]) -> Vec<f64> {
     p.iter().map(|c| c.re).collect()
 }
 
-/// Reflect the roots of the monic q⁻¹ polynomial `c` that lie on or outside the unit circle
-/// to 1/z̄ (radius capped at [`MAX_REFLECTED_RADIUS`]); the spectrum of C e is unchanged up
+/// Reflect the roots of the monic q⁻¹ polynomial `c` of modulus ≥ [`MAX_REFLECTED_RADIUS`]
+/// to 1/z̄ (modulus capped at [`MAX_REFLECTED_RADIUS`]); the spectrum of C e is unchanged up
 /// to a gain, as MATLAB does to keep the noise model minimum phase.
 pub(crate) fn reflect_unstable(c: &[f64]) -> Result<Vec<f64>, IdentError> {
-    if is_stable(c) {
+    if within_radius(c, MAX_REFLECTED_RADIUS) {
         return Ok(c.to_vec());
     }
     let r = roots(c)?;
@@ -282,6 +296,7 @@ mod tests {
 
     #[test]
     fn reflection_moves_roots_inside_the_unit_circle() {
+        assert!(within_radius(&[1.0, -0.9], 0.95) && !within_radius(&[1.0, -0.96], 0.95));
         let c = reflect_unstable(&[1.0, 2.5, 1.0]).unwrap(); // roots -2, -0.5
         assert!(is_stable(&c));
         let r = roots(&c).unwrap();

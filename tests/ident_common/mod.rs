@@ -28,7 +28,7 @@ pub fn reference(rel: &str) -> PathBuf {
 }
 
 /// Read a `t,u,y[,…]` CSV (header line first) into a dataset; `held_before` shifts u one row
-/// earlier (last value repeated), as `--held-before` does.
+/// earlier and drops the last row, as `--held-before` (`experiment::read_csv`) does.
 pub fn read_tuy(path: &Path, held_before: bool) -> Dataset {
     let text = std::fs::read_to_string(path).unwrap();
     let mut t = Vec::new();
@@ -42,8 +42,8 @@ pub fn read_tuy(path: &Path, held_before: bool) -> Dataset {
     }
     if held_before {
         u.remove(0);
-        let last = *u.last().unwrap();
-        u.push(last);
+        t.pop();
+        y.pop();
     }
     let ts = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
     let mut d = Dataset::new(ts, u, y).unwrap();
