@@ -10,6 +10,7 @@ use std::fmt;
 use clap::{Parser, Subcommand};
 
 pub mod experiment;
+pub mod identify;
 pub mod placeholder;
 
 /// What went wrong in a subcommand, split by who can fix it.
@@ -73,7 +74,7 @@ pub enum Command {
     /// Run a PRBS experiment on a finger and write the dataset.
     Experiment(experiment::Args),
     /// Estimate ARX/ARMAX models over a range of orders and recommend one.
-    Identify(placeholder::Args),
+    Identify(identify::Args),
     /// Tune a discrete PID on a model (ultimate point, Ziegler–Nichols and variants).
     Tune(placeholder::Args),
     /// Closed-loop simulation of a controller on the finger or on a model.
@@ -115,7 +116,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Some(Command::Tui(_)) => placeholder::not_available("softpid tui"),
         Some(Command::Gui(_)) => placeholder::not_available("softpid gui"),
         Some(Command::Experiment(args)) => experiment::run(args),
-        Some(Command::Identify(_)) => placeholder::not_available("softpid identify"),
+        Some(Command::Identify(args)) => identify::run(args),
         Some(Command::Tune(_)) => placeholder::not_available("softpid tune"),
         Some(Command::Simulate(_)) => placeholder::not_available("softpid simulate"),
         Some(Command::Run(_)) => placeholder::not_available("softpid run"),

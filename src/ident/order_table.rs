@@ -68,10 +68,17 @@ pub struct TableSpec {
     pub nc_mode: NcMode,
     /// The delay, or `None` to estimate it.
     pub nk: Option<usize>,
+    /// A single model shape (na, nb, nc) instead of the `orders` sweep: the table then has
+    /// one row, with n = na.
+    pub shape: Option<(usize, usize, usize)>,
     /// Estimation rows of every trial (`None` = after the warm-up).
     pub estimation: Option<Range<usize>>,
-    /// Validation rows of every trial, if any.
+    /// Validation rows of every trial (or of `validation_data`), if any.
     pub validation: Option<Range<usize>>,
+    /// A separate validation record (fresh data) used instead of each trial's own rows; its
+    /// rows are `validation` or, by default, those after its warm-up.
+    #[serde(skip)]
+    pub validation_data: Option<Dataset>,
     /// Remove the estimation means (also applied to the validation rows).
     pub detrend: bool,
     /// Iteration cap of the ARMAX optimiser.
@@ -90,8 +97,10 @@ impl Default for TableSpec {
             orders: (1..=10).collect(),
             nc_mode: NcMode::Equal,
             nk: None,
+            shape: None,
             estimation: None,
             validation: None,
+            validation_data: None,
             detrend: false,
             max_iterations: 100,
             exact: false,
@@ -102,6 +111,9 @@ impl Default for TableSpec {
 impl TableSpec {
     /// (na, nb, nc) of order n.
     pub fn orders_of(&self, n: usize) -> (usize, usize, usize) {
+        if let Some(shape) = self.shape {
+            return shape;
+        }
         let nc = match (self.structure, self.nc_mode) {
             (Structure::Arx, _) => 0,
             (Structure::Armax, NcMode::Equal) => n,
@@ -302,11 +314,24 @@ pub fn order_table(
     trials: &[Dataset],
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<OrderTable, IdentError> {
+    let single;
+    let spec = match spec.shape {
+        Some((na, ..)) => {
+            single = TableSpec {
+                orders: vec![na],
+                ..spec.clone()
+            };
+            &single
+        }
+        None => spec,
+    };
     if spec.orders.is_empty() || trials.is_empty() {
         return Err(IdentError::EmptyTable);
     }
-    for &n in &spec.orders {
-        data::check_order("n", n, 1, MAX_ORDER)?;
+    if spec.shape.is_none() {
+        for &n in &spec.orders {
+            data::check_order("n", n, 1, MAX_ORDER)?;
+        }
     }
     let nk = match spec.nk {
         Some(nk) => nk,
@@ -412,9 +437,13 @@ fn cell(
 ) -> Result<Cell, IdentError> {
     let model = spec.fit(n, nk, ds)?;
     let est = criteria::scores(&model, ds, est_range.clone())?;
-    let val = match &spec.validation {
-        Some(r) => Some(criteria::scores(&model, ds, r.clone())?),
-        None => None,
+    let val = match (&spec.validation_data, &spec.validation) {
+        (Some(vd), r) => {
+            let r = r.clone().unwrap_or_else(|| data::default_range(vd));
+            Some(criteria::scores(&model, vd, r)?)
+        }
+        (None, Some(r)) => Some(criteria::scores(&model, ds, r.clone())?),
+        (None, None) => None,
     };
     let w = data::window(ds, Some(est_range.clone()), false, model.offsets())?;
     let eps = criteria::prediction_errors(&model, &w.u, &w.y);
