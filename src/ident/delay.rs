@@ -1,7 +1,8 @@
 //! Input delay nk from data, as MATLAB `delayest`: fit ARX(na, nb, nk) by least squares for
 //! every nk in `nk_min..=nk_max` on one common set of rows (t ≥ max(na, nk_max + nb − 1), so
-//! the losses compare like with like) and take the nk with the smallest loss (the smallest
-//! such nk on an exact tie). Defaults na = nb = 2, nk = 0..=10 as in MATLAB.
+//! the losses compare like with like) and take the nk with the smallest loss (on a tie to
+//! 1e-10 of the output power, the largest such nk: a smaller delay with a zero leading
+//! coefficient fits as well). Rank-deficient candidates are solved by minimum-norm SVD. Defaults na = nb = 2, nk = 0..=10 as in MATLAB.
 
 use std::ops::Range;
 
@@ -93,25 +94,37 @@ pub fn estimate_delay(ds: &Dataset, opts: &DelayOptions) -> Result<DelayEstimate
                 w.u[t - nk - (j - na)]
             }
         });
-        let v = match lstsq(phi, &rhs) {
+        let v = match lstsq(phi.clone(), &rhs) {
             Ok(sol) => sol.resid.norm_squared() / rows as f64,
+            // Rank deficient (e.g. noise-free data of lower order than the test model): the
+            // minimum-norm solution still gives the loss.
             Err(rank) => {
-                return Err(IdentError::RankDeficient {
-                    na,
-                    nb,
-                    nk,
-                    rank,
-                    params: p,
-                });
+                let sol = phi
+                    .clone()
+                    .svd(true, true)
+                    .solve(&rhs, 1e-12)
+                    .map_err(|_| IdentError::RankDeficient {
+                        na,
+                        nb,
+                        nk,
+                        rank,
+                        params: p,
+                    })?;
+                (rhs.clone() - &phi * sol).norm_squared() / rows as f64
             }
         };
         losses.push((nk, v));
     }
+    // Ties (to 1e-10 of the output power): the largest such delay, since a smaller delay with a
+    // zero leading coefficient can reproduce it (noise-free data of low order).
+    let vmin = losses.iter().fold(f64::INFINITY, |m, l| m.min(l.1));
+    let power = rhs.norm_squared() / rows as f64;
+    let tol = 1e-10 * power;
     let best = losses
         .iter()
-        .copied()
-        .reduce(|a, b| if b.1 < a.1 { b } else { a })
-        .map(|(nk, _)| nk)
+        .filter(|l| l.1 <= vmin + tol)
+        .map(|l| l.0)
+        .max()
         .unwrap_or(opts.nk_min);
     Ok(DelayEstimate { nk: best, losses })
 }
