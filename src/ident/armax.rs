@@ -30,7 +30,7 @@ use nalgebra::{Cholesky, DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use super::IdentError;
-use super::arx::{arx_ls, arx_n0, check_samples, lstsq, with_statistics};
+use super::arx::{arx_ls_opt, arx_n0, check_samples, lstsq_opt, with_statistics};
 use super::data::{self, FitOptions, MAX_DELAY, MAX_ORDER};
 use super::model::{EstimationInfo, Model, Structure};
 use super::roots;
@@ -187,54 +187,62 @@ impl Problem<'_> {
         e
     }
 
-    /// J = ∂ε/∂ϑ (N × dim), column by column (module header).
+    /// J_r = ∂[ε; x]/∂ϑ ((N + nc) × dim), column by column (module header): the top N rows
+    /// are the regressors filtered by 1/C, the bottom nc rows the identity of the x prior.
     fn jacobian(&self, th: &[f64], e: &[f64]) -> DMatrix<f64> {
         let (na, nb, nc, n0, nk) = (self.na, self.nb, self.nc, self.n0, self.nk);
         let n = self.n();
+        let rows = n + nc;
         let dim = self.dim();
         let c = &th[na + nb..na + nb + nc];
         let x = &th[na + nb + nc..];
-        let mut jm = DMatrix::<f64>::zeros(n, dim);
+        let mut jm = DMatrix::<f64>::zeros(rows, dim);
         let js = jm.as_mut_slice();
-        // d(t) = src(t) − Σ c_k d(t−k), with pre-sample values `pre` (pre[k-1] = d(−k)).
-        let filt = |col: &mut [f64], src: &dyn Fn(usize) -> f64, pre: &[f64]| {
-            for t in 0..n {
-                let mut v = src(t);
-                for k in 1..=nc {
-                    let prev = if t >= k {
-                        col[t - k]
-                    } else {
-                        pre.get(k - t - 1).copied().unwrap_or(0.0)
-                    };
-                    v -= c[k - 1] * prev;
-                }
-                col[t] = v;
-            }
-        };
+        let neg_u: Vec<f64> = self.u.iter().map(|v| -v).collect();
+        // −ε extended backwards by the initial states: ext[nc + s] = −ε(s), ext[nc − m] = −x_m.
+        let mut ext = vec![0.0; nc + n];
+        for m in 1..=nc {
+            ext[nc - m] = -x[m - 1];
+        }
+        for (d, v) in ext[nc..].iter_mut().zip(e) {
+            *d = -v;
+        }
+        let zeros = vec![0.0; n];
         let none: [f64; 0] = [];
         for i in 0..na {
-            let col = &mut js[i * n..(i + 1) * n];
-            filt(col, &|t| self.y[t + n0 - 1 - i], &none);
+            let s0 = n0 - 1 - i;
+            filter_inv_c(
+                c,
+                &mut js[i * rows..i * rows + n],
+                &self.y[s0..s0 + n],
+                &none,
+            );
         }
         for j in 0..nb {
-            let col = &mut js[(na + j) * n..(na + j + 1) * n];
-            filt(col, &|t| -self.u[t + n0 - nk - j], &none);
+            let s0 = n0 - nk - j;
+            let col = na + j;
+            filter_inv_c(
+                c,
+                &mut js[col * rows..col * rows + n],
+                &neg_u[s0..s0 + n],
+                &none,
+            );
         }
         for k in 1..=nc {
-            let idx = na + nb + k - 1;
-            let col = &mut js[idx * n..(idx + 1) * n];
-            filt(
-                col,
-                &|t| -(if t >= k { e[t - k] } else { x[k - t - 1] }),
+            let col = na + nb + k - 1;
+            filter_inv_c(
+                c,
+                &mut js[col * rows..col * rows + n],
+                &ext[nc - k..nc - k + n],
                 &none,
             );
         }
         for m in 0..nc {
-            let idx = na + nb + nc + m;
+            let col = na + nb + nc + m;
             let mut pre = vec![0.0; nc];
             pre[m] = 1.0;
-            let col = &mut js[idx * n..(idx + 1) * n];
-            filt(col, &|_| 0.0, &pre);
+            filter_inv_c(c, &mut js[col * rows..col * rows + n], &zeros, &pre);
+            js[col * rows + n + m] = 1.0;
         }
         jm
     }
@@ -244,7 +252,7 @@ impl Problem<'_> {
         let (na, nb, nc, nk) = (self.na, self.nb, self.nc, self.nk);
         let mut th = vec![0.0; self.dim()];
         let plain = |th: &mut Vec<f64>| -> Result<(), IdentError> {
-            let fit = arx_ls(self.u, self.y, na, nb, nk)?;
+            let fit = arx_ls_opt(self.u, self.y, na, nb, nk, false)?;
             th[..na + nb].copy_from_slice(fit.theta.as_slice());
             Ok(())
         };
@@ -258,7 +266,7 @@ impl Problem<'_> {
         while nh > 1 && len < arx_n0(nh, nh, nk) + 4 * (2 * nh) {
             nh -= 1;
         }
-        let Ok(long) = arx_ls(self.u, self.y, nh, nh, nk) else {
+        let Ok(long) = arx_ls_opt(self.u, self.y, nh, nh, nk, false) else {
             plain(&mut th)?;
             return Ok(th);
         };
@@ -283,7 +291,7 @@ impl Problem<'_> {
             }
         });
         let rhs = DVector::from_column_slice(&self.y[s0..]);
-        match lstsq(phi, &rhs) {
+        match lstsq_opt(phi, &rhs, false) {
             Ok(sol) if sol.theta.iter().all(|v| v.is_finite()) => {
                 th[..p].copy_from_slice(sol.theta.as_slice());
                 self.stabilise(&mut th)?;
@@ -330,27 +338,29 @@ impl Problem<'_> {
     }
 
     /// Residuals r̃ = f·[ε; x] and their Jacobian J̃ = f (J_r + r dᵀ), plus the unscaled
-    /// J_r = ∂[ε; x]/∂ϑ (for the covariance).
-    fn scaled_system(&self, th: &[f64], ev: &Eval) -> (DVector<f64>, DMatrix<f64>, DMatrix<f64>) {
+    /// J_r = ∂[ε; x]/∂ϑ (for the covariance; `None` when J̃ = J_r, the conditional case).
+    fn scaled_system(
+        &self,
+        th: &[f64],
+        ev: &Eval,
+    ) -> (DVector<f64>, DMatrix<f64>, Option<DMatrix<f64>>) {
         let (na, nb, nc) = (self.na, self.nb, self.nc);
         let n = ev.eps.len();
-        let dim = self.dim();
-        let je = self.jacobian(th, &ev.eps);
-        let mut jr = DMatrix::<f64>::zeros(n + nc, dim);
-        jr.view_mut((0, 0), (n, dim)).copy_from(&je);
-        for m in 0..nc {
-            jr[(n + m, na + nb + nc + m)] = 1.0;
-        }
+        let rows = n + nc;
+        let jr = self.jacobian(th, &ev.eps);
         let x = &th[na + nb + nc..];
-        let r = DVector::from_iterator(n + nc, ev.eps.iter().chain(x.iter()).copied());
+        let r = DVector::from_iterator(rows, ev.eps.iter().chain(x.iter()).copied());
+        if !(self.exact && nc > 0) {
+            return (r, jr, None);
+        }
         let mut jt = jr.clone();
-        if nc > 0 {
+        {
             // d ln det(I + GᵀG)/d c_k = 2 tr(M⁻¹ Gᵀ ∂G/∂c_k); G = the x columns of J_ε.
             let c = &th[na + nb..na + nb + nc];
             let g: Vec<&[f64]> = (0..nc)
                 .map(|m| {
                     let idx = na + nb + nc + m;
-                    &je.as_slice()[idx * n..(idx + 1) * n]
+                    &jr.as_slice()[idx * rows..idx * rows + n]
                 })
                 .collect();
             let mm = DMatrix::from_fn(nc, nc, |i, k| {
@@ -405,7 +415,7 @@ impl Problem<'_> {
             }
         }
         jt *= ev.f;
-        (r * ev.f, jt, jr)
+        (r * ev.f, jt, Some(jr))
     }
 
     /// Levenberg–Marquardt from ϑ₀ on the exact-likelihood least-squares form.
@@ -463,7 +473,10 @@ impl Problem<'_> {
             }
             (r, jm, jr) = self.scaled_system(&th, &ev);
         }
-        let cov_unscaled = inverse_normal(&jr)?;
+        let cov_unscaled = match &jr {
+            Some(jr) => inverse_normal(jr)?,
+            None => inverse_normal(&jm)?,
+        };
         Ok(Solution {
             loss: sumsq(&ev.eps),
             theta: th,
@@ -471,6 +484,33 @@ impl Problem<'_> {
             iterations,
             converged,
         })
+    }
+}
+
+/// d(t) = src(t) − Σₖ cₖ d(t−k) into `col`, with pre-sample values `pre` (pre[k−1] = d(−k),
+/// missing = 0).
+fn filter_inv_c(c: &[f64], col: &mut [f64], src: &[f64], pre: &[f64]) {
+    let nc = c.len();
+    let n = col.len();
+    let head = nc.min(n);
+    for t in 0..head {
+        let mut v = src[t];
+        for k in 1..=nc {
+            let prev = if t >= k {
+                col[t - k]
+            } else {
+                pre.get(k - t - 1).copied().unwrap_or(0.0)
+            };
+            v -= c[k - 1] * prev;
+        }
+        col[t] = v;
+    }
+    for t in head..n {
+        let mut v = src[t];
+        for (k, ck) in c.iter().enumerate() {
+            v -= ck * col[t - k - 1];
+        }
+        col[t] = v;
     }
 }
 
@@ -620,5 +660,61 @@ mod tests {
                 );
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod timing {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[test]
+    #[ignore]
+    fn time_phases() {
+        let text =
+            std::fs::read_to_string("/work/shared/reference/ident/armax_truth_seed1.csv").unwrap();
+        let mut u = vec![];
+        let mut y = vec![];
+        for l in text.lines().skip(1) {
+            let f: Vec<f64> = l.split(',').map(|s| s.parse().unwrap()).collect();
+            u.push(f[1]);
+            y.push(f[2]);
+        }
+        let (u, y) = (&u[250..800], &y[250..800]);
+        let p = Problem {
+            u,
+            y,
+            na: 2,
+            nb: 2,
+            nc: 1,
+            nk: 0,
+            n0: 2,
+            exact: true,
+        };
+        let n = 2000;
+        let t0 = std::time::Instant::now();
+        let mut th = vec![];
+        for _ in 0..n {
+            th = p.start().unwrap();
+        }
+        let ts = t0.elapsed() / n;
+        let t0 = std::time::Instant::now();
+        let mut it = 0;
+        for _ in 0..n {
+            it = p.lm(th.clone(), 100, 1e-7).unwrap().iterations;
+        }
+        let tl = t0.elapsed() / n;
+        let ev = p.evaluate(&th).unwrap();
+        let t0 = std::time::Instant::now();
+        for _ in 0..n {
+            std::hint::black_box(p.scaled_system(&th, &ev));
+        }
+        let tj = t0.elapsed() / n;
+        let t0 = std::time::Instant::now();
+        for _ in 0..n {
+            std::hint::black_box(p.evaluate(&th));
+        }
+        let te = t0.elapsed() / n;
+        eprintln!("start {ts:?} lm {tl:?} ({it} iterations) scaled_system {tj:?} evaluate {te:?}");
     }
 }

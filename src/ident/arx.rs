@@ -124,7 +124,16 @@ pub(crate) struct Lstsq {
 }
 
 /// Solve min ‖Φθ − rhs‖ by QR with unit-norm column scaling. `Err(rank)` when rank deficient.
-pub(crate) fn lstsq(mut phi: DMatrix<f64>, rhs: &DVector<f64>) -> Result<Lstsq, usize> {
+pub(crate) fn lstsq(phi: DMatrix<f64>, rhs: &DVector<f64>) -> Result<Lstsq, usize> {
+    lstsq_opt(phi, rhs, true)
+}
+
+/// [`lstsq`], computing (ΦᵀΦ)⁻¹ only when `want_cov` (else it is left empty).
+pub(crate) fn lstsq_opt(
+    mut phi: DMatrix<f64>,
+    rhs: &DVector<f64>,
+    want_cov: bool,
+) -> Result<Lstsq, usize> {
     let p = phi.ncols();
     let s: Vec<f64> = (0..p).map(|j| phi.column(j).norm()).collect();
     for (j, &sj) in s.iter().enumerate() {
@@ -145,6 +154,14 @@ pub(crate) fn lstsq(mut phi: DMatrix<f64>, rhs: &DVector<f64>) -> Result<Lstsq, 
     let top = qtb.rows(0, p).into_owned();
     let ts = r.solve_upper_triangular(&top).ok_or(rank)?;
     let resid = rhs - &phi * &ts;
+    let theta = DVector::from_iterator(p, ts.iter().zip(&s).map(|(t, sj)| t / sj));
+    if !want_cov {
+        return Ok(Lstsq {
+            theta,
+            resid,
+            cov_unscaled: DMatrix::zeros(0, 0),
+        });
+    }
     let rinv = r
         .solve_upper_triangular(&DMatrix::identity(p, p))
         .ok_or(rank)?;
@@ -154,7 +171,6 @@ pub(crate) fn lstsq(mut phi: DMatrix<f64>, rhs: &DVector<f64>) -> Result<Lstsq, 
             cov[(i, j)] /= s[i] * s[j];
         }
     }
-    let theta = DVector::from_iterator(p, ts.iter().zip(&s).map(|(t, sj)| t / sj));
     Ok(Lstsq {
         theta,
         resid,
@@ -170,6 +186,18 @@ pub(crate) fn arx_ls(
     nb: usize,
     nk: usize,
 ) -> Result<Lstsq, IdentError> {
+    arx_ls_opt(u, y, na, nb, nk, true)
+}
+
+/// [`arx_ls`] with the covariance optional.
+pub(crate) fn arx_ls_opt(
+    u: &[f64],
+    y: &[f64],
+    na: usize,
+    nb: usize,
+    nk: usize,
+    want_cov: bool,
+) -> Result<Lstsq, IdentError> {
     let n0 = arx_n0(na, nb, nk);
     let len = y.len();
     check_samples(len, n0, na + nb)?;
@@ -183,7 +211,7 @@ pub(crate) fn arx_ls(
         }
     });
     let rhs = DVector::from_column_slice(&y[n0..]);
-    lstsq(phi, &rhs).map_err(|rank| IdentError::RankDeficient {
+    lstsq_opt(phi, &rhs, want_cov).map_err(|rank| IdentError::RankDeficient {
         na,
         nb,
         nk,
