@@ -366,7 +366,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         validation_data,
         detrend: args.detrend,
         max_iterations: args.max_iterations,
-        exact: false,
+        ..TableSpec::default()
     };
     let first = args.data[0].display().to_string();
     let progress = |p: order_table::Progress| {
@@ -411,6 +411,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     // The reported model: the selected order refit on the first trial by the exact likelihood.
     let exact = TableSpec {
         exact: true,
+        tolerance: crate::ident::FitOptions::default().tolerance,
         ..spec.clone()
     };
     let model = exact

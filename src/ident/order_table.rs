@@ -83,6 +83,10 @@ pub struct TableSpec {
     pub detrend: bool,
     /// Iteration cap of the ARMAX optimiser.
     pub max_iterations: usize,
+    /// Relative tolerance of the ARMAX optimiser ([`FitOptions::tolerance`]). The default
+    /// 1e-6 leaves the criteria within N·1e-6 (≈ 0.001 for N = 550) of their converged
+    /// values, far inside the recommendation margin.
+    pub tolerance: f64,
     /// ARMAX cells by the exact likelihood ([`FitOptions::exact`]); the default `false` uses
     /// the conditional likelihood, 2–3× faster at high orders, with criteria that differ by
     /// far less than the margin of the recommendation rule. Refit the chosen order with
@@ -103,6 +107,7 @@ impl Default for TableSpec {
             validation_data: None,
             detrend: false,
             max_iterations: 100,
+            tolerance: 1e-6,
             exact: false,
         }
     }
@@ -129,6 +134,7 @@ impl TableSpec {
             range: self.estimation.clone(),
             detrend: self.detrend,
             max_iterations: self.max_iterations,
+            tolerance: self.tolerance,
             exact: self.exact,
             ..FitOptions::default()
         };
