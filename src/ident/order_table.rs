@@ -136,7 +136,6 @@ impl TableSpec {
             max_iterations: self.max_iterations,
             tolerance: self.tolerance,
             exact: self.exact,
-            ..FitOptions::default()
         };
         match self.structure {
             Structure::Arx => ArxSpec { na, nb, nk }.fit_with(ds, &opts),
