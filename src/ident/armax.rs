@@ -30,7 +30,7 @@ use nalgebra::{Cholesky, DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use super::IdentError;
-use super::arx::{arx_ls_opt, arx_n0, check_samples, lstsq_opt, with_statistics};
+use super::arx::{arx_ls_opt, arx_n0, check_samples, lstsq_fast, with_statistics};
 use super::data::{self, FitOptions, MAX_DELAY, MAX_ORDER};
 use super::model::{EstimationInfo, Model, Structure};
 use super::roots;
@@ -291,7 +291,7 @@ impl Problem<'_> {
             }
         });
         let rhs = DVector::from_column_slice(&self.y[s0..]);
-        match lstsq_opt(phi, &rhs, false) {
+        match lstsq_fast(phi, &rhs) {
             Ok(sol) if sol.theta.iter().all(|v| v.is_finite()) => {
                 th[..p].copy_from_slice(sol.theta.as_slice());
                 self.stabilise(&mut th)?;

@@ -178,6 +178,40 @@ pub(crate) fn lstsq_opt(
     })
 }
 
+/// Least squares by the (column-scaled) normal equations and Cholesky: only for start values,
+/// where speed matters more than the last digits; falls back to [`lstsq_opt`] when the Gram
+/// matrix is not numerically positive definite.
+pub(crate) fn lstsq_fast(phi: DMatrix<f64>, rhs: &DVector<f64>) -> Result<Lstsq, usize> {
+    let p = phi.ncols();
+    let g = phi.tr_mul(&phi);
+    let s: Vec<f64> = (0..p).map(|i| g[(i, i)].sqrt()).collect();
+    if s.iter().all(|v| *v > 0.0 && v.is_finite()) {
+        let gs = DMatrix::from_fn(p, p, |i, k| g[(i, k)] / (s[i] * s[k]));
+        // rcond ≳ 1e-10 on the scaled Gram matrix, else QR.
+        let dmin = (0..p).map(|i| gs[(i, i)]).fold(f64::INFINITY, f64::min);
+        if let Some(ch) = nalgebra::Cholesky::new(gs).filter(|_| dmin > 0.0) {
+            let l = ch.l();
+            let lmin = l
+                .diagonal()
+                .iter()
+                .fold(f64::INFINITY, |a, v| a.min(v.abs()));
+            if lmin > 1e-5 {
+                let b = phi.tr_mul(rhs);
+                let bs = DVector::from_fn(p, |i, _| b[i] / s[i]);
+                let ts = ch.solve(&bs);
+                let theta = DVector::from_fn(p, |i, _| ts[i] / s[i]);
+                let resid = rhs - &phi * &theta;
+                return Ok(Lstsq {
+                    theta,
+                    resid,
+                    cov_unscaled: DMatrix::zeros(0, 0),
+                });
+            }
+        }
+    }
+    lstsq_opt(phi, rhs, false)
+}
+
 /// ARX least squares on a window (see the module header).
 pub(crate) fn arx_ls(
     u: &[f64],
@@ -189,7 +223,8 @@ pub(crate) fn arx_ls(
     arx_ls_opt(u, y, na, nb, nk, true)
 }
 
-/// [`arx_ls`] with the covariance optional.
+/// [`arx_ls`] with the covariance optional; without it, solved by [`lstsq_fast`] (start
+/// values only).
 pub(crate) fn arx_ls_opt(
     u: &[f64],
     y: &[f64],
@@ -211,7 +246,12 @@ pub(crate) fn arx_ls_opt(
         }
     });
     let rhs = DVector::from_column_slice(&y[n0..]);
-    lstsq_opt(phi, &rhs, want_cov).map_err(|rank| IdentError::RankDeficient {
+    let sol = if want_cov {
+        lstsq_opt(phi, &rhs, true)
+    } else {
+        lstsq_fast(phi, &rhs)
+    };
+    sol.map_err(|rank| IdentError::RankDeficient {
         na,
         nb,
         nk,
