@@ -230,3 +230,81 @@ pub fn scores(m: &Model, ds: &Dataset, range: Range<usize>) -> Result<Scores, Id
     let w = data::window(ds, Some(range), false, m.offsets())?;
     scores_on_window(m, &w)
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::ident::model::Structure;
+
+    fn model() -> Model {
+        Model::from_polynomials(
+            Structure::Armax,
+            0.01,
+            1,
+            vec![1.0, -1.5, 0.7],
+            vec![1.0, 0.5],
+            vec![1.0, 0.8],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn criteria_follow_the_design_formulas() {
+        let eps = [0.1, -0.2, 0.3, -0.1];
+        let s = scores_from_errors(&eps, 2, None);
+        let v: f64 = (0.01 + 0.04 + 0.09 + 0.01) / 4.0;
+        assert!((s.v - v).abs() < 1e-15);
+        assert!((s.aic - (4.0 * v.ln() + 4.0)).abs() < 1e-12);
+        assert!((s.bic - (4.0 * v.ln() + 2.0 * 4f64.ln())).abs() < 1e-12);
+        assert!((s.fpe - v * 1.5 / 0.5).abs() < 1e-15);
+        assert!((fit_percent(&[1.0, 2.0, 3.0], &[1.0, 2.0, 3.0]) - 100.0).abs() < 1e-12);
+        assert!(fit_percent(&[1.0, 2.0, 3.0], &[2.0, 2.0, 2.0]).abs() < 1e-12);
+    }
+
+    #[test]
+    fn simulation_with_estimated_initial_states_reproduces_a_noise_free_output() {
+        let m = model();
+        let u: Vec<f64> = (0..200)
+            .map(|k| if (k / 7) % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        // Output from nonzero initial conditions y(−1) = 2, y(−2) = −1 and u(<0) = u(0).
+        let mut y = vec![0.0; 200];
+        for t in 0..200 {
+            let yp = |k: usize| {
+                if t >= k {
+                    y[t - k]
+                } else if k - t == 1 {
+                    2.0
+                } else {
+                    -1.0
+                }
+            };
+            let up = |k: usize| if t >= k { u[t - k] } else { u[0] };
+            y[t] = 1.5 * yp(1) - 0.7 * yp(2) + up(1) + 0.5 * up(2);
+        }
+        let yhat = simulate(&m, &u, Some(&y));
+        assert!(y.iter().zip(&yhat).all(|(a, b)| (a - b).abs() < 1e-9));
+        assert!((fit_percent(&y, &yhat) - 100.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn prediction_errors_of_the_true_model_are_the_innovations() {
+        let m = model();
+        let n = 300;
+        let u: Vec<f64> = (0..n).map(|k| ((k * 37) % 11) as f64 - 5.0).collect();
+        let e: Vec<f64> = (0..n)
+            .map(|k| (((k * 7919) % 13) as f64 - 6.0) * 0.01)
+            .collect();
+        let mut y = vec![0.0; n];
+        for t in 2..n {
+            y[t] =
+                1.5 * y[t - 1] - 0.7 * y[t - 2] + u[t - 1] + 0.5 * u[t - 2] + e[t] + 0.8 * e[t - 1];
+        }
+        let eps = prediction_errors(&m, &u, &y);
+        // After the 1/C transient (0.8^t) the errors equal e.
+        for t in 60..eps.len() {
+            assert!((eps[t] - e[t + 2]).abs() < 1e-4, "t {t}");
+        }
+    }
+}
