@@ -227,3 +227,15 @@ fn constant_input_and_nan_files_are_bad_input() {
     let e = bad(&[nan.to_str().unwrap()]);
     assert!(e.contains("nan.csv"), "{e}");
 }
+
+#[test]
+fn a_separate_validation_file_is_used_for_val_fit() {
+    let a = reference("ident/armax_truth_seed1.csv");
+    let b = reference("ident/armax_truth_seed2.csv");
+    let doc = json(&[&a, "--orders", "2", "--nc1", "--validation", &b, "--json"]);
+    assert_eq!(doc["validation_file"], b.as_str());
+    assert_eq!(doc["validation"]["start"], 250);
+    assert_eq!(doc["validation"]["end"], 1050);
+    let val = doc["orders"][0]["val_fit"].as_f64().unwrap();
+    assert!(val > 70.0, "{val}");
+}
