@@ -88,6 +88,8 @@ fn finger_json_recommends_an_order_with_validation_fit_above_75_percent() {
             doc["recommended"]["reason"]
         );
         assert!(val >= 75.0);
+        // The reported model (exact-likelihood refit) validates as well.
+        assert!(doc["model_val_scores"]["fit"].as_f64().unwrap() >= 75.0);
         assert_eq!(doc["nk"], 1);
         assert_eq!(doc["detrend"], extra.contains(&"--detrend"));
         let model = &doc["model"];

@@ -273,6 +273,10 @@ struct JsonDoc<'a> {
     recommended: Option<&'a order_table::Recommendation>,
     selected: usize,
     model: &'a Model,
+    /// Criteria of `model` (the exact refit) on the first trial's estimation rows.
+    model_scores: crate::ident::criteria::Scores,
+    /// Criteria of `model` on the validation rows or file.
+    model_val_scores: Option<crate::ident::criteria::Scores>,
     poles: Vec<[f64; 2]>,
     zeros: Vec<[f64; 2]>,
     noise_zeros: Vec<[f64; 2]>,
@@ -418,6 +422,23 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .fit(selected, table.nk, &trials[0])
         .map_err(|e| ident_err(&first, e))?;
     let pz = validation::poles_zeros(&model).map_err(|e| ident_err(&first, e))?;
+    let model_est = crate::ident::criteria::scores(&model, &trials[0], table.estimation.clone())
+        .map_err(|e| ident_err(&first, e))?;
+    let model_val = match (&spec.validation_data, &spec.validation) {
+        (Some(vd), r) => Some(crate::ident::criteria::scores(
+            &model,
+            vd,
+            r.clone().unwrap_or_else(|| crate::ident::default_range(vd)),
+        )),
+        (None, Some(r)) => Some(crate::ident::criteria::scores(
+            &model,
+            &trials[0],
+            r.clone(),
+        )),
+        (None, None) => None,
+    }
+    .transpose()
+    .map_err(|e| ident_err(&first, e))?;
     let canc = validation::cancellations(&pz, validation::CANCELLATION_DISTANCE);
     if let Some(path) = &args.model_out {
         let text = serde_json::to_string_pretty(&model).map_err(CliError::internal)?;
@@ -459,6 +480,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
             recommended: table.recommended.as_ref(),
             selected,
             model: &model,
+            model_scores: model_est,
+            model_val_scores: model_val,
             poles: pairs(&pz.poles),
             zeros: pairs(&pz.zeros),
             noise_zeros: pairs(&pz.noise_zeros),
@@ -469,7 +492,15 @@ pub fn run(args: Args) -> Result<(), CliError> {
     } else {
         print!(
             "{}",
-            render(&args, &table, &trials[0], selected, &model, &pz)
+            render(
+                &args,
+                &table,
+                &trials[0],
+                selected,
+                &model,
+                &pz,
+                (&model_est, model_val.as_ref())
+            )
         );
     }
     Ok(())
@@ -486,6 +517,10 @@ fn render(
     selected: usize,
     m: &Model,
     pz: &validation::PoleZero,
+    (est, val): (
+        &crate::ident::criteria::Scores,
+        Option<&crate::ident::criteria::Scores>,
+    ),
 ) -> String {
     use std::fmt::Write;
     let mut s = String::new();
@@ -596,6 +631,15 @@ fn render(
         } else {
             "NOT converged"
         }
+    );
+    let _ = writeln!(
+        s,
+        "  RMSE {:.6}, AIC {:.1}, BIC {:.1}, fit {} % on the estimation rows; validation fit {} %",
+        est.rmse,
+        est.aic,
+        est.bic,
+        opt(est.fit, 1),
+        opt(val.and_then(|v| v.fit), 1)
     );
     let poly = |name: &str, c: &[f64], sd: Option<&Vec<f64>>| {
         let terms: Vec<String> = c
