@@ -25,7 +25,8 @@ use crate::control::response::{closed_loop_response, thesis_ramp};
 use crate::control::rlocus::{AdaptiveOptions, LocusProblem};
 use crate::control::{C64, Pid, Tf};
 use crate::experiment::welch;
-use crate::ident::Model;
+use crate::ident::order_table::{NcMode, OrderTable, Stat};
+use crate::ident::validation;
 use crate::session::{DataSource, Session, TuningMethod};
 
 pub mod ccode;
@@ -241,49 +242,6 @@ fn table(
 
 fn render_err(e: impl std::fmt::Display) -> ReportError {
     ReportError::Render(e.to_string())
-}
-
-/// One-step prediction errors of `m` on (u, y): C ε = A y − q⁻ⁿᵏ B u.
-pub fn residuals(m: &Model, u: &[f64], y: &[f64]) -> Vec<f64> {
-    let n = u.len().min(y.len());
-    let mut e = vec![0.0; n];
-    for k in 0..n {
-        let mut v = 0.0;
-        for (j, a) in m.a.iter().enumerate() {
-            if k >= j {
-                v += a * y[k - j];
-            }
-        }
-        for (j, b) in m.b.iter().enumerate() {
-            let lag = j + m.nk;
-            if k >= lag {
-                v -= b * u[k - lag];
-            }
-        }
-        for (j, c) in m.c.iter().enumerate().skip(1) {
-            if k >= j {
-                v -= c * e[k - j];
-            }
-        }
-        e[k] = v;
-    }
-    e
-}
-
-/// Normalised autocorrelation r(τ)/r(0) for τ = 0 … `lags`.
-pub fn autocorrelation(e: &[f64], lags: usize) -> Vec<f64> {
-    let n = e.len();
-    let mean = e.iter().sum::<f64>() / n.max(1) as f64;
-    let r = |tau: usize| -> f64 {
-        (tau..n)
-            .map(|k| (e[k] - mean) * (e[k - tau] - mean))
-            .sum::<f64>()
-            / n as f64
-    };
-    let r0 = r(0);
-    (0..=lags.min(n.saturating_sub(1)))
-        .map(|t| if r0 > 0.0 { r(t) / r0 } else { 0.0 })
-        .collect()
 }
 
 /// Build the report of a session (validated first).
@@ -512,8 +470,12 @@ fn ident_section(s: &Session, b: &mut Vec<Block>) -> Result<(), ReportError> {
     p(
         b,
         format!(
-            "{:?} models of orders {} to {}, delay {}, {} trials (seed {}), {}, {} % of the record for estimation.",
+            "{:?} models (nc {}) of orders {} to {}, delay {}, {} trial(s), {}, {} % of the record after the warm-up for estimation, the rest for validation; order {}.",
             st.structure,
+            match st.nc_mode {
+                NcMode::Equal => "= n",
+                NcMode::One => "= 1",
+            },
             st.min_order,
             st.max_order,
             st.nk
@@ -521,15 +483,21 @@ fn ident_section(s: &Session, b: &mut Vec<Block>) -> Result<(), ReportError> {
                     "nk = {k}"
                 )),
             st.trials,
-            st.seed,
             if st.detrend {
                 "u and y detrended (means removed)"
             } else {
                 "no detrending"
             },
-            fmt_num(100.0 * st.estimation_fraction)
+            fmt_num(100.0 * st.estimation_fraction),
+            st.order.map_or("as recommended".to_string(), |n| format!(
+                "n = {n} chosen by the user"
+            ))
         ),
     );
+    match &s.identification.order_table {
+        Some(t) => order_table_section(t, b)?,
+        None => p(b, "The order table has not been computed in this session."),
+    }
     let Some(m) = &s.identification.model else {
         p(b, "No model has been identified yet in this session.");
         return Ok(());
@@ -583,41 +551,46 @@ fn ident_section(s: &Session, b: &mut Vec<Block>) -> Result<(), ReportError> {
         },
     )?;
     if let Some(ds) = &s.experiment.dataset {
-        let w = ds.warmup;
-        let (mut u, mut y) = (ds.u[w..].to_vec(), ds.y[w..].to_vec());
-        if st.detrend {
-            for v in [&mut u, &mut y] {
-                let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
-                v.iter_mut().for_each(|x| *x -= mean);
-            }
-        }
-        let e = residuals(m, &u, &y);
-        let skip = m.na().max(m.nb() + m.nk).max(m.nc());
-        let e = &e[skip.min(e.len())..];
-        let lags = 25usize;
-        let acf = autocorrelation(e, lags);
-        let bound = 1.96 / (e.len().max(1) as f64).sqrt();
+        // Residuals on the validation rows when there are any (fresh data), else on the
+        // estimation rows.
+        let (est, val) =
+            crate::session::pipeline::split_rows(ds.len(), ds.warmup, st.estimation_fraction);
+        let (range, which) = match val {
+            Some(v) if v.len() > 30 => (v, "validation"),
+            _ => (est, "estimation"),
+        };
+        let (r0, r1) = (range.start, range.end);
+        let rep = validation::validate(m, ds, range).map_err(render_err)?;
+        let acf = &rep.acf;
         let mut pa = Panel::new("lag τ (samples)", "residual autocorrelation r(τ)/r(0)").with(
             Series::line(
                 "r(τ)/r(0)",
-                acf.iter()
-                    .enumerate()
-                    .map(|(k, v)| (k as f64, *v))
+                acf.lags
+                    .iter()
+                    .zip(&acf.values)
+                    .map(|(k, v)| (*k as f64, *v))
                     .collect(),
                 0,
             )
             .styled(Style::Dot),
         );
-        pa.hlines.push((bound, 1));
-        pa.hlines.push((-bound, 1));
+        pa.hlines.push((acf.bound, 1));
+        pa.hlines.push((-acf.bound, 1));
         pa.hlines.push((0.0, 5));
-        let outside = acf.iter().skip(1).filter(|v| v.abs() > bound).count();
         figure(
             b,
             "fig-residual-acf.svg",
             &format!(
-                "Autocorrelation of the one-step prediction residuals on the data after the warm-up, with the 95 % bounds ±1.96/√N = ±{} of white noise; {outside} of {lags} lags outside.",
-                fmt_num(bound)
+                "Autocorrelation of the one-step prediction residuals on the {which} rows {r0}..{r1}, with the 99 % bounds ±2.576/√N = ±{} of white noise; {} of {} lags outside; Ljung–Box Q = {} ({}).",
+                fmt_num(acf.bound),
+                acf.outside,
+                acf.lags.len().saturating_sub(1),
+                fmt_num(rep.whiteness.q),
+                if rep.whiteness.white {
+                    "white at 99 %"
+                } else {
+                    "not white at 99 %"
+                }
             ),
             &Figure {
                 title: "Residual autocorrelation".into(),
@@ -627,6 +600,105 @@ fn ident_section(s: &Session, b: &mut Vec<Block>) -> Result<(), ReportError> {
             },
         )?;
     }
+    Ok(())
+}
+
+fn order_table_section(t: &OrderTable, b: &mut Vec<Block>) -> Result<(), ReportError> {
+    h3(b, "Order table");
+    let stat = |s: &Option<Stat>| s.map_or("—".to_string(), |v| fmt_num(v.mean));
+    let marked = t
+        .recommended
+        .as_ref()
+        .and_then(|r| t.rows.iter().position(|row| row.n == r.n));
+    let rows: Vec<Vec<String>> = t
+        .rows
+        .iter()
+        .map(|r| {
+            vec![
+                r.n.to_string(),
+                format!("[{} {} {} {}]", r.na, r.nb, r.nc, r.nk),
+                stat(&r.aic),
+                stat(&r.bic),
+                stat(&r.fpe),
+                stat(&r.rmse),
+                stat(&r.fit),
+                stat(&r.val_fit),
+                if r.stable { "yes".into() } else { "no".into() },
+                r.cancellations.to_string(),
+                if r.white { "yes".into() } else { "no".into() },
+            ]
+        })
+        .collect();
+    table(
+        b,
+        &format!(
+            "{:?} orders over {} trial(s), estimation rows {}..{}{}, {}; the marked row is recommended",
+            t.structure,
+            t.trials,
+            t.estimation.start,
+            t.estimation.end,
+            t.validation.as_ref().map_or(String::new(), |v| format!(
+                ", validation rows {}..{}",
+                v.start, v.end
+            )),
+            if t.detrend {
+                "u and y detrended"
+            } else {
+                "not detrended"
+            }
+        ),
+        &[
+            "n",
+            "[na nb nc nk]",
+            "AIC",
+            "BIC",
+            "FPE",
+            "RMSE (cm)",
+            "fit %",
+            "val. fit %",
+            "stable",
+            "cancellations",
+            "white",
+        ],
+        rows,
+        marked,
+    );
+    if let Some(r) = &t.recommended {
+        p(b, format!("Recommended order n = {}: {}", r.n, r.reason));
+    }
+    let pick =
+        |f: &dyn Fn(&crate::ident::order_table::OrderRow) -> Option<Stat>| -> Vec<(f64, f64)> {
+            t.rows
+                .iter()
+                .filter_map(|r| f(r).map(|s| (r.n as f64, s.mean)))
+                .collect()
+        };
+    let mut crit = Panel::new("order n", "criterion (N·ln V + penalty)")
+        .with(Series::line("AIC", pick(&|r| r.aic), 0))
+        .with(Series::line("BIC", pick(&|r| r.bic), 1))
+        .with(Series::line("AIC", pick(&|r| r.aic), 0).styled(Style::Dot))
+        .with(Series::line("", pick(&|r| r.bic), 1).styled(Style::Dot));
+    crit.series[2].label.clear();
+    let mut fit = Panel::new("order n", "simulation fit (%)")
+        .with(Series::line("estimation", pick(&|r| r.fit), 2))
+        .with(Series::line("validation", pick(&|r| r.val_fit), 3))
+        .with(Series::line("", pick(&|r| r.fit), 2).styled(Style::Dot))
+        .with(Series::line("", pick(&|r| r.val_fit), 3).styled(Style::Dot));
+    if let Some(r) = &t.recommended {
+        crit.vlines.push((r.n as f64, 5));
+        fit.vlines.push((r.n as f64, 5));
+    }
+    figure(
+        b,
+        "fig-orders.svg",
+        "Order table: information criteria (top) and simulation fit (bottom) against the order; the dashed line marks the recommended order.",
+        &Figure {
+            title: "Order selection".into(),
+            panels: vec![crit, fit],
+            width: 820,
+            panel_height: 250,
+        },
+    )?;
     Ok(())
 }
 

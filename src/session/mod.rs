@@ -36,6 +36,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::{AntiWindup, Derivative, Gains, Integrator, PidConfig, TuningRule};
 use crate::experiment::{Dataset, PrbsDesign};
+use crate::ident::order_table::{NcMode, OrderTable};
 use crate::ident::{Model, Structure};
 use crate::plant::{FingerDef, SimSettings};
 
@@ -134,40 +135,52 @@ pub struct ExperimentStep {
     pub dataset: Option<Dataset>,
 }
 
-/// Identification settings: what the order table estimates.
+/// Identification settings: what the order table estimates and which order is chosen.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct IdentSettings {
     /// ARX or ARMAX.
     pub structure: Structure,
-    /// Smallest order n of the table (na = nb = nc = n).
+    /// How nc follows n in an ARMAX table (nc = n or nc = 1).
+    #[serde(default = "default_nc_mode")]
+    pub nc_mode: NcMode,
+    /// Smallest order n of the table (na = nb = n).
     pub min_order: usize,
     /// Largest order n of the table.
     pub max_order: usize,
     /// Input delay nk in samples; `None`: estimated from the data.
     pub nk: Option<usize>,
-    /// Random restarts per order (ARMAX).
+    /// Independent experiments in the table: trial 0 is the session's dataset; trials
+    /// 1, 2, … re-run the session's random design with PRBS seed + 1, + 2, … on the finger
+    /// (only for generated data; imported data always has one trial).
     pub trials: usize,
-    /// Seed of the restarts.
-    pub seed: u64,
-    /// Remove the means of u and y before estimation.
+    /// Remove the estimation means of u and y before estimation.
     pub detrend: bool,
-    /// Fraction of the (post-warm-up) record used for estimation; the rest validates.
+    /// Fraction of the record after the warm-up used for estimation; the rest validates.
     pub estimation_fraction: f64,
+    /// The order chosen by the user; `None`: the table's recommendation.
+    #[serde(default)]
+    pub order: Option<usize>,
+}
+
+fn default_nc_mode() -> NcMode {
+    NcMode::Equal
 }
 
 impl Default for IdentSettings {
-    /// The thesis workflow: ARMAX orders 1–6, delay from the data, 4 trials, seed 1,
-    /// detrended, 70 % estimation / 30 % validation.
+    /// The thesis workflow: ARMAX (nc = n) of orders 1–6, delay from the data, one trial,
+    /// detrended, 70 % of the record after the warm-up for estimation and 30 % for validation,
+    /// the recommended order.
     fn default() -> Self {
         Self {
             structure: Structure::Armax,
+            nc_mode: NcMode::Equal,
             min_order: 1,
             max_order: 6,
             nk: None,
-            trials: 4,
-            seed: 1,
+            trials: 1,
             detrend: true,
             estimation_fraction: 0.7,
+            order: None,
         }
     }
 }
@@ -177,7 +190,11 @@ impl Default for IdentSettings {
 pub struct IdentStep {
     /// What to estimate.
     pub settings: IdentSettings,
-    /// The chosen model (recommended or picked by the user).
+    /// The order table (per-order criteria over the trials, with the recommendation).
+    #[serde(default)]
+    pub order_table: Option<OrderTable>,
+    /// The chosen model: the chosen order refit on trial 0 by the exact likelihood (or a
+    /// model loaded by the user).
     pub model: Option<Model>,
 }
 

@@ -6,6 +6,9 @@
 //! loaded session reproduces the stored result bit for bit — [`check_reproducible`] does
 //! exactly that and names the first step that differs.
 
+use std::ops::Range;
+
+use rayon::prelude::*;
 use thiserror::Error;
 
 use super::{ControllerResult, DataSource, MarginsRecord, Session, TuningMethod, Ultimate};
@@ -13,7 +16,10 @@ use crate::control::analysis::LoopAnalysis;
 use crate::control::optimise::{OptimiseOptions, optimise};
 use crate::control::ultimate::ultimate_p_only;
 use crate::control::{Gains, Pid, Tf, TuningRule};
-use crate::experiment::run_design;
+use crate::experiment::{Dataset, PrbsDesign, PrbsKind, run_design};
+use crate::ident::FitOptions;
+use crate::ident::Model;
+use crate::ident::order_table::{Stat, TableSpec, order_table};
 use crate::plant::Finger;
 
 /// The thesis ramp slope for the stored ramp error, cm/s (DESIGN.md §3).
@@ -61,6 +67,142 @@ pub fn run_experiment(s: &mut Session) -> Result<(), StepError> {
     let d =
         run_design(&mut finger, &s.experiment.design, Some(&name)).map_err(|e| f(e.to_string()))?;
     s.experiment.dataset = Some(d);
+    Ok(())
+}
+
+/// The estimation and validation rows of a record of `len` rows after `warmup` rows.
+pub fn split_rows(
+    len: usize,
+    warmup: usize,
+    fraction: f64,
+) -> (Range<usize>, Option<Range<usize>>) {
+    let w = warmup.min(len);
+    let n_est = ((len - w) as f64 * fraction).round() as usize;
+    let end = (w + n_est).min(len);
+    let val = (end + 1 < len).then_some(end..len);
+    (w..end, val)
+}
+
+/// The trial datasets of the order table: the session's dataset, then the design re-run
+/// with PRBS seeds + 1, + 2, … (generated random designs only).
+pub fn trial_datasets(s: &Session) -> Result<Vec<Dataset>, StepError> {
+    let f = failed("identification");
+    let ds = s.experiment.dataset.as_ref().ok_or(StepError::Missing {
+        step: "identification",
+        missing: "a dataset (run the experiment)",
+    })?;
+    let n = s.identification.settings.trials.max(1);
+    if n == 1 {
+        return Ok(vec![ds.clone()]);
+    }
+    let PrbsKind::Random { seed } = s.experiment.design.kind else {
+        return Err(f(
+            "more than one trial needs a random PRBS design (the seed varies per trial)".into(),
+        ));
+    };
+    if s.experiment.source != DataSource::Generated {
+        return Err(f(
+            "more than one trial needs generated data (imported data is one trial)".into(),
+        ));
+    }
+    let extra: Vec<Result<Dataset, StepError>> = (1..n)
+        .into_par_iter()
+        .map(|i| {
+            let design = PrbsDesign {
+                kind: PrbsKind::Random {
+                    seed: seed.wrapping_add(i as u64),
+                },
+                ..s.experiment.design.clone()
+            };
+            let mut finger =
+                Finger::new(&s.finger.definition, &s.finger.sim).map_err(|e| f(e.to_string()))?;
+            run_design(&mut finger, &design, Some(&s.finger.definition.name))
+                .map_err(|e| f(e.to_string()))
+        })
+        .collect();
+    let mut out = vec![ds.clone()];
+    for d in extra {
+        out.push(d?);
+    }
+    Ok(out)
+}
+
+fn finite_stat(s: &mut Option<Stat>) {
+    if s.is_some_and(|v| !(v.mean.is_finite() && v.std.is_finite())) {
+        *s = None;
+    }
+}
+
+/// Drop statistics that are not finite numbers (a session file holds none).
+fn sanitise_model(m: &mut Model) {
+    if m.std.as_ref().is_some_and(|sd| {
+        sd.a.iter()
+            .chain(&sd.b)
+            .chain(&sd.c)
+            .any(|v| !(v.is_finite() && *v >= 0.0))
+    }) {
+        m.std = None;
+    }
+    if m.covariance.iter().flatten().any(|v| !v.is_finite()) {
+        m.covariance.clear();
+    }
+    if m.loss.is_some_and(|v| !v.is_finite()) {
+        m.loss = None;
+    }
+}
+
+/// Identify: the order table over the settings' orders and trials, then the chosen order
+/// (the user's, else the recommended one) refit on trial 0 by the exact likelihood. Stores
+/// the table and the model.
+pub fn identify(s: &mut Session) -> Result<(), StepError> {
+    let f = failed("identification");
+    let trials = trial_datasets(s)?;
+    let set = &s.identification.settings;
+    let (est, val) = split_rows(trials[0].len(), trials[0].warmup, set.estimation_fraction);
+    let spec = TableSpec {
+        structure: set.structure,
+        orders: (set.min_order..=set.max_order).collect(),
+        nc_mode: set.nc_mode,
+        nk: set.nk,
+        estimation: Some(est),
+        validation: val,
+        detrend: set.detrend,
+        ..TableSpec::default()
+    };
+    let mut table = order_table(&spec, &trials, &|_| {}).map_err(|e| f(e.to_string()))?;
+    let chosen = match set.order {
+        Some(n) => n,
+        None => table
+            .recommended
+            .as_ref()
+            .map(|r| r.n)
+            .ok_or_else(|| f("no order could be fitted".into()))?,
+    };
+    let exact = TableSpec {
+        exact: true,
+        tolerance: FitOptions::default().tolerance,
+        ..spec.clone()
+    };
+    let mut model = exact
+        .fit(chosen, table.nk, &trials[0])
+        .map_err(|e| f(e.to_string()))?;
+    sanitise_model(&mut model);
+    for r in &mut table.rows {
+        for st in [
+            &mut r.aic,
+            &mut r.bic,
+            &mut r.fpe,
+            &mut r.rmse,
+            &mut r.fit,
+            &mut r.val_rmse,
+            &mut r.val_fit,
+        ] {
+            finite_stat(st);
+        }
+    }
+    table.cells.clear();
+    s.identification.order_table = Some(table);
+    s.identification.model = Some(model);
     Ok(())
 }
 
@@ -157,13 +299,22 @@ pub fn tune(s: &mut Session) -> Result<(), StepError> {
     Ok(())
 }
 
-/// Run every step in order (experiment, tuning when a model is present).
+/// Run every step in order: experiment, identification, tuning.
 pub fn run_all(s: &mut Session) -> Result<(), StepError> {
     run_experiment(s)?;
-    if s.identification.model.is_some() {
-        tune(s)?;
-    }
+    identify(s)?;
+    tune(s)?;
     Ok(())
+}
+
+/// The example session (`sessions/example.json`): the default thesis scenario with every
+/// step run, no timestamps (so it is generated identically every time).
+pub fn example_session() -> Result<Session, StepError> {
+    let mut s = Session::default_scenario();
+    s.name = "example".into();
+    s.notes = "The default thesis scenario on assets/fingers/somo-finger.toml with every step run. Regenerate with `SOFTPID_REGENERATE_EXAMPLE=1 cargo test --test session_example`; do not edit by hand.".into();
+    run_all(&mut s)?;
+    Ok(s)
 }
 
 /// Re-run every stored step of `s` on a copy and compare bit for bit; `Err` names the first
@@ -174,6 +325,14 @@ pub fn check_reproducible(s: &Session) -> Result<(), String> {
         run_experiment(&mut r).map_err(|e| e.to_string())?;
         if r.experiment.dataset != s.experiment.dataset {
             return Err("experiment.dataset differs when the experiment is run again".into());
+        }
+    }
+    if s.identification.order_table.is_some() {
+        identify(&mut r).map_err(|e| e.to_string())?;
+        if r.identification != s.identification {
+            return Err(
+                "identification (order table or model) differs when it is run again".into(),
+            );
         }
     }
     if s.controller.result.is_some() {

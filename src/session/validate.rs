@@ -13,6 +13,7 @@ use super::{
 };
 use crate::control::{AntiWindup, ControlError, Derivative, PidConfig};
 use crate::experiment::{Dataset, DatasetError, PrbsDesign, PrbsKind};
+use crate::ident::order_table::OrderTable;
 use crate::ident::{Model, ModelError};
 use crate::plant::{FingerDef, FingerError, SimSettings};
 
@@ -152,6 +153,9 @@ pub fn session(s: &Session, file: &str) -> Result<(), SessionError> {
         dataset(&c, "experiment.dataset", d)?;
     }
     ident_settings(&c, "identification.settings", &s.identification.settings)?;
+    if let Some(t) = &s.identification.order_table {
+        order_table(&c, "identification.order_table", t)?;
+    }
     if let Some(m) = &s.identification.model {
         model(&c, "identification.model", m)?;
     }
@@ -262,6 +266,17 @@ fn ident_settings(c: &Check<'_>, at: &str, s: &IdentSettings) -> R {
             format!("expected 1 to {MAX_TRIALS} trials, found {}", s.trials),
         ));
     }
+    if let Some(n) = s.order
+        && (n < s.min_order || n > s.max_order)
+    {
+        return Err(c.err(
+            format!("{at}.order"),
+            format!(
+                "expected an order from min_order = {} to max_order = {}, found {n}",
+                s.min_order, s.max_order
+            ),
+        ));
+    }
     let f = s.estimation_fraction;
     if !(f.is_finite() && f > 0.0 && f <= 1.0) {
         return Err(c.err(
@@ -272,7 +287,123 @@ fn ident_settings(c: &Check<'_>, at: &str, s: &IdentSettings) -> R {
     Ok(())
 }
 
+fn order_table(c: &Check<'_>, at: &str, t: &OrderTable) -> R {
+    if t.rows.len() > MAX_ORDER {
+        return Err(c.err(
+            format!("{at}.rows"),
+            format!("expected at most {MAX_ORDER} rows, found {}", t.rows.len()),
+        ));
+    }
+    if t.nk > MAX_DELAY {
+        return Err(c.err(
+            format!("{at}.nk"),
+            format!(
+                "expected a delay of at most {MAX_DELAY} samples, found {}",
+                t.nk
+            ),
+        ));
+    }
+    if t.estimation.start > t.estimation.end {
+        return Err(c.err(
+            format!("{at}.estimation"),
+            format!(
+                "expected start ≤ end, found {}..{}",
+                t.estimation.start, t.estimation.end
+            ),
+        ));
+    }
+    if let Some(v) = &t.validation
+        && v.start > v.end
+    {
+        return Err(c.err(
+            format!("{at}.validation"),
+            format!("expected start ≤ end, found {}..{}", v.start, v.end),
+        ));
+    }
+    for (i, r) in t.rows.iter().enumerate() {
+        let stats = [
+            ("aic", r.aic),
+            ("bic", r.bic),
+            ("fpe", r.fpe),
+            ("rmse", r.rmse),
+            ("fit", r.fit),
+            ("val_rmse", r.val_rmse),
+            ("val_fit", r.val_fit),
+        ];
+        for (name, st) in stats {
+            if let Some(st) = st {
+                c.finite(&format!("{at}.rows[{i}].{name}.mean"), st.mean)?;
+                c.nonneg(&format!("{at}.rows[{i}].{name}.std"), st.std)?;
+            }
+        }
+        if r.na > MAX_ORDER || r.nb > MAX_ORDER || r.nc > MAX_ORDER || r.nk > MAX_DELAY {
+            return Err(c.err(
+                format!("{at}.rows[{i}]"),
+                format!(
+                    "orders (na, nb, nc, nk) = ({}, {}, {}, {}) are out of range",
+                    r.na, r.nb, r.nc, r.nk
+                ),
+            ));
+        }
+        if let Some(e) = &r.error {
+            c.text(&format!("{at}.rows[{i}].error"), e)?;
+        }
+    }
+    if let Some(rec) = &t.recommended {
+        if !t.rows.iter().any(|r| r.n == rec.n) {
+            return Err(c.err(
+                format!("{at}.recommended.n"),
+                format!("order {} is not a row of the table", rec.n),
+            ));
+        }
+        c.text(&format!("{at}.recommended.reason"), &rec.reason)?;
+    }
+    Ok(())
+}
+
 fn model(c: &Check<'_>, at: &str, m: &Model) -> R {
+    if let Some(sd) = &m.std {
+        for (name, v) in [("a", &sd.a), ("b", &sd.b), ("c", &sd.c)] {
+            if let Some(i) = v.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
+                return Err(c.err(
+                    format!("{at}.std.{name}[{i}]"),
+                    format!("expected a standard deviation ≥ 0, found {}", v[i]),
+                ));
+            }
+        }
+    }
+    if m.covariance.len() > 3 * MAX_ORDER + 1 {
+        return Err(c.err(
+            format!("{at}.covariance"),
+            format!(
+                "expected at most {} rows, found {}",
+                3 * MAX_ORDER + 1,
+                m.covariance.len()
+            ),
+        ));
+    }
+    for (i, row) in m.covariance.iter().enumerate() {
+        if let Some(j) = row.iter().position(|x| !x.is_finite()) {
+            return Err(c.err(
+                format!("{at}.covariance[{i}][{j}]"),
+                "expected a finite number",
+            ));
+        }
+    }
+    c.opt_finite(&format!("{at}.loss"), m.loss)?;
+    if let Some(e) = &m.estimation {
+        c.text(&format!("{at}.estimation.method"), &e.method)?;
+        if e.start > e.end {
+            return Err(c.err(
+                format!("{at}.estimation.end"),
+                format!("expected end ≥ start = {}, found {}", e.start, e.end),
+            ));
+        }
+        if let Some(o) = &e.detrend {
+            c.finite(&format!("{at}.estimation.detrend.u"), o.u)?;
+            c.finite(&format!("{at}.estimation.detrend.y"), o.y)?;
+        }
+    }
     for (name, p) in [("a", &m.a), ("b", &m.b), ("c", &m.c)] {
         if p.len() > MAX_ORDER + 1 {
             return Err(c.err(
@@ -316,6 +447,7 @@ fn model(c: &Check<'_>, at: &str, m: &Model) -> R {
         ModelError::NotFinite { field } => c.err(format!("{at}.{field}"), e.to_string()),
         ModelError::BadSampleTime(_) => c.err(format!("{at}.ts"), e.to_string()),
         ModelError::ArxWithC(_) => c.err(format!("{at}.c"), e.to_string()),
+        other => c.err(at, other.to_string()),
     })
 }
 

@@ -13,11 +13,7 @@ pub fn reference_model() -> softpid::ident::Model {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
-/// The default scenario with every step run (experiment, model, tuning).
+/// The default scenario with every step run (experiment, identification, tuning).
 pub fn full_session() -> Session {
-    let mut s = Session::default_scenario();
-    pipeline::run_experiment(&mut s).unwrap();
-    s.identification.model = Some(reference_model());
-    pipeline::tune(&mut s).unwrap();
-    s
+    pipeline::example_session().unwrap()
 }
