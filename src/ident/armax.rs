@@ -663,6 +663,8 @@ mod tests {
     }
 }
 
+/// Phase timings of one fit on the reference record (run with `--release -- --ignored`;
+/// `ORD=n` for na = nb = nc = n, `COND=1` for the conditional likelihood).
 #[cfg(test)]
 mod timing {
     #![allow(clippy::unwrap_used)]
@@ -681,17 +683,27 @@ mod timing {
             y.push(f[2]);
         }
         let (u, y) = (&u[250..800], &y[250..800]);
+        let ord: usize = std::env::var("ORD")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(2);
+        let (na, nb, nc) = (ord, ord, if ord == 2 { 1 } else { ord });
+        let exact = std::env::var("COND").is_err();
         let p = Problem {
             u,
             y,
-            na: 2,
-            nb: 2,
-            nc: 1,
+            na,
+            nb,
+            nc,
             nk: 0,
-            n0: 2,
-            exact: true,
+            n0: arx_n0(na, nb, 0),
+            exact,
         };
-        let n = 2000;
+        let n = if std::env::var("ORD").is_ok() {
+            100
+        } else {
+            2000
+        };
         let t0 = std::time::Instant::now();
         let mut th = vec![];
         for _ in 0..n {
@@ -715,6 +727,16 @@ mod timing {
             std::hint::black_box(p.evaluate(&th));
         }
         let te = t0.elapsed() / n;
-        eprintln!("start {ts:?} lm {tl:?} ({it} iterations) scaled_system {tj:?} evaluate {te:?}");
+        let (_, jm, _) = p.scaled_system(&th, &ev);
+        let t0 = std::time::Instant::now();
+        for _ in 0..n {
+            std::hint::black_box(jm.tr_mul(&jm));
+        }
+        let th_ = t0.elapsed() / n;
+        eprintln!(
+            "start {ts:?} lm {tl:?} ({it} iterations) scaled_system {tj:?} evaluate {te:?} H {th_:?} J {}x{}",
+            jm.nrows(),
+            jm.ncols()
+        );
     }
 }
