@@ -281,6 +281,9 @@ struct JsonDoc<'a> {
     zeros: Vec<[f64; 2]>,
     noise_zeros: Vec<[f64; 2]>,
     cancellations: usize,
+    /// Validation of `model` on the validation rows (estimation rows without them): poles
+    /// and zeros with confidence, frequency response, residual ACF/CCF, whiteness, scores.
+    report: &'a validation::Report,
 }
 
 fn pairs(r: &[Root]) -> Vec<[f64; 2]> {
@@ -424,6 +427,17 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let pz = validation::poles_zeros(&model).map_err(|e| ident_err(&first, e))?;
     let model_est = crate::ident::criteria::scores(&model, &trials[0], table.estimation.clone())
         .map_err(|e| ident_err(&first, e))?;
+    // Residual tests, frequency response and poles/zeros on fresh data when there are some.
+    let report = match (&spec.validation_data, &spec.validation) {
+        (Some(vd), r) => validation::validate(
+            &model,
+            vd,
+            r.clone().unwrap_or_else(|| crate::ident::default_range(vd)),
+        ),
+        (None, Some(r)) => validation::validate(&model, &trials[0], r.clone()),
+        (None, None) => validation::validate(&model, &trials[0], table.estimation.clone()),
+    }
+    .map_err(|e| ident_err(&first, e))?;
     let model_val = match (&spec.validation_data, &spec.validation) {
         (Some(vd), r) => Some(crate::ident::criteria::scores(
             &model,
@@ -486,6 +500,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             zeros: pairs(&pz.zeros),
             noise_zeros: pairs(&pz.noise_zeros),
             cancellations: canc.len(),
+            report: &report,
         };
         let text = serde_json::to_string_pretty(&doc).map_err(CliError::internal)?;
         println!("{text}");
@@ -499,7 +514,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 selected,
                 &model,
                 &pz,
-                (&model_est, model_val.as_ref())
+                (&model_est, model_val.as_ref()),
+                &report,
             )
         );
     }
@@ -510,6 +526,7 @@ fn opt(v: Option<f64>, prec: usize) -> String {
     v.map_or_else(|| "-".into(), |x| format!("{x:.prec$}"))
 }
 
+#[allow(clippy::too_many_arguments)]
 fn render(
     args: &Flags,
     t: &OrderTable,
@@ -521,6 +538,7 @@ fn render(
         &crate::ident::criteria::Scores,
         Option<&crate::ident::criteria::Scores>,
     ),
+    rep: &validation::Report,
 ) -> String {
     use std::fmt::Write;
     let mut s = String::new();
@@ -668,6 +686,25 @@ fn render(
     };
     let _ = writeln!(s, "  poles: {}", roots(&pz.poles));
     let _ = writeln!(s, "  zeros: {}", roots(&pz.zeros));
+    let _ = writeln!(
+        s,
+        "  residuals on rows {}..{}: Ljung–Box Q = {:.1} vs {:.1} (99 %, {} lags): {}; ACF outside ±{:.3}: {} of {} lags; input–residual CCF outside: {} of {}",
+        rep.start,
+        rep.end,
+        rep.whiteness.q,
+        rep.whiteness.threshold,
+        rep.whiteness.lags,
+        if rep.whiteness.white {
+            "white"
+        } else {
+            "NOT white"
+        },
+        rep.acf.bound,
+        rep.acf.outside,
+        rep.acf.values.len() - 1,
+        rep.ccf.outside,
+        rep.ccf.values.len()
+    );
     if let Some(p) = &args.model_out {
         let _ = writeln!(s, "model written to {}", p.display());
     }
