@@ -37,6 +37,30 @@ use super::roots;
 use crate::experiment::Dataset;
 
 /// An ARMAX model structure A y = B q⁻ⁿᵏ u + C e, orders as MATLAB `armax(data,[na nb nc nk])`.
+///
+/// ```
+/// use softpid::experiment::Dataset;
+/// use softpid::ident::ArmaxSpec;
+///
+/// // y(t) = 0.8 y(t−1) + 0.5 u(t−1) + e(t) + 0.6 e(t−1): A = 1 − 0.8q⁻¹, B = 0.5, C = 1 + 0.6q⁻¹.
+/// let (mut s, n) = (7u64, 2000);
+/// let mut rnd = || {
+///     s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+///     (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+/// };
+/// let u: Vec<f64> = (0..n).map(|_| if rnd() > 0.0 { 1.0 } else { -1.0 }).collect();
+/// let e: Vec<f64> = (0..n).map(|_| 0.1 * rnd()).collect();
+/// let mut y = vec![0.0; n];
+/// for t in 1..n {
+///     y[t] = 0.8 * y[t - 1] + 0.5 * u[t - 1] + e[t] + 0.6 * e[t - 1];
+/// }
+/// let data = Dataset::new(0.01, u, y).unwrap();
+/// let m = ArmaxSpec { na: 1, nb: 1, nc: 1, nk: 1 }.fit(&data).unwrap();
+/// let sd = m.std.as_ref().unwrap();
+/// assert!((m.a[1] + 0.8).abs() < 4.0 * sd.a[1]);
+/// assert!((m.c[1] - 0.6).abs() < 4.0 * sd.c[1]);
+/// assert!(m.estimation.as_ref().unwrap().converged);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ArmaxSpec {
     /// Order of A (0..=10).
