@@ -2,17 +2,16 @@
 //! the model file, and exit code 2 with a sentence naming the file or flag on bad input.
 #![allow(clippy::unwrap_used)]
 
-use std::path::PathBuf;
+mod ident_common;
+
+use std::path::Path;
 use std::process::{Command, Output};
 
 use serde_json::Value;
 use softpid::ident::Model;
 
 fn reference(rel: &str) -> String {
-    PathBuf::from("/work/shared/reference")
-        .join(rel)
-        .display()
-        .to_string()
+    ident_common::reference(rel).display().to_string()
 }
 
 fn run(args: &[&str]) -> Output {
@@ -48,7 +47,7 @@ fn bad(args: &[&str]) -> String {
 #[test]
 fn finger_json_recommends_an_order_with_validation_fit_above_75_percent() {
     let f = reference("finger/prbs_seed1.csv");
-    for extra in [&[][..], &["--detrend"][..], &["--nc-mode", "one"][..]] {
+    for extra in [&[][..], &["--no-detrend"][..], &["--nc-mode", "one"][..]] {
         let mut args = vec![
             f.as_str(),
             "--held-before",
@@ -91,7 +90,7 @@ fn finger_json_recommends_an_order_with_validation_fit_above_75_percent() {
         // The reported model (exact-likelihood refit) validates as well.
         assert!(doc["model_val_scores"]["fit"].as_f64().unwrap() >= 75.0);
         assert_eq!(doc["nk"], 1);
-        assert_eq!(doc["detrend"], extra.contains(&"--detrend"));
+        assert_eq!(doc["detrend"], !extra.contains(&"--no-detrend"));
         let model = &doc["model"];
         for key in ["structure", "ts", "nk", "a", "b", "c", "std", "loss"] {
             assert!(model.get(key).is_some(), "model misses {key}");
@@ -152,7 +151,13 @@ fn text_output_shows_the_table_and_the_reason() {
     assert!(out.status.success());
     let s = String::from_utf8(out.stdout).unwrap();
     assert!(s.contains("recommended: n = 2"), "{s}");
-    assert!(s.contains("raw data (not detrended)"));
+    assert!(s.contains("detrended (means removed)"));
+    let raw = run(&[&f, "--orders", "2", "--nc1", "--no-detrend"]);
+    assert!(
+        String::from_utf8(raw.stdout)
+            .unwrap()
+            .contains("raw data (not detrended)")
+    );
     assert!(s.contains("nk = 0 (estimated)"));
 }
 
@@ -240,4 +245,53 @@ fn a_separate_validation_file_is_used_for_val_fit() {
     assert_eq!(doc["validation"]["end"], 1050);
     let val = doc["orders"][0]["val_fit"].as_f64().unwrap();
     assert!(val > 70.0, "{val}");
+}
+
+/// The other PyBullet records of the repository (tests/data/pybullet: a stiff short finger, a
+/// tip mass, PRBS seed 2), checked the way the acceptance checks prbs_seed1.csv.
+#[test]
+fn other_pybullet_records_recommend_an_order_with_validation_fit_above_75_percent() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pybullet");
+    let files = [
+        "somo_prbs_seed2.csv",
+        "stiff_short_prbs_seed1.csv",
+        "tip_mass_prbs_seed1.csv",
+    ];
+    for f in files {
+        let p = dir.join(f);
+        if !p.is_file() {
+            eprintln!("skipping {f}: not in this checkout");
+            continue;
+        }
+        let p = p.display().to_string();
+        for extra in [&[][..], &["--nc1"][..]] {
+            let mut args = vec![
+                p.as_str(),
+                "--held-before",
+                "--est-range",
+                "251..810",
+                "--val-range",
+                "811..1050",
+                "--json",
+            ];
+            args.extend_from_slice(extra);
+            let doc = json(&args);
+            let n = doc["recommended"]["n"].as_u64().unwrap();
+            let row = doc["orders"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|r| r["n"].as_u64() == Some(n))
+                .unwrap()
+                .clone();
+            let val = row["val_fit"].as_f64().unwrap();
+            eprintln!("{f} {extra:?}: n = {n}, val fit {val:.1} %");
+            assert!(
+                val >= 75.0,
+                "{f} {extra:?}: {}",
+                doc["recommended"]["reason"]
+            );
+            assert!(doc["model_val_scores"]["fit"].as_f64().unwrap() >= 75.0);
+        }
+    }
 }

@@ -6,6 +6,9 @@
 //! validation rows (`--val-range`) or a separate validation record (`--validation`). Rows are
 //! 0-based, end exclusive, counted after `--held-before` has shifted the input. The warm-up is
 //! the file's `# warmup_rows`, else `--warmup` seconds, else the design default 2.5 s.
+//! u and y are detrended (estimation means removed) unless `--no-detrend`: on the PyBullet
+//! records, raw-data ARMAX fits need a pole–zero pair near z = 1 to mimic the offset, which
+//! the cancellation test (rightly) rejects, and lose up to 13 points of validation fit.
 //! The table's ARMAX cells use the conditional likelihood (fast); the reported and saved model
 //! of the chosen order is refit on the first trial by the exact likelihood.
 
@@ -89,9 +92,14 @@ pub struct Flags {
     /// run with `softpid experiment --seed …` first).
     #[arg(long)]
     pub trials: Option<usize>,
-    /// Remove the estimation means of u and y (stated in the output and the model).
-    #[arg(long)]
+    /// Remove the estimation means of u and y (the default; stated in the output and the
+    /// model). Soft-finger records sit at an operating point with an offset (gravity droop,
+    /// ΔR(0) ≠ 0) that an ARMAX model without an intercept cannot represent.
+    #[arg(long, overrides_with = "no_detrend")]
     pub detrend: bool,
+    /// Fit the raw data (no mean removal), as MATLAB `armax` does on data not detrended.
+    #[arg(long, overrides_with = "detrend")]
+    pub no_detrend: bool,
     /// Estimation rows START..END (0-based, end exclusive); default: after the warm-up.
     #[arg(long, alias = "range", value_name = "START..END")]
     pub est_range: Option<String>,
@@ -371,7 +379,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         estimation: est,
         validation: val,
         validation_data,
-        detrend: args.detrend,
+        detrend: !args.no_detrend,
         max_iterations: args.max_iterations,
         ..TableSpec::default()
     };
@@ -468,7 +476,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             files: args.data.iter().map(|p| p.display().to_string()).collect(),
             structure,
             nc_mode,
-            detrend: args.detrend,
+            detrend: !args.no_detrend,
             nk: table.nk,
             nk_estimated: args.nk.is_none(),
             trials: table.trials,
