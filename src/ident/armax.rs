@@ -90,6 +90,7 @@ impl ArmaxSpec {
         let n0 = arx_n0(na, nb, nk);
         check_samples(w.u.len(), n0, na + nb + 2 * nc)?;
         data::check_excitation(&w, nb)?;
+        let neg_u: Vec<f64> = w.u.iter().map(|v| -v).collect();
         let prob = Problem {
             u: &w.u,
             y: &w.y,
@@ -99,6 +100,7 @@ impl ArmaxSpec {
             nk,
             n0,
             exact: false,
+            neg_u: &neg_u,
         };
         let th0 = prob.start()?;
         // The exact likelihood is optimised from the start value directly: starting it from
@@ -165,6 +167,8 @@ struct Problem<'a> {
     /// Include the ln det term (exact likelihood); `false` = conditional likelihood with the
     /// x prior (Σε² + Σx²).
     exact: bool,
+    /// −u, the source of the B columns of the Jacobian.
+    neg_u: &'a [f64],
 }
 
 impl Problem<'_> {
@@ -222,7 +226,6 @@ impl Problem<'_> {
         let x = &th[na + nb + nc..];
         let mut jm = DMatrix::<f64>::zeros(rows, dim);
         let js = jm.as_mut_slice();
-        let neg_u: Vec<f64> = self.u.iter().map(|v| -v).collect();
         // −ε extended backwards by the initial states: ext[nc + s] = −ε(s), ext[nc − m] = −x_m.
         let mut ext = vec![0.0; nc + n];
         for m in 1..=nc {
@@ -248,7 +251,7 @@ impl Problem<'_> {
             filter_inv_c(
                 c,
                 &mut js[col * rows..col * rows + n],
-                &neg_u[s0..s0 + n],
+                &self.neg_u[s0..s0 + n],
                 &none,
             );
         }
@@ -361,24 +364,21 @@ impl Problem<'_> {
         obj.is_finite().then_some(Eval { eps, f, obj })
     }
 
-    /// Residuals r̃ = f·[ε; x] and their Jacobian J̃ = f (J_r + r dᵀ), plus the unscaled
-    /// J_r = ∂[ε; x]/∂ϑ (for the covariance; `None` when J̃ = J_r, the conditional case).
-    fn scaled_system(
-        &self,
-        th: &[f64],
-        ev: &Eval,
-    ) -> (DVector<f64>, DMatrix<f64>, Option<DMatrix<f64>>) {
+    /// Residuals r̃ = f·[ε; x] and their Jacobian J̃ = f (J_r + r dᵀ) (= J_r = ∂[ε; x]/∂ϑ in
+    /// the conditional case).
+    fn scaled_system(&self, th: &[f64], ev: &Eval) -> (DVector<f64>, DMatrix<f64>) {
         let (na, nb, nc) = (self.na, self.nb, self.nc);
         let n = ev.eps.len();
         let rows = n + nc;
-        let jr = self.jacobian(th, &ev.eps);
+        let mut jt = self.jacobian(th, &ev.eps);
         let x = &th[na + nb + nc..];
         let r = DVector::from_iterator(rows, ev.eps.iter().chain(x.iter()).copied());
         if !(self.exact && nc > 0) {
-            return (r, jr, None);
+            return (r, jt);
         }
-        let mut jt = jr.clone();
+        let mut dcol: Vec<(usize, f64)> = Vec::with_capacity(nc);
         {
+            let jr = &jt;
             // d ln det(I + GᵀG)/d c_k = 2 tr(M⁻¹ Gᵀ ∂G/∂c_k); G = the x columns of J_ε.
             let c = &th[na + nb..na + nb + nc];
             let g: Vec<&[f64]> = (0..nc)
@@ -430,16 +430,15 @@ impl Problem<'_> {
                         let pre = if m < k { q[m][k - 1 - m] } else { 0.0 };
                         tr -= dot + pre;
                     }
-                    let dj = 2.0 * tr / (2.0 * n as f64);
-                    let col = na + nb + k - 1;
-                    for row in 0..n + nc {
-                        jt[(row, col)] += r[row] * dj;
-                    }
+                    dcol.push((na + nb + k - 1, 2.0 * tr / (2.0 * n as f64)));
                 }
             }
         }
+        for (col, dj) in dcol {
+            jt.column_mut(col).axpy(dj, &r, 1.0);
+        }
         jt *= ev.f;
-        (r * ev.f, jt, Some(jr))
+        (r * ev.f, jt)
     }
 
     /// Levenberg–Marquardt from ϑ₀ on the exact-likelihood least-squares form.
@@ -452,7 +451,7 @@ impl Problem<'_> {
         let mut converged = false;
         let mut iterations = 0;
         let mut stalled = 0;
-        let (mut r, mut jm, mut jr) = self.scaled_system(&th, &ev);
+        let (mut r, mut jm) = self.scaled_system(&th, &ev);
         for it in 0..max_iter {
             iterations = it + 1;
             let h = jm.tr_mul(&jm);
@@ -495,11 +494,13 @@ impl Problem<'_> {
                 converged = true;
                 break;
             }
-            (r, jm, jr) = self.scaled_system(&th, &ev);
+            (r, jm) = self.scaled_system(&th, &ev);
         }
-        let cov_unscaled = match &jr {
-            Some(jr) => inverse_normal(jr)?,
-            None => inverse_normal(&jm)?,
+        // cov from the unscaled J_r (= J̃ in the conditional case).
+        let cov_unscaled = if self.exact && self.nc > 0 {
+            inverse_normal(&self.jacobian(&th, &ev.eps))?
+        } else {
+            inverse_normal(&jm)?
         };
         Ok(Solution {
             loss: sumsq(&ev.eps),
@@ -651,6 +652,7 @@ mod tests {
     #[test]
     fn analytic_gradient_matches_finite_differences() {
         let (u, y) = problem_data();
+        let neg_u: Vec<f64> = u.iter().map(|v| -v).collect();
         for (na, nb, nc) in [(2, 2, 1), (2, 2, 2), (3, 3, 3)] {
             let p = Problem {
                 u: &u,
@@ -661,6 +663,7 @@ mod tests {
                 nk: 1,
                 n0: arx_n0(na, nb, 1),
                 exact: true,
+                neg_u: &neg_u,
             };
             let mut th = p.start().unwrap();
             for (i, v) in th.iter_mut().enumerate() {
@@ -668,7 +671,7 @@ mod tests {
             }
             p.stabilise(&mut th).unwrap();
             let ev = p.evaluate(&th).unwrap();
-            let (r, jt, _) = p.scaled_system(&th, &ev);
+            let (r, jt) = p.scaled_system(&th, &ev);
             let g = jt.tr_mul(&r) * 2.0;
             for i in 0..p.dim() {
                 let h = 1e-6 * th[i].abs().max(1e-3);
@@ -713,6 +716,7 @@ mod timing {
             .unwrap_or(2);
         let (na, nb, nc) = (ord, ord, if ord == 2 { 1 } else { ord });
         let exact = std::env::var("COND").is_err();
+        let neg_u: Vec<f64> = u.iter().map(|v| -v).collect();
         let p = Problem {
             u,
             y,
@@ -722,6 +726,7 @@ mod timing {
             nk: 0,
             n0: arx_n0(na, nb, 0),
             exact,
+            neg_u: &neg_u,
         };
         let n = if std::env::var("ORD").is_ok() {
             100
@@ -751,7 +756,7 @@ mod timing {
             std::hint::black_box(p.evaluate(&th));
         }
         let te = t0.elapsed() / n;
-        let (_, jm, _) = p.scaled_system(&th, &ev);
+        let (_, jm) = p.scaled_system(&th, &ev);
         let t0 = std::time::Instant::now();
         for _ in 0..n {
             std::hint::black_box(jm.tr_mul(&jm));
