@@ -39,7 +39,7 @@ fn print(t: &OrderTable) {
 
 #[test]
 #[ignore]
-fn explore_finger() {
+fn prints_finger_order_tables_for_inspection() {
     let ds = read_tuy(&reference("finger/prbs_seed1.csv"), true);
     for det in [false, true] {
         for mode in [NcMode::Equal, NcMode::One] {
@@ -67,7 +67,7 @@ fn explore_finger() {
 
 #[test]
 #[ignore]
-fn explore_truth() {
+fn prints_truth_order_tables_for_inspection() {
     let trials: Vec<_> = (1..=2)
         .map(|s| read_tuy(&reference(&format!("ident/armax_truth_seed{s}.csv")), false))
         .collect();
