@@ -660,12 +660,15 @@ fn render(
     );
     let _ = writeln!(
         s,
-        "  RMSE {:.6}, AIC {:.1}, BIC {:.1}, fit {} % on the estimation rows; validation fit {} %",
+        "  RMSE {:.6}, AIC {:.1}, BIC {:.1}, fit {} % on the estimation rows; {}",
         est.rmse,
         est.aic,
         est.bic,
         opt(est.fit, 1),
-        opt(val.and_then(|v| v.fit), 1)
+        match val {
+            Some(v) => format!("validation fit {} %", opt(v.fit, 1)),
+            None => "no validation data".into(),
+        }
     );
     let poly = |name: &str, c: &[f64], sd: Option<&Vec<f64>>| {
         let terms: Vec<String> = c
