@@ -6,6 +6,9 @@
 //! validation rows (`--val-range`) or a separate validation record (`--validation`). Rows are
 //! 0-based, end exclusive, counted after `--held-before` has shifted the input. The warm-up is
 //! the file's `# warmup_rows`, else `--warmup` seconds, else the design default 2.5 s.
+//! u and y are detrended (estimation means removed) unless `--no-detrend`: on the PyBullet
+//! records, raw-data ARMAX fits need a pole–zero pair near z = 1 to mimic the offset, which
+//! the cancellation test (rightly) rejects, and lose up to 13 points of validation fit.
 //! The table's ARMAX cells use the conditional likelihood (fast); the reported and saved model
 //! of the chosen order is refit on the first trial by the exact likelihood.
 
@@ -89,9 +92,14 @@ pub struct Flags {
     /// run with `softpid experiment --seed …` first).
     #[arg(long)]
     pub trials: Option<usize>,
-    /// Remove the estimation means of u and y (stated in the output and the model).
-    #[arg(long)]
+    /// Remove the estimation means of u and y (the default; stated in the output and the
+    /// model). Soft-finger records sit at an operating point with an offset (gravity droop,
+    /// ΔR(0) ≠ 0) that an ARMAX model without an intercept cannot represent.
+    #[arg(long, overrides_with = "no_detrend")]
     pub detrend: bool,
+    /// Fit the raw data (no mean removal), as MATLAB `armax` does on data not detrended.
+    #[arg(long, overrides_with = "detrend")]
+    pub no_detrend: bool,
     /// Estimation rows START..END (0-based, end exclusive); default: after the warm-up.
     #[arg(long, alias = "range", value_name = "START..END")]
     pub est_range: Option<String>,
@@ -281,6 +289,9 @@ struct JsonDoc<'a> {
     zeros: Vec<[f64; 2]>,
     noise_zeros: Vec<[f64; 2]>,
     cancellations: usize,
+    /// Validation of `model` on the validation rows (estimation rows without them): poles
+    /// and zeros with confidence, frequency response, residual ACF/CCF, whiteness, scores.
+    report: &'a validation::Report,
 }
 
 fn pairs(r: &[Root]) -> Vec<[f64; 2]> {
@@ -368,7 +379,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         estimation: est,
         validation: val,
         validation_data,
-        detrend: args.detrend,
+        detrend: !args.no_detrend,
         max_iterations: args.max_iterations,
         ..TableSpec::default()
     };
@@ -424,6 +435,17 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let pz = validation::poles_zeros(&model).map_err(|e| ident_err(&first, e))?;
     let model_est = crate::ident::criteria::scores(&model, &trials[0], table.estimation.clone())
         .map_err(|e| ident_err(&first, e))?;
+    // Residual tests, frequency response and poles/zeros on fresh data when there are some.
+    let report = match (&spec.validation_data, &spec.validation) {
+        (Some(vd), r) => validation::validate(
+            &model,
+            vd,
+            r.clone().unwrap_or_else(|| crate::ident::default_range(vd)),
+        ),
+        (None, Some(r)) => validation::validate(&model, &trials[0], r.clone()),
+        (None, None) => validation::validate(&model, &trials[0], table.estimation.clone()),
+    }
+    .map_err(|e| ident_err(&first, e))?;
     let model_val = match (&spec.validation_data, &spec.validation) {
         (Some(vd), r) => Some(crate::ident::criteria::scores(
             &model,
@@ -454,7 +476,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             files: args.data.iter().map(|p| p.display().to_string()).collect(),
             structure,
             nc_mode,
-            detrend: args.detrend,
+            detrend: !args.no_detrend,
             nk: table.nk,
             nk_estimated: args.nk.is_none(),
             trials: table.trials,
@@ -486,6 +508,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             zeros: pairs(&pz.zeros),
             noise_zeros: pairs(&pz.noise_zeros),
             cancellations: canc.len(),
+            report: &report,
         };
         let text = serde_json::to_string_pretty(&doc).map_err(CliError::internal)?;
         println!("{text}");
@@ -499,7 +522,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 selected,
                 &model,
                 &pz,
-                (&model_est, model_val.as_ref())
+                (&model_est, model_val.as_ref()),
+                &report,
             )
         );
     }
@@ -510,6 +534,7 @@ fn opt(v: Option<f64>, prec: usize) -> String {
     v.map_or_else(|| "-".into(), |x| format!("{x:.prec$}"))
 }
 
+#[allow(clippy::too_many_arguments)]
 fn render(
     args: &Flags,
     t: &OrderTable,
@@ -521,6 +546,7 @@ fn render(
         &crate::ident::criteria::Scores,
         Option<&crate::ident::criteria::Scores>,
     ),
+    rep: &validation::Report,
 ) -> String {
     use std::fmt::Write;
     let mut s = String::new();
@@ -634,12 +660,15 @@ fn render(
     );
     let _ = writeln!(
         s,
-        "  RMSE {:.6}, AIC {:.1}, BIC {:.1}, fit {} % on the estimation rows; validation fit {} %",
+        "  RMSE {:.6}, AIC {:.1}, BIC {:.1}, fit {} % on the estimation rows; {}",
         est.rmse,
         est.aic,
         est.bic,
         opt(est.fit, 1),
-        opt(val.and_then(|v| v.fit), 1)
+        match val {
+            Some(v) => format!("validation fit {} %", opt(v.fit, 1)),
+            None => "no validation data".into(),
+        }
     );
     let poly = |name: &str, c: &[f64], sd: Option<&Vec<f64>>| {
         let terms: Vec<String> = c
@@ -668,6 +697,25 @@ fn render(
     };
     let _ = writeln!(s, "  poles: {}", roots(&pz.poles));
     let _ = writeln!(s, "  zeros: {}", roots(&pz.zeros));
+    let _ = writeln!(
+        s,
+        "  residuals on rows {}..{}: Ljung–Box Q = {:.1} vs {:.1} (99 %, {} lags): {}; ACF outside ±{:.3}: {} of {} lags; input–residual CCF outside: {} of {}",
+        rep.start,
+        rep.end,
+        rep.whiteness.q,
+        rep.whiteness.threshold,
+        rep.whiteness.lags,
+        if rep.whiteness.white {
+            "white"
+        } else {
+            "NOT white"
+        },
+        rep.acf.bound,
+        rep.acf.outside,
+        rep.acf.values.len() - 1,
+        rep.ccf.outside,
+        rep.ccf.values.len()
+    );
     if let Some(p) = &args.model_out {
         let _ = writeln!(s, "model written to {}", p.display());
     }
