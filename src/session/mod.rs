@@ -28,6 +28,7 @@
 //!   [`Autosave`].
 //! * [`validate`] — every field checked, errors carry the JSON path
 //!   (`experiment.design.hold: expected a positive number, found -1`).
+//! * [`finite`] — the generic check that no number anywhere in a session is NaN or ±∞.
 //! * [`migrate`] — schema migrations (v0 → v1).
 //! * [`pipeline`] — re-run a session's steps from its settings and seeds (reproducibility,
 //!   the example session).
@@ -41,6 +42,7 @@ use crate::ident::{Model, Structure};
 use crate::plant::{FingerDef, SimSettings};
 
 mod error;
+pub mod finite;
 pub mod migrate;
 pub mod pipeline;
 pub mod store;

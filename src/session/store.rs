@@ -578,7 +578,7 @@ mod tests {
     fn rfc3339_matches_known_instants() {
         assert_eq!(rfc3339_from_unix(0), "1970-01-01T00:00:00Z");
         assert_eq!(rfc3339_from_unix(951_782_400), "2000-02-29T00:00:00Z");
-        assert_eq!(rfc3339_from_unix(1_796_981_400), "2026-12-12T09:30:00Z");
+        assert_eq!(rfc3339_from_unix(1_797_067_800), "2026-12-12T09:30:00Z");
     }
 
     #[test]

@@ -163,7 +163,8 @@ pub fn session(s: &Session, file: &str) -> Result<(), SessionError> {
     if let Some(r) = &s.controller.result {
         controller_result(&c, "controller.result", r)?;
     }
-    Ok(())
+    // Every other number (result tables, traces): finite, so the file can be read back.
+    super::finite::check(s).map_err(|e| c.err(e.path, e.msg))
 }
 
 fn finger(c: &Check<'_>, at: &str, f: &FingerDef) -> R {

@@ -1,0 +1,348 @@
+//! A serde serializer that writes nothing and fails at the first NaN or ±∞, with its JSON
+//! path: the generic guarantee that a session file never holds a non-finite number
+//! (serde_json would write it as `null` and then fail to read the file back), for every
+//! section, including result sections that carry many numbers (traces, tables).
+
+use serde::ser::{self, Serialize};
+
+/// The first non-finite number found: its JSON path and value.
+#[derive(Debug)]
+pub struct NonFinite {
+    /// JSON path (`controller.result.margins.gm`, `simulation.trace.samples[12].u`).
+    pub path: String,
+    /// The value (NaN or ±∞), as text; or a serialiser message.
+    pub msg: String,
+}
+
+impl std::fmt::Display for NonFinite {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.path, self.msg)
+    }
+}
+
+impl std::error::Error for NonFinite {}
+
+impl ser::Error for NonFinite {
+    fn custom<T: std::fmt::Display>(msg: T) -> Self {
+        NonFinite {
+            path: String::new(),
+            msg: msg.to_string(),
+        }
+    }
+}
+
+/// Check every float of `v`; `Err` names the first non-finite one.
+pub fn check<T: Serialize + ?Sized>(v: &T) -> Result<(), NonFinite> {
+    let mut c = Checker { path: Vec::new() };
+    v.serialize(&mut c)
+}
+
+enum Seg {
+    Key(String),
+    Index(usize),
+}
+
+struct Checker {
+    path: Vec<Seg>,
+}
+
+impl Checker {
+    fn path(&self) -> String {
+        let mut s = String::new();
+        for seg in &self.path {
+            match seg {
+                Seg::Key(k) => {
+                    if !s.is_empty() {
+                        s.push('.');
+                    }
+                    s.push_str(k);
+                }
+                Seg::Index(i) => {
+                    s.push('[');
+                    s.push_str(&i.to_string());
+                    s.push(']');
+                }
+            }
+        }
+        if s.is_empty() { ".".into() } else { s }
+    }
+
+    fn float(&self, v: f64) -> Result<(), NonFinite> {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(NonFinite {
+                path: self.path(),
+                msg: format!("expected a finite number, found {v}"),
+            })
+        }
+    }
+}
+
+type R = Result<(), NonFinite>;
+
+/// Sequence / tuple / map / struct visitor that tracks the index or key.
+struct Compound<'a> {
+    c: &'a mut Checker,
+    index: usize,
+}
+
+impl Compound<'_> {
+    fn element<T: Serialize + ?Sized>(&mut self, v: &T) -> R {
+        self.c.path.push(Seg::Index(self.index));
+        self.index += 1;
+        let r = v.serialize(&mut *self.c);
+        self.c.path.pop();
+        r
+    }
+
+    fn field<T: Serialize + ?Sized>(&mut self, key: &str, v: &T) -> R {
+        self.c.path.push(Seg::Key(key.to_string()));
+        let r = v.serialize(&mut *self.c);
+        self.c.path.pop();
+        r
+    }
+}
+
+impl ser::SerializeSeq for Compound<'_> {
+    type Ok = ();
+    type Error = NonFinite;
+    fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> R {
+        self.element(v)
+    }
+    fn end(self) -> R {
+        Ok(())
+    }
+}
+
+impl ser::SerializeTuple for Compound<'_> {
+    type Ok = ();
+    type Error = NonFinite;
+    fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> R {
+        self.element(v)
+    }
+    fn end(self) -> R {
+        Ok(())
+    }
+}
+
+impl ser::SerializeTupleStruct for Compound<'_> {
+    type Ok = ();
+    type Error = NonFinite;
+    fn serialize_field<T: Serialize + ?Sized>(&mut self, v: &T) -> R {
+        self.element(v)
+    }
+    fn end(self) -> R {
+        Ok(())
+    }
+}
+
+impl ser::SerializeTupleVariant for Compound<'_> {
+    type Ok = ();
+    type Error = NonFinite;
+    fn serialize_field<T: Serialize + ?Sized>(&mut self, v: &T) -> R {
+        self.element(v)
+    }
+    fn end(self) -> R {
+        self.c.path.pop();
+        Ok(())
+    }
+}
+
+impl ser::SerializeMap for Compound<'_> {
+    type Ok = ();
+    type Error = NonFinite;
+    fn serialize_key<T: Serialize + ?Sized>(&mut self, _k: &T) -> R {
+        Ok(())
+    }
+    fn serialize_value<T: Serialize + ?Sized>(&mut self, v: &T) -> R {
+        self.element(v)
+    }
+    fn end(self) -> R {
+        Ok(())
+    }
+}
+
+impl ser::SerializeStruct for Compound<'_> {
+    type Ok = ();
+    type Error = NonFinite;
+    fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, v: &T) -> R {
+        self.field(key, v)
+    }
+    fn end(self) -> R {
+        Ok(())
+    }
+}
+
+impl ser::SerializeStructVariant for Compound<'_> {
+    type Ok = ();
+    type Error = NonFinite;
+    fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, v: &T) -> R {
+        self.field(key, v)
+    }
+    fn end(self) -> R {
+        self.c.path.pop();
+        Ok(())
+    }
+}
+
+impl<'a> ser::Serializer for &'a mut Checker {
+    type Ok = ();
+    type Error = NonFinite;
+    type SerializeSeq = Compound<'a>;
+    type SerializeTuple = Compound<'a>;
+    type SerializeTupleStruct = Compound<'a>;
+    type SerializeTupleVariant = Compound<'a>;
+    type SerializeMap = Compound<'a>;
+    type SerializeStruct = Compound<'a>;
+    type SerializeStructVariant = Compound<'a>;
+
+    fn serialize_bool(self, _: bool) -> R {
+        Ok(())
+    }
+    fn serialize_i8(self, _: i8) -> R {
+        Ok(())
+    }
+    fn serialize_i16(self, _: i16) -> R {
+        Ok(())
+    }
+    fn serialize_i32(self, _: i32) -> R {
+        Ok(())
+    }
+    fn serialize_i64(self, _: i64) -> R {
+        Ok(())
+    }
+    fn serialize_u8(self, _: u8) -> R {
+        Ok(())
+    }
+    fn serialize_u16(self, _: u16) -> R {
+        Ok(())
+    }
+    fn serialize_u32(self, _: u32) -> R {
+        Ok(())
+    }
+    fn serialize_u64(self, _: u64) -> R {
+        Ok(())
+    }
+    fn serialize_f32(self, v: f32) -> R {
+        self.float(f64::from(v))
+    }
+    fn serialize_f64(self, v: f64) -> R {
+        self.float(v)
+    }
+    fn serialize_char(self, _: char) -> R {
+        Ok(())
+    }
+    fn serialize_str(self, _: &str) -> R {
+        Ok(())
+    }
+    fn serialize_bytes(self, _: &[u8]) -> R {
+        Ok(())
+    }
+    fn serialize_none(self) -> R {
+        Ok(())
+    }
+    fn serialize_some<T: Serialize + ?Sized>(self, v: &T) -> R {
+        v.serialize(self)
+    }
+    fn serialize_unit(self) -> R {
+        Ok(())
+    }
+    fn serialize_unit_struct(self, _: &'static str) -> R {
+        Ok(())
+    }
+    fn serialize_unit_variant(self, _: &'static str, _: u32, _: &'static str) -> R {
+        Ok(())
+    }
+    fn serialize_newtype_struct<T: Serialize + ?Sized>(self, _: &'static str, v: &T) -> R {
+        v.serialize(self)
+    }
+    fn serialize_newtype_variant<T: Serialize + ?Sized>(
+        self,
+        _: &'static str,
+        _: u32,
+        variant: &'static str,
+        v: &T,
+    ) -> R {
+        self.path.push(Seg::Key(variant.to_string()));
+        let r = v.serialize(&mut *self);
+        self.path.pop();
+        r
+    }
+    fn serialize_seq(self, _: Option<usize>) -> Result<Compound<'a>, NonFinite> {
+        Ok(Compound { c: self, index: 0 })
+    }
+    fn serialize_tuple(self, _: usize) -> Result<Compound<'a>, NonFinite> {
+        Ok(Compound { c: self, index: 0 })
+    }
+    fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Compound<'a>, NonFinite> {
+        Ok(Compound { c: self, index: 0 })
+    }
+    fn serialize_tuple_variant(
+        self,
+        _: &'static str,
+        _: u32,
+        variant: &'static str,
+        _: usize,
+    ) -> Result<Compound<'a>, NonFinite> {
+        self.path.push(Seg::Key(variant.to_string()));
+        Ok(Compound { c: self, index: 0 })
+    }
+    fn serialize_map(self, _: Option<usize>) -> Result<Compound<'a>, NonFinite> {
+        Ok(Compound { c: self, index: 0 })
+    }
+    fn serialize_struct(self, _: &'static str, _: usize) -> Result<Compound<'a>, NonFinite> {
+        Ok(Compound { c: self, index: 0 })
+    }
+    fn serialize_struct_variant(
+        self,
+        _: &'static str,
+        _: u32,
+        variant: &'static str,
+        _: usize,
+    ) -> Result<Compound<'a>, NonFinite> {
+        self.path.push(Seg::Key(variant.to_string()));
+        Ok(Compound { c: self, index: 0 })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[derive(serde::Serialize)]
+    struct Inner {
+        v: Vec<f64>,
+    }
+
+    #[derive(serde::Serialize)]
+    struct Outer {
+        a: f64,
+        inner: Option<Inner>,
+        pair: (f64, f64),
+    }
+
+    #[test]
+    fn names_the_path_of_the_first_non_finite_number() {
+        let ok = Outer {
+            a: 1.0,
+            inner: Some(Inner { v: vec![1.0, 2.0] }),
+            pair: (0.0, -0.0),
+        };
+        assert!(check(&ok).is_ok());
+        let bad = Outer {
+            inner: Some(Inner {
+                v: vec![1.0, f64::NAN],
+            }),
+            ..ok
+        };
+        assert_eq!(check(&bad).unwrap_err().path, "inner.v[1]");
+        let bad = Outer {
+            a: 0.0,
+            inner: None,
+            pair: (1.0, f64::INFINITY),
+        };
+        assert_eq!(check(&bad).unwrap_err().path, "pair[1]");
+    }
+}
