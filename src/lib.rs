@@ -11,6 +11,8 @@
 //! * [`experiment`] — PRBS designs, the experiment runner and [`experiment::Dataset`] I/O.
 //! * [`ident`] — ARX / ARMAX estimation and order selection, producing [`ident::Model`].
 //! * [`control`] — discrete transfer functions, PID, root locus and tuning.
+//! * [`sim`] — closed-loop simulation on the finger or a model: references, metrics, hunting
+//!   and step checks, candidate selection, robustness sweeps.
 //!
 //! The core modules are pure and deterministic: no I/O besides explicit file helpers, no UI
 //! types, no global state; every random draw takes an explicit seed.
@@ -23,3 +25,4 @@ pub mod control;
 pub mod experiment;
 pub mod ident;
 pub mod plant;
+pub mod sim;

@@ -34,10 +34,12 @@ pub trait Plant {
 pub mod chain;
 mod finger;
 pub mod friction;
+mod model_plant;
 mod sim;
 
 pub use finger::{
     Actuation, Environment, FingerDef, FingerError, Joints, LastLink, Links, Measurement,
     Orientation, PerJoint, SOMO_FINGER_TOML, Tip, TipInertia,
 };
+pub use model_plant::{ModelPlant, ModelPlantError};
 pub use sim::{DIVERGED_ANGLE, DIVERGED_CLAMP_STEPS, Finger, Integrator, SimSettings};

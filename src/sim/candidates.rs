@@ -1,0 +1,287 @@
+//! Candidate controllers, run on the plant, and the choice among them.
+//!
+//! Designs (all in the parallel form of DESIGN.md §3, ts of the model):
+//! * **ZN PID + extra integrator** (the thesis workflow) on each model: ultimate point (ku, Pu)
+//!   of the P-only loop kp·Ts/(z−1)·G, then kp = 0.6ku, ki = 1.2ku/Pu, kd = 0.075ku·Pu, forward
+//!   Euler integrator and derivative, C(z)·Ts/(z−1) (type-2 loop).
+//! * **optimised**: the ramp-RMSE optimiser of [`crate::control::optimise`] from the ZN gains on
+//!   the recommended model, Ms ≤ the ZN loop's Ms.
+//! * **robust**: the same with the neighbour models as constraints (stable, same Ms bound).
+//! * **baseline**: ZN PI on the ARX model (kp = 0.45ku, ki = 0.54ku/Pu, no extra integrator,
+//!   type 1; ramp error slope/Kv = slope/(ki·G(1))).
+//! * each of these again with the integrator dead-bands [`DEAD_BANDS`] (the integrators stop
+//!   while |e| < dead-band: once the finger sticks close enough to the reference, nothing
+//!   winds up against the friction, which is what breaks the stick–slip limit cycle).
+//!
+//! Choice ([`recommend`]): among the candidates that ran stably, do not hunt in the hold and
+//! survive the step, the lowest RMSE after the first flip of the ramp on the plant (ties:
+//! the earlier candidate). None qualifies → no recommendation (the table still shows all).
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::SimError;
+use super::evaluate::{Evaluation, FingerSetup};
+use super::metrics::RunMetrics;
+use super::reference::Scenario;
+use crate::control::margins::max_sensitivity;
+use crate::control::optimise::{OptimiseOptions, optimise};
+use crate::control::ultimate::ultimate_p_only;
+use crate::control::{Gains, Pid, PidConfig, Tf, TuningRule};
+use crate::ident::Model;
+
+/// Integrator dead-bands of the dead-band variants, cm. Whether a dead-band ends the
+/// stick–slip limit cycle is a matter of where the slipping finger next sticks (inside the
+/// band: the integrators stop and it stays; outside: they wind up again), so no single value
+/// works for every design; a wider band also costs ramp tracking (the error rides at about the
+/// band's edge). On the SoMo finger with the thesis models, each of 0.001–0.004 cm ends the
+/// hunting of some designs but not of others, at a ramp RMSE of 0.017–0.03 cm; which one
+/// qualifies is decided on the plant, never assumed.
+pub const DEAD_BANDS: [f64; 3] = [0.001, 0.002, 0.004];
+
+/// A model with the name shown in the table (e.g. `ARMAX(2)`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NamedModel {
+    /// Shown name.
+    pub name: String,
+    /// The model.
+    pub model: Model,
+}
+
+/// The models the candidates are designed on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CandidateModels {
+    /// The order table's recommendation.
+    pub recommended: NamedModel,
+    /// Its neighbours in the order table (n − 1, n + 1).
+    pub neighbours: Vec<NamedModel>,
+    /// The ARX model for the baseline.
+    pub baseline: Option<NamedModel>,
+}
+
+/// A controller to try.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Candidate {
+    /// Shown name, e.g. `ZN PID+I ARMAX(2)`.
+    pub name: String,
+    /// The model it was designed on.
+    pub model: String,
+    /// The controller.
+    pub config: PidConfig,
+    /// True for the ARX + ZN-PI baseline (or its dead-band variant).
+    pub baseline: bool,
+}
+
+/// A candidate's results on the plant and on its design model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CandidateResult {
+    /// The candidate.
+    pub candidate: Candidate,
+    /// On the finger.
+    pub metrics: RunMetrics,
+    /// On its design model as plant (noise-free), `None` if that could not run.
+    pub model_metrics: Option<RunMetrics>,
+}
+
+impl CandidateResult {
+    /// Ran stably, does not hunt and survives the step.
+    pub fn qualifies(&self) -> bool {
+        self.metrics.stable && !self.metrics.hunting() && self.metrics.step_ok()
+    }
+}
+
+fn design_err(model: &str, what: &str) -> SimError {
+    SimError::Design(format!("{model}: {what}"))
+}
+
+/// The ZN PID gains of the thesis workflow (P-only loop with the extra integrator).
+pub fn zn_pid_extra(model: &Model, name: &str) -> Result<Gains, SimError> {
+    let g = Tf::from_model(model)?;
+    let up = ultimate_p_only(&g, true)?
+        .ok_or_else(|| design_err(name, "the P-only loop never reaches the unit circle"))?;
+    let pu = up
+        .pu
+        .ok_or_else(|| design_err(name, "the ultimate crossing is at z = 1 (no period)"))?;
+    Ok(TuningRule::ZnPid.gains(up.ku, pu)?)
+}
+
+/// The ZN PI gains of the baseline (P-only loop kp·G).
+pub fn zn_pi(model: &Model, name: &str) -> Result<Gains, SimError> {
+    let g = Tf::from_model(model)?;
+    let up = ultimate_p_only(&g, false)?
+        .ok_or_else(|| design_err(name, "the P-only loop never reaches the unit circle"))?;
+    let pu = up
+        .pu
+        .ok_or_else(|| design_err(name, "the ultimate crossing is at z = 1 (no period)"))?;
+    Ok(TuningRule::ZnPi.gains(up.ku, pu)?)
+}
+
+/// The baseline controller: ZN PI on the ARX model, forward-Euler integrator, type 1.
+pub fn baseline_config(arx: &Model, name: &str) -> Result<PidConfig, SimError> {
+    let g = zn_pi(arx, name)?;
+    Ok(PidConfig::new(g.kp, g.ki, 0.0, arx.ts))
+}
+
+/// Ms of the thesis loop with `gains` on `model` (`None`: unstable or marginal).
+fn ms_of(gains: Gains, model: &Model) -> Result<Option<f64>, SimError> {
+    let pid = Pid::new(PidConfig::thesis(gains.kp, gains.ki, gains.kd, model.ts))?;
+    let l = pid.tf()?.series(&Tf::from_model(model)?)?;
+    let cl = l.den() + l.num();
+    if !crate::control::roots::is_schur_stable(&cl) {
+        return Ok(None);
+    }
+    Ok(max_sensitivity(l.num(), l.den())?.map(|(m, _)| m))
+}
+
+/// Every candidate of the module header for `models` (designs that fail are skipped and
+/// reported in the second vector as one sentence each).
+pub fn default_candidates(models: &CandidateModels) -> (Vec<Candidate>, Vec<String>) {
+    let mut out = Vec::new();
+    let mut skipped = Vec::new();
+    let mut push = |name: String, model: &str, config: PidConfig, baseline: bool| {
+        for db in DEAD_BANDS {
+            let mut c = config.clone();
+            c.dead_band = db;
+            out.push(Candidate {
+                name: format!("{name} db {db}"),
+                model: model.to_string(),
+                config: c,
+                baseline,
+            });
+        }
+        out.insert(
+            out.len() - DEAD_BANDS.len(),
+            Candidate {
+                name: name.clone(),
+                model: model.to_string(),
+                config,
+                baseline,
+            },
+        );
+    };
+    let rec = &models.recommended;
+    let mut all: Vec<&NamedModel> = vec![rec];
+    all.extend(models.neighbours.iter());
+    all.sort_by_key(|m| m.model.na());
+    for m in &all {
+        match zn_pid_extra(&m.model, &m.name) {
+            Ok(g) => push(
+                format!("ZN PID+I {}", m.name),
+                &m.name,
+                PidConfig::thesis(g.kp, g.ki, g.kd, m.model.ts),
+                false,
+            ),
+            Err(e) => skipped.push(format!("ZN PID+I {}: {e}", m.name)),
+        }
+    }
+    // Optimised and robust designs on the recommended model.
+    match zn_pid_extra(&rec.model, &rec.name).and_then(|zn| {
+        let ms = ms_of(zn, &rec.model)?
+            .ok_or_else(|| design_err(&rec.name, "the ZN loop is unstable (no Ms bound)"))?;
+        Ok((zn, ms))
+    }) {
+        Ok((zn, ms)) => {
+            let ts = rec.model.ts;
+            let template = Pid::new(PidConfig::thesis(0.0, 0.0, 0.0, ts));
+            let g = Tf::from_model(&rec.model);
+            match (template, g) {
+                (Ok(template), Ok(g)) => {
+                    match optimise(&template, &g, zn, &OptimiseOptions::new(ms)) {
+                        Ok(r) => push(
+                            format!("optimised {}", rec.name),
+                            &rec.name,
+                            PidConfig::thesis(r.gains.kp, r.gains.ki, r.gains.kd, ts),
+                            false,
+                        ),
+                        Err(e) => skipped.push(format!("optimised {}: {e}", rec.name)),
+                    }
+                    let set: Vec<Tf> = models
+                        .neighbours
+                        .iter()
+                        .filter_map(|m| Tf::from_model(&m.model).ok())
+                        .collect();
+                    if !set.is_empty() {
+                        let opt = OptimiseOptions {
+                            robust_set: set,
+                            ..OptimiseOptions::new(ms)
+                        };
+                        match optimise(&template, &g, zn, &opt) {
+                            Ok(r) => push(
+                                format!("robust {}", rec.name),
+                                &rec.name,
+                                PidConfig::thesis(r.gains.kp, r.gains.ki, r.gains.kd, ts),
+                                false,
+                            ),
+                            Err(e) => skipped.push(format!("robust {}: {e}", rec.name)),
+                        }
+                    }
+                }
+                (Err(e), _) => skipped.push(format!("optimised {}: {e}", rec.name)),
+                (_, Err(e)) => skipped.push(format!("optimised {}: {e}", rec.name)),
+            }
+        }
+        Err(e) => skipped.push(format!("optimised {}: {e}", rec.name)),
+    }
+    if let Some(b) = &models.baseline {
+        match baseline_config(&b.model, &b.name) {
+            Ok(c) => push(format!("baseline ZN PI {}", b.name), &b.name, c, true),
+            Err(e) => skipped.push(format!("baseline {}: {e}", b.name)),
+        }
+    }
+    (out, skipped)
+}
+
+/// Run every candidate on the finger (and on its design model) with `scenario`, in parallel,
+/// results in the order of `candidates`; `progress(done, total)` per finished candidate.
+pub fn evaluate_candidates(
+    setup: &FingerSetup,
+    models: &CandidateModels,
+    candidates: &[Candidate],
+    scenario: &Scenario,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<CandidateResult>, SimError> {
+    let y0 = setup.rest_delta_r()?;
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let total = candidates.len();
+    let find = |name: &str| -> Option<&Model> {
+        std::iter::once(&models.recommended)
+            .chain(models.neighbours.iter())
+            .chain(models.baseline.iter())
+            .find(|m| m.name == name)
+            .map(|m| &m.model)
+    };
+    candidates
+        .par_iter()
+        .map(|c| {
+            let pid = Pid::new(c.config.clone())?;
+            let on_finger: Evaluation = setup.simulate(&pid, scenario)?;
+            let model_metrics = find(&c.model).and_then(|m| {
+                super::evaluate::simulate_model(m, setup.u0, y0, &pid, scenario)
+                    .ok()
+                    .map(|e| e.metrics)
+            });
+            let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            progress(d, total);
+            Ok(CandidateResult {
+                candidate: c.clone(),
+                metrics: on_finger.metrics,
+                model_metrics,
+            })
+        })
+        .collect()
+}
+
+/// The index of the recommended candidate (see the module header).
+pub fn recommend(results: &[CandidateResult]) -> Option<usize> {
+    let mut best: Option<(usize, f64)> = None;
+    for (i, r) in results.iter().enumerate() {
+        if !r.qualifies() {
+            continue;
+        }
+        let v = r.metrics.after_first_flip.rmse;
+        if best.is_none_or(|(_, b)| v < b) {
+            best = Some((i, v));
+        }
+    }
+    best.map(|(i, _)| i)
+}

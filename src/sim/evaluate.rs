@@ -1,0 +1,113 @@
+//! One controller, one scenario, one plant: the finger at rest at an operating input, or an
+//! identified model as plant about the same operating point.
+//!
+//! The finger's static gain g (cm per input unit) at the operating input u₀ is the slope of
+//! its static map, g = (ΔR(u₀ + 2.5) − ΔR(u₀ − 2.5))/5 from two rest equilibria (at u₀ = 27.5:
+//! the PRBS levels 25 and 30). A type-1 loop with integral gain ki then tracks a ramp of slope v
+//! with the error v/(ki·g) (its Kv is ki·g), which is how the baseline is checked on the finger.
+
+use serde::{Deserialize, Serialize};
+
+use super::SimError;
+use super::metrics::{RunMetrics, run_metrics};
+use super::reference::Scenario;
+use super::runner::{LoopOptions, Trace, run_loop};
+use crate::control::Pid;
+use crate::ident::Model;
+use crate::plant::{Finger, FingerDef, ModelPlant, SimSettings};
+
+/// The operating input of the thesis (the PRBS warm-up level).
+pub const DEFAULT_U0: f64 = 27.5;
+
+/// A trace and its metrics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// The samples.
+    pub trace: Trace,
+    /// Their metrics.
+    pub metrics: RunMetrics,
+}
+
+/// The finger, its integration settings and the operating input.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FingerSetup {
+    /// The finger definition.
+    pub def: FingerDef,
+    /// Integration settings.
+    pub settings: SimSettings,
+    /// Operating input u₀.
+    pub u0: f64,
+}
+
+impl FingerSetup {
+    /// `def` with the default settings at u₀ = 27.5.
+    pub fn new(def: FingerDef) -> Self {
+        Self {
+            def,
+            settings: SimSettings::default(),
+            u0: DEFAULT_U0,
+        }
+    }
+
+    /// The finger at rest at u₀.
+    pub fn at_rest(&self) -> Result<Finger, SimError> {
+        Ok(Finger::at_rest(&self.def, &self.settings, self.u0)?)
+    }
+
+    /// The rest ΔR at u₀ (cm), where the thesis ramp starts.
+    pub fn rest_delta_r(&self) -> Result<f64, SimError> {
+        Ok(self.at_rest()?.delta_r())
+    }
+
+    /// Static gain g = (ΔR(u₀ + 2.5) − ΔR(u₀ − 2.5))/5 in cm per input unit.
+    pub fn static_gain(&self) -> Result<f64, SimError> {
+        let at = |u| Finger::at_rest(&self.def, &self.settings, u).map(|f| f.delta_r());
+        Ok((at(self.u0 + 2.5)? - at(self.u0 - 2.5)?) / 5.0)
+    }
+
+    /// The thesis scenario from the rest ΔR.
+    pub fn thesis_scenario(&self) -> Result<Scenario, SimError> {
+        Ok(Scenario::thesis(self.rest_delta_r()?))
+    }
+
+    /// Loop options: the PID's limits flag saturation, else the actuator's input range.
+    pub fn loop_options(&self, pid: &Pid) -> LoopOptions {
+        let mut o = LoopOptions::new(pid.config().ts, self.u0, pid);
+        if o.saturation.is_none() {
+            o.saturation = self.def.input_range();
+        }
+        o
+    }
+
+    /// Run `scenario` on the finger at rest at u₀ with `pid` (bumpless start).
+    pub fn simulate(&self, pid: &Pid, scenario: &Scenario) -> Result<Evaluation, SimError> {
+        scenario.validate()?;
+        let ts = pid.config().ts;
+        let trace = run_loop(
+            self.at_rest()?,
+            pid.clone(),
+            scenario.samples(ts),
+            self.loop_options(pid),
+        )?;
+        let metrics = run_metrics(&trace, scenario);
+        Ok(Evaluation { trace, metrics })
+    }
+}
+
+/// Run `scenario` with `pid` on `model` as plant about (u0, y0), without innovations.
+pub fn simulate_model(
+    model: &Model,
+    u0: f64,
+    y0: f64,
+    pid: &Pid,
+    scenario: &Scenario,
+) -> Result<Evaluation, SimError> {
+    scenario.validate()?;
+    let plant = ModelPlant::new(model, u0, y0)?;
+    let ts = model.ts;
+    let mut opts = LoopOptions::new(ts, u0, pid);
+    opts.saturation = pid.config().limits;
+    let trace = run_loop(plant, pid.clone(), scenario.samples(ts), opts)?;
+    let metrics = run_metrics(&trace, scenario);
+    Ok(Evaluation { trace, metrics })
+}

@@ -1,0 +1,68 @@
+//! Closed-loop simulation: a [`Pid`](crate::control::Pid) on the nonlinear finger (or on an
+//! identified model as plant), streamed sample by sample, scored, and checked for what only
+//! the plant can show (hunting under dry friction, divergence after a step).
+//!
+//! * [`runner`] — the loop in the timing convention of DESIGN.md §3 (u_k from r_k and y_k,
+//!   held until t_{k+1}), bumpless start at the operating input, streaming, divergence bound.
+//! * [`reference`] — step, thesis ramp (0.1 cm/s, flips every 5 s, 30 s, from the rest ΔR),
+//!   sine, CSV table; the [`Scenario`] adds the hold and step checks.
+//! * [`metrics`] — RMSE/IAE/ISE/max |e| (whole run and after the first flip), ramp error per
+//!   segment, control effort, saturation time, hunting and step checks.
+//! * [`evaluate`] — one controller on the finger or on a model, the finger's static gain.
+//! * [`candidates`] — the controllers the pipeline designs (Ziegler–Nichols on the
+//!   recommended model and its neighbours, optimised and robust designs, the ARX + ZN-PI
+//!   baseline, with and without integrator dead-band), run on the finger, and the choice.
+//! * [`sweep`] — one controller over finger variations, in parallel, in a fixed order.
+//!
+//! Units: t and ts in s, y and r = ΔR in cm, u in actuation units (SoMo's `action1`).
+
+pub mod candidates;
+pub mod evaluate;
+pub mod metrics;
+pub mod reference;
+pub mod runner;
+pub mod sweep;
+
+pub use candidates::{Candidate, CandidateModels, CandidateResult, recommend};
+pub use evaluate::{Evaluation, FingerSetup, simulate_model};
+pub use metrics::{HUNT_PTP, HoldCheck, RunMetrics, StepCheck, WindowMetrics, run_metrics};
+pub use reference::{Reference, Scenario, Windows};
+pub use runner::{
+    ClosedLoop, DivergenceBound, DivergenceReason, LoopOptions, Sample, Status, Trace, run_loop,
+};
+pub use sweep::{SweepRow, Variation, sweep};
+
+use thiserror::Error;
+
+/// Errors of the closed-loop layer.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum SimError {
+    /// A reference parameter is invalid.
+    #[error("invalid reference: {0}")]
+    BadReference(String),
+    /// A reference file is malformed.
+    #[error("{file}, line {line}: {msg}")]
+    Csv {
+        /// The file.
+        file: String,
+        /// 1-based line (0: the file as a whole).
+        line: usize,
+        /// What is wrong.
+        msg: String,
+    },
+    /// A loop or sweep parameter is invalid.
+    #[error("{0}")]
+    BadParameter(String),
+    /// The finger definition or a variation of it is invalid.
+    #[error(transparent)]
+    Finger(#[from] crate::plant::FingerError),
+    /// A model cannot be used as a plant.
+    #[error(transparent)]
+    ModelPlant(#[from] crate::plant::ModelPlantError),
+    /// A control-layer computation failed (tuning, analysis).
+    #[error(transparent)]
+    Control(#[from] crate::control::ControlError),
+    /// A design could not be made from a model (e.g. no ultimate point).
+    #[error("{0}")]
+    Design(String),
+}
