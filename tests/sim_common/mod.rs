@@ -1,0 +1,38 @@
+//! Helpers of the closed-loop tests: the thesis reference models (copies in
+//! `tests/control_data/`, loaded with the `tune` subcommand's loader) and the candidate
+//! set built from them.
+#![allow(dead_code, clippy::unwrap_used)]
+
+use softpid::ident::Model;
+use softpid::sim::candidates::{CandidateModels, NamedModel};
+
+/// A reference model from `tests/control_data/NAME.json`.
+pub fn model(name: &str) -> Model {
+    let p = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/control_data")
+        .join(format!("{name}.json"));
+    softpid::cli::tune::load_model(&p).unwrap()
+}
+
+/// ARMAX(2) recommended, ARMAX(3) its neighbour, ARX(2,2) for the baseline.
+pub fn thesis_models() -> CandidateModels {
+    CandidateModels {
+        recommended: NamedModel {
+            name: "ARMAX(2)".into(),
+            model: model("armax2"),
+        },
+        neighbours: vec![NamedModel {
+            name: "ARMAX(3)".into(),
+            model: model("armax3"),
+        }],
+        baseline: Some(NamedModel {
+            name: "ARX(2,2)".into(),
+            model: model("arx2"),
+        }),
+    }
+}
+
+/// Relative difference |a − b|/|b|.
+pub fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
