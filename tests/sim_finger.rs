@@ -1,0 +1,216 @@
+//! Closed loop on the SoMo finger with the thesis models (tests/control_data, identified on the
+//! PyBullet finger): the thesis controller hunts in the hold as on PyBullet, the baseline's
+//! ramp error is slope/(ki·g), the candidate choice qualifies on the plant, sweeps keep their
+//! order, and the hunting detector separates a limit cycle from measurement noise.
+#![allow(clippy::unwrap_used, missing_docs)]
+
+mod sim_common;
+
+use sim_common::{model, rel, thesis_models};
+use softpid::control::{Pid, PidConfig};
+use softpid::plant::FingerDef;
+use softpid::sim::candidates::{
+    baseline_config, default_candidates, evaluate_candidates, zn_pid_extra,
+};
+use softpid::sim::metrics::{dominant_frequency, hold_check};
+use softpid::sim::sweep::{default_variations, grid_5x5};
+use softpid::sim::{FingerSetup, Sample, recommend, sweep};
+
+fn setup() -> FingerSetup {
+    FingerSetup::new(FingerDef::default_finger())
+}
+
+#[test]
+fn thesis_controller_tracks_the_ramp_but_hunts_in_the_hold_as_on_pybullet() {
+    let s = setup();
+    let m = model("armax2");
+    let g = zn_pid_extra(&m, "ARMAX(2)").unwrap();
+    let pid = Pid::new(PidConfig::thesis(g.kp, g.ki, g.kd, 0.01)).unwrap();
+    let ev = s.simulate(&pid, &s.thesis_scenario().unwrap()).unwrap();
+    let h = ev.metrics.hold.unwrap();
+    println!("RMSE {:.5} hold {h:?}", ev.metrics.main.rmse);
+    assert!(ev.metrics.stable);
+    // PyBullet: RMSE 0.01455, limit cycle 0.95 Hz ±0.044 cm.
+    assert!(rel(ev.metrics.main.rmse, 0.01455) < 0.2);
+    assert!(h.hunting);
+    assert!((0.7..1.2).contains(&h.freq_y_hz), "{}", h.freq_y_hz);
+    assert!(rel(h.amp_y, 0.044) < 0.2, "{}", h.amp_y);
+}
+
+#[test]
+fn baseline_ramp_error_on_the_finger_is_slope_over_ki_g_within_two_percent() {
+    let s = setup();
+    let cfg = baseline_config(&model("arx2"), "ARX(2,2)").unwrap();
+    let g = s.static_gain().unwrap();
+    let expected = 0.1 / (cfg.ki * g);
+    let ev = s
+        .simulate(&Pid::new(cfg).unwrap(), &s.thesis_scenario().unwrap())
+        .unwrap();
+    for seg in &ev.metrics.segments[1..] {
+        println!("{seg:?} expected ±{expected}");
+        assert!(
+            rel(seg.mean_error.abs(), expected) < 0.02,
+            "{seg:?} vs {expected}"
+        );
+    }
+    // ...and it diverges after the 0.25 cm step, as on PyBullet.
+    let st = ev.metrics.step.unwrap();
+    assert!(st.diverged && !st.ok, "{st:?}");
+}
+
+#[test]
+fn candidate_choice_tracks_without_hunting_and_survives_the_step() {
+    let s = setup();
+    let models = thesis_models();
+    let (cands, skipped) = default_candidates(&models);
+    assert!(skipped.is_empty(), "{skipped:?}");
+    let calls = std::sync::atomic::AtomicUsize::new(0);
+    let res = evaluate_candidates(
+        &s,
+        &models,
+        &cands,
+        &s.thesis_scenario().unwrap(),
+        &|_, n| {
+            assert_eq!(n, cands.len());
+            calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        },
+    )
+    .unwrap();
+    assert_eq!(calls.into_inner(), cands.len());
+    for r in &res {
+        let m = &r.metrics;
+        println!(
+            "{:34} rmse {:.5} after flip {:.5} hold ptp {:.5} hunting {} step_ok {}",
+            r.candidate.name,
+            m.main.rmse,
+            m.after_first_flip.rmse,
+            m.hold_ptp().unwrap_or(f64::NAN),
+            m.hunting(),
+            m.step_ok()
+        );
+    }
+    let best = &res[recommend(&res).expect("a candidate qualifies")];
+    let m = &best.metrics;
+    assert!(m.stable && m.step_ok() && !m.hunting());
+    assert!(m.after_first_flip.rmse < 0.025);
+    assert!(m.hold_ptp().unwrap() < 0.01);
+    // The thesis controller hunts and the baseline fails the step: both flagged.
+    assert!(res[0].candidate.name == "ZN PID+I ARMAX(2)" && res[0].metrics.hunting());
+    assert!(
+        res.iter()
+            .filter(|r| r.candidate.baseline)
+            .all(|r| !r.metrics.step_ok())
+    );
+}
+
+#[test]
+fn sweep_rows_come_back_in_order_and_match_single_runs() {
+    let s = setup();
+    let m = model("armax2");
+    let g = zn_pid_extra(&m, "ARMAX(2)").unwrap();
+    let pid = Pid::new(PidConfig {
+        dead_band: 0.002,
+        ..PidConfig::thesis(g.kp, g.ki, g.kd, 0.01)
+    })
+    .unwrap();
+    // A short scenario keeps the test quick.
+    let sc = softpid::sim::Scenario {
+        hold: 2.0,
+        step: None,
+        ..softpid::sim::Scenario::plain(softpid::sim::Reference::Ramp {
+            start: s.rest_delta_r().unwrap(),
+            slope: 0.1,
+            half_period: 2.0,
+            duration: 4.0,
+        })
+    };
+    let vars = default_variations(&s);
+    assert_eq!(vars.len(), 13);
+    let progress = std::sync::Mutex::new(Vec::new());
+    let rows = sweep(&s, &pid, &sc, &vars, &|d, n| {
+        progress.lock().unwrap().push((d, n))
+    })
+    .unwrap();
+    let mut p = progress.into_inner().unwrap();
+    p.sort_unstable();
+    assert_eq!(
+        p,
+        (1..=vars.len())
+            .map(|d| (d, vars.len()))
+            .collect::<Vec<_>>()
+    );
+    for (row, var) in rows.iter().zip(&vars) {
+        assert_eq!(&row.variation, var);
+        assert!(row.result.is_ok(), "{var:?}: {:?}", row.result);
+    }
+    // Row 3 is the nominal stiffness: identical to a direct run.
+    let direct = s.simulate(&pid, &sc).unwrap().metrics;
+    assert_eq!(rows[2].result.as_ref().unwrap(), &direct);
+    // Twice the same sweep: bit-identical.
+    let again = sweep(&s, &pid, &sc, &vars[..4], &|_, _| {}).unwrap();
+    assert_eq!(&again[..], &rows[..4]);
+    assert_eq!(grid_5x5(&s).len(), 25);
+}
+
+#[test]
+fn invalid_variation_is_reported_in_its_row() {
+    let s = setup();
+    let pid = Pid::new(PidConfig::new(1.0, 1.0, 0.0, 0.01)).unwrap();
+    let sc = softpid::sim::Scenario::plain(softpid::sim::Reference::default_step(1.27, 0.01));
+    let v = softpid::sim::Variation::new("bad", &[("joints.stiffness", "-1".to_string())]);
+    let rows = sweep(&s, &pid, &sc, &[v], &|_, _| {}).unwrap();
+    assert!(rows[0].result.is_err());
+}
+
+fn samples(y: impl Fn(f64) -> f64) -> Vec<Sample> {
+    (0..1000)
+        .map(|k| {
+            let t = k as f64 * 0.01;
+            Sample {
+                t,
+                r: 0.0,
+                y: y(t),
+                u: 27.5,
+                e: -y(t),
+                saturated: false,
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn hunting_detector_flags_a_limit_cycle_but_not_noise_or_rest() {
+    // A 0.95 Hz limit cycle of ±0.02 cm.
+    let h = hold_check(
+        &samples(|t| 0.02 * (2.0 * std::f64::consts::PI * 0.95 * t).sin()),
+        0.01,
+    );
+    assert!(h.hunting && (h.freq_y_hz - 0.95).abs() < 0.06, "{h:?}");
+    // A square-ish stick–slip wave of 0.012 cm peak-to-peak at 1 Hz.
+    let h = hold_check(
+        &samples(|t| if (t % 1.0) < 0.5 { 0.006 } else { -0.006 }),
+        0.01,
+    );
+    assert!(h.hunting, "{h:?}");
+    // White-ish noise with σ = 0.003 cm: peak-to-peak above 0.01 but no dominant line.
+    let mut state: u64 = 12345;
+    let noise: Vec<f64> = (0..1000)
+        .map(|_| {
+            let mut s = 0.0;
+            for _ in 0..12 {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                s += (state >> 11) as f64 / (1u64 << 53) as f64;
+            }
+            0.003 * (s - 6.0)
+        })
+        .collect();
+    let h = hold_check(&samples(|t| noise[(t / 0.01).round() as usize]), 0.01);
+    assert!(h.ptp_y > 0.01 && !h.hunting, "{h:?}");
+    // At rest.
+    let h = hold_check(&samples(|_| 0.001), 0.01);
+    assert!(!h.hunting && h.ptp_y == 0.0);
+    let (f, a) = dominant_frequency(&[1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0], 0.01);
+    assert!((f - 50.0).abs() < 1e-9 && (a - 2.0).abs() < 1e-9);
+}
