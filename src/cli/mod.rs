@@ -11,6 +11,8 @@ use clap::{Parser, Subcommand};
 
 pub mod experiment;
 pub mod placeholder;
+pub mod run;
+pub mod simulate;
 pub mod tune;
 
 /// What went wrong in a subcommand, split by who can fix it.
@@ -78,9 +80,9 @@ pub enum Command {
     /// Tune a discrete PID on a model (ultimate point, Ziegler–Nichols and variants).
     Tune(tune::Args),
     /// Closed-loop simulation of a controller on the finger or on a model.
-    Simulate(placeholder::Args),
+    Simulate(simulate::Args),
     /// The whole pipeline, headless.
-    Run(placeholder::Args),
+    Run(run::Args),
     /// Render a session to an HTML/Markdown report with figures.
     Report(placeholder::Args),
 }
@@ -118,8 +120,8 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Some(Command::Experiment(args)) => experiment::run(args),
         Some(Command::Identify(_)) => placeholder::not_available("softpid identify"),
         Some(Command::Tune(args)) => tune::run(args),
-        Some(Command::Simulate(_)) => placeholder::not_available("softpid simulate"),
-        Some(Command::Run(_)) => placeholder::not_available("softpid run"),
+        Some(Command::Simulate(args)) => simulate::run(args),
+        Some(Command::Run(args)) => run::run(args),
         Some(Command::Report(_)) => placeholder::not_available("softpid report"),
     }
 }

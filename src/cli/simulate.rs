@@ -1,0 +1,539 @@
+//! `softpid simulate`: one controller in closed loop on the finger (or on its model as
+//! plant), scored on a reference, with the hold and step checks, optionally against the
+//! ARX + ZN-PI baseline and over the robustness sweep (DESIGN.md §5).
+//!
+//! The loop starts from the finger at rest at `--u0` (default 27.5) with a bumpless controller;
+//! references start from the rest ΔR: `ramp` (the thesis ramp), `step` (0.25 cm at 1 s, 10 s),
+//! `sine` (±0.25 cm at 0.1 Hz, 30 s) or a CSV file `t,r` (absolute ΔR in cm, from t = 0).
+//! After the reference come a 10 s hold and a 0.25 cm step (`--no-checks` drops them). The
+//! model is always simulated too (noise-free, about the same operating point) to show what it
+//! predicted. In `--json`, `null` stands for a value that does not exist (no hold result after
+//! a divergence, no settling).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde_json::{Value, json};
+
+use super::CliError;
+use super::tune::load_model;
+use crate::control::{AntiWindup, Gains, Pid, PidConfig, Tf};
+use crate::ident::Model;
+use crate::plant::FingerDef;
+use crate::sim::candidates::baseline_config;
+use crate::sim::sweep::default_variations;
+use crate::sim::{
+    Evaluation, FingerSetup, Reference, RunMetrics, Scenario, SweepRow, Trace, simulate_model,
+    sweep,
+};
+
+/// Flags of `softpid simulate`.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Examples:\n  \
+    softpid simulate --model armax2.json --gains 66.58,816.4,1.357 --extra-integrator\n  \
+    softpid simulate --model armax2.json --gains 66.58,816.4,1.357 --extra-integrator --dead-band 0.002 --baseline --baseline-model arx2.json\n  \
+    softpid simulate --finger tip-mass.toml --model m.json --gains 40,300,0.5 --extra-integrator --reference step --out trace.csv --json")]
+pub struct Args {
+    /// A saved session (not available yet).
+    #[arg(long, value_name = "S.json")]
+    pub session: Option<PathBuf>,
+    /// Finger definition (TOML); default: the built-in somo-finger.toml.
+    #[arg(long, value_name = "F.toml")]
+    pub finger: Option<PathBuf>,
+    /// Override one finger field, e.g. `joints.friction=0.2` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// The identified model (JSON) the controller was designed on.
+    #[arg(long, value_name = "M.json", required_unless_present = "session")]
+    pub model: Option<PathBuf>,
+    /// Controller gains kp,ki,kd (parallel form).
+    #[arg(
+        long,
+        value_name = "KP,KI,KD",
+        allow_hyphen_values = true,
+        required_unless_present = "session"
+    )]
+    pub gains: Option<String>,
+    /// Add the extra integrator Ts/(z−1) (the thesis controller; forward derivative).
+    #[arg(long)]
+    pub extra_integrator: bool,
+    /// Integrator dead-band in cm (the integrators stop while |e| is below it).
+    #[arg(long, default_value_t = 0.0)]
+    pub dead_band: f64,
+    /// Input limits lo,hi of the controller.
+    #[arg(long, value_name = "LO,HI", allow_hyphen_values = true)]
+    pub limits: Option<String>,
+    /// Anti-windup with --limits: none, clamping or back-calculation (tracking time --tt).
+    #[arg(long, default_value = "clamping")]
+    pub anti_windup: String,
+    /// Tracking time of back-calculation, s.
+    #[arg(long, default_value_t = 0.1)]
+    pub tt: f64,
+    /// Operating input u0 (the loop starts from the finger at rest there).
+    #[arg(long, default_value_t = 27.5, allow_negative_numbers = true)]
+    pub u0: f64,
+    /// Reference: ramp, step, sine, or a CSV file `t,r`.
+    #[arg(long, default_value = "ramp")]
+    pub reference: String,
+    /// Skip the hold and step checks after the reference.
+    #[arg(long)]
+    pub no_checks: bool,
+    /// Plant: the finger, or the model itself (noise-free).
+    #[arg(long, default_value = "finger")]
+    pub plant: String,
+    /// Compare with the baseline (ZN PI on an ARX model, type 1).
+    #[arg(long)]
+    pub baseline: bool,
+    /// The ARX model of the baseline (JSON).
+    #[arg(long, value_name = "ARX.json")]
+    pub baseline_model: Option<PathBuf>,
+    /// Also run the robustness sweep (stiffness, tip mass, friction, noise) in parallel.
+    #[arg(long)]
+    pub sweep: bool,
+    /// Write the trace as CSV (t,r,y,u,e,saturated; plus the baseline's y,u with --baseline).
+    #[arg(long, value_name = "trace.csv")]
+    pub out: Option<PathBuf>,
+    /// Print one JSON document on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// A finite number or null.
+pub fn num(x: f64) -> Value {
+    if x.is_finite() { json!(x) } else { Value::Null }
+}
+
+fn opt(x: Option<f64>) -> Value {
+    x.map_or(Value::Null, num)
+}
+
+/// The `metrics` object of DESIGN.md §5 (plus the details).
+pub fn metrics_json(m: &RunMetrics) -> Value {
+    let h = m.hold;
+    let s = m.step;
+    json!({
+        "stable": m.stable,
+        "diverged_at": opt(m.diverged_at),
+        "rmse": num(m.main.rmse),
+        "rmse_after_first_flip": num(m.after_first_flip.rmse),
+        "iae": num(m.main.iae),
+        "ise": num(m.main.ise),
+        "max_abs_error": num(m.main.max_abs_error),
+        "max_abs_error_after_first_flip": num(m.after_first_flip.max_abs_error),
+        "control_effort": num(m.main.control_effort),
+        "saturated_s": num(m.main.saturated_s),
+        "hold_ptp": opt(h.map(|h| h.ptp_y)),
+        "hold_ptp_u": opt(h.map(|h| h.ptp_u)),
+        "hold_freq_hz": opt(h.map(|h| h.freq_y_hz)),
+        "hold_amplitude": opt(h.map(|h| h.amp_y)),
+        "hunting": m.hunting(),
+        "step_ok": m.step_ok(),
+        "step_diverged": s.map(|s| s.diverged),
+        "step_overshoot_pct": opt(s.map(|s| s.overshoot_pct)),
+        "step_settling_s": opt(s.and_then(|s| s.settling_time)),
+        "main_step_overshoot_pct": opt(m.main_step.map(|x| x.0)),
+        "main_step_settling_s": opt(m.main_step.and_then(|x| x.1)),
+        "segments": m.segments.iter().map(|g| json!({"start": num(g.start), "end": num(g.end), "mean_error": num(g.mean_error)})).collect::<Vec<_>>(),
+    })
+}
+
+/// Gains as a JSON object.
+pub fn gains_json(c: &PidConfig) -> Value {
+    json!({"kp": num(c.kp), "ki": num(c.ki), "kd": num(c.kd)})
+}
+
+/// Mean |segment error| over the segments after the first (the ramp's steady-state error).
+pub fn measured_ramp_error(m: &RunMetrics) -> Option<f64> {
+    let s = m.segments.get(1..)?;
+    if s.is_empty() {
+        return None;
+    }
+    Some(s.iter().map(|g| g.mean_error.abs()).sum::<f64>() / s.len() as f64)
+}
+
+/// Parse `kp,ki,kd`.
+pub fn parse_gains(s: &str) -> Result<Gains, CliError> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| CliError::bad(format!("--gains expects kp,ki,kd, got `{s}`")))?;
+    if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
+        return Err(CliError::bad(format!(
+            "--gains expects three finite numbers kp,ki,kd, got `{s}`"
+        )));
+    }
+    Ok(Gains {
+        kp: v[0],
+        ki: v[1],
+        kd: v[2],
+    })
+}
+
+/// The finger of `--finger` and `--set` (default: the built-in SoMo finger).
+pub fn finger_def(path: Option<&Path>, set: &[String]) -> Result<FingerDef, CliError> {
+    let mut def = match path {
+        Some(p) => FingerDef::load(p).map_err(CliError::bad)?,
+        None => FingerDef::default_finger(),
+    };
+    for kv in set {
+        let (k, v) = kv.split_once('=').ok_or_else(|| {
+            CliError::bad(format!(
+                "--set {kv}: expected KEY=VALUE, e.g. joints.friction=0.2"
+            ))
+        })?;
+        def.set(k.trim(), v.trim()).map_err(CliError::bad)?;
+    }
+    Ok(def)
+}
+
+fn reference_from(arg: &str, start: f64) -> Result<(Reference, String), CliError> {
+    Ok(match arg {
+        "ramp" => (Reference::thesis_ramp(start), "ramp".into()),
+        "step" => (Reference::default_step(start, 0.25), "step".into()),
+        "sine" => (Reference::default_sine(start), "sine".into()),
+        f if f.to_ascii_lowercase().ends_with(".csv") => (
+            Reference::load_csv(Path::new(f))
+                .map_err(|e| CliError::bad(format!("--reference {e}")))?,
+            f.to_string(),
+        ),
+        other => {
+            return Err(CliError::bad(format!(
+                "--reference must be ramp, step, sine or a .csv file, got `{other}`"
+            )));
+        }
+    })
+}
+
+fn trace_csv(t: &Trace, base: Option<&Trace>) -> String {
+    let mut s = String::with_capacity(t.samples.len() * 64);
+    s.push_str("t,r,y,u,e,saturated");
+    if base.is_some() {
+        s.push_str(",y_baseline,u_baseline");
+    }
+    s.push('\n');
+    for (k, x) in t.samples.iter().enumerate() {
+        let _ = write!(
+            s,
+            "{},{},{},{},{},{}",
+            x.t,
+            x.r,
+            x.y,
+            x.u,
+            x.e,
+            u8::from(x.saturated)
+        );
+        if let Some(b) = base {
+            match b.samples.get(k) {
+                Some(bx) => {
+                    let _ = write!(s, ",{},{}", bx.y, bx.u);
+                }
+                None => s.push_str(",,"),
+            }
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// One line of the text table for a run.
+pub fn table_row(name: &str, m: &RunMetrics) -> String {
+    let f = |x: Option<f64>| x.map_or("—".to_string(), |v| format!("{v:.5}"));
+    format!(
+        "{name:<34} {:>7} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8} {:>6}",
+        if m.stable { "yes" } else { "NO" },
+        f(Some(m.main.rmse)),
+        f(Some(m.after_first_flip.rmse)),
+        f(Some(m.main.max_abs_error)),
+        f(m.hold_ptp()),
+        m.hold
+            .map_or("—".to_string(), |h| format!("{:.2}", h.freq_y_hz)),
+        if m.hunting() { "HUNTS" } else { "no" },
+        if m.step_ok() { "ok" } else { "FAILS" },
+    )
+}
+
+/// The header of [`table_row`].
+pub fn table_header() -> String {
+    format!(
+        "{:<34} {:>7} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8} {:>6}\n{}",
+        "controller",
+        "stable",
+        "rmse",
+        "rmse>flip",
+        "max|e|",
+        "hold p-p",
+        "hold Hz",
+        "hunting",
+        "step",
+        "-".repeat(108)
+    )
+}
+
+/// Run the subcommand.
+pub fn run(args: Args) -> Result<(), CliError> {
+    if args.session.is_some() {
+        return Err(CliError::bad(
+            "--session is not available yet in this version of softpid (sessions have not landed); pass --model and --gains",
+        ));
+    }
+    let model_path = args
+        .model
+        .as_ref()
+        .ok_or_else(|| CliError::bad("--model is required without --session"))?;
+    let model = load_model(model_path)?;
+    if model.nk == 0 {
+        return Err(CliError::bad(format!(
+            "model file {}: nk = 0 (direct feedthrough) cannot close a sampled loop; models of the finger have nk ≥ 1 (DESIGN.md §3)",
+            model_path.display()
+        )));
+    }
+    let gains = parse_gains(
+        args.gains
+            .as_deref()
+            .ok_or_else(|| CliError::bad("--gains is required without --session"))?,
+    )?;
+    if !(args.dead_band.is_finite() && args.dead_band >= 0.0) {
+        return Err(CliError::bad(format!(
+            "--dead-band must be a number ≥ 0 (cm), got {}",
+            args.dead_band
+        )));
+    }
+    let limits = match &args.limits {
+        None => None,
+        Some(s) => {
+            let v: Vec<f64> = s
+                .split(',')
+                .map(|t| t.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| CliError::bad(format!("--limits expects lo,hi, got `{s}`")))?;
+            if v.len() != 2 || !(v[0].is_finite() && v[1].is_finite() && v[0] < v[1]) {
+                return Err(CliError::bad(format!(
+                    "--limits expects two finite numbers lo < hi, got `{s}`"
+                )));
+            }
+            Some((v[0], v[1]))
+        }
+    };
+    let anti_windup = match args.anti_windup.as_str() {
+        "none" => AntiWindup::None,
+        "clamping" => AntiWindup::Clamping,
+        "back-calculation" => AntiWindup::BackCalculation { tt: args.tt },
+        other => {
+            return Err(CliError::bad(format!(
+                "--anti-windup must be none, clamping or back-calculation, got `{other}`"
+            )));
+        }
+    };
+    let on_model = match args.plant.as_str() {
+        "finger" => false,
+        "model" => true,
+        other => {
+            return Err(CliError::bad(format!(
+                "--plant must be finger or model, got `{other}`"
+            )));
+        }
+    };
+    if !args.u0.is_finite() {
+        return Err(CliError::bad("--u0 must be a finite number"));
+    }
+    let base = if args.extra_integrator {
+        PidConfig::thesis(gains.kp, gains.ki, gains.kd, model.ts)
+    } else {
+        PidConfig::new(gains.kp, gains.ki, gains.kd, model.ts)
+    };
+    let cfg = PidConfig {
+        dead_band: args.dead_band,
+        limits,
+        anti_windup: if limits.is_some() {
+            anti_windup
+        } else {
+            AntiWindup::None
+        },
+        ..base
+    };
+    let pid = Pid::new(cfg.clone()).map_err(|e| CliError::bad(format!("--gains: {e}")))?;
+    let baseline_model: Option<Model> = match (&args.baseline, &args.baseline_model) {
+        (false, _) => None,
+        (true, Some(p)) => Some(load_model(p)?),
+        (true, None) => {
+            return Err(CliError::bad(
+                "--baseline needs --baseline-model ARX.json (fitting the baseline from a fresh experiment needs the identification module, which has not landed in this build)",
+            ));
+        }
+    };
+    let def = finger_def(args.finger.as_deref(), &args.set)?;
+    let setup = FingerSetup {
+        u0: args.u0,
+        ..FingerSetup::new(def)
+    };
+    let y0 = setup.rest_delta_r().map_err(CliError::bad)?;
+    let (main, ref_name) = reference_from(&args.reference, y0)?;
+    let scenario = if args.no_checks {
+        Scenario::plain(main)
+    } else {
+        Scenario::with_checks(main)
+    };
+    scenario
+        .validate()
+        .map_err(|e| CliError::bad(format!("--reference: {e}")))?;
+
+    let run_one = |pid: &Pid, m: &Model| -> Result<Evaluation, CliError> {
+        if on_model {
+            simulate_model(m, setup.u0, y0, pid, &scenario).map_err(CliError::bad)
+        } else {
+            setup.simulate(pid, &scenario).map_err(CliError::bad)
+        }
+    };
+    let ev = run_one(&pid, &model)?;
+    let predicted = simulate_model(&model, setup.u0, y0, &pid, &scenario).map_err(CliError::bad)?;
+    let g_static = setup.static_gain().map_err(CliError::bad)?;
+
+    let mut notes: Vec<String> = Vec::new();
+    let baseline = match &baseline_model {
+        None => None,
+        Some(arx) => {
+            let bcfg = baseline_config(arx, "the baseline model").map_err(CliError::bad)?;
+            let bpid = Pid::new(bcfg.clone()).map_err(CliError::internal)?;
+            let bev = run_one(&bpid, arx)?;
+            let g1 = Tf::from_model(arx)
+                .map_err(CliError::bad)?
+                .dc_gain()
+                .unwrap_or(f64::NAN);
+            let slope = match scenario.main {
+                Reference::Ramp { slope, .. } => Some(slope.abs()),
+                _ => None,
+            };
+            let predicted_err = slope.map(|v| {
+                if on_model {
+                    v / (bcfg.ki * g1)
+                } else {
+                    v / (bcfg.ki * g_static)
+                }
+            });
+            let measured = measured_ramp_error(&bev.metrics);
+            let on_model_err = slope.map(|v| v / (bcfg.ki * g1));
+            Some((bcfg, bev, predicted_err, measured, on_model_err))
+        }
+    };
+    if ev.trace.diverged() {
+        notes.push(format!(
+            "the loop diverged at t = {:.2} s ({:?})",
+            ev.trace.divergence_time().unwrap_or(f64::NAN),
+            ev.trace.status
+        ));
+    }
+    let sweep_rows: Option<Vec<SweepRow>> = if args.sweep {
+        let vars = default_variations(&setup);
+        let quiet = args.json;
+        let rows = sweep(&setup, &pid, &scenario, &vars, &|d, n| {
+            if !quiet {
+                eprint!("\rsweep {d}/{n}");
+            }
+        })
+        .map_err(CliError::bad)?;
+        if !quiet {
+            eprintln!();
+        }
+        Some(rows)
+    } else {
+        None
+    };
+
+    if let Some(out) = &args.out {
+        let text = trace_csv(&ev.trace, baseline.as_ref().map(|b| &b.1.trace));
+        crate::experiment::write_atomic(out, text.as_bytes())
+            .map_err(|e| CliError::bad(format!("--out {}: {e}", out.display())))?;
+    }
+
+    let plant_name = if on_model {
+        format!("model {}", model_path.display())
+    } else {
+        setup.def.name.clone()
+    };
+    if args.json {
+        let doc = json!({
+            "plant": plant_name,
+            "model": model_path.display().to_string(),
+            "reference": ref_name,
+            "u0": num(setup.u0),
+            "rest_delta_r": num(y0),
+            "static_gain": num(g_static),
+            "gains": gains_json(&cfg),
+            "extra_integrator": cfg.extra_integrator,
+            "dead_band": num(cfg.dead_band),
+            "stable": ev.metrics.stable,
+            "metrics": metrics_json(&ev.metrics),
+            "model_prediction": metrics_json(&predicted.metrics),
+            "baseline": baseline.as_ref().map(|(c, b, pe, me, pm)| json!({
+                "gains": gains_json(c),
+                "stable": b.metrics.stable,
+                "metrics": metrics_json(&b.metrics),
+                "ramp_error": opt(*me),
+                "ramp_error_predicted": opt(*pe),
+                "ramp_error_on_model_slope_over_kv": opt(*pm),
+            })),
+            "sweep": sweep_rows.as_ref().map(|rows| rows.iter().map(|r| json!({
+                "variation": r.variation.name,
+                "metrics": r.result.as_ref().ok().map(metrics_json),
+                "error": r.result.as_ref().err(),
+            })).collect::<Vec<_>>()),
+            "out": args.out.as_ref().map(|p| p.display().to_string()),
+            "notes": notes,
+        });
+        let s = serde_json::to_string_pretty(&doc).map_err(CliError::internal)?;
+        println!("{s}");
+        return Ok(());
+    }
+    println!(
+        "plant {plant_name}, operating input {} (rest ΔR {y0:.4} cm, static gain {g_static:.5} cm/unit), reference {ref_name}{}",
+        setup.u0,
+        if args.no_checks {
+            ""
+        } else {
+            " + 10 s hold + 0.25 cm step"
+        }
+    );
+    println!(
+        "controller kp = {:.6}  ki = {:.6}  kd = {:.6}  extra integrator: {}  dead-band: {} cm",
+        cfg.kp, cfg.ki, cfg.kd, cfg.extra_integrator, cfg.dead_band
+    );
+    println!();
+    println!("{}", table_header());
+    println!("{}", table_row("controller", &ev.metrics));
+    println!(
+        "{}",
+        table_row("  same, predicted on its model", &predicted.metrics)
+    );
+    if let Some((c, b, pe, me, _)) = &baseline {
+        println!(
+            "{}",
+            table_row(
+                &format!("baseline ZN PI ({:.3}, {:.3})", c.kp, c.ki),
+                &b.metrics
+            )
+        );
+        if let (Some(p), Some(m)) = (pe, me) {
+            println!(
+                "\nbaseline ramp error {m:.6} cm vs slope/(ki·g) = {p:.6} cm ({:+.2} %)",
+                100.0 * (m - p) / p
+            );
+        }
+    }
+    if let Some(rows) = &sweep_rows {
+        println!("\nrobustness sweep\n{}", table_header());
+        for r in rows {
+            match &r.result {
+                Ok(m) => println!("{}", table_row(&r.variation.name, m)),
+                Err(e) => println!("{:<34} error: {e}", r.variation.name),
+            }
+        }
+    }
+    for n in notes {
+        println!("note: {n}");
+    }
+    if let Some(out) = &args.out {
+        println!("wrote {}", out.display());
+    }
+    Ok(())
+}
