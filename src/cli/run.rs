@@ -22,7 +22,17 @@ pub struct Args {
 }
 
 /// Run the subcommand.
-pub fn run(_args: Args) -> Result<(), CliError> {
+pub fn run(args: Args) -> Result<(), CliError> {
+    if args.session_out.is_some() {
+        return Err(CliError::bad(
+            "--session-out is not available yet in this version of softpid (sessions have not landed)",
+        ));
+    }
+    if args.report.is_some() {
+        return Err(CliError::bad(
+            "--report is not available yet in this version of softpid (reports have not landed)",
+        ));
+    }
     Err(CliError::bad(
         "softpid run is not available yet in this build: it needs the identification module",
     ))
