@@ -1,0 +1,87 @@
+//! Closed-loop benches (issue 5 targets): a 30 s closed loop on the SoMo finger (target ≥ 1000×
+//! real time, i.e. < 30 ms), the 5×5 robustness sweep (stiffness × tip mass, thesis scenario of
+//! 50 s each) on the rayon pool and on one thread (their ratio shows both cores at work), the
+//! candidate table on the thesis models, and `softpid run`'s whole pipeline (target < 5 s).
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use softpid::control::{Pid, PidConfig};
+use softpid::ident::Model;
+use softpid::plant::FingerDef;
+use softpid::sim::candidates::{
+    CandidateModels, NamedModel, default_candidates, evaluate_candidates, zn_pid_extra,
+};
+use softpid::sim::sweep::grid_5x5;
+use softpid::sim::{FingerSetup, LoopOptions, Reference, run_loop, sweep};
+
+fn model(name: &str) -> Model {
+    let p = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/control_data")
+        .join(format!("{name}.json"));
+    softpid::cli::tune::load_model(&p).expect("reference model")
+}
+
+fn benches(c: &mut Criterion) {
+    let setup = FingerSetup::new(FingerDef::default_finger());
+    let m = model("armax2");
+    let g = zn_pid_extra(&m, "ARMAX(2)").expect("zn");
+    let pid = Pid::new(PidConfig {
+        dead_band: 0.002,
+        ..PidConfig::thesis(g.kp, g.ki, g.kd, 0.01)
+    })
+    .expect("pid");
+    let y0 = setup.rest_delta_r().expect("rest");
+    let ramp = Reference::thesis_ramp(y0).samples(0.01);
+    let opts: LoopOptions = setup.loop_options(&pid);
+
+    let mut grp = c.benchmark_group("sim");
+    grp.sample_size(20);
+    grp.bench_function("closed_loop_30s_finger", |b| {
+        b.iter(|| {
+            let f = setup.at_rest().expect("finger");
+            black_box(run_loop(f, pid.clone(), ramp.clone(), opts).expect("run"))
+        })
+    });
+    grp.sample_size(10);
+    grp.measurement_time(Duration::from_secs(20));
+    let sc = setup.thesis_scenario().expect("scenario");
+    let vars = grid_5x5(&setup);
+    grp.bench_function("sweep_5x5_parallel", |b| {
+        b.iter(|| black_box(sweep(&setup, &pid, &sc, &vars, &|_, _| {}).expect("sweep")))
+    });
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
+    grp.bench_function("sweep_5x5_one_thread", |b| {
+        b.iter(|| {
+            one.install(|| black_box(sweep(&setup, &pid, &sc, &vars, &|_, _| {}).expect("sweep")))
+        })
+    });
+    let models = CandidateModels {
+        recommended: NamedModel {
+            name: "ARMAX(2)".into(),
+            model: m.clone(),
+        },
+        neighbours: vec![NamedModel {
+            name: "ARMAX(3)".into(),
+            model: model("armax3"),
+        }],
+        baseline: Some(NamedModel {
+            name: "ARX(2,2)".into(),
+            model: model("arx2"),
+        }),
+    };
+    grp.bench_function("candidates_thesis_models", |b| {
+        b.iter(|| {
+            let (cands, _) = default_candidates(&models);
+            black_box(evaluate_candidates(&setup, &models, &cands, &sc, &|_, _| {}).expect("eval"))
+        })
+    });
+    grp.finish();
+}
+
+criterion_group!(sim, benches);
+criterion_main!(sim);
