@@ -676,8 +676,14 @@ mod tests {
             let mut phi = c.base_angle;
             for j in 0..c.n {
                 phi += q[j];
-                assert!((ws.sin[j] - phi.sin()).abs() < 1e-14, "step {step} joint {j}");
-                assert!((ws.cos[j] - phi.cos()).abs() < 1e-14, "step {step} joint {j}");
+                assert!(
+                    (ws.sin[j] - phi.sin()).abs() < 1e-14,
+                    "step {step} joint {j}"
+                );
+                assert!(
+                    (ws.cos[j] - phi.cos()).abs() < 1e-14,
+                    "step {step} joint {j}"
+                );
             }
         }
         // A large jump falls back to the exact functions.

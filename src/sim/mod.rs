@@ -13,12 +13,14 @@
 //!   recommended model and its neighbours, optimised and robust designs, the ARX + ZN-PI
 //!   baseline, with and without integrator dead-band), run on the finger, and the choice.
 //! * [`sweep`] — one controller over finger variations, in parallel, in a fixed order.
+//! * [`pipeline`] — experiment → order table → models → candidates on the finger (`softpid run`).
 //!
 //! Units: t and ts in s, y and r = ΔR in cm, u in actuation units (SoMo's `action1`).
 
 pub mod candidates;
 pub mod evaluate;
 pub mod metrics;
+pub mod pipeline;
 pub mod reference;
 pub mod runner;
 pub mod sweep;
