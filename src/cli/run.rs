@@ -89,6 +89,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
                     "baseline": c.candidate.baseline,
                     "metrics": metrics_json(&c.metrics),
                     "model_metrics": c.model_metrics.as_ref().map(metrics_json),
+                    "model_loop_stable": c.model_loop_stable,
+                    "qualifies": c.qualifies(),
                 })
             })
             .collect();
@@ -145,8 +147,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
         } else {
             " "
         };
+        let unstable_on_model = if c.model_loop_stable == Some(false) {
+            "  (unstable on its model)"
+        } else {
+            ""
+        };
         println!(
-            "{}",
+            "{}{unstable_on_model}",
             table_row(&format!("{mark}{}", c.candidate.name), &c.metrics)
         );
     }

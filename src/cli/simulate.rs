@@ -246,7 +246,9 @@ pub fn table_row(name: &str, m: &RunMetrics) -> String {
         f(Some(m.after_first_flip.rmse)),
         f(Some(m.main.max_abs_error)),
         f(m.hold_ptp()),
+        // The dominant line of a residual that is not there means nothing.
         m.hold
+            .filter(|h| h.ptp_y >= 0.1 * crate::sim::HUNT_PTP)
             .map_or("—".to_string(), |h| format!("{:.2}", h.freq_y_hz)),
         if m.hunting() { "HUNTS" } else { "no" },
         if m.step_ok() { "ok" } else { "FAILS" },

@@ -9,13 +9,22 @@
 //! * **robust**: the same with the neighbour models as constraints (stable, same Ms bound).
 //! * **baseline**: ZN PI on the ARX model (kp = 0.45ku, ki = 0.54ku/Pu, no extra integrator,
 //!   type 1; ramp error slope/Kv = slope/(ki·G(1))).
+//! * **Tyreus–Luyben PID + extra integrator** on each model (kp = ku/2.2, Ti = 2.2 Pu,
+//!   Td = Pu/6.3): less integral action than ZN, hence less wind-up against the friction.
+//! * **stiffened** copies of the rule designs: all gains × K with K = min(2, k_max/1.25), k_max
+//!   the upper end of the model loop's stable gain-factor interval containing 1 (a 25 % gain
+//!   reserve on the model), made when K > 1.05. A stiffer loop shrinks the band in which the
+//!   finger sticks during the ramp, which is where most of its ramp error on the plant comes
+//!   from (the model does not know the friction).
 //! * each of these again with the integrator dead-bands [`DEAD_BANDS`] (the integrators stop
 //!   while |e| < dead-band: once the finger sticks close enough to the reference, nothing
 //!   winds up against the friction, which is what breaks the stick–slip limit cycle).
 //!
-//! Choice ([`recommend`]): among the candidates that ran stably, do not hunt in the hold and
-//! survive the step, the lowest RMSE after the first flip of the ramp on the plant (ties:
-//! the earlier candidate). None qualifies → no recommendation (the table still shows all).
+//! Choice ([`recommend`]): among the candidates whose loop on their design model is stable
+//! (the analysis) and that ran stably on the plant, do not hunt in the hold and survive the
+//! step, the lowest RMSE after the first flip of the ramp on the plant (ties: the earlier
+//! candidate). None qualifies → no recommendation (the table still shows all). A loop that is
+//! unstable on its model but held together by the finger's friction is flagged, not chosen.
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -37,7 +46,7 @@ use crate::ident::Model;
 /// band's edge). On the SoMo finger with the thesis models, each of 0.001–0.004 cm ends the
 /// hunting of some designs but not of others, at a ramp RMSE of 0.017–0.03 cm; which one
 /// qualifies is decided on the plant, never assumed.
-pub const DEAD_BANDS: [f64; 3] = [0.001, 0.002, 0.004];
+pub const DEAD_BANDS: [f64; 2] = [0.001, 0.002];
 
 /// A model with the name shown in the table (e.g. `ARMAX(2)`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -81,12 +90,17 @@ pub struct CandidateResult {
     pub metrics: RunMetrics,
     /// On its design model as plant (noise-free), `None` if that could not run.
     pub model_metrics: Option<RunMetrics>,
+    /// The closed loop C·G on the design model is stable (Schur–Cohn); `None` if unknown.
+    pub model_loop_stable: Option<bool>,
 }
 
 impl CandidateResult {
-    /// Ran stably, does not hunt and survives the step.
+    /// Stable on its model, ran stably on the plant, does not hunt and survives the step.
     pub fn qualifies(&self) -> bool {
-        self.metrics.stable && !self.metrics.hunting() && self.metrics.step_ok()
+        self.model_loop_stable != Some(false)
+            && self.metrics.stable
+            && !self.metrics.hunting()
+            && self.metrics.step_ok()
     }
 }
 
@@ -103,6 +117,43 @@ pub fn zn_pid_extra(model: &Model, name: &str) -> Result<Gains, SimError> {
         .pu
         .ok_or_else(|| design_err(name, "the ultimate crossing is at z = 1 (no period)"))?;
     Ok(TuningRule::ZnPid.gains(up.ku, pu)?)
+}
+
+/// Gains of `rule` on the augmented plant (P-only loop kp·Ts/(z−1)·G), as the thesis tunes.
+pub fn rule_extra(model: &Model, name: &str, rule: TuningRule) -> Result<Gains, SimError> {
+    let g = Tf::from_model(model)?;
+    let up = ultimate_p_only(&g, true)?
+        .ok_or_else(|| design_err(name, "the P-only loop never reaches the unit circle"))?;
+    let pu = up
+        .pu
+        .ok_or_else(|| design_err(name, "the ultimate crossing is at z = 1 (no period)"))?;
+    Ok(rule.gains(up.ku, pu)?)
+}
+
+/// Whether the loop of `cfg` on `model` is stable (Schur–Cohn on 1 + C·G).
+pub fn model_loop_stable(cfg: &PidConfig, model: &Model) -> Result<bool, SimError> {
+    let l = Pid::new(cfg.clone())?
+        .tf()?
+        .series(&Tf::from_model(model)?)?;
+    Ok(crate::control::roots::is_schur_stable(&(l.den() + l.num())))
+}
+
+/// The stiffening factor K = min(2, k_max/1.25) of the module header, `None` when K ≤ 1.05
+/// or the design is not stable on its model.
+pub fn stiffening_factor(cfg: &PidConfig, model: &Model) -> Result<Option<f64>, SimError> {
+    let l = Pid::new(cfg.clone())?
+        .tf()?
+        .series(&Tf::from_model(model)?)?;
+    let iv = crate::control::LocusProblem::of_loop(&l).stable_intervals()?;
+    let Some(hi) = iv
+        .iter()
+        .find(|v| v.lo < 1.0 && v.hi.is_none_or(|h| h > 1.0))
+        .map(|v| v.hi.unwrap_or(f64::INFINITY))
+    else {
+        return Ok(None);
+    };
+    let k = (hi / 1.25).min(2.0);
+    Ok((k > 1.05).then_some(k))
 }
 
 /// The ZN PI gains of the baseline (P-only loop kp·G).
@@ -164,14 +215,28 @@ pub fn default_candidates(models: &CandidateModels) -> (Vec<Candidate>, Vec<Stri
     all.extend(models.neighbours.iter());
     all.sort_by_key(|m| m.model.na());
     for m in &all {
-        match zn_pid_extra(&m.model, &m.name) {
-            Ok(g) => push(
-                format!("ZN PID+I {}", m.name),
-                &m.name,
-                PidConfig::thesis(g.kp, g.ki, g.kd, m.model.ts),
-                false,
-            ),
-            Err(e) => skipped.push(format!("ZN PID+I {}: {e}", m.name)),
+        for (label, rule) in [("ZN", TuningRule::ZnPid), ("TL", TuningRule::TyreusLuyben)] {
+            match rule_extra(&m.model, &m.name, rule) {
+                Ok(g) => {
+                    let cfg = PidConfig::thesis(g.kp, g.ki, g.kd, m.model.ts);
+                    let stiff = stiffening_factor(&cfg, &m.model);
+                    push(format!("{label} PID+I {}", m.name), &m.name, cfg, false);
+                    match stiff {
+                        Ok(Some(k)) => {
+                            let g = g.scaled(k);
+                            push(
+                                format!("{label} PID+I {} ×{k:.2}", m.name),
+                                &m.name,
+                                PidConfig::thesis(g.kp, g.ki, g.kd, m.model.ts),
+                                false,
+                            );
+                        }
+                        Ok(None) => {}
+                        Err(e) => skipped.push(format!("{label} PID+I {} stiffened: {e}", m.name)),
+                    }
+                }
+                Err(e) => skipped.push(format!("{label} PID+I {}: {e}", m.name)),
+            }
         }
     }
     // Optimised and robust designs on the recommended model.
@@ -260,12 +325,15 @@ pub fn evaluate_candidates(
                     .ok()
                     .map(|e| e.metrics)
             });
+            let model_loop_stable =
+                find(&c.model).and_then(|m| model_loop_stable(&c.config, m).ok());
             let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             progress(d, total);
             Ok(CandidateResult {
                 candidate: c.clone(),
                 metrics: on_finger.metrics,
                 model_metrics,
+                model_loop_stable,
             })
         })
         .collect()
