@@ -80,6 +80,18 @@ fn benches(c: &mut Criterion) {
             black_box(evaluate_candidates(&setup, &models, &cands, &sc, &|_, _| {}).expect("eval"))
         })
     });
+    grp.bench_function("run_pipeline_default", |b| {
+        b.iter(|| {
+            black_box(
+                softpid::sim::pipeline::run_pipeline(
+                    &setup,
+                    &softpid::sim::pipeline::PipelineOptions::default(),
+                    &|_, _, _| {},
+                )
+                .expect("pipeline"),
+            )
+        })
+    });
     grp.finish();
 }
 
