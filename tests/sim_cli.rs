@@ -179,7 +179,17 @@ fn bad_input_exits_2_with_one_sentence_naming_the_flag_or_file() {
         bad(&["simulate", "--model", &m, "--gains", ZN, "--limits", "5,1"]).contains("--limits")
     );
     assert!(
-        bad(&["simulate", "--model", &m, "--gains", ZN, "--baseline"]).contains("--baseline-model")
+        bad(&[
+            "simulate",
+            "--model",
+            &m,
+            "--gains",
+            ZN,
+            "--baseline",
+            "--baseline-model",
+            "/no/arx.json"
+        ])
+        .contains("/no/arx.json")
     );
     assert!(bad(&["simulate", "--session", "s.json"]).contains("not available yet"));
     let dir = tempfile::tempdir().unwrap();
@@ -202,4 +212,49 @@ fn bad_input_exits_2_with_one_sentence_naming_the_flag_or_file() {
 fn run_session_and_report_outputs_are_not_available_yet() {
     assert!(bad(&["run", "--session-out", "s.json"]).contains("not available yet"));
     assert!(bad(&["run", "--report", "dir"]).contains("not available yet"));
+}
+
+#[test]
+fn simulate_baseline_without_a_model_fits_arx_on_a_fresh_experiment() {
+    let out = bin()
+        .args(["simulate", "--model", &data("armax2.json"), "--gains", ZN])
+        .args(["--extra-integrator", "--baseline", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let me = v["baseline"]["ramp_error"].as_f64().unwrap();
+    let pe = v["baseline"]["ramp_error_predicted"].as_f64().unwrap();
+    assert!((me - pe).abs() / pe < 0.02, "{me} vs {pe}");
+}
+
+#[test]
+fn run_prints_one_json_document_with_candidates_and_the_recommendation() {
+    let out = bin().args(["run", "--json"]).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let name = v["recommended"].as_str().unwrap();
+    let cands = v["candidates"].as_array().unwrap();
+    let rec = cands.iter().find(|c| c["name"] == name).unwrap();
+    assert_eq!(rec["metrics"], v["metrics"]);
+    assert_eq!(v["stable"], true);
+    assert!(v["metrics"]["rmse_after_first_flip"].as_f64().unwrap() < 0.025);
+    assert!(v["metrics"]["hold_ptp"].as_f64().unwrap() < 0.01);
+    assert_eq!(v["metrics"]["hunting"], false);
+    assert_eq!(v["metrics"]["step_ok"], true);
+    assert!(cands.iter().any(|c| c["metrics"]["hunting"] == true));
+    assert_eq!(v["baseline"]["metrics"]["step_ok"], false);
+    for c in cands {
+        for k in ["kp", "ki", "kd"] {
+            assert!(c["gains"][k].is_number());
+        }
+    }
 }

@@ -84,7 +84,8 @@ pub struct Args {
     /// Compare with the baseline (ZN PI on an ARX model, type 1).
     #[arg(long)]
     pub baseline: bool,
-    /// The ARX model of the baseline (JSON).
+    /// The ARX model of the baseline (JSON); default: ARX(2,2) fitted on the thesis PRBS
+    /// experiment run on this finger.
     #[arg(long, value_name = "ARX.json")]
     pub baseline_model: Option<PathBuf>,
     /// Also run the robustness sweep (stiffness, tip mass, friction, noise) in parallel.
@@ -358,16 +359,26 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let baseline_model: Option<Model> = match (&args.baseline, &args.baseline_model) {
         (false, _) => None,
         (true, Some(p)) => Some(load_model(p)?),
-        (true, None) => {
-            return Err(CliError::bad(
-                "--baseline needs --baseline-model ARX.json (fitting the baseline from a fresh experiment needs the identification module, which has not landed in this build)",
-            ));
-        }
+        (true, None) => None,
     };
     let def = finger_def(args.finger.as_deref(), &args.set)?;
     let setup = FingerSetup {
         u0: args.u0,
         ..FingerSetup::new(def)
+    };
+    // Without --baseline-model, the baseline's ARX(2,2) comes from the thesis experiment run
+    // on this finger now, with the design model's delay.
+    let baseline_model = match (args.baseline, baseline_model) {
+        (true, None) => Some(
+            crate::sim::pipeline::baseline_arx(
+                &setup,
+                &crate::sim::pipeline::PipelineOptions::default(),
+                Some(model.nk),
+            )
+            .map_err(CliError::bad)?
+            .model,
+        ),
+        (_, m) => m,
     };
     let y0 = setup.rest_delta_r().map_err(CliError::bad)?;
     let (main, ref_name) = reference_from(&args.reference, y0)?;

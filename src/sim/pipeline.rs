@@ -70,6 +70,48 @@ pub struct PipelineResult {
     pub timings: Vec<(String, f64)>,
 }
 
+/// The baseline's ARX model from a fresh run of `opts.design` on `setup`'s finger: ARX(na, nb)
+/// of `opts.arx` by least squares on the (detrended, per `opts.detrend`) rows after the
+/// warm-up, with delay `nk`, or the delay estimated from the data when `None`.
+pub fn baseline_arx(
+    setup: &FingerSetup,
+    opts: &PipelineOptions,
+    nk: Option<usize>,
+) -> Result<NamedModel, SimError> {
+    let mut finger = Finger::new(&setup.def, &setup.settings)?;
+    let data = run_design(&mut finger, &opts.design, Some(&setup.def.name))
+        .map_err(|e| SimError::Design(format!("the experiment failed: {e}")))?;
+    let ident = |e: crate::ident::IdentError| SimError::Design(format!("identification: {e}"));
+    let nk = match nk {
+        Some(nk) => nk,
+        None => {
+            crate::ident::delay::estimate_delay(
+                &data,
+                &crate::ident::delay::DelayOptions::default(),
+            )
+            .map_err(ident)?
+            .nk
+        }
+    };
+    let model = ArxSpec {
+        na: opts.arx.0,
+        nb: opts.arx.1,
+        nk,
+    }
+    .fit_with(
+        &data,
+        &FitOptions {
+            detrend: opts.detrend,
+            ..FitOptions::default()
+        },
+    )
+    .map_err(ident)?;
+    Ok(NamedModel {
+        name: format!("ARX({},{})", opts.arx.0, opts.arx.1),
+        model,
+    })
+}
+
 /// Stage names passed to the progress callback.
 pub const STAGES: [&str; 4] = ["experiment", "identification", "design", "simulation"];
 

@@ -83,9 +83,11 @@ pub enum Status {
     Running,
     /// Every reference sample ran.
     Finished,
-    /// Stopped at sample `k`, time `t` (s), for `reason`.
+    /// Stopped at sample `k`, time `t` = k·ts (s), for `reason`.
     Diverged {
-        /// Sample index at which the bound was hit.
+        /// Sample at which the bound was hit: the last one logged for an error or input
+        /// bound; for a plant divergence or a non-finite value, the first sample that could
+        /// not be produced.
         k: usize,
         /// Time in s.
         t: f64,
