@@ -251,33 +251,33 @@ pub fn default_candidates(models: &CandidateModels) -> (Vec<Candidate>, Vec<Stri
             let g = Tf::from_model(&rec.model);
             match (template, g) {
                 (Ok(template), Ok(g)) => {
-                    match optimise(&template, &g, zn, &OptimiseOptions::new(ms)) {
-                        Ok(r) => push(
-                            format!("optimised {}", rec.name),
-                            &rec.name,
-                            PidConfig::thesis(r.gains.kp, r.gains.ki, r.gains.kd, ts),
-                            false,
-                        ),
-                        Err(e) => skipped.push(format!("optimised {}: {e}", rec.name)),
-                    }
                     let set: Vec<Tf> = models
                         .neighbours
                         .iter()
                         .filter_map(|m| Tf::from_model(&m.model).ok())
                         .collect();
-                    if !set.is_empty() {
-                        let opt = OptimiseOptions {
-                            robust_set: set,
-                            ..OptimiseOptions::new(ms)
-                        };
-                        match optimise(&template, &g, zn, &opt) {
-                            Ok(r) => push(
-                                format!("robust {}", rec.name),
+                    let robust_opt = OptimiseOptions {
+                        robust_set: set,
+                        ..OptimiseOptions::new(ms)
+                    };
+                    // The two searches are independent and single-threaded: run them side by side.
+                    let (plain, robust) = rayon::join(
+                        || optimise(&template, &g, zn, &OptimiseOptions::new(ms)),
+                        || {
+                            (!robust_opt.robust_set.is_empty())
+                                .then(|| optimise(&template, &g, zn, &robust_opt))
+                        },
+                    );
+                    for (label, r) in [("optimised", Some(plain)), ("robust", robust)] {
+                        match r {
+                            Some(Ok(r)) => push(
+                                format!("{label} {}", rec.name),
                                 &rec.name,
                                 PidConfig::thesis(r.gains.kp, r.gains.ki, r.gains.kd, ts),
                                 false,
                             ),
-                            Err(e) => skipped.push(format!("robust {}: {e}", rec.name)),
+                            Some(Err(e)) => skipped.push(format!("{label} {}: {e}", rec.name)),
+                            None => {}
                         }
                     }
                 }
