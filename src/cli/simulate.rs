@@ -126,6 +126,7 @@ pub fn metrics_json(m: &RunMetrics) -> Value {
         "hold_ptp": opt(h.map(|h| h.ptp_y)),
         "hold_ptp_u": opt(h.map(|h| h.ptp_u)),
         "hold_freq_hz": opt(h.map(|h| h.freq_y_hz)),
+        "hold_freq_u_hz": opt(h.map(|h| h.freq_u_hz)),
         "hold_amplitude": opt(h.map(|h| h.amp_y)),
         "hunting": m.hunting(),
         "step_ok": m.step_ok(),
