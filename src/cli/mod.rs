@@ -13,6 +13,8 @@ pub mod experiment;
 pub mod identify;
 pub mod placeholder;
 pub mod report;
+pub mod run;
+pub mod simulate;
 pub mod tune;
 
 /// What went wrong in a subcommand, split by who can fix it.
@@ -80,9 +82,9 @@ pub enum Command {
     /// Tune a discrete PID on a model (ultimate point, Ziegler–Nichols and variants).
     Tune(tune::Args),
     /// Closed-loop simulation of a controller on the finger or on a model.
-    Simulate(placeholder::Args),
+    Simulate(simulate::Args),
     /// The whole pipeline, headless.
-    Run(placeholder::Args),
+    Run(run::Args),
     /// Render a session to an HTML/Markdown report with figures.
     Report(report::Args),
 }
@@ -120,8 +122,8 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Some(Command::Experiment(args)) => experiment::run(args),
         Some(Command::Identify(args)) => identify::run(args),
         Some(Command::Tune(args)) => tune::run(args),
-        Some(Command::Simulate(_)) => placeholder::not_available("softpid simulate"),
-        Some(Command::Run(_)) => placeholder::not_available("softpid run"),
+        Some(Command::Simulate(args)) => simulate::run(args),
+        Some(Command::Run(args)) => run::run(args),
         Some(Command::Report(args)) => report::run(args),
     }
 }
