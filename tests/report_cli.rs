@@ -8,7 +8,7 @@ use std::time::Instant;
 
 const EXAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/sessions/example.json");
 
-const FIGURES: [&str; 10] = [
+const FIGURES: [&str; 12] = [
     "fig-prbs.svg",
     "fig-spectrum.svg",
     "fig-orders.svg",
@@ -19,6 +19,8 @@ const FIGURES: [&str; 10] = [
     "fig-loop-bode.svg",
     "fig-model-step.svg",
     "fig-model-ramp.svg",
+    "fig-tracking.svg",
+    "fig-checks.svg",
 ];
 
 #[test]
@@ -72,6 +74,8 @@ fn report_of_the_example_session_is_complete_and_fast() {
         "Order table",
         "Controller",
         "C implementation",
+        "Closed loop on the finger",
+        "Robustness",
     ] {
         assert!(
             html.contains(&format!(">{heading}</h")),

@@ -32,8 +32,13 @@ fn cases() -> Vec<(&'static str, String, &'static str)> {
         ("blank", "  \n\t ".into(), "is empty"),
         (
             "truncated",
-            full[..full.len() / 2].to_string(),
+            full[..full.len() / 10].to_string(),
             "not valid JSON at experiment.dataset",
+        ),
+        (
+            "truncated in the results",
+            full[..full.len() * 9 / 10].to_string(),
+            "not valid JSON at simulation.result",
         ),
         ("not json", "hello, world".into(), "not valid JSON"),
         ("array", "[1, 2, 3]".into(), "not a softpid session"),

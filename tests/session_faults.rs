@@ -135,6 +135,10 @@ fn big_session() -> Session {
     big
 }
 
+fn ready_marker(path: &Path) -> std::path::PathBuf {
+    path.with_extension("ready")
+}
+
 /// The child side of the kill -9 test: save two alternating versions forever.
 #[test]
 fn kill9_child_saves_forever() {
@@ -147,6 +151,8 @@ fn kill9_child_saves_forever() {
     a.notes = "version A".into();
     b.notes = "version B".into();
     let (ta, tb) = (a.to_json_string().unwrap(), b.to_json_string().unwrap());
+    // Tell the parent the saves start now (so its kill lands among them, not in the set-up).
+    std::fs::write(ready_marker(&path), b"").unwrap();
     loop {
         for t in [&ta, &tb] {
             store::write_atomic_with(&path, t.as_bytes(), &mut |_| Ok(())).unwrap();
@@ -184,7 +190,16 @@ fn kill_9_during_large_saves_never_corrupts_the_file() {
         seed ^= seed << 13;
         seed ^= seed >> 7;
         seed ^= seed << 17;
-        let wait_ms = 20 + seed % 120;
+        let marker = ready_marker(&path);
+        let t0 = std::time::Instant::now();
+        while !marker.exists() {
+            assert!(
+                t0.elapsed() < Duration::from_secs(60),
+                "the child never started saving"
+            );
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        let wait_ms = seed % 150;
         std::thread::sleep(Duration::from_millis(wait_ms));
         child.kill().unwrap(); // SIGKILL on Unix
         child.wait().unwrap();
@@ -195,6 +210,7 @@ fn kill_9_during_large_saves_never_corrupts_the_file() {
             "iteration {i}: {}",
             s.notes
         );
+        std::fs::remove_file(&marker).unwrap();
         // A temporary file left behind means the kill landed inside a save.
         let files = only_expected_files(dir.path());
         if files.iter().any(|f| f.contains(".tmp-")) {

@@ -140,7 +140,8 @@ fn range(vals: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 
 fn tick(v: f64) -> String {
     let a = v.abs();
-    if a == 0.0 {
+    // Round-off around zero (6.9e-18) reads as 0.
+    if a < 1e-12 {
         "0".into()
     } else if !(1e-3..1e5).contains(&a) {
         format!("{v:.1e}")

@@ -4,8 +4,9 @@
 //! (an inline copy plus the path it came from) and its simulation settings, the experiment
 //! design and seed with the dataset (generated or imported, inline), the identification
 //! settings with the order table and the chosen model, the controller settings with the
-//! tuning method, the gains and the loop analysis, the closed-loop simulation settings and
-//! results, notes, timestamps and the softpid version that wrote the file.
+//! tuning method, the gains and the loop analysis, the closed-loop simulation on the finger
+//! (settings, the controller's and the baseline's traces and metrics, the robustness sweep),
+//! notes, timestamps and the softpid version that wrote the file.
 //!
 //! File format (schema version [`SCHEMA_VERSION`]):
 //!
@@ -40,6 +41,7 @@ use crate::experiment::{Dataset, PrbsDesign};
 use crate::ident::order_table::{NcMode, OrderTable};
 use crate::ident::{Model, Structure};
 use crate::plant::{FingerDef, SimSettings};
+use crate::sim::{Evaluation, RunMetrics, Scenario};
 
 mod error;
 pub mod finite;
@@ -87,6 +89,9 @@ pub struct Session {
     /// Controller settings and the tuned controller.
     #[serde(default)]
     pub controller: ControllerStep,
+    /// The closed loop on the nonlinear finger: settings and results.
+    #[serde(default)]
+    pub simulation: SimulationStep,
 }
 
 /// Creation and modification times, RFC 3339 in UTC (`2026-12-12T09:30:00Z`); `None` in
@@ -330,6 +335,79 @@ pub struct ControllerStep {
     pub result: Option<ControllerResult>,
 }
 
+/// Settings of the closed-loop check on the finger (the thesis scenario: ramp 0.1 cm/s
+/// flipping every 5 s for 30 s from the rest ΔR at u₀, then a 10 s hold and a 0.25 cm step).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimulationSettings {
+    /// Operating input u₀ (the finger starts at rest there; bumpless start).
+    pub u0: f64,
+    /// (na, nb) of the ARX model of the baseline (ZN PI, type-1 loop); `None`: no baseline.
+    pub baseline_arx: Option<(usize, usize)>,
+    /// Run the robustness sweep (stiffness, tip mass, friction, noise variations).
+    pub robustness: bool,
+}
+
+impl Default for SimulationSettings {
+    /// u₀ = 27.5 (the PRBS warm-up level), ARX(2,2) baseline, robustness sweep on.
+    fn default() -> Self {
+        Self {
+            u0: crate::sim::evaluate::DEFAULT_U0,
+            baseline_arx: Some((2, 2)),
+            robustness: true,
+        }
+    }
+}
+
+/// The baseline: an ARX model of the session's data with a Ziegler–Nichols PI controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BaselineResult {
+    /// The ARX model (fitted on the rows after the warm-up of the session's dataset).
+    pub model: Model,
+    /// Its controller.
+    pub pid: PidConfig,
+    /// The run on the finger.
+    pub evaluation: Evaluation,
+}
+
+/// One finger variation of the robustness sweep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobustnessRow {
+    /// Shown name (`stiffness ×0.7`).
+    pub name: String,
+    /// `(key, TOML value)` overrides of the finger definition.
+    pub overrides: Vec<(String, String)>,
+    /// The controller's metrics on the varied finger.
+    pub metrics: Option<RunMetrics>,
+    /// Why the variation could not run (or its metrics are not finite).
+    pub error: Option<String>,
+}
+
+/// Results of the closed-loop check.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimulationResult {
+    /// Rest ΔR at u₀, cm (where the ramp starts).
+    pub rest_delta_r: f64,
+    /// Static gain of the finger at u₀, cm per input unit.
+    pub static_gain: f64,
+    /// The scenario run.
+    pub scenario: Scenario,
+    /// The session's controller on the finger.
+    pub controller: Evaluation,
+    /// The baseline on the finger.
+    pub baseline: Option<BaselineResult>,
+    /// The session's controller on finger variations.
+    pub robustness: Vec<RobustnessRow>,
+}
+
+/// The simulation step.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SimulationStep {
+    /// Settings.
+    pub settings: SimulationSettings,
+    /// Results, once run.
+    pub result: Option<SimulationResult>,
+}
+
 impl Session {
     /// The default thesis scenario on the built-in `somo-finger.toml`: the thesis PRBS
     /// design (seed 1), ARMAX orders 1–6, Ziegler–Nichols PID with the extra integrator.
@@ -354,6 +432,7 @@ impl Session {
             },
             identification: IdentStep::default(),
             controller: ControllerStep::default(),
+            simulation: SimulationStep::default(),
         }
     }
 

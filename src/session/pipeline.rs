@@ -11,16 +11,22 @@ use std::ops::Range;
 use rayon::prelude::*;
 use thiserror::Error;
 
-use super::{ControllerResult, DataSource, MarginsRecord, Session, TuningMethod, Ultimate};
+use super::{
+    BaselineResult, ControllerResult, DataSource, MarginsRecord, RobustnessRow, Session,
+    SimulationResult, TuningMethod, Ultimate, finite,
+};
 use crate::control::analysis::LoopAnalysis;
 use crate::control::optimise::{OptimiseOptions, optimise};
 use crate::control::ultimate::ultimate_p_only;
 use crate::control::{Gains, Pid, Tf, TuningRule};
 use crate::experiment::{Dataset, PrbsDesign, PrbsKind, run_design};
-use crate::ident::FitOptions;
 use crate::ident::Model;
 use crate::ident::order_table::{Stat, TableSpec, order_table};
+use crate::ident::{ArxSpec, FitOptions};
 use crate::plant::Finger;
+use crate::sim::candidates::baseline_config;
+use crate::sim::sweep::{default_variations, sweep};
+use crate::sim::{Evaluation, FingerSetup, Scenario};
 
 /// The thesis ramp slope for the stored ramp error, cm/s (DESIGN.md §3).
 pub const RAMP_SLOPE: f64 = 0.1;
@@ -299,11 +305,136 @@ pub fn tune(s: &mut Session) -> Result<(), StepError> {
     Ok(())
 }
 
-/// Run every step in order: experiment, identification, tuning.
+/// The session's finger as the closed-loop runner's setup (definition, settings, u₀).
+pub fn finger_setup(s: &Session) -> FingerSetup {
+    FingerSetup {
+        def: s.finger.definition.clone(),
+        settings: s.finger.sim.clone(),
+        u0: s.simulation.settings.u0,
+    }
+}
+
+/// The baseline ARX model of the session: ARX(na, nb) by least squares on the rows after the
+/// warm-up of the session's dataset, detrended per the identification settings, with the
+/// order table's delay (or the delay estimated from the data).
+pub fn baseline_model(s: &Session, na: usize, nb: usize) -> Result<Model, StepError> {
+    let f = failed("simulation");
+    let ds = s.experiment.dataset.as_ref().ok_or(StepError::Missing {
+        step: "simulation",
+        missing: "a dataset (run the experiment)",
+    })?;
+    let nk = match (&s.identification.order_table, s.identification.settings.nk) {
+        (_, Some(nk)) => nk,
+        (Some(t), None) => t.nk,
+        (None, None) => {
+            crate::ident::delay::estimate_delay(ds, &crate::ident::delay::DelayOptions::default())
+                .map_err(|e| f(e.to_string()))?
+                .nk
+        }
+    };
+    let mut m = ArxSpec { na, nb, nk }
+        .fit_with(
+            ds,
+            &FitOptions {
+                detrend: s.identification.settings.detrend,
+                ..FitOptions::default()
+            },
+        )
+        .map_err(|e| f(e.to_string()))?;
+    sanitise_model(&mut m);
+    Ok(m)
+}
+
+fn finite_or(step: &'static str, what: &str, e: &Evaluation) -> Result<(), StepError> {
+    finite::check(e).map_err(|x| StepError::Failed {
+        step,
+        msg: format!(
+            "the {what} run produced a value that is not a finite number at {}",
+            x.path
+        ),
+    })
+}
+
+/// Run the session's controller on the finger in the thesis scenario (and the baseline, and
+/// the robustness sweep, per the settings); stores the result.
+pub fn simulate(s: &mut Session) -> Result<(), StepError> {
+    let f = failed("simulation");
+    let r = s.controller.result.as_ref().ok_or(StepError::Missing {
+        step: "simulation",
+        missing: "a tuned controller",
+    })?;
+    let pid = Pid::new(r.pid.clone()).map_err(|e| f(e.to_string()))?;
+    let setup = finger_setup(s);
+    let rest = setup.rest_delta_r().map_err(|e| f(e.to_string()))?;
+    let static_gain = setup.static_gain().map_err(|e| f(e.to_string()))?;
+    let scenario = Scenario::thesis(rest);
+    let controller = setup
+        .simulate(&pid, &scenario)
+        .map_err(|e| f(e.to_string()))?;
+    finite_or("simulation", "controller", &controller)?;
+    let baseline = match s.simulation.settings.baseline_arx {
+        None => None,
+        Some((na, nb)) => {
+            let model = baseline_model(s, na, nb)?;
+            let cfg = baseline_config(&model, &format!("ARX({na},{nb})"))
+                .map_err(|e| f(e.to_string()))?;
+            let bpid = Pid::new(cfg.clone()).map_err(|e| f(e.to_string()))?;
+            let evaluation = setup
+                .simulate(&bpid, &scenario)
+                .map_err(|e| f(e.to_string()))?;
+            finite_or("simulation", "baseline", &evaluation)?;
+            Some(BaselineResult {
+                model,
+                pid: cfg,
+                evaluation,
+            })
+        }
+    };
+    let robustness = if s.simulation.settings.robustness {
+        let vars = default_variations(&setup);
+        sweep(&setup, &pid, &scenario, &vars, &|_, _| {})
+            .map_err(|e| f(e.to_string()))?
+            .into_iter()
+            .map(|row| {
+                let (metrics, error) = match row.result {
+                    Ok(m) if finite::check(&m).is_ok() => (Some(m), None),
+                    Ok(_) => (
+                        None,
+                        Some(
+                            "the metrics are not finite numbers (the run diverged early)"
+                                .to_string(),
+                        ),
+                    ),
+                    Err(e) => (None, Some(e)),
+                };
+                RobustnessRow {
+                    name: row.variation.name,
+                    overrides: row.variation.overrides,
+                    metrics,
+                    error,
+                }
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    s.simulation.result = Some(SimulationResult {
+        rest_delta_r: rest,
+        static_gain,
+        scenario,
+        controller,
+        baseline,
+        robustness,
+    });
+    Ok(())
+}
+
+/// Run every step in order: experiment, identification, tuning, simulation.
 pub fn run_all(s: &mut Session) -> Result<(), StepError> {
     run_experiment(s)?;
     identify(s)?;
     tune(s)?;
+    simulate(s)?;
     Ok(())
 }
 
@@ -339,6 +470,12 @@ pub fn check_reproducible(s: &Session) -> Result<(), String> {
         tune(&mut r).map_err(|e| e.to_string())?;
         if r.controller.result != s.controller.result {
             return Err("controller.result differs when the tuning is run again".into());
+        }
+    }
+    if s.simulation.result.is_some() {
+        simulate(&mut r).map_err(|e| e.to_string())?;
+        if r.simulation.result != s.simulation.result {
+            return Err("simulation.result differs when the closed loop is run again".into());
         }
     }
     Ok(())

@@ -163,6 +163,7 @@ pub fn session(s: &Session, file: &str) -> Result<(), SessionError> {
     if let Some(r) = &s.controller.result {
         controller_result(&c, "controller.result", r)?;
     }
+    simulation(&c, "simulation", &s.simulation)?;
     // Every other number (result tables, traces): finite, so the file can be read back.
     super::finite::check(s).map_err(|e| c.err(e.path, e.msg))
 }
@@ -566,6 +567,53 @@ fn controller_result(c: &Check<'_>, at: &str, r: &ControllerResult) -> R {
     for (i, p) in r.closed_loop_poles.iter().enumerate() {
         c.finite(&format!("{at}.closed_loop_poles[{i}][0]"), p[0])?;
         c.finite(&format!("{at}.closed_loop_poles[{i}][1]"), p[1])?;
+    }
+    Ok(())
+}
+
+/// Longest closed-loop trace accepted, samples (≈ 28 h at 10 ms).
+pub const MAX_TRACE: usize = 10_000_000;
+
+fn simulation(c: &Check<'_>, at: &str, s: &super::SimulationStep) -> R {
+    c.finite(&format!("{at}.settings.u0"), s.settings.u0)?;
+    if let Some((na, nb)) = s.settings.baseline_arx
+        && (na < 1 || nb < 1 || na > MAX_ORDER || nb > MAX_ORDER)
+    {
+        return Err(c.err(
+            format!("{at}.settings.baseline_arx"),
+            format!("expected ARX orders from 1 to {MAX_ORDER}, found [{na}, {nb}]"),
+        ));
+    }
+    let Some(r) = &s.result else { return Ok(()) };
+    r.scenario
+        .validate()
+        .map_err(|e| c.err(format!("{at}.result.scenario"), e.to_string()))?;
+    let traces = std::iter::once(("controller.trace", &r.controller.trace)).chain(
+        r.baseline
+            .iter()
+            .map(|b| ("baseline.evaluation.trace", &b.evaluation.trace)),
+    );
+    for (name, t) in traces {
+        c.positive(&format!("{at}.result.{name}.ts"), t.ts)?;
+        if t.samples.len() > MAX_TRACE || t.planned > MAX_TRACE {
+            return Err(c.err(
+                format!("{at}.result.{name}.samples"),
+                format!(
+                    "expected at most {MAX_TRACE} samples, found {}",
+                    t.samples.len().max(t.planned)
+                ),
+            ));
+        }
+    }
+    if let Some(b) = &r.baseline {
+        model(c, &format!("{at}.result.baseline.model"), &b.model)?;
+        pid_config(c, &format!("{at}.result.baseline.pid"), &b.pid)?;
+    }
+    if r.robustness.len() > 10_000 {
+        return Err(c.err(
+            format!("{at}.result.robustness"),
+            format!("expected at most 10000 rows, found {}", r.robustness.len()),
+        ));
     }
     Ok(())
 }
