@@ -8,7 +8,9 @@ use softpid::session::{Session, SessionError};
 const EXAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/sessions/example.json");
 
 fn example_value() -> Value {
-    serde_json::from_str(&std::fs::read_to_string(EXAMPLE).unwrap()).unwrap()
+    // The exact reader: serde_json's default one may be an ulp off, and the unknown-fields
+    // test compares values.
+    softpid::session::json::parse(&std::fs::read_to_string(EXAMPLE).unwrap()).unwrap()
 }
 
 fn with(edit: impl FnOnce(&mut Value)) -> String {

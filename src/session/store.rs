@@ -240,12 +240,12 @@ pub fn from_json_str(text: &str, file: &str) -> Result<(Session, Vec<Warning>), 
     if text.trim().is_empty() {
         return Err(SessionError::Empty { file: file.into() });
     }
-    let mut value: Value = serde_json::from_str(text).map_err(|e| SessionError::Syntax {
+    let mut value: Value = super::json::parse(text).map_err(|e| SessionError::Syntax {
         file: file.into(),
         at: syntax_path(text),
-        line: e.line(),
-        column: e.column(),
-        msg: strip_position(&e.to_string()),
+        line: e.line,
+        column: e.column,
+        msg: e.msg,
     })?;
     let obj = value.as_object().ok_or_else(|| SessionError::NotASession {
         file: file.into(),
@@ -365,14 +365,6 @@ fn syntax_path(text: &str) -> Option<String> {
             let p = e.path().to_string();
             (p != ".").then_some(p)
         }
-    }
-}
-
-/// serde_json's message without its trailing " at line L column C" (shown separately).
-fn strip_position(msg: &str) -> String {
-    match msg.rfind(" at line ") {
-        Some(i) => msg[..i].to_string(),
-        None => msg.to_string(),
     }
 }
 
