@@ -37,61 +37,6 @@ fn print(t: &OrderTable) {
     eprintln!("{:?}", t.recommended);
 }
 
-#[test]
-#[ignore]
-fn prints_finger_order_tables_for_inspection() {
-    let ds = read_tuy(&reference("finger/prbs_seed1.csv"), true);
-    for det in [false, true] {
-        for mode in [NcMode::Equal, NcMode::One] {
-            let spec = TableSpec {
-                estimation: Some(251..810),
-                validation: Some(811..1050),
-                detrend: det,
-                nc_mode: mode,
-                ..TableSpec::default()
-            };
-            let t0 = std::time::Instant::now();
-            let t = order_table(&spec, std::slice::from_ref(&ds), &|_| {}).unwrap();
-            eprintln!("{mode:?} {:?}", t0.elapsed());
-            print(&t);
-        }
-    }
-    let spec = TableSpec {
-        structure: Structure::Arx,
-        estimation: Some(251..810),
-        validation: Some(811..1050),
-        ..TableSpec::default()
-    };
-    print(&order_table(&spec, std::slice::from_ref(&ds), &|_| {}).unwrap());
-}
-
-#[test]
-#[ignore]
-fn prints_truth_order_tables_for_inspection() {
-    let trials: Vec<_> = (1..=2)
-        .map(|s| read_tuy(&reference(&format!("ident/armax_truth_seed{s}.csv")), false))
-        .collect();
-    for det in [false, true] {
-        let spec = TableSpec {
-            estimation: Some(250..800),
-            validation: Some(800..1050),
-            detrend: det,
-            ..TableSpec::default()
-        };
-        print(&order_table(&spec, &trials, &|_| {}).unwrap());
-    }
-    let sim: Vec<_> = (1..=10).map(make_record).collect();
-    let spec = TableSpec {
-        estimation: Some(250..800),
-        validation: Some(800..1050),
-        ..TableSpec::default()
-    };
-    let t0 = std::time::Instant::now();
-    let t = order_table(&spec, &sim, &|_| {}).unwrap();
-    eprintln!("{:?}", t0.elapsed());
-    print(&t);
-}
-
 fn finger_spec(detrend: bool, nc_mode: NcMode) -> TableSpec {
     TableSpec {
         estimation: Some(251..810),
