@@ -18,8 +18,10 @@
 //! Conventions used throughout: sample time `ts` in seconds, input `u` in the finger's
 //! actuation units (SoMo's `action1`), output `y` = ΔR in cm; polynomials in q⁻¹.
 
+pub mod app;
 pub mod cli;
 pub mod control;
 pub mod experiment;
 pub mod ident;
 pub mod plant;
+pub mod tui;

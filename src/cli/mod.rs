@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 
 pub mod experiment;
 pub mod placeholder;
+pub mod tui;
 pub mod tune;
 
 /// What went wrong in a subcommand, split by who can fix it.
@@ -68,7 +69,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Terminal UI on a session file.
-    Tui(placeholder::Args),
+    Tui(tui::Args),
     /// Desktop window (built with `--features gui`).
     Gui(placeholder::Args),
     /// Run a PRBS experiment on a finger and write the dataset.
@@ -112,8 +113,8 @@ where
 /// Dispatch a parsed command line.
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
-        None => placeholder::not_available("the terminal UI (softpid without a subcommand)"),
-        Some(Command::Tui(_)) => placeholder::not_available("softpid tui"),
+        None => tui::run(tui::Args::default()),
+        Some(Command::Tui(args)) => tui::run(args),
         Some(Command::Gui(_)) => placeholder::not_available("softpid gui"),
         Some(Command::Experiment(args)) => experiment::run(args),
         Some(Command::Identify(_)) => placeholder::not_available("softpid identify"),

@@ -1,0 +1,796 @@
+//! The editable fields of each step: what they show, how ←/→ change them (fine steps, or
+//! 10× coarse steps), how typed text is parsed and validated, and what Enter does.
+//!
+//! Values keep the units of the core types: finger fields in the definition's simulation
+//! units (SoMo's, world scale X; see README "Fingers"), PRBS levels in actuation units and
+//! times in s, PID gains of the parallel form. A typed value that does not parse or that the
+//! core rejects is never applied: [`App::set_field`] returns the message instead.
+
+use super::{App, Level, Prompt, PromptTarget, Step};
+use crate::control::{Derivative, Gains, LocusGain, TuningRule};
+use crate::experiment::PrbsKind;
+use crate::plant::{FingerDef, PerJoint};
+
+/// Identifies one editable field or button.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum FieldId {
+    /// Finger definition file.
+    FingerPreset,
+    /// Number of links N.
+    Links,
+    /// Joint stiffness (same at every joint).
+    Stiffness,
+    /// Mass per link, kg.
+    Mass,
+    /// Dry-friction bound per joint.
+    Friction,
+    /// Gravity (sim units).
+    Gravity,
+    /// Tip mass, kg.
+    TipMass,
+    /// Measurement noise std, cm.
+    Noise,
+    /// Input at which the chain is drawn.
+    PreviewInput,
+    /// Button: accept the finger.
+    UseFinger,
+    /// PRBS kind (random / MLS).
+    Kind,
+    /// Low level.
+    Low,
+    /// High level.
+    High,
+    /// Hold / clock period, s.
+    Hold,
+    /// Duration after the warm-up, s.
+    Duration,
+    /// Warm-up length, s.
+    Warmup,
+    /// Warm-up level.
+    WarmupLevel,
+    /// Seed (random) or register length (MLS).
+    SeedOrRegister,
+    /// Button: run the experiment.
+    RunExperiment,
+    /// Button: import a dataset CSV.
+    ImportCsv,
+    /// Which gain the root locus varies.
+    LocusGain,
+    /// Proportional gain.
+    Kp,
+    /// Integral gain.
+    Ki,
+    /// Derivative gain.
+    Kd,
+    /// Extra integrator Ts/(z−1).
+    ExtraIntegrator,
+    /// Derivative discretisation.
+    DerivativeForm,
+    /// Tuning rule (Enter applies it).
+    Rule,
+    /// Ms bound of the optimiser.
+    MsMax,
+    /// Button: run the optimiser.
+    Optimise,
+    /// Button: accept the controller.
+    AcceptController,
+}
+
+/// How a field is edited.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FieldKind {
+    /// A number: ←/→ steps, Enter types a value.
+    Number,
+    /// One of several values: ←/→ or Enter cycle.
+    Choice,
+    /// On/off: ←/→ or Enter flip.
+    Toggle,
+    /// An action run by Enter.
+    Button,
+}
+
+/// One row of a step's field list, as shown.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Field {
+    /// Which field.
+    pub id: FieldId,
+    /// Label.
+    pub label: &'static str,
+    /// Value as shown (fixed precision, units).
+    pub value: String,
+    /// Value as typed text (full precision) for editing.
+    pub raw: String,
+    /// How it is edited.
+    pub kind: FieldKind,
+}
+
+fn num(id: FieldId, label: &'static str, v: f64, prec: usize, unit: &str) -> Field {
+    Field {
+        id,
+        label,
+        value: if unit.is_empty() {
+            format!("{v:.prec$}")
+        } else {
+            format!("{v:.prec$} {unit}")
+        },
+        raw: format!("{v}"),
+        kind: FieldKind::Number,
+    }
+}
+
+fn choice(id: FieldId, label: &'static str, v: impl Into<String>) -> Field {
+    let v = v.into();
+    Field {
+        id,
+        label,
+        raw: v.clone(),
+        value: v,
+        kind: FieldKind::Choice,
+    }
+}
+
+fn toggle(id: FieldId, label: &'static str, on: bool) -> Field {
+    let v = if on { "on" } else { "off" };
+    Field {
+        id,
+        label,
+        value: v.into(),
+        raw: v.into(),
+        kind: FieldKind::Toggle,
+    }
+}
+
+fn button(id: FieldId, label: &'static str) -> Field {
+    Field {
+        id,
+        label,
+        value: String::new(),
+        raw: String::new(),
+        kind: FieldKind::Button,
+    }
+}
+
+fn per_joint(p: &PerJoint) -> f64 {
+    match p {
+        PerJoint::All(v) => *v,
+        PerJoint::Each(v) => v.iter().sum::<f64>() / v.len().max(1) as f64,
+    }
+}
+
+fn parse_number(label: &str, text: &str) -> Result<f64, String> {
+    let v: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("{label}: `{text}` is not a number"))?;
+    if !v.is_finite() {
+        return Err(format!("{label}: `{text}` is not a finite number"));
+    }
+    Ok(v)
+}
+
+/// Name of a locus gain.
+pub fn locus_gain_name(g: LocusGain) -> &'static str {
+    match g {
+        LocusGain::Overall => "overall K",
+        LocusGain::Kp => "kp",
+        LocusGain::Ki => "ki",
+        LocusGain::Kd => "kd",
+    }
+}
+
+/// Name of a derivative discretisation.
+pub fn derivative_name(d: Derivative) -> String {
+    match d {
+        Derivative::Forward => "forward".into(),
+        Derivative::Backward => "backward".into(),
+        Derivative::Filtered { n } => format!("filtered N={n}"),
+    }
+}
+
+/// The new value after one fine (1 %) or coarse (10 %) relative step, with `abs` as the
+/// step from zero.
+fn rel_step(v: f64, dir: i32, coarse: bool, abs: f64) -> f64 {
+    let f = if coarse { 0.1 } else { 0.01 };
+    let d = if v == 0.0 {
+        abs * if coarse { 10.0 } else { 1.0 }
+    } else {
+        v.abs() * f
+    };
+    v + dir as f64 * d
+}
+
+impl App {
+    /// The fields of `step`, in display order.
+    pub fn fields(&self, step: Step) -> Vec<Field> {
+        use FieldId as F;
+        match step {
+            Step::Finger => {
+                let d = &self.finger.def;
+                let preset = self
+                    .presets
+                    .get(self.finger.preset)
+                    .map(|p| p.name.clone())
+                    .unwrap_or_default();
+                vec![
+                    choice(F::FingerPreset, "definition", preset),
+                    num(F::Links, "links N", d.links.count as f64, 0, ""),
+                    num(
+                        F::Stiffness,
+                        "stiffness k",
+                        per_joint(&d.joints.stiffness),
+                        3,
+                        "",
+                    ),
+                    num(F::Mass, "link mass", d.links.mass, 4, "kg"),
+                    num(
+                        F::Friction,
+                        "friction",
+                        per_joint(&d.joints.friction),
+                        3,
+                        "",
+                    ),
+                    num(F::Gravity, "gravity", d.environment.gravity, 2, ""),
+                    num(F::TipMass, "tip mass", d.tip.mass, 4, "kg"),
+                    num(F::Noise, "noise std", d.measurement.noise_std, 4, "cm"),
+                    num(F::PreviewInput, "drawn at u", self.finger.preview_u, 2, ""),
+                    button(F::UseFinger, "[ Use this finger ]"),
+                ]
+            }
+            Step::Experiment => {
+                let d = &self.design;
+                let (kind, seed_label, seed) = match d.kind {
+                    PrbsKind::Random { seed } => ("random", "seed", seed as f64),
+                    PrbsKind::Mls { register_length } => {
+                        ("mls", "register n", register_length as f64)
+                    }
+                };
+                vec![
+                    choice(F::Kind, "kind", kind),
+                    num(F::Low, "low level", d.low, 2, ""),
+                    num(F::High, "high level", d.high, 2, ""),
+                    num(F::Hold, "hold", d.hold, 3, "s"),
+                    num(F::Duration, "duration", d.duration, 2, "s"),
+                    num(F::Warmup, "warm-up", d.warmup, 2, "s"),
+                    num(F::WarmupLevel, "warm-up level", d.warmup_level, 2, ""),
+                    num(F::SeedOrRegister, seed_label, seed, 0, ""),
+                    button(F::RunExperiment, "[ Run experiment ]"),
+                    button(F::ImportCsv, "[ Import CSV… ]"),
+                ]
+            }
+            Step::Tune => {
+                if self.model.is_none() {
+                    return Vec::new();
+                }
+                let c = &self.tune.cfg;
+                let rule = TuningRule::ALL
+                    .get(self.tune.rule)
+                    .map(|r| r.name())
+                    .unwrap_or("zn");
+                vec![
+                    choice(
+                        F::LocusGain,
+                        "locus varies",
+                        locus_gain_name(self.tune.locus_gain),
+                    ),
+                    num(F::Kp, "kp", c.kp, 4, ""),
+                    num(F::Ki, "ki", c.ki, 4, ""),
+                    num(F::Kd, "kd", c.kd, 5, ""),
+                    toggle(F::ExtraIntegrator, "extra integrator", c.extra_integrator),
+                    choice(
+                        F::DerivativeForm,
+                        "derivative",
+                        derivative_name(c.derivative),
+                    ),
+                    choice(F::Rule, "rule (Enter)", rule),
+                    num(F::MsMax, "Ms bound", self.tune.ms_max, 2, ""),
+                    button(F::Optimise, "[ Optimise ]"),
+                    button(F::AcceptController, "[ Accept controller ]"),
+                ]
+            }
+            Step::Identify | Step::Validate | Step::Simulate | Step::Report => Vec::new(),
+        }
+    }
+
+    /// Length of the selectable list of `step` (fields plus table rows).
+    pub fn list_len(&self, step: Step) -> usize {
+        self.fields(step).len()
+    }
+
+    /// The selected field of the current step.
+    pub fn selected_field(&self) -> Option<Field> {
+        self.fields(self.step)
+            .into_iter()
+            .nth(self.selected[self.step.index()])
+    }
+
+    /// Apply one ←/→ step to a field.
+    pub(crate) fn adjust(&mut self, id: FieldId, dir: i32, coarse: bool) {
+        use FieldId as F;
+        let dir = dir.signum();
+        let big = if coarse { 10.0 } else { 1.0 };
+        let r = match id {
+            F::FingerPreset => {
+                let n = self.presets.len().max(1);
+                let i = (self.finger.preset as i64 + dir as i64).rem_euclid(n as i64) as usize;
+                self.load_preset(i)
+            }
+            F::Links => {
+                let n = (self.finger.def.links.count as i64
+                    + dir as i64 * if coarse { 5 } else { 1 })
+                .max(1);
+                self.set_field(id, &n.to_string())
+            }
+            F::Stiffness | F::Mass | F::Friction | F::Gravity | F::TipMass | F::Noise => {
+                let cur = self.field_value(id);
+                let abs = match id {
+                    F::Mass | F::TipMass => 0.001,
+                    F::Noise => 0.0005,
+                    F::Friction => 0.01,
+                    _ => 1.0,
+                };
+                let v = rel_step(cur, dir, coarse, abs).max(0.0);
+                self.set_field(id, &format!("{v}"))
+            }
+            F::PreviewInput | F::Low | F::High | F::WarmupLevel => {
+                let v = self.field_value(id) + dir as f64 * 0.5 * big;
+                self.set_field(id, &format!("{v}"))
+            }
+            F::Hold => {
+                let ts = self.design.ts;
+                let v = (self.design.hold + dir as f64 * ts * big).max(ts);
+                self.set_field(id, &format!("{v}"))
+            }
+            F::Duration | F::Warmup => {
+                let v = (self.field_value(id) + dir as f64 * 0.5 * big).max(0.0);
+                self.set_field(id, &format!("{v}"))
+            }
+            F::SeedOrRegister => {
+                let v = (self.field_value(id) + dir as f64 * big).max(0.0);
+                self.set_field(id, &format!("{v}"))
+            }
+            F::Kind => self.set_field(
+                id,
+                if matches!(self.design.kind, PrbsKind::Random { .. }) {
+                    "mls"
+                } else {
+                    "random"
+                },
+            ),
+            F::Kp | F::Ki | F::Kd => {
+                let v = rel_step(self.field_value(id), dir, coarse, 0.01);
+                self.set_field(id, &format!("{v}"))
+            }
+            F::MsMax => {
+                let v = (self.tune.ms_max + dir as f64 * 0.05 * big).max(1.05);
+                self.set_field(id, &format!("{v}"))
+            }
+            F::LocusGain => {
+                let all = [
+                    LocusGain::Overall,
+                    LocusGain::Kp,
+                    LocusGain::Ki,
+                    LocusGain::Kd,
+                ];
+                let i = all
+                    .iter()
+                    .position(|g| *g == self.tune.locus_gain)
+                    .unwrap_or(0) as i64;
+                self.tune.locus_gain = all[(i + dir as i64).rem_euclid(4) as usize];
+                self.refresh_tune(false);
+                Ok(())
+            }
+            F::ExtraIntegrator => {
+                let on = !self.tune.cfg.extra_integrator;
+                self.set_field(id, if on { "on" } else { "off" })
+            }
+            F::DerivativeForm => {
+                let names = ["forward", "backward", "filtered"];
+                let cur = match self.tune.cfg.derivative {
+                    Derivative::Forward => 0,
+                    Derivative::Backward => 1,
+                    Derivative::Filtered { .. } => 2,
+                };
+                let next = names[(cur + dir as i64).rem_euclid(3) as usize];
+                self.set_field(id, next)
+            }
+            F::Rule => {
+                let n = TuningRule::ALL.len() as i64;
+                self.tune.rule = (self.tune.rule as i64 + dir as i64).rem_euclid(n) as usize;
+                Ok(())
+            }
+            F::UseFinger | F::RunExperiment | F::ImportCsv | F::Optimise | F::AcceptController => {
+                Ok(())
+            }
+        };
+        if let Err(msg) = r {
+            self.say(Level::Error, msg);
+        }
+    }
+
+    fn field_value(&self, id: FieldId) -> f64 {
+        use FieldId as F;
+        let d = &self.finger.def;
+        match id {
+            F::Stiffness => per_joint(&d.joints.stiffness),
+            F::Mass => d.links.mass,
+            F::Friction => per_joint(&d.joints.friction),
+            F::Gravity => d.environment.gravity,
+            F::TipMass => d.tip.mass,
+            F::Noise => d.measurement.noise_std,
+            F::PreviewInput => self.finger.preview_u,
+            F::Low => self.design.low,
+            F::High => self.design.high,
+            F::Duration => self.design.duration,
+            F::Warmup => self.design.warmup,
+            F::WarmupLevel => self.design.warmup_level,
+            F::SeedOrRegister => match self.design.kind {
+                PrbsKind::Random { seed } => seed as f64,
+                PrbsKind::Mls { register_length } => register_length as f64,
+            },
+            F::Kp => self.tune.cfg.kp,
+            F::Ki => self.tune.cfg.ki,
+            F::Kd => self.tune.cfg.kd,
+            _ => 0.0,
+        }
+    }
+
+    fn load_preset(&mut self, i: usize) -> Result<(), String> {
+        let Some(p) = self.presets.get(i).cloned() else {
+            return Err("no such finger definition".into());
+        };
+        let def = match &p.path {
+            None => FingerDef::default_finger(),
+            Some(path) => FingerDef::load(path).map_err(|e| e.to_string())?,
+        };
+        self.finger.def = def;
+        self.finger.preset = i;
+        self.finger_changed();
+        self.say(Level::Info, format!("finger: {}", p.name));
+        Ok(())
+    }
+
+    fn finger_changed(&mut self) {
+        self.refresh_finger();
+        self.refresh_experiment();
+        self.invalidate_from(Step::Finger);
+    }
+
+    fn design_changed(&mut self) {
+        self.refresh_experiment();
+        self.invalidate_from(Step::Experiment);
+    }
+
+    /// Set a field from text; invalid values are rejected with a message naming the field.
+    pub fn set_field(&mut self, id: FieldId, text: &str) -> Result<(), String> {
+        use FieldId as F;
+        let label = self
+            .fields(self.step_of(id))
+            .into_iter()
+            .find(|f| f.id == id)
+            .map(|f| f.label)
+            .unwrap_or("value");
+        let finger_key = match id {
+            F::Links => Some("links.count"),
+            F::Stiffness => Some("joints.stiffness"),
+            F::Mass => Some("links.mass"),
+            F::Friction => Some("joints.friction"),
+            F::Gravity => Some("environment.gravity"),
+            F::TipMass => Some("tip.mass"),
+            F::Noise => Some("measurement.noise_std"),
+            _ => None,
+        };
+        if let Some(key) = finger_key {
+            let v = parse_number(label, text)?;
+            let value = if id == F::Links {
+                if v.fract() != 0.0 || v < 1.0 {
+                    return Err(format!(
+                        "{label}: expected a whole number ≥ 1, found {text}"
+                    ));
+                }
+                format!("{}", v as i64)
+            } else {
+                format!("{v:?}")
+            };
+            let mut def = self.finger.def.clone();
+            def.set(key, &value).map_err(|e| e.to_string())?;
+            self.finger.def = def;
+            self.finger_changed();
+            self.say(Level::Info, format!("{label} = {value}"));
+            return Ok(());
+        }
+        match id {
+            F::PreviewInput => {
+                self.finger.preview_u = parse_number(label, text)?;
+                self.refresh_finger();
+                Ok(())
+            }
+            F::Kind => {
+                let kind = match text {
+                    "random" => PrbsKind::Random {
+                        seed: self.design.seed().unwrap_or(1),
+                    },
+                    "mls" => PrbsKind::Mls { register_length: 7 },
+                    _ => return Err(format!("kind: expected random or mls, found `{text}`")),
+                };
+                let mut d = self.design.clone();
+                d.kind = kind;
+                if let PrbsKind::Mls { .. } = kind
+                    && let Some(p) = (crate::experiment::PrbsDesign {
+                        duration: 0.0,
+                        ..d.clone()
+                    })
+                    .mls_period()
+                {
+                    d.duration = p;
+                }
+                self.try_design(d, label)
+            }
+            F::Low | F::High | F::Hold | F::Duration | F::Warmup | F::WarmupLevel => {
+                let v = parse_number(label, text)?;
+                let mut d = self.design.clone();
+                match id {
+                    F::Low => d.low = v,
+                    F::High => d.high = v,
+                    F::Hold => d.hold = (v / d.ts).round() * d.ts,
+                    F::Duration => d.duration = v,
+                    F::Warmup => d.warmup = v,
+                    _ => d.warmup_level = v,
+                }
+                if id == F::Hold && (v / self.design.ts - (v / self.design.ts).round()).abs() > 1e-9
+                {
+                    return Err(format!(
+                        "{label}: {v} s is not a whole multiple of the sample time {} s",
+                        self.design.ts
+                    ));
+                }
+                self.try_design(d, label)
+            }
+            F::SeedOrRegister => {
+                let v = parse_number(label, text)?;
+                if v < 0.0 || v.fract() != 0.0 {
+                    return Err(format!(
+                        "{label}: expected a whole number ≥ 0, found {text}"
+                    ));
+                }
+                let mut d = self.design.clone();
+                match &mut d.kind {
+                    PrbsKind::Random { seed } => *seed = v as u64,
+                    PrbsKind::Mls { register_length } => {
+                        *register_length = v as u32;
+                        if let Some(p) = d.mls_period() {
+                            d.duration = p;
+                        }
+                    }
+                }
+                self.try_design(d, label)
+            }
+            F::Kp | F::Ki | F::Kd => {
+                let v = parse_number(label, text)?;
+                let mut cfg = self.tune.cfg.clone();
+                match id {
+                    F::Kp => cfg.kp = v,
+                    F::Ki => cfg.ki = v,
+                    _ => cfg.kd = v,
+                }
+                self.try_controller(cfg, false)?;
+                self.tune.method = "manual".into();
+                Ok(())
+            }
+            F::ExtraIntegrator => {
+                let on = match text {
+                    "on" | "true" | "yes" => true,
+                    "off" | "false" | "no" => false,
+                    _ => return Err(format!("{label}: expected on or off, found `{text}`")),
+                };
+                let mut cfg = self.tune.cfg.clone();
+                cfg.extra_integrator = on;
+                // The forward derivative is proper only with the extra integrator.
+                if !on && cfg.derivative == Derivative::Forward {
+                    cfg.derivative = Derivative::Backward;
+                }
+                self.try_controller(cfg, true)
+            }
+            F::DerivativeForm => {
+                let mut cfg = self.tune.cfg.clone();
+                cfg.derivative = match text {
+                    "forward" => Derivative::Forward,
+                    "backward" => Derivative::Backward,
+                    "filtered" => Derivative::Filtered { n: 100.0 },
+                    _ => {
+                        return Err(format!(
+                            "{label}: expected forward, backward or filtered, found `{text}`"
+                        ));
+                    }
+                };
+                self.try_controller(cfg, false)
+            }
+            F::MsMax => {
+                let v = parse_number(label, text)?;
+                if v < 1.0 {
+                    return Err(format!("{label}: Ms is at least 1, found {v}"));
+                }
+                self.tune.ms_max = v;
+                Ok(())
+            }
+            F::LocusGain => {
+                self.tune.locus_gain = match text {
+                    "overall" | "overall K" | "k" => LocusGain::Overall,
+                    "kp" => LocusGain::Kp,
+                    "ki" => LocusGain::Ki,
+                    "kd" => LocusGain::Kd,
+                    _ => return Err(format!("{label}: expected overall, kp, ki or kd")),
+                };
+                self.refresh_tune(false);
+                Ok(())
+            }
+            F::Rule => {
+                let r = TuningRule::from_name(text)
+                    .ok_or_else(|| format!("{label}: unknown rule `{text}`"))?;
+                self.tune.rule = TuningRule::ALL.iter().position(|x| *x == r).unwrap_or(0);
+                Ok(())
+            }
+            F::FingerPreset => {
+                let i = self
+                    .presets
+                    .iter()
+                    .position(|p| p.name == text)
+                    .ok_or_else(|| format!("{label}: no finger definition named `{text}`"))?;
+                self.load_preset(i)
+            }
+            _ => Err(format!("{label} cannot be typed")),
+        }
+    }
+
+    fn step_of(&self, id: FieldId) -> Step {
+        use FieldId as F;
+        match id {
+            F::FingerPreset
+            | F::Links
+            | F::Stiffness
+            | F::Mass
+            | F::Friction
+            | F::Gravity
+            | F::TipMass
+            | F::Noise
+            | F::PreviewInput
+            | F::UseFinger => Step::Finger,
+            F::Kind
+            | F::Low
+            | F::High
+            | F::Hold
+            | F::Duration
+            | F::Warmup
+            | F::WarmupLevel
+            | F::SeedOrRegister
+            | F::RunExperiment
+            | F::ImportCsv => Step::Experiment,
+            _ => Step::Tune,
+        }
+    }
+
+    fn try_design(&mut self, d: crate::experiment::PrbsDesign, label: &str) -> Result<(), String> {
+        d.validate().map_err(|e| format!("{label}: {e}"))?;
+        self.design = d;
+        self.design_changed();
+        Ok(())
+    }
+
+    fn try_controller(
+        &mut self,
+        cfg: crate::control::PidConfig,
+        ultimate_too: bool,
+    ) -> Result<(), String> {
+        cfg.validate().map_err(|e| e.to_string())?;
+        self.tune.cfg = cfg;
+        self.refresh_tune(ultimate_too);
+        self.invalidate_from(Step::Tune);
+        Ok(())
+    }
+
+    /// Apply the selected tuning rule to the ultimate point.
+    pub(crate) fn apply_rule(&mut self) -> Result<(), String> {
+        let rule = TuningRule::ALL
+            .get(self.tune.rule)
+            .copied()
+            .unwrap_or(TuningRule::ZnPid);
+        let u = self.tune_view.as_ref().and_then(|v| v.ultimate).ok_or(
+            "no ultimate point: the P-only loop never reaches the unit circle; type gains instead",
+        )?;
+        let pu =
+            u.pu.ok_or("the P-only loop crosses the unit circle at z = 1: no ultimate period")?;
+        let g: Gains = rule.gains(u.ku, pu).map_err(|e| e.to_string())?;
+        let mut cfg = self.tune.cfg.clone();
+        cfg.kp = g.kp;
+        cfg.ki = g.ki;
+        cfg.kd = g.kd;
+        self.try_controller(cfg, false)?;
+        self.tune.method = rule.name().into();
+        self.say(
+            Level::Info,
+            format!(
+                "{}: kp {:.4}, ki {:.4}, kd {:.5} (ku {:.4}, Pu {:.4} s)",
+                rule.name(),
+                g.kp,
+                g.ki,
+                g.kd,
+                u.ku,
+                pu
+            ),
+        );
+        Ok(())
+    }
+
+    /// Enter on the selected field.
+    pub(crate) fn activate(&mut self) {
+        use FieldId as F;
+        let Some(f) = self.selected_field() else {
+            return;
+        };
+        match f.kind {
+            FieldKind::Number => {
+                self.prompt = Some(Prompt {
+                    target: PromptTarget::Field(f.id),
+                    title: format!("{} =", f.label),
+                    buffer: f.raw,
+                });
+                return;
+            }
+            FieldKind::Toggle => {
+                self.adjust(f.id, 1, false);
+                return;
+            }
+            FieldKind::Choice if f.id != F::Rule => {
+                self.adjust(f.id, 1, false);
+                return;
+            }
+            _ => {}
+        }
+        let r = match f.id {
+            F::UseFinger => {
+                if let Some(e) = &self.finger_view.error {
+                    Err(format!("the finger has a problem: {e}"))
+                } else {
+                    self.done[Step::Finger.index()] = true;
+                    self.dirty = true;
+                    self.step = Step::Experiment;
+                    self.say(
+                        Level::Info,
+                        format!("finger `{}` in use", self.finger.def.name),
+                    );
+                    Ok(())
+                }
+            }
+            F::RunExperiment => {
+                self.run_experiment();
+                Ok(())
+            }
+            F::ImportCsv => {
+                self.prompt = Some(Prompt {
+                    target: PromptTarget::ImportCsv,
+                    title: "import dataset CSV (path):".into(),
+                    buffer: String::new(),
+                });
+                Ok(())
+            }
+            F::Rule => self.apply_rule(),
+            F::Optimise => {
+                self.run_optimiser();
+                Ok(())
+            }
+            F::AcceptController => match &self.tune_view {
+                Some(v) if v.analysis.as_ref().is_some_and(|a| a.stable) => {
+                    self.done[Step::Tune.index()] = true;
+                    self.dirty = true;
+                    self.step = Step::Simulate;
+                    self.say(Level::Info, "controller accepted");
+                    Ok(())
+                }
+                _ => Err("the closed loop is not stable: change the gains first".into()),
+            },
+            _ => Ok(()),
+        };
+        if let Err(msg) = r {
+            self.say(Level::Error, msg);
+        }
+    }
+}

@@ -1,0 +1,184 @@
+//! Background jobs: long computations on worker threads, reporting progress over channels.
+//!
+//! A job is a closure run on its own thread with a [`JobCtx`]: it reports progress (a
+//! fraction in [0, 1] and a label) and finally one [`JobOutput`] or an error message. The
+//! [`crate::app::App`] keeps the receiving end and drains it on every
+//! [`crate::app::Action::Tick`], so the front end never blocks on a job. Cancelling sets a
+//! shared flag the job may poll ([`JobCtx::cancelled`]) and forgets the job at once; late
+//! messages of a forgotten job are dropped with its channel.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::sync::mpsc::{self, Receiver, Sender};
+use std::thread;
+
+use super::JobOutput;
+
+/// What a job is doing, for the status line and for the app to route its result.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JobKind {
+    /// Running the PRBS experiment on the finger.
+    Experiment,
+    /// Estimating the order table.
+    Identify,
+    /// Optimising the PID gains.
+    Optimise,
+    /// The live closed-loop simulation.
+    Simulate,
+    /// The robustness sweep.
+    Sweep,
+    /// Saving or exporting files.
+    Export,
+}
+
+impl JobKind {
+    /// Human name used in the status line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Experiment => "experiment",
+            Self::Identify => "identification",
+            Self::Optimise => "optimiser",
+            Self::Simulate => "simulation",
+            Self::Sweep => "robustness sweep",
+            Self::Export => "export",
+        }
+    }
+}
+
+/// A message from a job to the app.
+#[derive(Debug)]
+pub enum JobEvent {
+    /// Progress: fraction done in [0, 1] and a short label.
+    Progress(f64, String),
+    /// Intermediate output (e.g. new samples of the live simulation); the job goes on.
+    Partial(JobOutput),
+    /// The job finished with this output.
+    Done(JobOutput),
+    /// The job failed with this message.
+    Failed(String),
+}
+
+/// The worker's side of a job: progress reporting and the cancel flag.
+#[derive(Debug, Clone)]
+pub struct JobCtx {
+    tx: Sender<JobEvent>,
+    cancel: Arc<AtomicBool>,
+    /// Shared control word for jobs that take commands while running (the live simulation
+    /// reads its speed and pause state from it).
+    pub control: Arc<AtomicU32>,
+}
+
+impl JobCtx {
+    /// Report progress `frac` ∈ [0, 1] with a label. Returns false when the app is gone.
+    pub fn progress(&self, frac: f64, label: impl Into<String>) -> bool {
+        self.tx
+            .send(JobEvent::Progress(frac.clamp(0.0, 1.0), label.into()))
+            .is_ok()
+    }
+
+    /// Send intermediate output. Returns false when the app is gone.
+    pub fn partial(&self, out: JobOutput) -> bool {
+        self.tx.send(JobEvent::Partial(out)).is_ok()
+    }
+
+    /// True once the app cancelled the job.
+    pub fn cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+}
+
+/// The app's side of a running job.
+#[derive(Debug)]
+pub struct RunningJob {
+    /// Unique id within the app.
+    pub id: u64,
+    /// What it does.
+    pub kind: JobKind,
+    /// Last reported fraction done.
+    pub progress: f64,
+    /// Last reported label.
+    pub label: String,
+    /// Shared control word (see [`JobCtx::control`]).
+    pub control: Arc<AtomicU32>,
+    rx: Receiver<JobEvent>,
+    cancel: Arc<AtomicBool>,
+}
+
+impl RunningJob {
+    /// Start `work` on a worker thread.
+    pub fn spawn<F>(id: u64, kind: JobKind, control: u32, work: F) -> Self
+    where
+        F: FnOnce(&JobCtx) -> Result<JobOutput, String> + Send + 'static,
+    {
+        let (tx, rx) = mpsc::channel();
+        let cancel = Arc::new(AtomicBool::new(false));
+        let control = Arc::new(AtomicU32::new(control));
+        let ctx = JobCtx {
+            tx: tx.clone(),
+            cancel: cancel.clone(),
+            control: control.clone(),
+        };
+        let spawned = thread::Builder::new()
+            .name(format!("softpid-{}", kind.name()))
+            .spawn(move || {
+                // A panicking job must not take the UI down: report it as a failure.
+                let res = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| work(&ctx)));
+                let ev = match res {
+                    Ok(Ok(out)) => JobEvent::Done(out),
+                    Ok(Err(msg)) => JobEvent::Failed(msg),
+                    Err(_) => JobEvent::Failed(format!("the {} job panicked", kind.name())),
+                };
+                let _ = tx.send(ev);
+            });
+        if let Err(e) = spawned {
+            let (tx2, rx2) = mpsc::channel();
+            let _ = tx2.send(JobEvent::Failed(format!(
+                "cannot start a worker thread: {e}"
+            )));
+            return Self {
+                id,
+                kind,
+                progress: 0.0,
+                label: String::new(),
+                control,
+                rx: rx2,
+                cancel,
+            };
+        }
+        Self {
+            id,
+            kind,
+            progress: 0.0,
+            label: "starting".into(),
+            control,
+            rx,
+            cancel,
+        }
+    }
+
+    /// Ask the worker to stop.
+    pub fn cancel(&self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+
+    /// Messages received so far, without blocking.
+    pub fn drain(&self) -> Vec<JobEvent> {
+        let mut v = Vec::new();
+        while let Ok(ev) = self.rx.try_recv() {
+            v.push(ev);
+        }
+        v
+    }
+
+    /// Wait for the next message up to `timeout`.
+    pub fn recv_timeout(&self, timeout: std::time::Duration) -> Option<JobEvent> {
+        match self.rx.recv_timeout(timeout) {
+            Ok(ev) => Some(ev),
+            Err(mpsc::RecvTimeoutError::Timeout) => None,
+            Err(mpsc::RecvTimeoutError::Disconnected) => Some(JobEvent::Failed(format!(
+                "the {} job stopped without a result",
+                self.kind.name()
+            ))),
+        }
+    }
+}

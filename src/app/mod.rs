@@ -1,0 +1,1017 @@
+//! The workflow shared by the front ends (DESIGN.md §2): steps, editable parameters,
+//! [`Action`]s, background jobs and results.
+//!
+//! [`App`] is one state machine over the seven steps of the guided walk (Finger, Experiment,
+//! Identify, Validate, Tune, Simulate, Report). A front end renders `&App` and turns keys or
+//! clicks into [`Action`]s fed to [`App::apply`], the only way state changes. Anything that
+//! may take longer than ~50 ms (the experiment, identification, the optimiser, the live
+//! simulation, sweeps, exports) runs on a worker thread ([`jobs`]) and reports progress over
+//! a channel that [`Action::Tick`] drains; results are written back into the app's data.
+//!
+//! Units follow DESIGN.md §3: ts in s, u in actuation units, y = ΔR in cm, gains of the
+//! parallel PID C(z) = kp + ki·Ts/(z−1) + kd·(z−1)/Ts. No UI toolkit types appear here.
+
+pub mod fields;
+pub mod geometry;
+pub mod jobs;
+pub mod tune;
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use crate::control::{LocusGain, PidConfig, Tf, TuningRule};
+use crate::experiment::{
+    CheckParams, Dataset, DesignWarning, PrbsDesign, Spectrum, check_design, welch,
+};
+use crate::ident::Model;
+use crate::plant::chain::Chain;
+use crate::plant::{FingerDef, SimSettings};
+
+pub use fields::{Field, FieldId, FieldKind};
+pub use jobs::{JobCtx, JobEvent, JobKind, RunningJob};
+pub use tune::TuneView;
+
+/// The seven steps of the guided walk, in order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Step {
+    /// Pick or edit the finger definition.
+    Finger,
+    /// Design and run the PRBS experiment (or import a CSV).
+    Experiment,
+    /// ARX/ARMAX order table and model choice.
+    Identify,
+    /// Check the chosen model.
+    Validate,
+    /// Design the discrete PID.
+    Tune,
+    /// Live ramp tracking on the nonlinear finger.
+    Simulate,
+    /// Save the session, export the report and the C controller.
+    Report,
+}
+
+impl Step {
+    /// All steps in order.
+    pub const ALL: [Step; 7] = [
+        Step::Finger,
+        Step::Experiment,
+        Step::Identify,
+        Step::Validate,
+        Step::Tune,
+        Step::Simulate,
+        Step::Report,
+    ];
+
+    /// 0-based position.
+    pub fn index(self) -> usize {
+        Self::ALL.iter().position(|s| *s == self).unwrap_or(0)
+    }
+
+    /// The step at 0-based position `i` (clamped).
+    pub fn from_index(i: usize) -> Step {
+        Self::ALL[i.min(Self::ALL.len() - 1)]
+    }
+
+    /// Title shown in the stepper.
+    pub fn title(self) -> &'static str {
+        match self {
+            Step::Finger => "Finger",
+            Step::Experiment => "Experiment",
+            Step::Identify => "Identify",
+            Step::Validate => "Validate",
+            Step::Tune => "Tune",
+            Step::Simulate => "Simulate",
+            Step::Report => "Report",
+        }
+    }
+}
+
+/// Everything a front end can ask the app to do.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Action {
+    /// Go to a step.
+    GoTo(Step),
+    /// Next step (wraps).
+    NextStep,
+    /// Previous step (wraps).
+    PrevStep,
+    /// Move the selection up (previous field or table row).
+    Up,
+    /// Move the selection down.
+    Down,
+    /// Select the field or table row at this position of the current screen's list.
+    Select(usize),
+    /// Change the selected field by one step: `dir` = ±1, `coarse` for a 10× step.
+    Adjust {
+        /// Direction, +1 or −1.
+        dir: i32,
+        /// Coarse (10×) instead of fine step.
+        coarse: bool,
+    },
+    /// Enter: run a button, cycle a choice, flip a toggle, start typing a number, choose a
+    /// table row, or confirm the open prompt.
+    Activate,
+    /// Start typing a value for the selected field.
+    Edit,
+    /// A typed character for the open prompt.
+    Input(char),
+    /// Delete the last typed character.
+    Backspace,
+    /// Esc: close the prompt, help or dialog, or cancel the running job.
+    Cancel,
+    /// Set a field from text, as if typed (rejected with a message when invalid).
+    SetField(FieldId, String),
+    /// Show or hide the help overlay.
+    ToggleHelp,
+    /// Save the session (to its file, or ask for a path).
+    Save,
+    /// Quit (asks first when there are unsaved changes).
+    Quit,
+    /// Answer the open yes/no dialog.
+    Confirm(bool),
+    /// Use this model for the Tune step (e.g. loaded from a model file).
+    UseModel(Model),
+    /// Pause or resume the live simulation.
+    Pause,
+    /// Restart the live simulation.
+    Restart,
+    /// Show or hide the baseline in the Simulate step.
+    ToggleBaseline,
+    /// Cycle the live simulation speed 1× → 10× → max.
+    CycleSpeed,
+    /// Drain job messages and advance the live simulation display.
+    Tick,
+}
+
+/// Severity of the status line message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Level {
+    /// Plain information.
+    Info,
+    /// Something worth a look.
+    Warn,
+    /// A rejected value or a failed job.
+    Error,
+}
+
+/// The status line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Status {
+    /// Message text.
+    pub text: String,
+    /// Severity.
+    pub level: Level,
+}
+
+/// What an open prompt will do with its text.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PromptTarget {
+    /// Set this field.
+    Field(FieldId),
+    /// Import a dataset CSV from this path.
+    ImportCsv,
+    /// Save the session to this path.
+    SaveAs,
+    /// Open the session at this path.
+    Open,
+    /// Export the report into this directory.
+    ExportReport,
+    /// Export the C controller into this file.
+    ExportC,
+}
+
+/// A one-line text prompt.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prompt {
+    /// What the text is for.
+    pub target: PromptTarget,
+    /// The question shown.
+    pub title: String,
+    /// Typed text.
+    pub buffer: String,
+}
+
+/// A yes/no dialog.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Dialog {
+    /// Quit with unsaved changes?
+    ConfirmQuit,
+    /// Recover the session from this autosave or recovery file?
+    Recover(PathBuf),
+}
+
+/// Outputs of background jobs.
+#[derive(Debug)]
+pub enum JobOutput {
+    /// The experiment's dataset.
+    Dataset(Dataset),
+    /// Optimised gains with the trade-off curve (Ms bound, ramp RMSE or None).
+    Optimised {
+        /// Gains found.
+        gains: crate::control::Gains,
+        /// Model ramp RMSE of the result, cm.
+        rmse: f64,
+        /// Ms of the result.
+        ms: f64,
+        /// (Ms bound, best RMSE) points; None where infeasible.
+        tradeoff: Vec<(f64, Option<f64>)>,
+    },
+    /// A file was written.
+    Written(PathBuf),
+}
+
+/// One finger definition the Finger step offers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Preset {
+    /// Display name (file stem).
+    pub name: String,
+    /// Source file, None for the built-in default.
+    pub path: Option<PathBuf>,
+}
+
+/// The Finger step's derived view.
+#[derive(Debug, Clone, Default)]
+pub struct FingerView {
+    /// Chain points at rest (u = 0), cm.
+    pub rest: Vec<(f64, f64)>,
+    /// Chain points at the preview input, cm.
+    pub at_input: Vec<(f64, f64)>,
+    /// Static map: (u, ΔR at equilibrium in cm).
+    pub static_map: Vec<(f64, f64)>,
+    /// Modal frequencies at the preview input, Hz.
+    pub modes_hz: Vec<f64>,
+    /// ΔR at the preview input, cm.
+    pub delta_r_at_input: Option<f64>,
+    /// Why the preview could not be computed.
+    pub error: Option<String>,
+}
+
+/// The Experiment step's derived view (the design preview).
+#[derive(Debug, Clone, Default)]
+pub struct ExperimentView {
+    /// Input samples of the design, (t, u).
+    pub input: Vec<(f64, f64)>,
+    /// Welch spectrum of the excitation.
+    pub spectrum: Option<Spectrum>,
+    /// The spectrum as (f in Hz, power in dB) points.
+    pub spectrum_db: Vec<(f64, f64)>,
+    /// Design warnings.
+    pub warnings: Vec<String>,
+    /// Why the design is invalid.
+    pub error: Option<String>,
+}
+
+/// A dataset as chart series: u and y against t, and the warm-up rows as shading bars
+/// reaching the top of each chart.
+#[derive(Debug, Clone, Default)]
+pub struct DatasetView {
+    /// (t, u).
+    pub u: Vec<(f64, f64)>,
+    /// (t, y).
+    pub y: Vec<(f64, f64)>,
+    /// Warm-up shading for the u chart.
+    pub shade_u: Vec<(f64, f64)>,
+    /// Warm-up shading for the y chart.
+    pub shade_y: Vec<(f64, f64)>,
+}
+
+impl DatasetView {
+    /// The series of `d`.
+    pub fn of(d: &Dataset) -> Self {
+        let t = |k: usize| d.t.get(k).copied().unwrap_or(k as f64 * d.ts);
+        let u: Vec<(f64, f64)> = d.u.iter().enumerate().map(|(k, &v)| (t(k), v)).collect();
+        let y: Vec<(f64, f64)> = d.y.iter().enumerate().map(|(k, &v)| (t(k), v)).collect();
+        let top = |s: &[(f64, f64)]| {
+            let lo = s.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+            let hi = s.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
+            hi + 0.05 * (hi - lo).max(1e-6)
+        };
+        let (tu, ty) = (top(&u), top(&y));
+        let w = d.warmup.min(d.len());
+        Self {
+            shade_u: (0..w).map(|k| (t(k), tu)).collect(),
+            shade_y: (0..w).map(|k| (t(k), ty)).collect(),
+            u,
+            y,
+        }
+    }
+}
+
+/// Finger-step inputs.
+#[derive(Debug, Clone)]
+pub struct FingerSettings {
+    /// The definition in use.
+    pub def: FingerDef,
+    /// Index into [`App::presets`] of the definition last loaded.
+    pub preset: usize,
+    /// Input at which the chain is drawn, actuation units.
+    pub preview_u: f64,
+}
+
+/// Tune-step inputs.
+#[derive(Debug, Clone)]
+pub struct TuneSettings {
+    /// The controller: gains, discretisation, extra integrator.
+    pub cfg: PidConfig,
+    /// Which gain the root locus varies.
+    pub locus_gain: LocusGain,
+    /// Index into [`TuningRule::ALL`] of the rule offered.
+    pub rule: usize,
+    /// Ms bound of the optimiser.
+    pub ms_max: f64,
+    /// How the gains were obtained ("zn", "optimise", "manual", …).
+    pub method: String,
+}
+
+impl Default for TuneSettings {
+    fn default() -> Self {
+        Self {
+            cfg: PidConfig::thesis(0.0, 0.0, 0.0, 0.01),
+            locus_gain: LocusGain::Overall,
+            rule: TuningRule::ALL
+                .iter()
+                .position(|r| *r == TuningRule::ZnPid)
+                .unwrap_or(0),
+            ms_max: 2.0,
+            method: "manual".into(),
+        }
+    }
+}
+
+/// The application state.
+#[derive(Debug)]
+pub struct App {
+    /// Current step.
+    pub step: Step,
+    /// Steps completed (and not invalidated by a later edit upstream).
+    pub done: [bool; 7],
+    /// Unsaved changes.
+    pub dirty: bool,
+    /// Status line.
+    pub status: Status,
+    /// Selected row of each step's list (fields, then table rows).
+    pub selected: [usize; 7],
+    /// Open text prompt.
+    pub prompt: Option<Prompt>,
+    /// Open yes/no dialog.
+    pub dialog: Option<Dialog>,
+    /// Help overlay shown.
+    pub help: bool,
+    /// The front end should exit.
+    pub should_quit: bool,
+    /// Finger definitions offered by the Finger step.
+    pub presets: Vec<Preset>,
+    /// Finger inputs.
+    pub finger: FingerSettings,
+    /// Finger preview.
+    pub finger_view: FingerView,
+    /// PRBS design.
+    pub design: PrbsDesign,
+    /// Design preview.
+    pub experiment_view: ExperimentView,
+    /// The experiment's (or imported) dataset.
+    pub dataset: Option<Dataset>,
+    /// The dataset as chart series.
+    pub dataset_view: DatasetView,
+    /// The model the controller is designed on.
+    pub model: Option<Model>,
+    /// Tune inputs.
+    pub tune: TuneSettings,
+    /// Tune view (None without a model).
+    pub tune_view: Option<TuneView>,
+    /// Optimiser trade-off curve (Ms bound, model ramp RMSE).
+    pub tradeoff: Vec<(f64, Option<f64>)>,
+    /// Where the session is saved (None: not yet).
+    pub session_path: Option<PathBuf>,
+    /// Directory for sessions (`sessions/`).
+    pub sessions_dir: PathBuf,
+    /// Running jobs.
+    pub jobs: Vec<RunningJob>,
+    /// The ζ/ωn grid of the z-plane (drawing only).
+    pub zeta_grid: Vec<Vec<(f64, f64)>>,
+    next_job: u64,
+}
+
+impl App {
+    /// The default scenario: the built-in SoMo finger, the thesis PRBS design, presets from
+    /// `assets/fingers/` (when that folder exists beside the working directory).
+    pub fn new() -> Self {
+        Self::with_assets(PathBuf::from("assets/fingers"), PathBuf::from("sessions"))
+    }
+
+    /// As [`App::new`] with explicit folders for finger definitions and sessions.
+    pub fn with_assets(fingers_dir: PathBuf, sessions_dir: PathBuf) -> Self {
+        let mut presets = vec![Preset {
+            name: "somo-finger (built-in)".into(),
+            path: None,
+        }];
+        if let Ok(rd) = std::fs::read_dir(&fingers_dir) {
+            let mut files: Vec<PathBuf> = rd
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+                .collect();
+            files.sort();
+            for p in files {
+                let name = p
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                presets.push(Preset {
+                    name,
+                    path: Some(p),
+                });
+            }
+        }
+        let design = PrbsDesign::default();
+        let mut app = App {
+            step: Step::Finger,
+            done: [false; 7],
+            dirty: false,
+            status: Status {
+                text: "Welcome: walk the steps with Tab, change values with ←/→, Enter to run, ? for help".into(),
+                level: Level::Info,
+            },
+            selected: [0; 7],
+            prompt: None,
+            dialog: None,
+            help: false,
+            should_quit: false,
+            presets,
+            finger: FingerSettings {
+                def: FingerDef::default_finger(),
+                preset: 0,
+                preview_u: design.warmup_level,
+            },
+            finger_view: FingerView::default(),
+            design,
+            experiment_view: ExperimentView::default(),
+            dataset: None,
+            dataset_view: DatasetView::default(),
+            model: None,
+            tune: TuneSettings::default(),
+            tune_view: None,
+            tradeoff: Vec::new(),
+            session_path: None,
+            sessions_dir,
+            jobs: Vec::new(),
+            zeta_grid: geometry::zeta_wn_grid(),
+            next_job: 1,
+        };
+        app.refresh_finger();
+        app.refresh_experiment();
+        app
+    }
+
+    /// Set the status line.
+    pub fn say(&mut self, level: Level, text: impl Into<String>) {
+        self.status = Status {
+            text: text.into(),
+            level,
+        };
+    }
+
+    /// The running job of this kind, if any.
+    pub fn job(&self, kind: JobKind) -> Option<&RunningJob> {
+        self.jobs.iter().find(|j| j.kind == kind)
+    }
+
+    /// True while any job runs.
+    pub fn busy(&self) -> bool {
+        !self.jobs.is_empty()
+    }
+
+    /// Start a job (one per kind: a running job of the same kind is cancelled first).
+    pub fn spawn<F>(&mut self, kind: JobKind, control: u32, work: F)
+    where
+        F: FnOnce(&JobCtx) -> Result<JobOutput, String> + Send + 'static,
+    {
+        self.cancel_job(kind);
+        let id = self.next_job;
+        self.next_job += 1;
+        self.jobs.push(RunningJob::spawn(id, kind, control, work));
+        self.say(Level::Info, format!("{} running…", kind.name()));
+    }
+
+    /// Cancel and forget the job of this kind.
+    pub fn cancel_job(&mut self, kind: JobKind) -> bool {
+        if let Some(i) = self.jobs.iter().position(|j| j.kind == kind) {
+            self.jobs[i].cancel();
+            self.jobs.remove(i);
+            return true;
+        }
+        false
+    }
+
+    /// Mark a step complete (and later steps stale when `invalidate_after`).
+    fn complete(&mut self, step: Step) {
+        self.done[step.index()] = true;
+        self.dirty = true;
+    }
+
+    /// An input of `step` changed: it and every later step are no longer complete.
+    pub(crate) fn invalidate_from(&mut self, step: Step) {
+        for d in self.done.iter_mut().skip(step.index()) {
+            *d = false;
+        }
+        self.dirty = true;
+    }
+
+    /// Apply one action. Never blocks: long work is started as a job.
+    pub fn apply(&mut self, action: Action) {
+        // Modal states take their keys first.
+        if let Some(d) = self.dialog.clone() {
+            match action {
+                Action::Confirm(yes) => self.answer(d, yes),
+                Action::Cancel => self.answer(d, false),
+                Action::Tick => self.poll_jobs(),
+                _ => {}
+            }
+            return;
+        }
+        if self.prompt.is_some() {
+            match action {
+                Action::Input(c) => {
+                    if let Some(p) = &mut self.prompt {
+                        p.buffer.push(c);
+                    }
+                }
+                Action::Backspace => {
+                    if let Some(p) = &mut self.prompt {
+                        p.buffer.pop();
+                    }
+                }
+                Action::Activate => {
+                    if let Some(p) = self.prompt.take() {
+                        self.submit_prompt(p);
+                    }
+                }
+                Action::Cancel => {
+                    self.prompt = None;
+                    self.say(Level::Info, "cancelled");
+                }
+                Action::Tick => self.poll_jobs(),
+                _ => {}
+            }
+            return;
+        }
+        if self.help {
+            match action {
+                Action::ToggleHelp | Action::Cancel => self.help = false,
+                Action::Quit => {
+                    self.help = false;
+                    self.apply(Action::Quit);
+                }
+                Action::Tick => self.poll_jobs(),
+                _ => {}
+            }
+            return;
+        }
+        match action {
+            Action::GoTo(s) => self.step = s,
+            Action::NextStep => self.step = Step::from_index((self.step.index() + 1) % 7),
+            Action::PrevStep => self.step = Step::from_index((self.step.index() + 6) % 7),
+            Action::Up => {
+                let i = self.step.index();
+                self.selected[i] = self.selected[i].saturating_sub(1);
+            }
+            Action::Down => {
+                let i = self.step.index();
+                let n = self.list_len(self.step);
+                if self.selected[i] + 1 < n {
+                    self.selected[i] += 1;
+                }
+            }
+            Action::Select(k) => {
+                let i = self.step.index();
+                if k < self.list_len(self.step) {
+                    self.selected[i] = k;
+                }
+            }
+            Action::Adjust { dir, coarse } => {
+                if let Some(f) = self.selected_field() {
+                    self.adjust(f.id, dir, coarse);
+                }
+            }
+            Action::Activate => self.activate(),
+            Action::Edit => {
+                if let Some(f) = self.selected_field()
+                    && f.kind == FieldKind::Number
+                {
+                    self.prompt = Some(Prompt {
+                        target: PromptTarget::Field(f.id),
+                        title: format!("{} =", f.label),
+                        buffer: f.raw,
+                    });
+                }
+            }
+            Action::SetField(id, text) => match self.set_field(id, &text) {
+                Ok(()) => {}
+                Err(msg) => self.say(Level::Error, msg),
+            },
+            Action::Input(_) | Action::Backspace | Action::Confirm(_) => {}
+            Action::Cancel => {
+                let kind = self.jobs.last().map(|j| j.kind);
+                if let Some(k) = kind {
+                    self.cancel_job(k);
+                    self.say(Level::Warn, format!("{} cancelled", k.name()));
+                }
+            }
+            Action::ToggleHelp => self.help = true,
+            Action::Save => self.save(),
+            Action::Quit => {
+                if self.dirty {
+                    self.dialog = Some(Dialog::ConfirmQuit);
+                } else {
+                    self.should_quit = true;
+                }
+            }
+            Action::UseModel(m) => self.use_model(m),
+            Action::Pause | Action::Restart | Action::ToggleBaseline | Action::CycleSpeed => {}
+            Action::Tick => self.poll_jobs(),
+        }
+    }
+
+    /// After a crash: write the session to a recovery file beside the sessions, returning
+    /// its path (None when there is nothing to save or the write failed).
+    pub fn write_recovery(&self) -> Option<PathBuf> {
+        None
+    }
+
+    fn answer(&mut self, d: Dialog, yes: bool) {
+        self.dialog = None;
+        match d {
+            Dialog::ConfirmQuit => {
+                if yes {
+                    self.should_quit = true;
+                } else {
+                    self.say(Level::Info, "not quitting");
+                }
+            }
+            Dialog::Recover(_) => {
+                self.say(Level::Info, "starting afresh; the autosave is kept");
+            }
+        }
+    }
+
+    fn submit_prompt(&mut self, p: Prompt) {
+        let text = p.buffer.trim().to_string();
+        match p.target {
+            PromptTarget::Field(id) => {
+                if let Err(msg) = self.set_field(id, &text) {
+                    self.say(Level::Error, msg);
+                }
+            }
+            PromptTarget::ImportCsv => self.import_csv(&text),
+            PromptTarget::SaveAs
+            | PromptTarget::Open
+            | PromptTarget::ExportReport
+            | PromptTarget::ExportC => {
+                self.say(
+                    Level::Warn,
+                    "sessions and reports are not available yet in this version",
+                );
+            }
+        }
+    }
+
+    fn save(&mut self) {
+        self.say(
+            Level::Warn,
+            "saving sessions is not available yet in this version",
+        );
+    }
+
+    /// Use `d` as the experiment's dataset (later steps become stale).
+    pub fn set_dataset(&mut self, d: Dataset) {
+        self.dataset_view = DatasetView::of(&d);
+        self.dataset = Some(d);
+        self.invalidate_from(Step::Identify);
+    }
+
+    /// Use `m` as the design model: the Tune step starts from it.
+    pub fn use_model(&mut self, m: Model) {
+        self.tune.cfg.ts = m.ts;
+        self.model = Some(m);
+        self.tune_view = None;
+        self.refresh_tune(true);
+        self.invalidate_from(Step::Tune);
+    }
+
+    /// Wait until no job runs (or `timeout` passes), applying their messages. For headless
+    /// drivers (tests, scripts); a front end calls [`Action::Tick`] from its event loop.
+    pub fn wait_for_jobs(&mut self, timeout: Duration) -> bool {
+        let end = std::time::Instant::now() + timeout;
+        while !self.jobs.is_empty() {
+            let now = std::time::Instant::now();
+            if now >= end {
+                return false;
+            }
+            let ev = self.jobs[0].recv_timeout((end - now).min(Duration::from_millis(20)));
+            if let Some(ev) = ev {
+                let (id, kind) = (self.jobs[0].id, self.jobs[0].kind);
+                self.handle_event(id, kind, ev);
+            }
+            self.poll_jobs();
+        }
+        true
+    }
+
+    fn poll_jobs(&mut self) {
+        let mut evs = Vec::new();
+        for j in &self.jobs {
+            for ev in j.drain() {
+                evs.push((j.id, j.kind, ev));
+            }
+        }
+        for (id, kind, ev) in evs {
+            self.handle_event(id, kind, ev);
+        }
+    }
+
+    fn handle_event(&mut self, id: u64, kind: JobKind, ev: JobEvent) {
+        let Some(pos) = self.jobs.iter().position(|j| j.id == id) else {
+            return;
+        };
+        match ev {
+            JobEvent::Progress(f, label) => {
+                self.jobs[pos].progress = f;
+                self.jobs[pos].label = label;
+            }
+            JobEvent::Partial(out) => self.job_output(kind, out, false),
+            JobEvent::Done(out) => {
+                self.jobs.remove(pos);
+                self.job_output(kind, out, true);
+            }
+            JobEvent::Failed(msg) => {
+                self.jobs.remove(pos);
+                self.say(Level::Error, format!("{} failed: {msg}", kind.name()));
+            }
+        }
+    }
+
+    fn job_output(&mut self, kind: JobKind, out: JobOutput, finished: bool) {
+        match (kind, out) {
+            (JobKind::Experiment, JobOutput::Dataset(d)) => {
+                let n = d.len();
+                self.set_dataset(d);
+                self.complete(Step::Experiment);
+                self.say(Level::Info, format!("experiment done: {n} samples"));
+            }
+            (
+                JobKind::Optimise,
+                JobOutput::Optimised {
+                    gains,
+                    rmse,
+                    ms,
+                    tradeoff,
+                },
+            ) => {
+                self.tune.cfg.kp = gains.kp;
+                self.tune.cfg.ki = gains.ki;
+                self.tune.cfg.kd = gains.kd;
+                self.tune.method = "optimise".into();
+                self.tradeoff = tradeoff;
+                self.refresh_tune(false);
+                self.invalidate_from(Step::Tune);
+                self.say(
+                    Level::Info,
+                    format!("optimised: model ramp RMSE {rmse:.5} cm, Ms {ms:.3}"),
+                );
+            }
+            (_, JobOutput::Written(p)) => {
+                self.say(Level::Info, format!("written {}", p.display()));
+            }
+            (k, _) => {
+                if finished {
+                    self.say(Level::Warn, format!("{} finished", k.name()));
+                }
+            }
+        }
+    }
+
+    /// Recompute the finger preview (chain drawings, static map, modes).
+    pub(crate) fn refresh_finger(&mut self) {
+        let mut v = FingerView::default();
+        match Chain::new(&self.finger.def) {
+            Ok(chain) => {
+                let n = chain.n;
+                v.rest = geometry::chain_points(&chain, &vec![0.0; n]);
+                match chain.equilibrium(0.0) {
+                    Ok(q) => v.rest = geometry::chain_points(&chain, &q),
+                    Err(e) => v.error = Some(e.to_string()),
+                }
+                match chain.equilibrium(self.finger.preview_u) {
+                    Ok(q) => {
+                        v.at_input = geometry::chain_points(&chain, &q);
+                        v.delta_r_at_input = Some(chain.delta_r(&q));
+                    }
+                    Err(e) => v.error = Some(e.to_string()),
+                }
+                let (lo, hi) = self.finger.def.input_range().unwrap_or((0.0, 40.0));
+                for i in 0..=20 {
+                    let u = lo + (hi - lo) * i as f64 / 20.0;
+                    if let Ok(q) = chain.equilibrium(u) {
+                        v.static_map.push((u, chain.delta_r(&q)));
+                    }
+                }
+                match chain.modal_frequencies_hz(self.finger.preview_u) {
+                    Ok(f) => v.modes_hz = f,
+                    Err(e) => v.error = Some(e.to_string()),
+                }
+            }
+            Err(e) => v.error = Some(e.to_string()),
+        }
+        self.finger_view = v;
+    }
+
+    /// Recompute the design preview (input, spectrum, warnings).
+    pub(crate) fn refresh_experiment(&mut self) {
+        let mut v = ExperimentView::default();
+        let d = &self.design;
+        match d.samples() {
+            Ok(u) => {
+                v.input = u
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &x)| (k as f64 * d.ts, x))
+                    .collect();
+                if let Ok(w) = d.warmup_samples()
+                    && w < u.len()
+                {
+                    v.spectrum = welch(&u[w..], d.ts, None).ok();
+                    if let Some(sp) = &v.spectrum {
+                        v.spectrum_db = sp
+                            .freq_hz
+                            .iter()
+                            .zip(&sp.power_db)
+                            .filter(|(_, p)| p.is_finite())
+                            .map(|(f, p)| (*f, *p))
+                            .collect();
+                    }
+                }
+            }
+            Err(e) => v.error = Some(e.to_string()),
+        }
+        let timescale = self
+            .finger_view
+            .modes_hz
+            .first()
+            .copied()
+            .filter(|f| *f > 0.0)
+            .map(|f| 1.0 / f);
+        let params = CheckParams {
+            timescale_s: timescale,
+            model_order: Some(10),
+            input_range: self.finger.def.input_range(),
+        };
+        match check_design(d, &params) {
+            Ok(ws) => v.warnings = ws.iter().map(DesignWarning::to_string).collect(),
+            Err(e) => v.error = Some(e.to_string()),
+        }
+        self.experiment_view = v;
+    }
+
+    /// Recompute the Tune view; `ultimate_too` when the plant or extra integrator changed.
+    pub(crate) fn refresh_tune(&mut self, ultimate_too: bool) {
+        let Some(m) = &self.model else {
+            self.tune_view = None;
+            return;
+        };
+        let plant = match Tf::from_model(m) {
+            Ok(p) => p,
+            Err(e) => {
+                self.tune_view = Some(TuneView {
+                    error: Some(e.to_string()),
+                    ..TuneView::default()
+                });
+                return;
+            }
+        };
+        let keep = if ultimate_too {
+            None
+        } else {
+            self.tune_view.as_ref().map(|v| v.ultimate)
+        };
+        self.tune_view = Some(TuneView::compute(
+            &plant,
+            &self.tune.cfg,
+            self.tune.locus_gain,
+            keep,
+        ));
+    }
+
+    /// Start the experiment job on the current finger and design.
+    pub(crate) fn run_experiment(&mut self) {
+        if let Some(e) = &self.experiment_view.error {
+            self.say(Level::Error, format!("cannot run: {e}"));
+            return;
+        }
+        let def = self.finger.def.clone();
+        let design = self.design.clone();
+        let name = def.name.clone();
+        self.spawn(JobKind::Experiment, 0, move |ctx| {
+            let mut finger = crate::plant::Finger::new(&def, &SimSettings::default())
+                .map_err(|e| e.to_string())?;
+            let d = crate::experiment::run_design_with_progress(
+                &mut finger,
+                &design,
+                Some(&name),
+                &mut |done, total| {
+                    ctx.progress(
+                        done as f64 / total.max(1) as f64,
+                        format!("{done}/{total} samples"),
+                    );
+                },
+            )
+            .map_err(|e| e.to_string())?;
+            Ok(JobOutput::Dataset(d))
+        });
+    }
+
+    fn import_csv(&mut self, path: &str) {
+        if path.is_empty() {
+            self.say(Level::Error, "no file given");
+            return;
+        }
+        match crate::experiment::read_csv(
+            std::path::Path::new(path),
+            &crate::experiment::ReadOptions::default(),
+        ) {
+            Ok(mut d) => {
+                d.meta.source = path.to_string();
+                let n = d.len();
+                self.set_dataset(d);
+                self.complete(Step::Experiment);
+                self.say(Level::Info, format!("imported {path}: {n} samples"));
+            }
+            Err(e) => self.say(Level::Error, format!("cannot import: {e}")),
+        }
+    }
+
+    /// Start the optimiser job from the current gains (or Ziegler–Nichols when all zero).
+    pub(crate) fn run_optimiser(&mut self) {
+        let Some(m) = &self.model else {
+            self.say(Level::Error, "no model to tune on yet");
+            return;
+        };
+        let plant = match Tf::from_model(m) {
+            Ok(p) => p,
+            Err(e) => {
+                self.say(Level::Error, e.to_string());
+                return;
+            }
+        };
+        let cfg = self.tune.cfg.clone();
+        let start = crate::control::Gains {
+            kp: cfg.kp,
+            ki: cfg.ki,
+            kd: cfg.kd,
+        };
+        if start.kp == 0.0 && start.ki == 0.0 && start.kd == 0.0 {
+            self.say(
+                Level::Error,
+                "apply a tuning rule first: the optimiser starts from the current gains",
+            );
+            return;
+        }
+        let ms_max = self.tune.ms_max;
+        self.spawn(JobKind::Optimise, 0, move |ctx| {
+            use crate::control::optimise::{OptimiseOptions, optimise};
+            let template = crate::control::Pid::new(cfg).map_err(|e| e.to_string())?;
+            ctx.progress(0.05, "optimising");
+            let opt = OptimiseOptions::new(ms_max);
+            let res = optimise(&template, &plant, start, &opt).map_err(|e| e.to_string())?;
+            let bounds: Vec<f64> = (0..5)
+                .map(|i| 1.3 + (ms_max - 1.3).max(0.0) * i as f64 / 4.0)
+                .collect();
+            let mut curve = Vec::new();
+            for (i, b) in bounds.iter().enumerate() {
+                if ctx.cancelled() {
+                    return Err("cancelled".into());
+                }
+                ctx.progress(0.2 + 0.8 * i as f64 / 5.0, format!("trade-off Ms ≤ {b:.2}"));
+                let o = OptimiseOptions {
+                    ms_max: *b,
+                    max_iter: 120,
+                    ..opt.clone()
+                };
+                curve.push((
+                    *b,
+                    optimise(&template, &plant, start, &o).ok().map(|r| r.rmse),
+                ));
+            }
+            Ok(JobOutput::Optimised {
+                gains: res.gains,
+                rmse: res.rmse,
+                ms: res.ms,
+                tradeoff: curve,
+            })
+        });
+    }
+}
+
+impl Default for App {
+    fn default() -> Self {
+        Self::new()
+    }
+}

@@ -1,0 +1,165 @@
+//! Key and mouse bindings: terminal events → [`Action`]s, depending only on which modal
+//! state (prompt, dialog, help) the app is in. [`help_lines`] lists every key of a screen.
+
+use ratatui::crossterm::event::{
+    KeyCode, KeyEvent, KeyModifiers, MouseButton, MouseEvent, MouseEventKind,
+};
+
+use super::ui;
+use crate::app::{Action, App, Step};
+
+/// The action of a key press in the current state, if any.
+pub fn map_key(app: &App, k: KeyEvent) -> Option<Action> {
+    let ctrl = k.modifiers.contains(KeyModifiers::CONTROL);
+    if ctrl && k.code == KeyCode::Char('c') {
+        return Some(Action::Quit);
+    }
+    if app.dialog.is_some() {
+        return match k.code {
+            KeyCode::Char('y') | KeyCode::Char('Y') | KeyCode::Enter => Some(Action::Confirm(true)),
+            KeyCode::Char('n') | KeyCode::Char('N') | KeyCode::Esc => Some(Action::Confirm(false)),
+            _ => None,
+        };
+    }
+    if app.prompt.is_some() {
+        return match k.code {
+            KeyCode::Enter => Some(Action::Activate),
+            KeyCode::Esc => Some(Action::Cancel),
+            KeyCode::Backspace => Some(Action::Backspace),
+            KeyCode::Char(c) => Some(Action::Input(c)),
+            _ => None,
+        };
+    }
+    if app.help {
+        return match k.code {
+            KeyCode::Char('?') | KeyCode::Esc | KeyCode::Enter => Some(Action::ToggleHelp),
+            KeyCode::Char('q') => Some(Action::Quit),
+            _ => None,
+        };
+    }
+    let shift = k.modifiers.contains(KeyModifiers::SHIFT);
+    Some(match k.code {
+        KeyCode::Char('q') => Action::Quit,
+        KeyCode::Char('?') => Action::ToggleHelp,
+        KeyCode::Char('s') => Action::Save,
+        KeyCode::Tab => Action::NextStep,
+        KeyCode::BackTab => Action::PrevStep,
+        KeyCode::Char(c @ '1'..='7') => Action::GoTo(Step::from_index(c as usize - '1' as usize)),
+        KeyCode::Up | KeyCode::Char('k') => Action::Up,
+        KeyCode::Down | KeyCode::Char('j') => Action::Down,
+        KeyCode::Left | KeyCode::Char('h') => Action::Adjust {
+            dir: -1,
+            coarse: shift,
+        },
+        KeyCode::Right | KeyCode::Char('l') => Action::Adjust {
+            dir: 1,
+            coarse: shift,
+        },
+        KeyCode::Char('H') | KeyCode::PageDown => Action::Adjust {
+            dir: -1,
+            coarse: true,
+        },
+        KeyCode::Char('L') | KeyCode::PageUp => Action::Adjust {
+            dir: 1,
+            coarse: true,
+        },
+        KeyCode::Enter => Action::Activate,
+        KeyCode::Char('e') => Action::Edit,
+        KeyCode::Esc => Action::Cancel,
+        KeyCode::Char(' ') => Action::Pause,
+        KeyCode::Char('r') => Action::Restart,
+        KeyCode::Char('b') => Action::ToggleBaseline,
+        KeyCode::Char('x') => Action::CycleSpeed,
+        _ => return None,
+    })
+}
+
+/// The action of a mouse event on a `width`×`height` terminal: a left click on a step of the
+/// sidebar goes there; a click on a row of the field list selects it.
+pub fn map_mouse(app: &App, m: MouseEvent, width: u16, height: u16) -> Option<Action> {
+    if m.kind != MouseEventKind::Down(MouseButton::Left)
+        || app.prompt.is_some()
+        || app.dialog.is_some()
+    {
+        return None;
+    }
+    let l = ui::layout(ratatui::layout::Rect::new(0, 0, width, height))?;
+    let inside = |r: ratatui::layout::Rect| {
+        m.column >= r.x && m.column < r.x + r.width && m.row >= r.y && m.row < r.y + r.height
+    };
+    if inside(l.sidebar) {
+        let i = m.row.checked_sub(l.sidebar.y + 1)? as usize;
+        return (i < 7).then(|| Action::GoTo(Step::from_index(i)));
+    }
+    if inside(l.fields) {
+        let i = m.row.checked_sub(l.fields.y + 1)? as usize;
+        return (i < app.list_len(app.step)).then_some(Action::Select(i));
+    }
+    None
+}
+
+/// Every key of `step` as (keys, what they do), for the help overlay and the README.
+pub fn help_lines(step: Step) -> Vec<(&'static str, &'static str)> {
+    let mut v = vec![
+        ("Tab / Shift-Tab", "next / previous step"),
+        ("1 … 7", "go to step"),
+        ("↑ ↓  k j", "select a field or table row"),
+        ("← →  h l", "change the value (fine step)"),
+        (
+            "Shift-← →  H L  PgUp PgDn",
+            "change the value (coarse step, 10×)",
+        ),
+        (
+            "Enter",
+            "run button / cycle choice / type a number / confirm",
+        ),
+        ("e", "type a value for the selected number"),
+        ("Esc", "close prompt or help; cancel the running job"),
+        ("s", "save the session"),
+        ("?", "this help"),
+        ("q  Ctrl-C", "quit (asks when there are unsaved changes)"),
+        ("mouse", "click a step or a field to select it"),
+    ];
+    match step {
+        Step::Finger => v.push(("Enter on [Use this finger]", "accept and go to Experiment")),
+        Step::Experiment => {
+            v.push((
+                "Enter on [Run experiment]",
+                "simulate the PRBS experiment on the finger",
+            ));
+            v.push(("Enter on [Import CSV…]", "read a measured dataset instead"));
+        }
+        Step::Identify => v.push(("Enter on a table row", "choose that order's model")),
+        Step::Validate => v.push(("Enter on [Accept model]", "go on to Tune")),
+        Step::Tune => {
+            v.push((
+                "Enter on rule",
+                "apply the tuning rule to the ultimate point",
+            ));
+            v.push((
+                "Enter on [Optimise]",
+                "optimise the gains under the Ms bound",
+            ));
+            v.push(("Enter on [Accept controller]", "go on to Simulate"));
+        }
+        Step::Simulate => {
+            v.push(("Enter on [Run]", "start the live simulation"));
+            v.push(("Space", "pause / resume"));
+            v.push(("r", "restart"));
+            v.push(("x", "speed 1× / 10× / max"));
+            v.push(("b", "baseline overlay on / off"));
+        }
+        Step::Report => {
+            v.push((
+                "Enter on [Save as…] / [Open…]",
+                "type a path (sessions/ listed)",
+            ));
+            v.push((
+                "Enter on [Export report]",
+                "write report.html and report.md",
+            ));
+            v.push(("Enter on [Export C]", "write the controller as C code"));
+        }
+    }
+    v
+}

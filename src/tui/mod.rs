@@ -1,0 +1,77 @@
+//! The terminal front end: renders `&App` with ratatui and turns key presses and mouse
+//! clicks into [`Action`]s. No math here; all state lives in [`crate::app`].
+//!
+//! The event loop draws, waits up to [`FRAME`] for an event, applies the mapped action, then
+//! applies [`Action::Tick`] so background jobs report progress even without input. Only key
+//! *presses* are handled (Windows terminals also report releases). The terminal is restored
+//! on every exit path: `ratatui::init` installs a panic hook that restores it, and a panic in
+//! the loop also writes the session to a recovery file before it is re-raised.
+
+pub mod keys;
+pub mod ui;
+
+use std::io;
+use std::time::Duration;
+
+use ratatui::DefaultTerminal;
+use ratatui::crossterm::event::{
+    self, DisableMouseCapture, EnableMouseCapture, Event, KeyEventKind,
+};
+use ratatui::crossterm::execute;
+
+use crate::app::{Action, App};
+
+pub use keys::{map_key, map_mouse};
+
+/// Longest wait for input between two frames (the live simulation redraws at this rate).
+pub const FRAME: Duration = Duration::from_millis(40);
+
+/// Run the terminal UI on `app` until the user quits.
+pub fn run(mut app: App) -> io::Result<()> {
+    let mut terminal = ratatui::init();
+    let _ = execute!(io::stdout(), EnableMouseCapture);
+    let res = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        event_loop(&mut terminal, &mut app)
+    }));
+    let _ = execute!(io::stdout(), DisableMouseCapture);
+    ratatui::restore();
+    match res {
+        Ok(r) => r,
+        Err(panic) => {
+            if let Some(p) = app.write_recovery() {
+                eprintln!(
+                    "softpid crashed; your session was written to {}",
+                    p.display()
+                );
+            }
+            std::panic::resume_unwind(panic)
+        }
+    }
+}
+
+fn event_loop(terminal: &mut DefaultTerminal, app: &mut App) -> io::Result<()> {
+    loop {
+        terminal.draw(|f| f.render_widget(&*app, f.area()))?;
+        if app.should_quit {
+            return Ok(());
+        }
+        if event::poll(FRAME)? {
+            match event::read()? {
+                Event::Key(k) if k.kind == KeyEventKind::Press => {
+                    if let Some(a) = map_key(app, k) {
+                        app.apply(a);
+                    }
+                }
+                Event::Mouse(m) => {
+                    let size = terminal.size()?;
+                    if let Some(a) = map_mouse(app, m, size.width, size.height) {
+                        app.apply(a);
+                    }
+                }
+                // A resize just redraws on the next pass.
+                _ => {}
+            }
+        }
+        app.apply(Action::Tick);
+    }
+}

@@ -1,0 +1,735 @@
+//! Rendering: `impl Widget for &App` draws the whole screen from a read-only borrow.
+//!
+//! Layout: a stepper sidebar (✓ done, ▶ current), the current step's field list and its
+//! plots, and a status line with messages and job progress. Plots are ratatui `Chart`s
+//! (signals in their units: t in s, u in actuation units, ΔR in cm) and `Canvas`es (the
+//! finger chain in cm, the z-plane root locus). Below [`MIN_WIDTH`]×[`MIN_HEIGHT`] only a
+//! "terminal too small" message is drawn.
+
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Alignment, Constraint, Layout, Rect};
+use ratatui::style::{Color, Modifier, Style, Stylize};
+use ratatui::symbols::Marker;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::canvas::{Canvas, Circle, Context, Line as CLine, Points};
+use ratatui::widgets::{
+    Axis, Block, Chart, Clear, Dataset, Gauge, GraphType, Paragraph, Widget, Wrap,
+};
+
+use super::keys::help_lines;
+use crate::app::geometry::bounds;
+use crate::app::{App, Dialog, FieldKind, JobKind, Level, Step};
+
+/// Smallest usable terminal width.
+pub const MIN_WIDTH: u16 = 40;
+/// Smallest usable terminal height.
+pub const MIN_HEIGHT: u16 = 12;
+
+/// Where the parts of the screen go.
+#[derive(Debug, Clone, Copy)]
+pub struct Areas {
+    /// Stepper.
+    pub sidebar: Rect,
+    /// Field list of the current step (with its border).
+    pub fields: Rect,
+    /// Plots and results.
+    pub content: Rect,
+    /// Status line.
+    pub status: Rect,
+}
+
+/// Width of the field list on wide terminals.
+const FIELDS_WIDTH: u16 = 34;
+
+/// The layout of a terminal of size `area`; None when it is too small.
+pub fn layout(area: Rect) -> Option<Areas> {
+    if area.width < MIN_WIDTH || area.height < MIN_HEIGHT {
+        return None;
+    }
+    let [body, status] = Layout::vertical([Constraint::Fill(1), Constraint::Length(1)]).areas(area);
+    let side_w = if area.width >= 70 { 15 } else { 6 };
+    let [sidebar, main] =
+        Layout::horizontal([Constraint::Length(side_w), Constraint::Fill(1)]).areas(body);
+    let (fields, content) = if main.width >= 66 {
+        let [f, c] =
+            Layout::horizontal([Constraint::Length(FIELDS_WIDTH), Constraint::Fill(1)]).areas(main);
+        (f, c)
+    } else {
+        let [f, c] =
+            Layout::vertical([Constraint::Percentage(60), Constraint::Fill(1)]).areas(main);
+        (f, c)
+    };
+    Some(Areas {
+        sidebar,
+        fields,
+        content,
+        status,
+    })
+}
+
+fn centered(area: Rect, w: u16, h: u16) -> Rect {
+    let w = w.min(area.width);
+    let h = h.min(area.height);
+    Rect::new(
+        area.x + (area.width - w) / 2,
+        area.y + (area.height - h) / 2,
+        w,
+        h,
+    )
+}
+
+/// Fixed-precision number or a dash for none / non-finite.
+fn f(v: Option<f64>, prec: usize) -> String {
+    match v {
+        Some(x) if x.is_finite() => format!("{x:.prec$}"),
+        _ => "—".into(),
+    }
+}
+
+fn axis_labels(lo: f64, hi: f64, prec: usize) -> Vec<Line<'static>> {
+    vec![
+        Line::from(format!("{lo:.prec$}")),
+        Line::from(format!("{:.prec$}", 0.5 * (lo + hi))),
+        Line::from(format!("{hi:.prec$}")),
+    ]
+}
+
+/// Min and max of the y values of several series, padded by 5 % (at least ±tiny).
+fn y_range(sets: &[&[(f64, f64)]]) -> [f64; 2] {
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for p in sets.iter().flat_map(|s| s.iter()) {
+        if p.1.is_finite() {
+            lo = lo.min(p.1);
+            hi = hi.max(p.1);
+        }
+    }
+    if !lo.is_finite() {
+        return [0.0, 1.0];
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-6 * hi.abs().max(1.0));
+    [lo - pad, hi + pad]
+}
+
+fn x_range(sets: &[&[(f64, f64)]]) -> [f64; 2] {
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for p in sets.iter().flat_map(|s| s.iter()) {
+        lo = lo.min(p.0);
+        hi = hi.max(p.0);
+    }
+    if !lo.is_finite() || hi <= lo {
+        return [0.0, 1.0];
+    }
+    [lo, hi]
+}
+
+/// One named series of a chart: name, points, colour.
+type Series<'a> = (&'a str, &'a [(f64, f64)], Color);
+
+/// A line chart of `series` (name, points, colour) with labelled axes.
+fn line_chart<'a>(
+    title: &'a str,
+    series: Vec<Series<'a>>,
+    shade: Option<&'a [(f64, f64)]>,
+    x_title: &'a str,
+    y_title: &'a str,
+) -> Chart<'a> {
+    let sets: Vec<&[(f64, f64)]> = series.iter().map(|s| s.1).collect();
+    let xr = x_range(&sets);
+    let yr = y_range(&sets);
+    let mut ds = Vec::new();
+    if let Some(s) = shade {
+        ds.push(
+            Dataset::default()
+                .marker(Marker::Braille)
+                .graph_type(GraphType::Bar)
+                .style(Style::new().fg(Color::DarkGray))
+                .data(s),
+        );
+    }
+    for (name, pts, c) in series {
+        ds.push(
+            Dataset::default()
+                .name(name)
+                .marker(Marker::Braille)
+                .graph_type(GraphType::Line)
+                .style(Style::new().fg(c))
+                .data(pts),
+        );
+    }
+    Chart::new(ds)
+        .block(Block::bordered().title(title))
+        .x_axis(
+            Axis::default()
+                .title(x_title)
+                .bounds(xr)
+                .labels(axis_labels(xr[0], xr[1], 1))
+                .style(Style::new().fg(Color::Gray)),
+        )
+        .y_axis(
+            Axis::default()
+                .title(y_title)
+                .bounds(yr)
+                .labels(axis_labels(yr[0], yr[1], 3))
+                .style(Style::new().fg(Color::Gray)),
+        )
+        .legend_position(Some(ratatui::widgets::LegendPosition::TopRight))
+}
+
+fn not_available(area: Rect, buf: &mut Buffer, step: Step, what: &str) {
+    let text = vec![
+        Line::from(""),
+        Line::from(format!("{} — not available yet", step.title())).bold(),
+        Line::from(""),
+        Line::from(what.to_string()),
+    ];
+    Paragraph::new(text)
+        .alignment(Alignment::Center)
+        .wrap(Wrap { trim: true })
+        .block(Block::bordered().title(step.title()))
+        .render(area, buf);
+}
+
+impl Widget for &App {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let Some(l) = layout(area) else {
+            Paragraph::new(vec![
+                Line::from("terminal too small"),
+                Line::from(format!("need at least {MIN_WIDTH}×{MIN_HEIGHT}")),
+            ])
+            .alignment(Alignment::Center)
+            .wrap(Wrap { trim: true })
+            .render(area, buf);
+            return;
+        };
+        self.render_sidebar(l.sidebar, buf);
+        self.render_status(l.status, buf);
+        let has_fields = !self.fields(self.step).is_empty();
+        let (fields, content) = if has_fields {
+            (l.fields, l.content)
+        } else {
+            (Rect::default(), l.fields.union(l.content))
+        };
+        if has_fields {
+            self.render_fields(fields, buf);
+        }
+        match self.step {
+            Step::Finger => self.render_finger(content, buf),
+            Step::Experiment => self.render_experiment(content, buf),
+            Step::Identify => not_available(
+                content,
+                buf,
+                Step::Identify,
+                "ARX/ARMAX identification and the order table land with the identification module.",
+            ),
+            Step::Validate => not_available(
+                content,
+                buf,
+                Step::Validate,
+                "Model validation (pole-zero map, Bode, residuals) lands with the identification module.",
+            ),
+            Step::Tune => self.render_tune(content, buf),
+            Step::Simulate => not_available(
+                content,
+                buf,
+                Step::Simulate,
+                "The live closed-loop simulation lands with the simulation module.",
+            ),
+            Step::Report => not_available(
+                content,
+                buf,
+                Step::Report,
+                "Sessions, the report and the C controller export land with the session module.",
+            ),
+        }
+        if self.help {
+            self.render_help(area, buf);
+        }
+        if let Some(p) = &self.prompt {
+            let r = centered(area, area.width.saturating_sub(8).min(70), 3);
+            Clear.render(r, buf);
+            Paragraph::new(Line::from(vec![
+                Span::raw(p.buffer.clone()),
+                Span::raw("█").fg(Color::Yellow),
+            ]))
+            .block(
+                Block::bordered()
+                    .title(p.title.clone())
+                    .title_bottom("Enter confirm · Esc cancel")
+                    .border_style(Style::new().fg(Color::Yellow)),
+            )
+            .render(r, buf);
+        }
+        if let Some(d) = &self.dialog {
+            let text = match d {
+                Dialog::ConfirmQuit => "Unsaved changes. Quit anyway? (y/n)".to_string(),
+                Dialog::Recover(p) => format!("Recover the session from {}? (y/n)", p.display()),
+            };
+            let r = centered(area, (text.chars().count() as u16 + 4).min(area.width), 3);
+            Clear.render(r, buf);
+            Paragraph::new(text)
+                .alignment(Alignment::Center)
+                .block(Block::bordered().border_style(Style::new().fg(Color::Yellow)))
+                .render(r, buf);
+        }
+    }
+}
+
+impl App {
+    fn render_sidebar(&self, area: Rect, buf: &mut Buffer) {
+        let narrow = area.width < 10;
+        let lines: Vec<Line> = Step::ALL
+            .iter()
+            .map(|s| {
+                let i = s.index();
+                let mark = if self.done[i] { "✓" } else { " " };
+                let cur = *s == self.step;
+                let text = if narrow {
+                    format!("{}{}", i + 1, mark)
+                } else {
+                    format!(
+                        "{}{} {} {}",
+                        if cur { "▶" } else { " " },
+                        i + 1,
+                        s.title(),
+                        mark
+                    )
+                };
+                let style = if cur {
+                    Style::new()
+                        .fg(Color::Black)
+                        .bg(Color::Cyan)
+                        .add_modifier(Modifier::BOLD)
+                } else if self.done[i] {
+                    Style::new().fg(Color::Green)
+                } else {
+                    Style::new()
+                };
+                Line::styled(text, style)
+            })
+            .collect();
+        let title = if narrow { "" } else { "softpid" };
+        Paragraph::new(lines)
+            .block(Block::bordered().title(title))
+            .render(area, buf);
+    }
+
+    fn render_status(&self, area: Rect, buf: &mut Buffer) {
+        let color = match self.status.level {
+            Level::Info => Color::White,
+            Level::Warn => Color::Yellow,
+            Level::Error => Color::Red,
+        };
+        let mut right = String::new();
+        for j in &self.jobs {
+            right.push_str(&format!(" {} {:>3.0}% ", j.kind.name(), 100.0 * j.progress));
+        }
+        if self.dirty {
+            right.push_str(" [modified]");
+        }
+        right.push_str(" ?:help ");
+        let rw = (right.chars().count() as u16).min(area.width);
+        let [left_a, right_a] =
+            Layout::horizontal([Constraint::Fill(1), Constraint::Length(rw)]).areas(area);
+        Paragraph::new(Line::styled(
+            self.status.text.clone(),
+            Style::new().fg(color),
+        ))
+        .render(left_a, buf);
+        Paragraph::new(Line::styled(
+            right,
+            Style::new().fg(Color::Black).bg(Color::Gray),
+        ))
+        .render(right_a, buf);
+    }
+
+    fn render_fields(&self, area: Rect, buf: &mut Buffer) {
+        let sel = self.selected[self.step.index()];
+        let w = area.width.saturating_sub(2) as usize;
+        let lines: Vec<Line> = self
+            .fields(self.step)
+            .iter()
+            .enumerate()
+            .map(|(i, fl)| {
+                let text = match fl.kind {
+                    FieldKind::Button => fl.label.to_string(),
+                    _ => {
+                        let lw = fl.label.chars().count();
+                        let vw = fl.value.chars().count();
+                        let gap = w.saturating_sub(lw + vw).max(1);
+                        format!("{}{}{}", fl.label, " ".repeat(gap), fl.value)
+                    }
+                };
+                let style = if i == sel {
+                    Style::new().fg(Color::Black).bg(Color::Yellow)
+                } else if fl.kind == FieldKind::Button {
+                    Style::new().fg(Color::Cyan)
+                } else {
+                    Style::new()
+                };
+                Line::styled(text, style)
+            })
+            .collect();
+        // Keep the selection visible in short areas.
+        let inner_h = area.height.saturating_sub(2) as usize;
+        let scroll = sel.saturating_sub(inner_h.saturating_sub(1));
+        Paragraph::new(lines)
+            .scroll((scroll as u16, 0))
+            .block(Block::bordered().title(format!(
+                "{} {}",
+                self.step.index() + 1,
+                self.step.title()
+            )))
+            .render(area, buf);
+    }
+
+    fn render_finger(&self, area: Rect, buf: &mut Buffer) {
+        if area.height < 3 {
+            return;
+        }
+        let v = &self.finger_view;
+        let [top, bottom] =
+            Layout::vertical([Constraint::Percentage(55), Constraint::Fill(1)]).areas(area);
+        let (xb, yb) = bounds(&[&v.rest, &v.at_input]);
+        // Cells are about twice as tall as wide: widen the x range to keep the shape.
+        let aspect = (top.width as f64 / (2.0 * top.height.max(1) as f64)).max(0.1);
+        let span = (yb[1] - yb[0]) * aspect;
+        let cx = 0.5 * (xb[0] + xb[1]);
+        let xb = [
+            cx - 0.5 * span.max(xb[1] - xb[0]),
+            cx + 0.5 * span.max(xb[1] - xb[0]),
+        ];
+        let u = self.finger.preview_u;
+        Canvas::default()
+            .block(
+                Block::bordered()
+                    .title(format!("chain at rest (grey) and at u = {u:.2} (cyan), cm")),
+            )
+            .marker(Marker::Braille)
+            .x_bounds(xb)
+            .y_bounds(yb)
+            .paint(|ctx| {
+                draw_chain(ctx, &v.rest, Color::DarkGray);
+                ctx.layer();
+                draw_chain(ctx, &v.at_input, Color::Cyan);
+            })
+            .render(top, buf);
+        let [map_a, info_a] =
+            Layout::horizontal([Constraint::Percentage(60), Constraint::Fill(1)]).areas(bottom);
+        line_chart(
+            "static map ΔR(u)",
+            vec![("ΔR cm", &v.static_map, Color::Green)],
+            None,
+            "u",
+            "ΔR",
+        )
+        .render(map_a, buf);
+        let d = &self.finger.def;
+        let mut lines = vec![
+            Line::from(d.name.clone()).bold(),
+            Line::from(format!("N = {} links", d.links.count)),
+            Line::from(format!(
+                "modes: {} Hz",
+                v.modes_hz
+                    .iter()
+                    .take(3)
+                    .map(|m| format!("{m:.2}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )),
+            Line::from(format!("ΔR at u: {} cm", f(v.delta_r_at_input, 3))),
+        ];
+        if let Some(e) = &v.error {
+            lines.push(Line::styled(e.clone(), Style::new().fg(Color::Red)));
+        }
+        Paragraph::new(lines)
+            .wrap(Wrap { trim: true })
+            .block(Block::bordered().title("finger"))
+            .render(info_a, buf);
+    }
+
+    fn render_experiment(&self, area: Rect, buf: &mut Buffer) {
+        if area.height < 3 {
+            return;
+        }
+        let v = &self.experiment_view;
+        let running = self.job(JobKind::Experiment);
+        let mut rest = area;
+        if let Some(j) = running {
+            let [g, r] = Layout::vertical([Constraint::Length(3), Constraint::Fill(1)]).areas(area);
+            Gauge::default()
+                .block(Block::bordered().title("running the experiment"))
+                .gauge_style(Style::new().fg(Color::Cyan))
+                .ratio(j.progress.clamp(0.0, 1.0))
+                .label(format!("{:.0}% {}", 100.0 * j.progress, j.label))
+                .render(g, buf);
+            rest = r;
+        }
+        let warn_h = if v.warnings.is_empty() && v.error.is_none() {
+            0
+        } else {
+            (v.warnings.len() as u16 + 2).min(5)
+        };
+        let [charts, warn_a] =
+            Layout::vertical([Constraint::Fill(1), Constraint::Length(warn_h)]).areas(rest);
+        if let Some(d) = &self.dataset {
+            let [ua, ya] =
+                Layout::vertical([Constraint::Percentage(50), Constraint::Fill(1)]).areas(charts);
+            let w = d.warmup.min(d.len());
+            let u: &[(f64, f64)] = &self.dataset_view.u;
+            let y: &[(f64, f64)] = &self.dataset_view.y;
+            let title_u = format!("input u ({} samples, warm-up {} shaded)", d.len(), w);
+            line_chart(
+                &title_u,
+                vec![("u", u, Color::Cyan)],
+                Some(&self.dataset_view.shade_u),
+                "t s",
+                "u",
+            )
+            .render(ua, buf);
+            line_chart(
+                "output ΔR (cm)",
+                vec![("ΔR", y, Color::Green)],
+                Some(&self.dataset_view.shade_y),
+                "t s",
+                "ΔR",
+            )
+            .render(ya, buf);
+        } else {
+            let [ua, sa] =
+                Layout::vertical([Constraint::Percentage(50), Constraint::Fill(1)]).areas(charts);
+            line_chart(
+                "design preview: input u",
+                vec![("u", &v.input, Color::Cyan)],
+                None,
+                "t s",
+                "u",
+            )
+            .render(ua, buf);
+            let spec: &[(f64, f64)] = &v.spectrum_db;
+            line_chart(
+                "excitation spectrum (dB)",
+                vec![("PSD dB", spec, Color::Magenta)],
+                None,
+                "f Hz",
+                "dB",
+            )
+            .render(sa, buf);
+        }
+        if warn_h > 0 {
+            let mut lines: Vec<Line> = v
+                .warnings
+                .iter()
+                .map(|w| Line::styled(format!("⚠ {w}"), Style::new().fg(Color::Yellow)))
+                .collect();
+            if let Some(e) = &v.error {
+                lines.insert(0, Line::styled(e.clone(), Style::new().fg(Color::Red)));
+            }
+            Paragraph::new(lines)
+                .wrap(Wrap { trim: true })
+                .block(Block::bordered().title("design checks"))
+                .render(warn_a, buf);
+        }
+    }
+
+    fn render_tune(&self, area: Rect, buf: &mut Buffer) {
+        let Some(v) = &self.tune_view else {
+            not_available(
+                area,
+                buf,
+                Step::Tune,
+                "No model yet: identify one in step 3 (or open a session with a model).",
+            );
+            return;
+        };
+        if area.height < 3 {
+            return;
+        }
+        let wide = area.width >= 60;
+        let (locus_a, right) = if wide {
+            let lw = (area.height * 2 + 2).min(area.width / 2);
+            let [a, b] =
+                Layout::horizontal([Constraint::Length(lw), Constraint::Fill(1)]).areas(area);
+            (a, b)
+        } else {
+            let [a, b] =
+                Layout::vertical([Constraint::Percentage(50), Constraint::Fill(1)]).areas(area);
+            (a, b)
+        };
+        self.render_locus(v, locus_a, buf);
+        let an = v.analysis.as_ref();
+        let m = an.map(|a| &a.margins);
+        let u = v.ultimate.as_ref();
+        let stable = an.map(|a| a.stable);
+        let mut lines = vec![
+            Line::from(vec![
+                Span::raw("closed loop "),
+                match stable {
+                    Some(true) => Span::raw("stable").fg(Color::Green).bold(),
+                    Some(false) => Span::raw("UNSTABLE").fg(Color::Red).bold(),
+                    None => Span::raw("—"),
+                },
+                Span::raw(format!(
+                    "   loop type {}",
+                    an.map(|a| a.constants.loop_type.to_string())
+                        .unwrap_or("—".into())
+                )),
+            ]),
+            Line::from(format!(
+                "ku {}  ωu {} rad/s  Pu {} s",
+                f(u.map(|u| u.ku), 4),
+                f(u.map(|u| u.wu), 3),
+                f(u.and_then(|u| u.pu), 4)
+            )),
+            Line::from(format!(
+                "GM {}  PM {}°  Ms {}",
+                f(m.and_then(|m| m.gm), 3),
+                f(m.and_then(|m| m.pm), 1),
+                f(m.and_then(|m| m.ms), 3)
+            )),
+            Line::from(format!(
+                "ramp e_ss {} cm   model ramp RMSE {} cm",
+                f(v.ramp_ess, 5),
+                f(v.ramp_rmse, 5)
+            )),
+            Line::from(format!("gains by {}", self.tune.method)),
+        ];
+        if let Some(e) = &v.error {
+            lines.push(Line::styled(e.clone(), Style::new().fg(Color::Red)));
+        }
+        if !self.tradeoff.is_empty() {
+            let t: Vec<String> = self
+                .tradeoff
+                .iter()
+                .map(|(b, r)| format!("Ms≤{b:.2}:{}", f(*r, 4)))
+                .collect();
+            lines.push(Line::from(format!("trade-off {}", t.join(" "))));
+        }
+        let info_h = (lines.len() as u16 + 2).min(right.height);
+        let [info_a, chart_a] =
+            Layout::vertical([Constraint::Length(info_h), Constraint::Fill(1)]).areas(right);
+        Paragraph::new(lines)
+            .wrap(Wrap { trim: true })
+            .block(Block::bordered().title("loop analysis"))
+            .render(info_a, buf);
+        if chart_a.height >= 4 {
+            let [s_a, r_a] = Layout::horizontal([Constraint::Percentage(40), Constraint::Fill(1)])
+                .areas(chart_a);
+            line_chart(
+                "model step",
+                vec![("y", &v.step, Color::Green)],
+                None,
+                "t s",
+                "y",
+            )
+            .render(s_a, buf);
+            line_chart(
+                "model ramp",
+                vec![("r", &v.ramp_r, Color::Gray), ("y", &v.ramp_y, Color::Cyan)],
+                None,
+                "t s",
+                "cm",
+            )
+            .render(r_a, buf);
+        }
+    }
+
+    fn render_locus(&self, v: &crate::app::TuneView, area: Rect, buf: &mut Buffer) {
+        let yb = [-1.25, 1.25];
+        let aspect = (area.width.saturating_sub(2) as f64
+            / (2.0 * area.height.saturating_sub(2).max(1) as f64))
+            .max(0.2);
+        let xb = [-1.25 * aspect.max(1.0), 1.25 * aspect.max(1.0)];
+        let yb = if aspect < 1.0 {
+            [yb[0] / aspect, yb[1] / aspect]
+        } else {
+            yb
+        };
+        let grid = &self.zeta_grid;
+        let cl = v.closed_loop_poles();
+        let stable = v.analysis.as_ref().is_some_and(|a| a.stable);
+        let title = format!(
+            "root locus: {} (K = {:.4})",
+            crate::app::fields::locus_gain_name(self.tune.locus_gain),
+            v.locus_k
+        );
+        Canvas::default()
+            .block(Block::bordered().title(title))
+            .marker(Marker::Braille)
+            .x_bounds(xb)
+            .y_bounds(yb)
+            .paint(|ctx| {
+                for c in grid {
+                    for w in c.windows(2) {
+                        ctx.draw(&CLine::new(w[0].0, w[0].1, w[1].0, w[1].1, Color::DarkGray));
+                    }
+                }
+                ctx.draw(&CLine::new(xb[0], 0.0, xb[1], 0.0, Color::DarkGray));
+                ctx.draw(&Circle::new(0.0, 0.0, 1.0, Color::White));
+                ctx.layer();
+                let colors = [
+                    Color::Cyan,
+                    Color::Magenta,
+                    Color::Blue,
+                    Color::Green,
+                    Color::LightRed,
+                ];
+                for (i, b) in v.branches.iter().enumerate() {
+                    ctx.draw(&Points::new(b, colors[i % colors.len()]));
+                }
+                ctx.layer();
+                for p in &v.ol_poles {
+                    ctx.print(p.0, p.1, Span::raw("×").fg(Color::Red).bold());
+                }
+                for z in &v.ol_zeros {
+                    ctx.print(z.0, z.1, Span::raw("○").fg(Color::Yellow));
+                }
+                let c = if stable {
+                    Color::LightGreen
+                } else {
+                    Color::LightRed
+                };
+                for p in &cl {
+                    ctx.print(p.0, p.1, Span::raw("●").fg(c).bold());
+                }
+            })
+            .render(area, buf);
+    }
+
+    fn render_help(&self, area: Rect, buf: &mut Buffer) {
+        let lines_v = help_lines(self.step);
+        let h = (lines_v.len() as u16 + 2).min(area.height);
+        let w = area.width.saturating_sub(4).min(78);
+        let r = centered(area, w, h);
+        Clear.render(r, buf);
+        let kw = lines_v
+            .iter()
+            .map(|l| l.0.chars().count())
+            .max()
+            .unwrap_or(10);
+        let lines: Vec<Line> = lines_v
+            .iter()
+            .map(|(k, d)| {
+                Line::from(vec![
+                    Span::raw(format!("{k:<kw$}  ")).fg(Color::Yellow),
+                    Span::raw(*d),
+                ])
+            })
+            .collect();
+        Paragraph::new(lines)
+            .block(
+                Block::bordered()
+                    .title(format!("keys — {} (Esc closes)", self.step.title()))
+                    .border_style(Style::new().fg(Color::Cyan)),
+            )
+            .render(r, buf);
+    }
+}
+
+fn draw_chain(ctx: &mut Context<'_>, pts: &[(f64, f64)], color: Color) {
+    for w in pts.windows(2) {
+        ctx.draw(&CLine::new(w[0].0, w[0].1, w[1].0, w[1].1, color));
+    }
+    ctx.draw(&Points::new(pts, color));
+}
