@@ -205,7 +205,7 @@ impl App {
         use FieldId as F;
         match step {
             Step::Finger => {
-                let d = &self.finger.def;
+                let d = &self.session.finger.definition;
                 let preset = self
                     .presets
                     .get(self.finger.preset)
@@ -237,7 +237,7 @@ impl App {
                 ]
             }
             Step::Experiment => {
-                let d = &self.design;
+                let d = &self.session.experiment.design;
                 let (kind, seed_label, seed) = match d.kind {
                     PrbsKind::Random { seed } => ("random", "seed", seed as f64),
                     PrbsKind::Mls { register_length } => {
@@ -258,7 +258,7 @@ impl App {
                 ]
             }
             Step::Tune => {
-                if self.model.is_none() {
+                if self.session.identification.model.is_none() {
                     return Vec::new();
                 }
                 let c = &self.tune.cfg;
@@ -315,7 +315,7 @@ impl App {
                 self.load_preset(i)
             }
             F::Links => {
-                let n = (self.finger.def.links.count as i64
+                let n = (self.session.finger.definition.links.count as i64
                     + dir as i64 * if coarse { 5 } else { 1 })
                 .max(1);
                 self.set_field(id, &n.to_string())
@@ -336,8 +336,8 @@ impl App {
                 self.set_field(id, &format!("{v}"))
             }
             F::Hold => {
-                let ts = self.design.ts;
-                let v = (self.design.hold + dir as f64 * ts * big).max(ts);
+                let ts = self.session.experiment.design.ts;
+                let v = (self.session.experiment.design.hold + dir as f64 * ts * big).max(ts);
                 self.set_field(id, &format!("{v}"))
             }
             F::Duration | F::Warmup => {
@@ -350,7 +350,7 @@ impl App {
             }
             F::Kind => self.set_field(
                 id,
-                if matches!(self.design.kind, PrbsKind::Random { .. }) {
+                if matches!(self.session.experiment.design.kind, PrbsKind::Random { .. }) {
                     "mls"
                 } else {
                     "random"
@@ -409,7 +409,7 @@ impl App {
 
     fn field_value(&self, id: FieldId) -> f64 {
         use FieldId as F;
-        let d = &self.finger.def;
+        let d = &self.session.finger.definition;
         match id {
             F::Stiffness => per_joint(&d.joints.stiffness),
             F::Mass => d.links.mass,
@@ -418,12 +418,12 @@ impl App {
             F::TipMass => d.tip.mass,
             F::Noise => d.measurement.noise_std,
             F::PreviewInput => self.finger.preview_u,
-            F::Low => self.design.low,
-            F::High => self.design.high,
-            F::Duration => self.design.duration,
-            F::Warmup => self.design.warmup,
-            F::WarmupLevel => self.design.warmup_level,
-            F::SeedOrRegister => match self.design.kind {
+            F::Low => self.session.experiment.design.low,
+            F::High => self.session.experiment.design.high,
+            F::Duration => self.session.experiment.design.duration,
+            F::Warmup => self.session.experiment.design.warmup,
+            F::WarmupLevel => self.session.experiment.design.warmup_level,
+            F::SeedOrRegister => match self.session.experiment.design.kind {
                 PrbsKind::Random { seed } => seed as f64,
                 PrbsKind::Mls { register_length } => register_length as f64,
             },
@@ -442,7 +442,7 @@ impl App {
             None => FingerDef::default_finger(),
             Some(path) => FingerDef::load(path).map_err(|e| e.to_string())?,
         };
-        self.finger.def = def;
+        self.session.finger.definition = def;
         self.finger.preset = i;
         self.finger_changed();
         self.say(Level::Info, format!("finger: {}", p.name));
@@ -491,9 +491,9 @@ impl App {
             } else {
                 format!("{v:?}")
             };
-            let mut def = self.finger.def.clone();
+            let mut def = self.session.finger.definition.clone();
             def.set(key, &value).map_err(|e| e.to_string())?;
-            self.finger.def = def;
+            self.session.finger.definition = def;
             self.finger_changed();
             self.say(Level::Info, format!("{label} = {value}"));
             return Ok(());
@@ -507,12 +507,12 @@ impl App {
             F::Kind => {
                 let kind = match text {
                     "random" => PrbsKind::Random {
-                        seed: self.design.seed().unwrap_or(1),
+                        seed: self.session.experiment.design.seed().unwrap_or(1),
                     },
                     "mls" => PrbsKind::Mls { register_length: 7 },
                     _ => return Err(format!("kind: expected random or mls, found `{text}`")),
                 };
-                let mut d = self.design.clone();
+                let mut d = self.session.experiment.design.clone();
                 d.kind = kind;
                 if let PrbsKind::Mls { .. } = kind
                     && let Some(p) = (crate::experiment::PrbsDesign {
@@ -527,7 +527,7 @@ impl App {
             }
             F::Low | F::High | F::Hold | F::Duration | F::Warmup | F::WarmupLevel => {
                 let v = parse_number(label, text)?;
-                let mut d = self.design.clone();
+                let mut d = self.session.experiment.design.clone();
                 match id {
                     F::Low => d.low = v,
                     F::High => d.high = v,
@@ -536,11 +536,11 @@ impl App {
                     F::Warmup => d.warmup = v,
                     _ => d.warmup_level = v,
                 }
-                if id == F::Hold && (v / self.design.ts - (v / self.design.ts).round()).abs() > 1e-9
+                if id == F::Hold && (v / self.session.experiment.design.ts - (v / self.session.experiment.design.ts).round()).abs() > 1e-9
                 {
                     return Err(format!(
                         "{label}: {v} s is not a whole multiple of the sample time {} s",
-                        self.design.ts
+                        self.session.experiment.design.ts
                     ));
                 }
                 self.try_design(d, label)
@@ -552,7 +552,7 @@ impl App {
                         "{label}: expected a whole number ≥ 0, found {text}"
                     ));
                 }
-                let mut d = self.design.clone();
+                let mut d = self.session.experiment.design.clone();
                 match &mut d.kind {
                     PrbsKind::Random { seed } => *seed = v as u64,
                     PrbsKind::Mls { register_length } => {
@@ -670,7 +670,7 @@ impl App {
 
     fn try_design(&mut self, d: crate::experiment::PrbsDesign, label: &str) -> Result<(), String> {
         d.validate().map_err(|e| format!("{label}: {e}"))?;
-        self.design = d;
+        self.session.experiment.design = d;
         self.design_changed();
         Ok(())
     }
@@ -755,7 +755,7 @@ impl App {
                     self.step = Step::Experiment;
                     self.say(
                         Level::Info,
-                        format!("finger `{}` in use", self.finger.def.name),
+                        format!("finger `{}` in use", self.session.finger.definition.name),
                     );
                     Ok(())
                 }

@@ -14,6 +14,7 @@
 pub mod fields;
 pub mod geometry;
 pub mod jobs;
+mod sessions;
 pub mod tune;
 
 use std::path::PathBuf;
@@ -21,11 +22,15 @@ use std::time::Duration;
 
 use crate::control::{LocusGain, PidConfig, Tf, TuningRule};
 use crate::experiment::{
-    CheckParams, Dataset, DesignWarning, PrbsDesign, Spectrum, check_design, welch,
+    CheckParams, Dataset, DesignWarning, Spectrum, check_design, welch,
 };
 use crate::ident::Model;
+use crate::plant::FingerDef;
 use crate::plant::chain::Chain;
-use crate::plant::{FingerDef, SimSettings};
+use crate::session::{Autosave, Session, TuningMethod};
+
+/// File name of the autosave (and crash-recovery) file inside the sessions folder.
+pub const AUTOSAVE_FILE: &str = ".autosave.json";
 
 pub use fields::{Field, FieldId, FieldKind};
 pub use jobs::{JobCtx, JobEvent, JobKind, RunningJob};
@@ -218,6 +223,8 @@ pub enum JobOutput {
     },
     /// A file was written.
     Written(PathBuf),
+    /// The session was saved to this file; the number is the edit generation saved.
+    Saved(PathBuf, u64),
 }
 
 /// One finger definition the Finger step offers.
@@ -297,11 +304,9 @@ impl DatasetView {
     }
 }
 
-/// Finger-step inputs.
+/// Finger-step view settings (the definition itself is in the session).
 #[derive(Debug, Clone)]
 pub struct FingerSettings {
-    /// The definition in use.
-    pub def: FingerDef,
     /// Index into [`App::presets`] of the definition last loaded.
     pub preset: usize,
     /// Input at which the chain is drawn, actuation units.
@@ -341,6 +346,12 @@ impl Default for TuneSettings {
 /// The application state.
 #[derive(Debug)]
 pub struct App {
+    /// Everything saved: the one source of truth for every step's inputs and results.
+    pub session: Session,
+    /// Autosave after each completed step (also the crash-recovery file).
+    pub autosave: Autosave,
+    /// Session files found in [`App::sessions_dir`] (for the Open prompt).
+    pub session_files: Vec<PathBuf>,
     /// Current step.
     pub step: Step,
     /// Steps completed (and not invalidated by a later edit upstream).
@@ -365,17 +376,12 @@ pub struct App {
     pub finger: FingerSettings,
     /// Finger preview.
     pub finger_view: FingerView,
-    /// PRBS design.
-    pub design: PrbsDesign,
     /// Design preview.
     pub experiment_view: ExperimentView,
-    /// The experiment's (or imported) dataset.
-    pub dataset: Option<Dataset>,
     /// The dataset as chart series.
     pub dataset_view: DatasetView,
-    /// The model the controller is designed on.
-    pub model: Option<Model>,
-    /// Tune inputs.
+    /// Tune inputs (the working copy of the controller; written into the session on every
+    /// change).
     pub tune: TuneSettings,
     /// Tune view (None without a model).
     pub tune_view: Option<TuneView>,
@@ -389,18 +395,31 @@ pub struct App {
     pub jobs: Vec<RunningJob>,
     /// The ζ/ωn grid of the z-plane (drawing only).
     pub zeta_grid: Vec<Vec<(f64, f64)>>,
+    /// Counts edits, so a save that finishes after a later edit leaves the app dirty.
+    pub generation: u64,
     next_job: u64,
 }
 
 impl App {
     /// The default scenario: the built-in SoMo finger, the thesis PRBS design, presets from
-    /// `assets/fingers/` (when that folder exists beside the working directory).
+    /// `assets/fingers/` (when that folder exists beside the working directory), sessions in
+    /// `sessions/`.
     pub fn new() -> Self {
         Self::with_assets(PathBuf::from("assets/fingers"), PathBuf::from("sessions"))
     }
 
     /// As [`App::new`] with explicit folders for finger definitions and sessions.
     pub fn with_assets(fingers_dir: PathBuf, sessions_dir: PathBuf) -> Self {
+        Self::with_session(Session::default_scenario(), None, fingers_dir, sessions_dir)
+    }
+
+    /// The app on `session` (loaded from `path`, if any).
+    pub fn with_session(
+        session: Session,
+        path: Option<PathBuf>,
+        fingers_dir: PathBuf,
+        sessions_dir: PathBuf,
+    ) -> Self {
         let mut presets = vec![Preset {
             name: "somo-finger (built-in)".into(),
             path: None,
@@ -422,8 +441,12 @@ impl App {
                 });
             }
         }
-        let design = PrbsDesign::default();
+        let preview_u = session.experiment.design.warmup_level;
+        let autosave = Autosave::new(sessions_dir.join(AUTOSAVE_FILE));
         let mut app = App {
+            session,
+            autosave,
+            session_files: Vec::new(),
             step: Step::Finger,
             done: [false; 7],
             dirty: false,
@@ -438,28 +461,89 @@ impl App {
             should_quit: false,
             presets,
             finger: FingerSettings {
-                def: FingerDef::default_finger(),
                 preset: 0,
-                preview_u: design.warmup_level,
+                preview_u,
             },
             finger_view: FingerView::default(),
-            design,
             experiment_view: ExperimentView::default(),
-            dataset: None,
             dataset_view: DatasetView::default(),
-            model: None,
             tune: TuneSettings::default(),
             tune_view: None,
             tradeoff: Vec::new(),
-            session_path: None,
+            session_path: path,
             sessions_dir,
             jobs: Vec::new(),
             zeta_grid: geometry::zeta_wn_grid(),
+            generation: 0,
             next_job: 1,
         };
-        app.refresh_finger();
-        app.refresh_experiment();
+        app.load_session_state();
         app
+    }
+
+    /// Rebuild the transient state (previews, working controller, done flags) from the
+    /// session, after creating the app or opening a session.
+    pub(crate) fn load_session_state(&mut self) {
+        let s = &self.session;
+        let src = s.finger.source.clone();
+        self.finger.preset = self
+            .presets
+            .iter()
+            .position(|p| {
+                p.path.as_ref().map(|x| x.to_string_lossy().into_owned()) == src
+                    || (p.path.is_none() && s.finger.definition == FingerDef::default_finger())
+            })
+            .unwrap_or(0);
+        self.finger.preview_u = s.experiment.design.warmup_level;
+        let ctl = &s.controller;
+        let ts = s
+            .identification
+            .model
+            .as_ref()
+            .map_or(s.experiment.design.ts, |m| m.ts);
+        let gains = ctl
+            .result
+            .as_ref()
+            .map(|r| crate::control::Gains {
+                kp: r.pid.kp,
+                ki: r.pid.ki,
+                kd: r.pid.kd,
+            })
+            .or(match &ctl.settings.method {
+                TuningMethod::Manual { gains } => Some(*gains),
+                _ => None,
+            })
+            .unwrap_or(crate::control::Gains {
+                kp: 0.0,
+                ki: 0.0,
+                kd: 0.0,
+            });
+        self.tune.cfg = ctl.settings.pid_config(gains, ts);
+        self.tune.method = match &ctl.settings.method {
+            TuningMethod::Rule { rule } => rule.name().to_string(),
+            TuningMethod::Optimise { .. } => "optimise".into(),
+            TuningMethod::Manual { .. } => "manual".into(),
+        };
+        if let TuningMethod::Optimise { ms_max: Some(m) } = ctl.settings.method {
+            self.tune.ms_max = m;
+        }
+        self.done = [false; 7];
+        self.done[Step::Finger.index()] = self.session_path.is_some();
+        self.done[Step::Experiment.index()] = s.experiment.dataset.is_some();
+        self.done[Step::Identify.index()] = s.identification.model.is_some();
+        self.done[Step::Validate.index()] = s.identification.model.is_some();
+        self.done[Step::Tune.index()] = ctl.result.as_ref().is_some_and(|r| r.stable);
+        self.dataset_view = s
+            .experiment
+            .dataset
+            .as_ref()
+            .map(DatasetView::of)
+            .unwrap_or_default();
+        self.refresh_finger();
+        self.refresh_experiment();
+        self.tune_view = None;
+        self.refresh_tune(true);
+        self.dirty = false;
     }
 
     /// Set the status line.
@@ -502,10 +586,11 @@ impl App {
         false
     }
 
-    /// Mark a step complete (and later steps stale when `invalidate_after`).
-    fn complete(&mut self, step: Step) {
+    /// Mark a step complete and autosave.
+    pub(crate) fn complete(&mut self, step: Step) {
         self.done[step.index()] = true;
         self.dirty = true;
+        self.autosave_now();
     }
 
     /// An input of `step` changed: it and every later step are no longer complete.
@@ -514,6 +599,7 @@ impl App {
             *d = false;
         }
         self.dirty = true;
+        self.generation += 1;
     }
 
     /// Apply one action. Never blocks: long work is started as a job.
@@ -631,11 +717,6 @@ impl App {
         }
     }
 
-    /// After a crash: write the session to a recovery file beside the sessions, returning
-    /// its path (None when there is nothing to save or the write failed).
-    pub fn write_recovery(&self) -> Option<PathBuf> {
-        None
-    }
 
     fn answer(&mut self, d: Dialog, yes: bool) {
         self.dialog = None;
@@ -647,8 +728,12 @@ impl App {
                     self.say(Level::Info, "not quitting");
                 }
             }
-            Dialog::Recover(_) => {
-                self.say(Level::Info, "starting afresh; the autosave is kept");
+            Dialog::Recover(p) => {
+                if yes {
+                    self.recover(&p);
+                } else {
+                    self.say(Level::Info, "starting afresh; the autosave is kept until the next step completes");
+                }
             }
         }
     }
@@ -662,36 +747,34 @@ impl App {
                 }
             }
             PromptTarget::ImportCsv => self.import_csv(&text),
-            PromptTarget::SaveAs
-            | PromptTarget::Open
-            | PromptTarget::ExportReport
-            | PromptTarget::ExportC => {
+            PromptTarget::SaveAs => {
+                if text.is_empty() {
+                    self.say(Level::Error, "no file given");
+                } else {
+                    self.save_to(PathBuf::from(text));
+                }
+            }
+            PromptTarget::Open => self.open(&text),
+            PromptTarget::ExportReport | PromptTarget::ExportC => {
                 self.say(
                     Level::Warn,
-                    "sessions and reports are not available yet in this version",
+                    "the report and the C export are not available yet in this version",
                 );
             }
         }
     }
 
-    fn save(&mut self) {
-        self.say(
-            Level::Warn,
-            "saving sessions is not available yet in this version",
-        );
-    }
-
     /// Use `d` as the experiment's dataset (later steps become stale).
     pub fn set_dataset(&mut self, d: Dataset) {
         self.dataset_view = DatasetView::of(&d);
-        self.dataset = Some(d);
+        self.session.experiment.dataset = Some(d);
         self.invalidate_from(Step::Identify);
     }
 
     /// Use `m` as the design model: the Tune step starts from it.
     pub fn use_model(&mut self, m: Model) {
         self.tune.cfg.ts = m.ts;
-        self.model = Some(m);
+        self.session.identification.model = Some(m);
         self.tune_view = None;
         self.refresh_tune(true);
         self.invalidate_from(Step::Tune);
@@ -754,6 +837,7 @@ impl App {
             (JobKind::Experiment, JobOutput::Dataset(d)) => {
                 let n = d.len();
                 self.set_dataset(d);
+                self.session.experiment.source = crate::session::DataSource::Generated;
                 self.complete(Step::Experiment);
                 self.say(Level::Info, format!("experiment done: {n} samples"));
             }
@@ -781,6 +865,15 @@ impl App {
             (_, JobOutput::Written(p)) => {
                 self.say(Level::Info, format!("written {}", p.display()));
             }
+            (_, JobOutput::Saved(p, generation)) => {
+                self.session_path = Some(p.clone());
+                if generation == self.generation {
+                    self.dirty = false;
+                }
+                self.done[Step::Report.index()] = true;
+                self.refresh_session_files();
+                self.say(Level::Info, format!("session saved to {}", p.display()));
+            }
             (k, _) => {
                 if finished {
                     self.say(Level::Warn, format!("{} finished", k.name()));
@@ -792,7 +885,7 @@ impl App {
     /// Recompute the finger preview (chain drawings, static map, modes).
     pub(crate) fn refresh_finger(&mut self) {
         let mut v = FingerView::default();
-        match Chain::new(&self.finger.def) {
+        match Chain::new(&self.session.finger.definition) {
             Ok(chain) => {
                 let n = chain.n;
                 v.rest = geometry::chain_points(&chain, &vec![0.0; n]);
@@ -807,7 +900,7 @@ impl App {
                     }
                     Err(e) => v.error = Some(e.to_string()),
                 }
-                let (lo, hi) = self.finger.def.input_range().unwrap_or((0.0, 40.0));
+                let (lo, hi) = self.session.finger.definition.input_range().unwrap_or((0.0, 40.0));
                 for i in 0..=20 {
                     let u = lo + (hi - lo) * i as f64 / 20.0;
                     if let Ok(q) = chain.equilibrium(u) {
@@ -827,7 +920,7 @@ impl App {
     /// Recompute the design preview (input, spectrum, warnings).
     pub(crate) fn refresh_experiment(&mut self) {
         let mut v = ExperimentView::default();
-        let d = &self.design;
+        let d = &self.session.experiment.design;
         match d.samples() {
             Ok(u) => {
                 v.input = u
@@ -862,7 +955,7 @@ impl App {
         let params = CheckParams {
             timescale_s: timescale,
             model_order: Some(10),
-            input_range: self.finger.def.input_range(),
+            input_range: self.session.finger.definition.input_range(),
         };
         match check_design(d, &params) {
             Ok(ws) => v.warnings = ws.iter().map(DesignWarning::to_string).collect(),
@@ -873,7 +966,7 @@ impl App {
 
     /// Recompute the Tune view; `ultimate_too` when the plant or extra integrator changed.
     pub(crate) fn refresh_tune(&mut self, ultimate_too: bool) {
-        let Some(m) = &self.model else {
+        let Some(m) = &self.session.identification.model else {
             self.tune_view = None;
             return;
         };
@@ -898,6 +991,7 @@ impl App {
             self.tune.locus_gain,
             keep,
         ));
+        self.store_controller();
     }
 
     /// Start the experiment job on the current finger and design.
@@ -906,11 +1000,12 @@ impl App {
             self.say(Level::Error, format!("cannot run: {e}"));
             return;
         }
-        let def = self.finger.def.clone();
-        let design = self.design.clone();
+        let def = self.session.finger.definition.clone();
+        let sim = self.session.finger.sim.clone();
+        let design = self.session.experiment.design.clone();
         let name = def.name.clone();
         self.spawn(JobKind::Experiment, 0, move |ctx| {
-            let mut finger = crate::plant::Finger::new(&def, &SimSettings::default())
+            let mut finger = crate::plant::Finger::new(&def, &sim)
                 .map_err(|e| e.to_string())?;
             let d = crate::experiment::run_design_with_progress(
                 &mut finger,
@@ -941,6 +1036,10 @@ impl App {
                 d.meta.source = path.to_string();
                 let n = d.len();
                 self.set_dataset(d);
+                self.session.experiment.source = crate::session::DataSource::Imported {
+                    path: path.to_string(),
+                    held_before: false,
+                };
                 self.complete(Step::Experiment);
                 self.say(Level::Info, format!("imported {path}: {n} samples"));
             }
@@ -950,7 +1049,7 @@ impl App {
 
     /// Start the optimiser job from the current gains (or Ziegler–Nichols when all zero).
     pub(crate) fn run_optimiser(&mut self) {
-        let Some(m) = &self.model else {
+        let Some(m) = &self.session.identification.model else {
             self.say(Level::Error, "no model to tune on yet");
             return;
         };

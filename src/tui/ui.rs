@@ -425,7 +425,7 @@ impl App {
             "ΔR",
         )
         .render(map_a, buf);
-        let d = &self.finger.def;
+        let d = &self.session.finger.definition;
         let mut lines = vec![
             Line::from(d.name.clone()).bold(),
             Line::from(format!("N = {} links", d.links.count)),
@@ -473,7 +473,7 @@ impl App {
         };
         let [charts, warn_a] =
             Layout::vertical([Constraint::Fill(1), Constraint::Length(warn_h)]).areas(rest);
-        if let Some(d) = &self.dataset {
+        if let Some(d) = &self.session.experiment.dataset {
             let [ua, ya] =
                 Layout::vertical([Constraint::Percentage(50), Constraint::Fill(1)]).areas(charts);
             let w = d.warmup.min(d.len());

@@ -1,0 +1,216 @@
+//! The app's side of sessions: save / save as / open, the autosave after each completed
+//! step (also the crash-recovery file), the recovery offer at start-up, and writing the
+//! working controller and its loop analysis back into the [`Session`].
+//!
+//! Files go through [`crate::session`] (atomic write, `.bak`, validated load). Saving runs
+//! as a background job on a snapshot of the session; opening and the autosave are a few
+//! milliseconds of JSON and run inline.
+
+use std::path::{Path, PathBuf};
+
+use super::{App, Dialog, JobKind, JobOutput, Level, Prompt, PromptTarget, Step};
+use crate::control::{Gains, TuningRule};
+use crate::session::{ControllerResult, MarginsRecord, Session, TuningMethod, Ultimate};
+
+impl App {
+    /// Save now: to the session's file, or ask for a path when it has none.
+    pub(crate) fn save(&mut self) {
+        match self.session_path.clone() {
+            Some(p) => self.save_to(p),
+            None => self.prompt_save_as(),
+        }
+    }
+
+    /// Open the Save-as prompt with the default path `sessions/NAME.json`.
+    pub(crate) fn prompt_save_as(&mut self) {
+        let default = self
+            .sessions_dir
+            .join(format!("{}.json", crate::session::store::file_stem(&self.session.name)));
+        self.refresh_session_files();
+        self.prompt = Some(Prompt {
+            target: PromptTarget::SaveAs,
+            title: "save session as (path):".into(),
+            buffer: default.display().to_string(),
+        });
+    }
+
+    /// Open the Open prompt (the sessions folder is listed beside it).
+    pub(crate) fn prompt_open(&mut self) {
+        self.refresh_session_files();
+        self.prompt = Some(Prompt {
+            target: PromptTarget::Open,
+            title: "open session (path):".into(),
+            buffer: self.sessions_dir.display().to_string() + "/",
+        });
+    }
+
+    /// Save a snapshot of the session to `path` in the background.
+    pub(crate) fn save_to(&mut self, path: PathBuf) {
+        self.session.touch();
+        let snapshot = self.session.clone();
+        let generation = self.generation;
+        self.spawn(JobKind::Export, 0, move |ctx| {
+            ctx.progress(0.1, format!("saving {}", path.display()));
+            snapshot
+                .save(&path)
+                .map_err(|e| format!("cannot save {}: {e}", path.display()))?;
+            Ok(JobOutput::Saved(path, generation))
+        });
+    }
+
+    /// Replace the session with the file at `path` (errors leave everything as it was).
+    pub(crate) fn open(&mut self, path: &str) {
+        if path.is_empty() {
+            self.say(Level::Error, "no file given");
+            return;
+        }
+        match Session::load(path) {
+            Ok((s, warnings)) => {
+                self.session = s;
+                self.session_path = Some(PathBuf::from(path));
+                self.load_session_state();
+                let msg = if warnings.is_empty() {
+                    format!("opened {path}")
+                } else {
+                    format!(
+                        "opened {path} ({} warning(s): {})",
+                        warnings.len(),
+                        warnings
+                            .iter()
+                            .map(|w| format!("{}: {}", w.path, w.message))
+                            .collect::<Vec<_>>()
+                            .join("; ")
+                    )
+                };
+                self.say(Level::Info, msg);
+            }
+            Err(e) => self.say(Level::Error, format!("cannot open: {e}")),
+        }
+    }
+
+    /// Files `*.json` in the sessions folder, sorted (the autosave excluded).
+    pub(crate) fn refresh_session_files(&mut self) {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(&self.sessions_dir)
+            .map(|rd| {
+                rd.filter_map(|e| e.ok().map(|e| e.path()))
+                    .filter(|p| {
+                        p.extension().is_some_and(|x| x == "json")
+                            && !p
+                                .file_name()
+                                .is_some_and(|n| n.to_string_lossy().starts_with('.'))
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        v.sort();
+        self.session_files = v;
+    }
+
+    /// Write the autosave file (after a completed step); failures only warn.
+    pub(crate) fn autosave_now(&mut self) {
+        if let Err(e) = std::fs::create_dir_all(&self.sessions_dir) {
+            self.say(Level::Warn, format!("autosave skipped: {e}"));
+            return;
+        }
+        if let Err(e) = self.autosave.after_step(&self.session) {
+            self.say(Level::Warn, format!("autosave failed: {e}"));
+        }
+    }
+
+    /// After a crash: write the session to the recovery (autosave) file, returning its path
+    /// (None when the write failed).
+    pub fn write_recovery(&self) -> Option<PathBuf> {
+        let _ = std::fs::create_dir_all(&self.sessions_dir);
+        let p = self.autosave.path().to_path_buf();
+        self.session.save(&p).ok().map(|_| p)
+    }
+
+    /// At start-up: when an autosave from an earlier run exists, ask whether to recover it.
+    pub fn check_recovery(&mut self) {
+        let p = self.autosave.path().to_path_buf();
+        if p.is_file() {
+            self.dialog = Some(Dialog::Recover(p));
+        }
+    }
+
+    /// Remove the autosave (after a clean quit with everything saved).
+    pub fn remove_autosave(&self) {
+        if !self.dirty {
+            let _ = std::fs::remove_file(self.autosave.path());
+        }
+    }
+
+    pub(crate) fn recover(&mut self, p: &Path) {
+        match Session::load(p) {
+            Ok((s, _)) => {
+                self.session = s;
+                self.session_path = None;
+                self.load_session_state();
+                self.dirty = true;
+                self.say(
+                    Level::Info,
+                    format!("recovered the session from {}; save it with s", p.display()),
+                );
+            }
+            Err(e) => self.say(Level::Error, format!("cannot recover {}: {e}", p.display())),
+        }
+    }
+
+    /// Write the working controller, how it was obtained, and its loop analysis into the
+    /// session.
+    pub(crate) fn store_controller(&mut self) {
+        let cfg = self.tune.cfg.clone();
+        let c = &mut self.session.controller;
+        c.settings.extra_integrator = cfg.extra_integrator;
+        c.settings.integrator = cfg.integrator;
+        c.settings.derivative = cfg.derivative;
+        c.settings.limits = cfg.limits;
+        c.settings.anti_windup = cfg.anti_windup;
+        c.settings.dead_band = cfg.dead_band;
+        c.settings.method = match self.tune.method.as_str() {
+            "optimise" => TuningMethod::Optimise {
+                ms_max: Some(self.tune.ms_max),
+            },
+            m => match TuningRule::from_name(m) {
+                Some(rule) => TuningMethod::Rule { rule },
+                None => TuningMethod::Manual {
+                    gains: Gains {
+                        kp: cfg.kp,
+                        ki: cfg.ki,
+                        kd: cfg.kd,
+                    },
+                },
+            },
+        };
+        let fin = |x: Option<f64>| x.filter(|v| v.is_finite());
+        c.result = self.tune_view.as_ref().and_then(|v| {
+            let an = v.analysis.as_ref()?;
+            let m = &an.margins;
+            Some(ControllerResult {
+                ultimate: v.ultimate.map(|u| Ultimate {
+                    ku: u.ku,
+                    wu: u.wu,
+                    pu: u.pu,
+                }),
+                pid: cfg.clone(),
+                stable: an.stable,
+                loop_type: an.constants.loop_type,
+                ramp_ess: fin(v.ramp_ess),
+                margins: MarginsRecord {
+                    gm: fin(m.gm),
+                    wpc: fin(m.wpc),
+                    pm: fin(m.pm),
+                    wgc: fin(m.wgc),
+                    ms: fin(m.ms),
+                },
+                closed_loop_poles: an
+                    .poles
+                    .iter()
+                    .filter(|p| p.re.is_finite() && p.im.is_finite())
+                    .map(|p| [p.re, p.im])
+                    .collect(),
+            })
+        });
+        let _ = Step::Tune;
+    }
+}
