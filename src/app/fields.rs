@@ -74,6 +74,16 @@ pub enum FieldId {
     Optimise,
     /// Button: accept the controller.
     AcceptController,
+    /// Button: save the session.
+    Save,
+    /// Button: save the session to a new path.
+    SaveAs,
+    /// Button: open a session.
+    Open,
+    /// Button: export the report.
+    ExportReport,
+    /// Button: export the C controller.
+    ExportC,
 }
 
 /// How a field is edited.
@@ -287,7 +297,14 @@ impl App {
                     button(F::AcceptController, "[ Accept controller ]"),
                 ]
             }
-            Step::Identify | Step::Validate | Step::Simulate | Step::Report => Vec::new(),
+            Step::Report => vec![
+                button(F::Save, "[ Save ]"),
+                button(F::SaveAs, "[ Save as… ]"),
+                button(F::Open, "[ Open… ]"),
+                button(F::ExportReport, "[ Export report… ]"),
+                button(F::ExportC, "[ Export C controller… ]"),
+            ],
+            Step::Identify | Step::Validate | Step::Simulate => Vec::new(),
         }
     }
 
@@ -398,9 +415,16 @@ impl App {
                 self.tune.rule = (self.tune.rule as i64 + dir as i64).rem_euclid(n) as usize;
                 Ok(())
             }
-            F::UseFinger | F::RunExperiment | F::ImportCsv | F::Optimise | F::AcceptController => {
-                Ok(())
-            }
+            F::UseFinger
+            | F::RunExperiment
+            | F::ImportCsv
+            | F::Optimise
+            | F::AcceptController
+            | F::Save
+            | F::SaveAs
+            | F::Open
+            | F::ExportReport
+            | F::ExportC => Ok(()),
         };
         if let Err(msg) = r {
             self.say(Level::Error, msg);
@@ -443,6 +467,10 @@ impl App {
             Some(path) => FingerDef::load(path).map_err(|e| e.to_string())?,
         };
         self.session.finger.definition = def;
+        self.session.finger.source = match &p.path {
+            Some(path) => Some(path.display().to_string()),
+            None => Some("assets/fingers/somo-finger.toml".into()),
+        };
         self.finger.preset = i;
         self.finger_changed();
         self.say(Level::Info, format!("finger: {}", p.name));
@@ -536,7 +564,11 @@ impl App {
                     F::Warmup => d.warmup = v,
                     _ => d.warmup_level = v,
                 }
-                if id == F::Hold && (v / self.session.experiment.design.ts - (v / self.session.experiment.design.ts).round()).abs() > 1e-9
+                if id == F::Hold
+                    && (v / self.session.experiment.design.ts
+                        - (v / self.session.experiment.design.ts).round())
+                    .abs()
+                        > 1e-9
                 {
                     return Err(format!(
                         "{label}: {v} s is not a whole multiple of the sample time {} s",
@@ -664,6 +696,7 @@ impl App {
             | F::SeedOrRegister
             | F::RunExperiment
             | F::ImportCsv => Step::Experiment,
+            F::Save | F::SaveAs | F::Open | F::ExportReport | F::ExportC => Step::Report,
             _ => Step::Tune,
         }
     }
@@ -787,6 +820,38 @@ impl App {
                 }
                 _ => Err("the closed loop is not stable: change the gains first".into()),
             },
+            F::Save => {
+                self.save();
+                Ok(())
+            }
+            F::SaveAs => {
+                self.prompt_save_as();
+                Ok(())
+            }
+            F::Open => {
+                self.prompt_open();
+                Ok(())
+            }
+            F::ExportReport => {
+                self.prompt = Some(Prompt {
+                    target: PromptTarget::ExportReport,
+                    title: "export the report into folder:".into(),
+                    buffer: "report".into(),
+                });
+                Ok(())
+            }
+            F::ExportC => {
+                if self.session.controller.result.is_none() {
+                    Err("no controller yet: tune one in step 5".into())
+                } else {
+                    self.prompt = Some(Prompt {
+                        target: PromptTarget::ExportC,
+                        title: "export the C controller to file:".into(),
+                        buffer: "softpid_controller.c".into(),
+                    });
+                    Ok(())
+                }
+            }
             _ => Ok(()),
         };
         if let Err(msg) = r {

@@ -21,9 +21,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use crate::control::{LocusGain, PidConfig, Tf, TuningRule};
-use crate::experiment::{
-    CheckParams, Dataset, DesignWarning, Spectrum, check_design, welch,
-};
+use crate::experiment::{CheckParams, Dataset, DesignWarning, Spectrum, check_design, welch};
 use crate::ident::Model;
 use crate::plant::FingerDef;
 use crate::plant::chain::Chain;
@@ -221,8 +219,8 @@ pub enum JobOutput {
         /// (Ms bound, best RMSE) points; None where infeasible.
         tradeoff: Vec<(f64, Option<f64>)>,
     },
-    /// A file was written.
-    Written(PathBuf),
+    /// Files were written (report, C source).
+    Written(Vec<PathBuf>),
     /// The session was saved to this file; the number is the edit generation saved.
     Saved(PathBuf, u64),
 }
@@ -350,6 +348,8 @@ pub struct App {
     pub session: Session,
     /// Autosave after each completed step (also the crash-recovery file).
     pub autosave: Autosave,
+    /// Autosave enabled (tests that must not write files turn it off).
+    pub autosave_enabled: bool,
     /// Session files found in [`App::sessions_dir`] (for the Open prompt).
     pub session_files: Vec<PathBuf>,
     /// Current step.
@@ -395,6 +395,8 @@ pub struct App {
     pub jobs: Vec<RunningJob>,
     /// The ζ/ωn grid of the z-plane (drawing only).
     pub zeta_grid: Vec<Vec<(f64, f64)>>,
+    /// Files exported in this run (report, C controller), for the Report step.
+    pub exports: Vec<String>,
     /// Counts edits, so a save that finishes after a later edit leaves the app dirty.
     pub generation: u64,
     next_job: u64,
@@ -446,6 +448,7 @@ impl App {
         let mut app = App {
             session,
             autosave,
+            autosave_enabled: true,
             session_files: Vec::new(),
             step: Step::Finger,
             done: [false; 7],
@@ -474,6 +477,7 @@ impl App {
             sessions_dir,
             jobs: Vec::new(),
             zeta_grid: geometry::zeta_wn_grid(),
+            exports: Vec::new(),
             generation: 0,
             next_job: 1,
         };
@@ -652,6 +656,14 @@ impl App {
             }
             return;
         }
+        let before = self.step;
+        self.dispatch(action);
+        if self.step != before && self.step == Step::Report {
+            self.refresh_session_files();
+        }
+    }
+
+    fn dispatch(&mut self, action: Action) {
         match action {
             Action::GoTo(s) => self.step = s,
             Action::NextStep => self.step = Step::from_index((self.step.index() + 1) % 7),
@@ -717,7 +729,6 @@ impl App {
         }
     }
 
-
     fn answer(&mut self, d: Dialog, yes: bool) {
         self.dialog = None;
         match d {
@@ -732,7 +743,10 @@ impl App {
                 if yes {
                     self.recover(&p);
                 } else {
-                    self.say(Level::Info, "starting afresh; the autosave is kept until the next step completes");
+                    self.say(
+                        Level::Info,
+                        "starting afresh; the autosave is kept until the next step completes",
+                    );
                 }
             }
         }
@@ -755,12 +769,8 @@ impl App {
                 }
             }
             PromptTarget::Open => self.open(&text),
-            PromptTarget::ExportReport | PromptTarget::ExportC => {
-                self.say(
-                    Level::Warn,
-                    "the report and the C export are not available yet in this version",
-                );
-            }
+            PromptTarget::ExportReport => self.export_report(PathBuf::from(text)),
+            PromptTarget::ExportC => self.export_c(PathBuf::from(text)),
         }
     }
 
@@ -862,8 +872,11 @@ impl App {
                     format!("optimised: model ramp RMSE {rmse:.5} cm, Ms {ms:.3}"),
                 );
             }
-            (_, JobOutput::Written(p)) => {
-                self.say(Level::Info, format!("written {}", p.display()));
+            (_, JobOutput::Written(files)) => {
+                let shown: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
+                self.say(Level::Info, format!("written {}", shown.join(", ")));
+                self.exports.extend(shown);
+                self.done[Step::Report.index()] = true;
             }
             (_, JobOutput::Saved(p, generation)) => {
                 self.session_path = Some(p.clone());
@@ -900,7 +913,12 @@ impl App {
                     }
                     Err(e) => v.error = Some(e.to_string()),
                 }
-                let (lo, hi) = self.session.finger.definition.input_range().unwrap_or((0.0, 40.0));
+                let (lo, hi) = self
+                    .session
+                    .finger
+                    .definition
+                    .input_range()
+                    .unwrap_or((0.0, 40.0));
                 for i in 0..=20 {
                     let u = lo + (hi - lo) * i as f64 / 20.0;
                     if let Ok(q) = chain.equilibrium(u) {
@@ -1005,8 +1023,7 @@ impl App {
         let design = self.session.experiment.design.clone();
         let name = def.name.clone();
         self.spawn(JobKind::Experiment, 0, move |ctx| {
-            let mut finger = crate::plant::Finger::new(&def, &sim)
-                .map_err(|e| e.to_string())?;
+            let mut finger = crate::plant::Finger::new(&def, &sim).map_err(|e| e.to_string())?;
             let d = crate::experiment::run_design_with_progress(
                 &mut finger,
                 &design,

@@ -23,9 +23,10 @@ impl App {
 
     /// Open the Save-as prompt with the default path `sessions/NAME.json`.
     pub(crate) fn prompt_save_as(&mut self) {
-        let default = self
-            .sessions_dir
-            .join(format!("{}.json", crate::session::store::file_stem(&self.session.name)));
+        let default = self.sessions_dir.join(format!(
+            "{}.json",
+            crate::session::store::file_stem(&self.session.name)
+        ));
         self.refresh_session_files();
         self.prompt = Some(Prompt {
             target: PromptTarget::SaveAs,
@@ -55,6 +56,42 @@ impl App {
                 .save(&path)
                 .map_err(|e| format!("cannot save {}: {e}", path.display()))?;
             Ok(JobOutput::Saved(path, generation))
+        });
+    }
+
+    /// Export the report (HTML, Markdown, SVG figures, C source) into `dir` in the
+    /// background.
+    pub(crate) fn export_report(&mut self, dir: PathBuf) {
+        if dir.as_os_str().is_empty() {
+            self.say(Level::Error, "no folder given");
+            return;
+        }
+        let snapshot = self.session.clone();
+        self.spawn(JobKind::Export, 0, move |ctx| {
+            ctx.progress(0.1, "rendering the report");
+            let w = crate::report::write_report(&snapshot, &dir)
+                .map_err(|e| format!("cannot export the report: {e}"))?;
+            let mut files = vec![w.html, w.markdown];
+            files.extend(w.c_source);
+            Ok(JobOutput::Written(files))
+        });
+    }
+
+    /// Export the controller as a C source file.
+    pub(crate) fn export_c(&mut self, file: PathBuf) {
+        let Some(r) = &self.session.controller.result else {
+            self.say(Level::Error, "no controller yet: tune one in step 5");
+            return;
+        };
+        if file.as_os_str().is_empty() {
+            self.say(Level::Error, "no file given");
+            return;
+        }
+        let src = crate::report::ccode::c_source(&r.pid, &self.session.name);
+        self.spawn(JobKind::Export, 0, move |_| {
+            std::fs::write(&file, src)
+                .map_err(|e| format!("cannot write {}: {e}", file.display()))?;
+            Ok(JobOutput::Written(vec![file]))
         });
     }
 
@@ -88,6 +125,11 @@ impl App {
         }
     }
 
+    /// Re-read the list of session files (see [`App::session_files`]).
+    pub fn refresh_session_list(&mut self) {
+        self.refresh_session_files();
+    }
+
     /// Files `*.json` in the sessions folder, sorted (the autosave excluded).
     pub(crate) fn refresh_session_files(&mut self) {
         let mut v: Vec<PathBuf> = std::fs::read_dir(&self.sessions_dir)
@@ -108,6 +150,9 @@ impl App {
 
     /// Write the autosave file (after a completed step); failures only warn.
     pub(crate) fn autosave_now(&mut self) {
+        if !self.autosave_enabled {
+            return;
+        }
         if let Err(e) = std::fs::create_dir_all(&self.sessions_dir) {
             self.say(Level::Warn, format!("autosave skipped: {e}"));
             return;

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 
 use super::CliError;
 use crate::app::App;
+use crate::session::Session;
 
 /// Arguments of `softpid tui`.
 #[derive(Debug, Default, clap::Args)]
@@ -18,12 +19,30 @@ pub struct Args {
 
 /// Run the terminal UI until the user quits.
 pub fn run(args: Args) -> Result<(), CliError> {
-    let app = App::new();
-    if let Some(p) = &args.session {
-        return Err(CliError::bad(format!(
-            "cannot open {}: sessions are not available yet in this version",
-            p.display()
-        )));
-    }
-    crate::tui::run(app).map_err(|e| CliError::internal(format!("terminal error: {e}")))
+    let fingers = PathBuf::from("assets/fingers");
+    let sessions = PathBuf::from(crate::session::DEFAULT_DIR);
+    let mut app = match &args.session {
+        Some(p) => {
+            // A bad file is reported before the terminal switches to the UI (exit 2).
+            let (s, warnings) = Session::load(p).map_err(|e| {
+                if e.is_bad_input() {
+                    CliError::bad(e)
+                } else {
+                    CliError::internal(e)
+                }
+            })?;
+            for w in &warnings {
+                eprintln!("warning: {}: {}", w.path, w.message);
+            }
+            App::with_session(s, Some(p.clone()), fingers, sessions)
+        }
+        None => {
+            let mut app = App::with_assets(fingers, sessions);
+            app.check_recovery();
+            app
+        }
+    };
+    app.refresh_session_list();
+    let res = crate::tui::run(app);
+    res.map_err(|e| CliError::internal(format!("terminal error: {e}")))
 }

@@ -36,7 +36,10 @@ pub fn run(mut app: App) -> io::Result<()> {
     let _ = execute!(io::stdout(), DisableMouseCapture);
     ratatui::restore();
     match res {
-        Ok(r) => r,
+        Ok(r) => {
+            app.remove_autosave();
+            r
+        }
         Err(panic) => {
             if let Some(p) = app.write_recovery() {
                 eprintln!(

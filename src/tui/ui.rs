@@ -18,7 +18,7 @@ use ratatui::widgets::{
 
 use super::keys::help_lines;
 use crate::app::geometry::bounds;
-use crate::app::{App, Dialog, FieldKind, JobKind, Level, Step};
+use crate::app::{App, Dialog, FieldKind, JobKind, Level, PromptTarget, Step};
 
 /// Smallest usable terminal width.
 pub const MIN_WIDTH: u16 = 40;
@@ -236,30 +236,43 @@ impl Widget for &App {
                 Step::Simulate,
                 "The live closed-loop simulation lands with the simulation module.",
             ),
-            Step::Report => not_available(
-                content,
-                buf,
-                Step::Report,
-                "Sessions, the report and the C controller export land with the session module.",
-            ),
+            Step::Report => self.render_report(content, buf),
         }
         if self.help {
             self.render_help(area, buf);
         }
         if let Some(p) = &self.prompt {
-            let r = centered(area, area.width.saturating_sub(8).min(70), 3);
-            Clear.render(r, buf);
-            Paragraph::new(Line::from(vec![
+            let listing = matches!(p.target, PromptTarget::Open | PromptTarget::SaveAs);
+            let mut lines = vec![Line::from(vec![
                 Span::raw(p.buffer.clone()),
                 Span::raw("█").fg(Color::Yellow),
-            ]))
-            .block(
-                Block::bordered()
-                    .title(p.title.clone())
-                    .title_bottom("Enter confirm · Esc cancel")
-                    .border_style(Style::new().fg(Color::Yellow)),
-            )
-            .render(r, buf);
+            ])];
+            if listing {
+                lines.push(Line::styled(
+                    format!("in {}:", self.sessions_dir.display()),
+                    Style::new().fg(Color::Gray),
+                ));
+                if self.session_files.is_empty() {
+                    lines.push(Line::styled(
+                        "  (no sessions yet)",
+                        Style::new().fg(Color::Gray),
+                    ));
+                }
+                for f in &self.session_files {
+                    lines.push(Line::from(format!("  {}", f.display())));
+                }
+            }
+            let h = (lines.len() as u16 + 2).min(area.height);
+            let r = centered(area, area.width.saturating_sub(8).min(70), h);
+            Clear.render(r, buf);
+            Paragraph::new(lines)
+                .block(
+                    Block::bordered()
+                        .title(p.title.clone())
+                        .title_bottom("Enter confirm · Esc cancel")
+                        .border_style(Style::new().fg(Color::Yellow)),
+                )
+                .render(r, buf);
         }
         if let Some(d) = &self.dialog {
             let text = match d {
@@ -694,6 +707,91 @@ impl App {
                     ctx.print(p.0, p.1, Span::raw("●").fg(c).bold());
                 }
             })
+            .render(area, buf);
+    }
+
+    fn render_report(&self, area: Rect, buf: &mut Buffer) {
+        let s = &self.session;
+        let saved = match (&self.session_path, self.dirty) {
+            (Some(p), false) => format!("saved to {}", p.display()),
+            (Some(p), true) => format!("{} (unsaved changes)", p.display()),
+            (None, _) => "not saved yet".to_string(),
+        };
+        let ds = s
+            .experiment
+            .dataset
+            .as_ref()
+            .map_or("none".to_string(), |d| {
+                format!("{} samples, warm-up {}", d.len(), d.warmup)
+            });
+        let model = s
+            .identification
+            .model
+            .as_ref()
+            .map_or("none".to_string(), |m| {
+                format!(
+                    "{:?} na={} nb={} nc={} nk={}",
+                    m.structure,
+                    m.na(),
+                    m.nb(),
+                    m.nc(),
+                    m.nk
+                )
+            });
+        let ctl = s
+            .controller
+            .result
+            .as_ref()
+            .map_or("none".to_string(), |r| {
+                format!(
+                    "kp {:.4} ki {:.4} kd {:.5}{} — {}",
+                    r.pid.kp,
+                    r.pid.ki,
+                    r.pid.kd,
+                    if r.pid.extra_integrator {
+                        " + extra integrator"
+                    } else {
+                        ""
+                    },
+                    if r.stable { "stable" } else { "unstable" }
+                )
+            });
+        let mut lines = vec![
+            Line::from(format!("session  {}", s.name)).bold(),
+            Line::from(format!("file     {saved}")),
+            Line::from(format!("autosave {}", self.autosave.path().display())),
+            Line::from(""),
+            Line::from(format!("finger     {}", s.finger.definition.name)),
+            Line::from(format!("dataset    {ds}")),
+            Line::from(format!("model      {model}")),
+            Line::from(format!("controller {ctl}")),
+            Line::from(""),
+        ];
+        if self.exports.is_empty() {
+            lines.push(Line::styled(
+                "nothing exported yet",
+                Style::new().fg(Color::Gray),
+            ));
+        } else {
+            lines.push(Line::from("exported:"));
+            for e in &self.exports {
+                lines.push(Line::from(format!("  {e}")));
+            }
+        }
+        lines.push(Line::from(""));
+        lines.push(Line::from(format!(
+            "sessions in {}:",
+            self.sessions_dir.display()
+        )));
+        if self.session_files.is_empty() {
+            lines.push(Line::styled("  (none)", Style::new().fg(Color::Gray)));
+        }
+        for f in &self.session_files {
+            lines.push(Line::from(format!("  {}", f.display())));
+        }
+        Paragraph::new(lines)
+            .wrap(Wrap { trim: false })
+            .block(Block::bordered().title("session and exports"))
             .render(area, buf);
     }
 

@@ -1,0 +1,228 @@
+//! The app driven headlessly by `Action`s, as a front end would, from the default scenario
+//! to an exported report; then the saved session is checked field by field.
+//!
+//! The identification step is not in this build yet, so the model the Tune step designs on
+//! is the reference ARMAX(2) model of `tests/control_data/armax2.json`, handed over with
+//! `Action::UseModel` (the path a loaded session or the identification step takes).
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use softpid::app::{Action, App, Dialog, FieldId, Step};
+use softpid::ident::Model;
+use softpid::session::Session;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn app_in(dir: &Path) -> App {
+    App::with_assets(root().join("assets/fingers"), dir.join("sessions"))
+}
+
+fn model() -> Model {
+    let text = std::fs::read_to_string(root().join("tests/control_data/armax2.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+/// Select the field `id` of the current step.
+fn select(a: &mut App, id: FieldId) {
+    let i = a.fields(a.step).iter().position(|f| f.id == id).unwrap();
+    a.apply(Action::Select(i));
+}
+
+fn type_into(a: &mut App, text: &str) {
+    let p = a.prompt.as_mut().unwrap();
+    p.buffer.clear();
+    for c in text.chars() {
+        a.apply(Action::Input(c));
+    }
+    a.apply(Action::Activate);
+}
+
+#[test]
+fn walks_every_step_to_an_exported_report_and_saves_the_session() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    assert_eq!(a.step, Step::Finger);
+
+    // 1 Finger: accept the default finger.
+    select(&mut a, FieldId::UseFinger);
+    a.apply(Action::Activate);
+    assert!(a.done[Step::Finger.index()]);
+    assert_eq!(a.step, Step::Experiment);
+
+    // 2 Experiment: a shorter design, run in the background.
+    a.apply(Action::SetField(FieldId::Duration, "4".into()));
+    select(&mut a, FieldId::RunExperiment);
+    a.apply(Action::Activate);
+    assert!(a.busy(), "the experiment runs off the UI thread");
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    let d = a.session.experiment.dataset.as_ref().unwrap();
+    assert_eq!(d.len(), 650);
+    assert_eq!(d.warmup, 250);
+    assert!(a.done[Step::Experiment.index()]);
+    // The autosave was written after the completed step.
+    assert!(a.autosave.path().is_file());
+
+    // 3–4 Identify / Validate: not in this build; the model comes in as a loaded one would.
+    a.apply(Action::GoTo(Step::Identify));
+    assert!(a.fields(Step::Identify).is_empty());
+    a.apply(Action::UseModel(model()));
+
+    // 5 Tune: Ziegler–Nichols on the ultimate point, then a gain change, then accept.
+    a.apply(Action::GoTo(Step::Tune));
+    select(&mut a, FieldId::Rule);
+    a.apply(Action::Activate);
+    let v = a.tune_view.as_ref().unwrap();
+    let u = v.ultimate.unwrap();
+    assert!((a.tune.cfg.kp - 0.6 * u.ku).abs() < 1e-9 * u.ku);
+    assert!(v.analysis.as_ref().unwrap().stable);
+    select(&mut a, FieldId::Kp);
+    let kp0 = a.tune.cfg.kp;
+    a.apply(Action::Adjust {
+        dir: -1,
+        coarse: true,
+    });
+    assert!((a.tune.cfg.kp - 0.9 * kp0).abs() < 1e-9 * kp0);
+    assert_eq!(a.tune.method, "manual");
+    select(&mut a, FieldId::AcceptController);
+    a.apply(Action::Activate);
+    assert!(a.done[Step::Tune.index()]);
+    assert_eq!(a.step, Step::Simulate);
+
+    // 7 Report: save as, export the report and the C controller.
+    a.apply(Action::GoTo(Step::Report));
+    let file = tmp.path().join("sessions/walk.json");
+    select(&mut a, FieldId::SaveAs);
+    a.apply(Action::Activate);
+    type_into(&mut a, file.to_str().unwrap());
+    assert!(a.wait_for_jobs(Duration::from_secs(30)));
+    assert!(!a.dirty, "saved: {:?}", a.status);
+    assert_eq!(a.session_path.as_deref(), Some(file.as_path()));
+    let out = tmp.path().join("report");
+    select(&mut a, FieldId::ExportReport);
+    a.apply(Action::Activate);
+    type_into(&mut a, out.to_str().unwrap());
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    assert!(out.join("report.html").is_file(), "{:?}", a.status);
+    assert!(out.join("report.md").is_file());
+    let c_file = tmp.path().join("pid.c");
+    select(&mut a, FieldId::ExportC);
+    a.apply(Action::Activate);
+    type_into(&mut a, c_file.to_str().unwrap());
+    assert!(a.wait_for_jobs(Duration::from_secs(30)));
+    assert!(std::fs::read_to_string(&c_file).unwrap().contains("kp"));
+    assert!(a.done[Step::Report.index()]);
+
+    // The saved session holds what the steps produced.
+    let (s, warnings) = Session::load(&file).unwrap();
+    assert!(warnings.is_empty());
+    assert_eq!(
+        s.experiment.dataset.as_ref().unwrap().y,
+        a.session.experiment.dataset.as_ref().unwrap().y
+    );
+    assert_eq!(s.identification.model, Some(model()));
+    let r = s.controller.result.unwrap();
+    assert_eq!(r.pid.kp, a.tune.cfg.kp);
+    assert_eq!(r.pid.ki, a.tune.cfg.ki);
+    assert!(r.pid.extra_integrator);
+    assert!(r.stable);
+    assert_eq!(r.loop_type, 2);
+
+    // Reopening it restores the working state.
+    let mut b = app_in(tmp.path());
+    b.apply(Action::GoTo(Step::Report));
+    select(&mut b, FieldId::Open);
+    b.apply(Action::Activate);
+    type_into(&mut b, file.to_str().unwrap());
+    assert_eq!(b.tune.cfg.kp, a.tune.cfg.kp);
+    assert!(b.done[Step::Tune.index()]);
+    assert!(!b.dirty);
+}
+
+#[test]
+fn bad_typed_values_are_rejected_with_a_message_and_never_applied() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.apply(Action::GoTo(Step::Experiment));
+    let hold = a.session.experiment.design.hold;
+    select(&mut a, FieldId::Hold);
+    a.apply(Action::Activate); // Enter on a number opens the prompt
+    type_into(&mut a, "abc");
+    assert_eq!(a.session.experiment.design.hold, hold);
+    assert!(a.status.text.contains("not a number"), "{}", a.status.text);
+    a.apply(Action::SetField(FieldId::Hold, "0.015".into()));
+    assert_eq!(a.session.experiment.design.hold, hold);
+    assert!(a.status.text.contains("multiple"), "{}", a.status.text);
+    a.apply(Action::SetField(FieldId::Links, "-3".into()));
+    assert_eq!(a.session.finger.definition.links.count, 10);
+    a.apply(Action::SetField(FieldId::Mass, "-1".into()));
+    assert!(a.session.finger.definition.links.mass > 0.0);
+    a.apply(Action::SetField(FieldId::Low, "inf".into()));
+    assert_eq!(a.session.experiment.design.low, 25.0);
+
+    // A forward derivative without the extra integrator is improper: rejected.
+    a.apply(Action::UseModel(model()));
+    a.apply(Action::SetField(FieldId::ExtraIntegrator, "off".into()));
+    a.apply(Action::SetField(FieldId::DerivativeForm, "forward".into()));
+    assert!(a.status.text.contains("improper"), "{}", a.status.text);
+    assert_ne!(a.tune.cfg.derivative, softpid::control::Derivative::Forward);
+}
+
+#[test]
+fn quitting_with_unsaved_changes_asks_first() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.apply(Action::Quit);
+    assert!(a.should_quit, "nothing to save: quits at once");
+
+    let mut a = app_in(tmp.path());
+    a.apply(Action::SetField(FieldId::Stiffness, "150".into()));
+    assert!(a.dirty);
+    a.apply(Action::Quit);
+    assert_eq!(a.dialog, Some(Dialog::ConfirmQuit));
+    a.apply(Action::Confirm(false));
+    assert!(!a.should_quit);
+    a.apply(Action::Quit);
+    a.apply(Action::Confirm(true));
+    assert!(a.should_quit);
+}
+
+#[test]
+fn an_autosave_from_a_crashed_run_is_offered_and_recovered() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.apply(Action::SetField(FieldId::Stiffness, "150".into()));
+    let p = a.write_recovery().unwrap();
+    assert!(p.is_file());
+
+    let mut b = app_in(tmp.path());
+    b.check_recovery();
+    assert_eq!(b.dialog, Some(Dialog::Recover(p)));
+    b.apply(Action::Confirm(true));
+    assert_eq!(
+        b.session.finger.definition.joints.stiffness,
+        softpid::plant::PerJoint::All(150.0)
+    );
+    assert!(b.dirty, "recovered work is not saved yet");
+}
+
+#[test]
+fn the_help_overlay_and_prompts_take_keys_first() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.apply(Action::ToggleHelp);
+    assert!(a.help);
+    a.apply(Action::NextStep);
+    assert_eq!(a.step, Step::Finger, "keys go to the overlay");
+    a.apply(Action::Cancel);
+    assert!(!a.help);
+    select(&mut a, FieldId::Gravity);
+    a.apply(Action::Edit);
+    a.apply(Action::Input('9'));
+    a.apply(Action::Cancel);
+    assert!(a.prompt.is_none());
+    assert_eq!(a.session.finger.definition.environment.gravity, 196.2);
+}
