@@ -1,6 +1,9 @@
-//! Snapshot tests of every screen on ratatui's `TestBackend` (100×30 and 40×12), from the
-//! default scenario with fixed seeds. Regenerate with `cargo insta review` after an
-//! intended change.
+//! Snapshot tests of every screen on ratatui's `TestBackend` at 100×30 and at the smallest
+//! supported size 40×12, plus the help overlay, a prompt, the quit dialog and the
+//! "terminal too small" message. The walk is the default scenario with fixed seeds (PRBS
+//! seed 1 and its neighbours as trials), so the screens are deterministic. After an
+//! intended change: `cargo insta review` (or `INSTA_UPDATE=always cargo test --test
+//! tui_snapshots`) and commit the `.snap` files.
 #![allow(clippy::unwrap_used)]
 
 use std::path::PathBuf;
@@ -8,19 +11,7 @@ use std::time::Duration;
 
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
-use softpid::app::{Action, App, Step};
-use softpid::ident::Model;
-
-fn app() -> App {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    App::with_assets(root.join("assets/fingers"), root.join("sessions"))
-}
-
-fn model() -> Model {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(root.join("tests/control_data/armax2.json")).unwrap();
-    serde_json::from_str(&text).unwrap()
-}
+use softpid::app::{Action, App, FieldId, Step};
 
 fn render(app: &App, w: u16, h: u16) -> String {
     let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
@@ -28,33 +19,60 @@ fn render(app: &App, w: u16, h: u16) -> String {
     format!("{}", t.backend())
 }
 
-/// The app with an experiment run and a model in place, on `step`.
-fn walked(step: Step) -> App {
-    let mut a = app();
-    a.apply(Action::GoTo(Step::Experiment));
-    a.apply(Action::SetField(
-        softpid::app::FieldId::Duration,
-        "8".into(),
-    ));
-    a.apply(Action::Select(8));
-    a.apply(Action::Activate);
-    assert!(a.wait_for_jobs(Duration::from_secs(60)));
-    a.apply(Action::UseModel(model()));
-    a.apply(Action::GoTo(Step::Tune));
-    for _ in 0..6 {
-        a.apply(Action::Down);
-    }
-    a.apply(Action::Activate); // Ziegler–Nichols
-    a.apply(Action::GoTo(step));
-    a.wait_for_jobs(Duration::from_secs(60));
-    a
+fn select(a: &mut App, id: FieldId) {
+    let i = a.fields(a.step).iter().position(|f| f.id == id).unwrap();
+    a.apply(Action::Select(i));
 }
 
+/// The default scenario walked through Experiment, Identify (orders 1–4, 2 trials) and Tune
+/// (Ziegler–Nichols), with a snapshot of every screen on the way.
 #[test]
-fn print_screens() {
-    for s in Step::ALL {
-        let a = walked(s);
-        println!("{}", render(&a, 100, 30));
-        println!("{}", render(&a, 40, 12));
-    }
+fn every_screen_at_100x30_and_40x12() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    // A sessions folder that does not exist: nothing is listed, nothing written.
+    let mut a = App::with_assets(root.join("assets/fingers"), PathBuf::from("no-such-dir/sessions"));
+    a.autosave_enabled = false;
+    let both = |a: &App| format!("{}\n{}", render(a, 100, 30), render(a, 40, 12));
+    insta::assert_snapshot!("finger", both(&a));
+    select(&mut a, FieldId::UseFinger);
+    a.apply(Action::Activate);
+    insta::assert_snapshot!("experiment_design", both(&a));
+    select(&mut a, FieldId::RunExperiment);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(120)));
+    insta::assert_snapshot!("experiment_run", both(&a));
+    a.apply(Action::GoTo(Step::Identify));
+    a.apply(Action::SetField(FieldId::MaxOrder, "4".into()));
+    a.apply(Action::SetField(FieldId::Trials, "2".into()));
+    insta::assert_snapshot!("identify_settings", both(&a));
+    select(&mut a, FieldId::RunIdentify);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(300)));
+    assert!(a.session.identification.model.is_some(), "{:?}", a.status);
+    insta::assert_snapshot!("identify_table", both(&a));
+    a.apply(Action::GoTo(Step::Validate));
+    insta::assert_snapshot!("validate", both(&a));
+    select(&mut a, FieldId::AcceptModel);
+    a.apply(Action::Activate);
+    select(&mut a, FieldId::Rule);
+    a.apply(Action::Activate);
+    insta::assert_snapshot!("tune", both(&a));
+    a.apply(Action::GoTo(Step::Simulate));
+    insta::assert_snapshot!("simulate", both(&a));
+    a.apply(Action::GoTo(Step::Report));
+    insta::assert_snapshot!("report", both(&a));
+
+    // Overlays: help, a prompt, the quit dialog; and below the minimum size.
+    a.apply(Action::GoTo(Step::Tune));
+    a.apply(Action::ToggleHelp);
+    insta::assert_snapshot!("tune_help", render(&a, 100, 30));
+    a.apply(Action::ToggleHelp);
+    select(&mut a, FieldId::Kp);
+    a.apply(Action::Edit);
+    a.apply(Action::Input('x'));
+    insta::assert_snapshot!("tune_prompt", render(&a, 100, 30));
+    a.apply(Action::Cancel);
+    a.apply(Action::Quit);
+    insta::assert_snapshot!("quit_dialog", render(&a, 40, 12));
+    insta::assert_snapshot!("too_small", render(&a, 39, 11));
 }

@@ -54,6 +54,24 @@ pub enum FieldId {
     RunExperiment,
     /// Button: import a dataset CSV.
     ImportCsv,
+    /// ARX or ARMAX.
+    Structure,
+    /// Smallest order of the table.
+    MinOrder,
+    /// Largest order of the table.
+    MaxOrder,
+    /// nc rule.
+    NcMode,
+    /// Trials (PRBS seeds) per order.
+    Trials,
+    /// Remove the means.
+    Detrend,
+    /// Fraction of the record for estimation.
+    EstFraction,
+    /// Button: run the order table.
+    RunIdentify,
+    /// Button: accept the model.
+    AcceptModel,
     /// Which gain the root locus varies.
     LocusGain,
     /// Proportional gain.
@@ -304,13 +322,37 @@ impl App {
                 button(F::ExportReport, "[ Export report… ]"),
                 button(F::ExportC, "[ Export C controller… ]"),
             ],
-            Step::Identify | Step::Validate | Step::Simulate => Vec::new(),
+            Step::Identify => {
+                let st = &self.session.identification.settings;
+                vec![
+                    choice(F::Structure, "structure", App::structure_name(st.structure)),
+                    num(F::MinOrder, "min order", st.min_order as f64, 0, ""),
+                    num(F::MaxOrder, "max order", st.max_order as f64, 0, ""),
+                    choice(F::NcMode, "ARMAX nc", App::nc_mode_name(self.nc_mode)),
+                    num(F::Trials, "trials", st.trials as f64, 0, ""),
+                    toggle(F::Detrend, "detrend", st.detrend),
+                    num(F::EstFraction, "estimation part", st.estimation_fraction, 2, ""),
+                    button(F::RunIdentify, "[ Run identification ]"),
+                ]
+            }
+            Step::Validate => {
+                if self.session.identification.model.is_none() {
+                    Vec::new()
+                } else {
+                    vec![button(F::AcceptModel, "[ Accept model ]")]
+                }
+            }
+            Step::Simulate => Vec::new(),
         }
     }
 
     /// Length of the selectable list of `step` (fields plus table rows).
     pub fn list_len(&self, step: Step) -> usize {
-        self.fields(step).len()
+        let rows = match (step, &self.order_table) {
+            (Step::Identify, Some(t)) => t.rows.len(),
+            _ => 0,
+        };
+        self.fields(step).len() + rows
     }
 
     /// The selected field of the current step.
@@ -415,6 +457,46 @@ impl App {
                 self.tune.rule = (self.tune.rule as i64 + dir as i64).rem_euclid(n) as usize;
                 Ok(())
             }
+            F::Structure => {
+                let st = &mut self.session.identification.settings;
+                st.structure = match st.structure {
+                    crate::ident::Structure::Arx => crate::ident::Structure::Armax,
+                    crate::ident::Structure::Armax => crate::ident::Structure::Arx,
+                };
+                self.invalidate_from(Step::Identify);
+                Ok(())
+            }
+            F::NcMode => {
+                use crate::ident::order_table::NcMode;
+                self.nc_mode = match self.nc_mode {
+                    NcMode::Equal => NcMode::One,
+                    NcMode::One => NcMode::Equal,
+                };
+                self.invalidate_from(Step::Identify);
+                Ok(())
+            }
+            F::Detrend => {
+                let st = &mut self.session.identification.settings;
+                st.detrend = !st.detrend;
+                self.invalidate_from(Step::Identify);
+                Ok(())
+            }
+            F::MinOrder | F::MaxOrder | F::Trials => {
+                let st = &self.session.identification.settings;
+                let cur = match id {
+                    F::MinOrder => st.min_order,
+                    F::MaxOrder => st.max_order,
+                    _ => st.trials,
+                } as i64;
+                let v = (cur + dir as i64).max(1);
+                self.set_field(id, &v.to_string())
+            }
+            F::EstFraction => {
+                let v = self.session.identification.settings.estimation_fraction
+                    + dir as f64 * if coarse { 0.1 } else { 0.05 };
+                self.set_field(id, &format!("{:.2}", v.clamp(0.1, 1.0)))
+            }
+            F::RunIdentify | F::AcceptModel => Ok(()),
             F::UseFinger
             | F::RunExperiment
             | F::ImportCsv
@@ -596,6 +678,45 @@ impl App {
                 }
                 self.try_design(d, label)
             }
+            F::MinOrder | F::MaxOrder | F::Trials => {
+                let v = parse_number(label, text)?;
+                if v < 1.0 || v.fract() != 0.0 {
+                    return Err(format!("{label}: expected a whole number ≥ 1, found {text}"));
+                }
+                let v = v as usize;
+                let st = &self.session.identification.settings;
+                let (lo, hi) = match id {
+                    F::MinOrder => (v, st.max_order.max(v)),
+                    F::MaxOrder => (st.min_order.min(v), v),
+                    _ => (st.min_order, st.max_order),
+                };
+                if hi > crate::ident::MAX_ORDER {
+                    return Err(format!(
+                        "{label}: orders go up to {}, found {hi}",
+                        crate::ident::MAX_ORDER
+                    ));
+                }
+                if id == F::Trials && v > 32 {
+                    return Err(format!("{label}: at most 32 trials, found {v}"));
+                }
+                let st = &mut self.session.identification.settings;
+                st.min_order = lo;
+                st.max_order = hi;
+                if id == F::Trials {
+                    st.trials = v;
+                }
+                self.invalidate_from(Step::Identify);
+                Ok(())
+            }
+            F::EstFraction => {
+                let v = parse_number(label, text)?;
+                if !(0.1..=1.0).contains(&v) {
+                    return Err(format!("{label}: expected a fraction in [0.1, 1], found {v}"));
+                }
+                self.session.identification.settings.estimation_fraction = v;
+                self.invalidate_from(Step::Identify);
+                Ok(())
+            }
             F::Kp | F::Ki | F::Kd => {
                 let v = parse_number(label, text)?;
                 let mut cfg = self.tune.cfg.clone();
@@ -697,6 +818,15 @@ impl App {
             | F::RunExperiment
             | F::ImportCsv => Step::Experiment,
             F::Save | F::SaveAs | F::Open | F::ExportReport | F::ExportC => Step::Report,
+            F::Structure
+            | F::MinOrder
+            | F::MaxOrder
+            | F::NcMode
+            | F::Trials
+            | F::Detrend
+            | F::EstFraction
+            | F::RunIdentify => Step::Identify,
+            F::AcceptModel => Step::Validate,
             _ => Step::Tune,
         }
     }
@@ -756,6 +886,21 @@ impl App {
     /// Enter on the selected field.
     pub(crate) fn activate(&mut self) {
         use FieldId as F;
+        if self.step == Step::Identify {
+            let i = self.selected[Step::Identify.index()];
+            let start = self.identify_rows_start();
+            if i >= start {
+                let n = self
+                    .order_table
+                    .as_ref()
+                    .and_then(|t| t.rows.get(i - start))
+                    .map(|r| r.n);
+                if let Some(n) = n {
+                    self.choose_order(n);
+                }
+                return;
+            }
+        }
         let Some(f) = self.selected_field() else {
             return;
         };
@@ -806,6 +951,16 @@ impl App {
                 Ok(())
             }
             F::Rule => self.apply_rule(),
+            F::RunIdentify => {
+                self.run_identify();
+                Ok(())
+            }
+            F::AcceptModel => {
+                self.complete(Step::Validate);
+                self.step = Step::Tune;
+                self.say(Level::Info, "model accepted");
+                Ok(())
+            }
             F::Optimise => {
                 self.run_optimiser();
                 Ok(())

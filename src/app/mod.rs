@@ -13,6 +13,7 @@
 
 pub mod fields;
 pub mod geometry;
+pub mod ident;
 pub mod jobs;
 mod sessions;
 pub mod tune;
@@ -32,6 +33,7 @@ pub const AUTOSAVE_FILE: &str = ".autosave.json";
 
 pub use fields::{Field, FieldId, FieldKind};
 pub use jobs::{JobCtx, JobEvent, JobKind, RunningJob};
+pub use ident::ValidateView;
 pub use tune::TuneView;
 
 /// The seven steps of the guided walk, in order.
@@ -219,6 +221,10 @@ pub enum JobOutput {
         /// (Ms bound, best RMSE) points; None where infeasible.
         tradeoff: Vec<(f64, Option<f64>)>,
     },
+    /// The order table, the recommended order and its exact refit.
+    Table(Box<crate::ident::order_table::OrderTable>, usize, Box<Model>),
+    /// The model of the chosen order.
+    Model(usize, Box<Model>),
     /// Files were written (report, C source).
     Written(Vec<PathBuf>),
     /// The session was saved to this file; the number is the edit generation saved.
@@ -380,6 +386,14 @@ pub struct App {
     pub experiment_view: ExperimentView,
     /// The dataset as chart series.
     pub dataset_view: DatasetView,
+    /// nc rule of the ARMAX order table (nc = n or nc = 1).
+    pub nc_mode: crate::ident::order_table::NcMode,
+    /// The last order table.
+    pub order_table: Option<crate::ident::order_table::OrderTable>,
+    /// Order of the chosen model in the table.
+    pub chosen_order: Option<usize>,
+    /// Validation view of the chosen model.
+    pub validate_view: Option<ValidateView>,
     /// Tune inputs (the working copy of the controller; written into the session on every
     /// change).
     pub tune: TuneSettings,
@@ -470,6 +484,10 @@ impl App {
             finger_view: FingerView::default(),
             experiment_view: ExperimentView::default(),
             dataset_view: DatasetView::default(),
+            nc_mode: crate::ident::order_table::NcMode::Equal,
+            order_table: None,
+            chosen_order: None,
+            validate_view: None,
             tune: TuneSettings::default(),
             tune_view: None,
             tradeoff: Vec::new(),
@@ -547,6 +565,7 @@ impl App {
         self.refresh_experiment();
         self.tune_view = None;
         self.refresh_tune(true);
+        self.refresh_validate();
         self.dirty = false;
     }
 
@@ -778,6 +797,8 @@ impl App {
     pub fn set_dataset(&mut self, d: Dataset) {
         self.dataset_view = DatasetView::of(&d);
         self.session.experiment.dataset = Some(d);
+        self.order_table = None;
+        self.chosen_order = None;
         self.invalidate_from(Step::Identify);
     }
 
@@ -872,6 +893,22 @@ impl App {
                     format!("optimised: model ramp RMSE {rmse:.5} cm, Ms {ms:.3}"),
                 );
             }
+            (JobKind::Identify, JobOutput::Table(t, n, m)) => {
+                let rows = self.identify_rows_start();
+                if let Some(i) = t.rows.iter().position(|r| r.n == n) {
+                    self.selected[Step::Identify.index()] = rows + i;
+                }
+                self.order_table = Some(*t);
+                self.model_chosen(n, *m);
+                let why = self
+                    .order_table
+                    .as_ref()
+                    .and_then(|t| t.recommended.as_ref())
+                    .map(|r| r.reason.clone())
+                    .unwrap_or_default();
+                self.say(Level::Info, format!("recommended order {n}: {why}"));
+            }
+            (JobKind::Identify, JobOutput::Model(n, m)) => self.model_chosen(n, *m),
             (_, JobOutput::Written(files)) => {
                 let shown: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
                 self.say(Level::Info, format!("written {}", shown.join(", ")));

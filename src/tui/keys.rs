@@ -83,7 +83,7 @@ pub fn map_mouse(app: &App, m: MouseEvent, width: u16, height: u16) -> Option<Ac
     {
         return None;
     }
-    let l = ui::layout(ratatui::layout::Rect::new(0, 0, width, height))?;
+    let l = ui::layout(ratatui::layout::Rect::new(0, 0, width, height), app)?;
     let inside = |r: ratatui::layout::Rect| {
         m.column >= r.x && m.column < r.x + r.width && m.row >= r.y && m.row < r.y + r.height
     };
@@ -93,7 +93,13 @@ pub fn map_mouse(app: &App, m: MouseEvent, width: u16, height: u16) -> Option<Ac
     }
     if inside(l.fields) {
         let i = m.row.checked_sub(l.fields.y + 1)? as usize;
-        return (i < app.list_len(app.step)).then_some(Action::Select(i));
+        return (i < app.fields(app.step).len()).then_some(Action::Select(i));
+    }
+    // Rows of the order table (header at the second line of its box).
+    if app.step == Step::Identify && inside(l.content) {
+        let i = m.row.checked_sub(l.content.y + 2)? as usize;
+        let start = app.identify_rows_start();
+        return (start + i < app.list_len(Step::Identify)).then_some(Action::Select(start + i));
     }
     None
 }

@@ -13,7 +13,7 @@ use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::canvas::{Canvas, Circle, Context, Line as CLine, Points};
 use ratatui::widgets::{
-    Axis, Block, Chart, Clear, Dataset, Gauge, GraphType, Paragraph, Widget, Wrap,
+    Axis, Block, Cell, Chart, Clear, Dataset, Gauge, GraphType, Paragraph, Row, Table, Widget, Wrap,
 };
 
 use super::keys::help_lines;
@@ -34,6 +34,8 @@ pub struct Areas {
     pub fields: Rect,
     /// Plots and results.
     pub content: Rect,
+    /// Beside the field list, for steps whose plots go below it (Identify, Validate).
+    pub aside: Rect,
     /// Status line.
     pub status: Rect,
 }
@@ -41,8 +43,9 @@ pub struct Areas {
 /// Width of the field list on wide terminals.
 const FIELDS_WIDTH: u16 = 34;
 
-/// The layout of a terminal of size `area`; None when it is too small.
-pub fn layout(area: Rect) -> Option<Areas> {
+/// The layout of a terminal of size `area` for the app's current step; None when it is too
+/// small.
+pub fn layout(area: Rect, app: &App) -> Option<Areas> {
     if area.width < MIN_WIDTH || area.height < MIN_HEIGHT {
         return None;
     }
@@ -50,6 +53,30 @@ pub fn layout(area: Rect) -> Option<Areas> {
     let side_w = if area.width >= 70 { 15 } else { 6 };
     let [sidebar, main] =
         Layout::horizontal([Constraint::Length(side_w), Constraint::Fill(1)]).areas(body);
+    let n_fields = app.fields(app.step).len() as u16;
+    let top = matches!(app.step, Step::Identify | Step::Validate);
+    if n_fields == 0 {
+        return Some(Areas {
+            sidebar,
+            fields: Rect::default(),
+            content: main,
+            aside: Rect::default(),
+            status,
+        });
+    }
+    if top && main.width >= 66 {
+        let h = (n_fields + 2).max(5).min(main.height / 2);
+        let [t, c] = Layout::vertical([Constraint::Length(h), Constraint::Fill(1)]).areas(main);
+        let [f, a] =
+            Layout::horizontal([Constraint::Length(FIELDS_WIDTH), Constraint::Fill(1)]).areas(t);
+        return Some(Areas {
+            sidebar,
+            fields: f,
+            content: c,
+            aside: a,
+            status,
+        });
+    }
     let (fields, content) = if main.width >= 66 {
         let [f, c] =
             Layout::horizontal([Constraint::Length(FIELDS_WIDTH), Constraint::Fill(1)]).areas(main);
@@ -63,6 +90,7 @@ pub fn layout(area: Rect) -> Option<Areas> {
         sidebar,
         fields,
         content,
+        aside: Rect::default(),
         status,
     })
 }
@@ -193,7 +221,7 @@ fn not_available(area: Rect, buf: &mut Buffer, step: Step, what: &str) {
 
 impl Widget for &App {
     fn render(self, area: Rect, buf: &mut Buffer) {
-        let Some(l) = layout(area) else {
+        let Some(l) = layout(area, self) else {
             Paragraph::new(vec![
                 Line::from("terminal too small"),
                 Line::from(format!("need at least {MIN_WIDTH}×{MIN_HEIGHT}")),
@@ -205,30 +233,15 @@ impl Widget for &App {
         };
         self.render_sidebar(l.sidebar, buf);
         self.render_status(l.status, buf);
-        let has_fields = !self.fields(self.step).is_empty();
-        let (fields, content) = if has_fields {
-            (l.fields, l.content)
-        } else {
-            (Rect::default(), l.fields.union(l.content))
-        };
-        if has_fields {
-            self.render_fields(fields, buf);
+        let content = l.content;
+        if !self.fields(self.step).is_empty() {
+            self.render_fields(l.fields, buf);
         }
         match self.step {
             Step::Finger => self.render_finger(content, buf),
             Step::Experiment => self.render_experiment(content, buf),
-            Step::Identify => not_available(
-                content,
-                buf,
-                Step::Identify,
-                "ARX/ARMAX identification and the order table land with the identification module.",
-            ),
-            Step::Validate => not_available(
-                content,
-                buf,
-                Step::Validate,
-                "Model validation (pole-zero map, Bode, residuals) lands with the identification module.",
-            ),
+            Step::Identify => self.render_identify(content, l.aside, buf),
+            Step::Validate => self.render_validate(content, l.aside, buf),
             Step::Tune => self.render_tune(content, buf),
             Step::Simulate => not_available(
                 content,
@@ -358,7 +371,10 @@ impl App {
     }
 
     fn render_fields(&self, area: Rect, buf: &mut Buffer) {
+        let n_fields = self.fields(self.step).len();
+        // A selected table row (Identify) keeps the field list unscrolled.
         let sel = self.selected[self.step.index()];
+        let sel_field = sel.min(n_fields.saturating_sub(1));
         let w = area.width.saturating_sub(2) as usize;
         let lines: Vec<Line> = self
             .fields(self.step)
@@ -386,7 +402,7 @@ impl App {
             .collect();
         // Keep the selection visible in short areas.
         let inner_h = area.height.saturating_sub(2) as usize;
-        let scroll = sel.saturating_sub(inner_h.saturating_sub(1));
+        let scroll = sel_field.saturating_sub(inner_h.saturating_sub(1));
         Paragraph::new(lines)
             .scroll((scroll as u16, 0))
             .block(Block::bordered().title(format!(
@@ -708,6 +724,284 @@ impl App {
                 }
             })
             .render(area, buf);
+    }
+
+    fn render_identify(&self, area: Rect, aside: Rect, buf: &mut Buffer) {
+        // Beside the fields (wide terminals): progress, the recommendation and its reason.
+        let mut info: Vec<Line> = Vec::new();
+        if let Some(j) = self.job(JobKind::Identify) {
+            info.push(Line::styled(
+                format!("running {:.0}% — {}", 100.0 * j.progress, j.label),
+                Style::new().fg(Color::Cyan),
+            ));
+        }
+        match (&self.session.experiment.dataset, &self.order_table) {
+            (None, _) => info.push(Line::from("no dataset yet: run the experiment (step 2)")),
+            (Some(_), None) => info.push(Line::from("Enter on [Run identification] fits the order table")),
+            (Some(_), Some(t)) => {
+                if let Some(r) = &t.recommended {
+                    info.push(Line::from(format!("recommended n = {} ★", r.n)).fg(Color::Green).bold());
+                    info.push(Line::from(r.reason.clone()));
+                }
+                info.push(Line::from(format!(
+                    "nk = {}  trials {}  {}  estimation rows {}..{}{}",
+                    t.nk,
+                    t.trials,
+                    if t.detrend { "detrended" } else { "not detrended" },
+                    t.estimation.start,
+                    t.estimation.end,
+                    t.validation
+                        .as_ref()
+                        .map(|v| format!(", validation {}..{}", v.start, v.end))
+                        .unwrap_or_default()
+                )));
+                if let Some(n) = self.chosen_order {
+                    info.push(Line::from(format!("chosen model: n = {n} (Enter on a row to change)")));
+                }
+            }
+        }
+        let (info_area, table_area) = if aside.width > 0 {
+            (aside, area)
+        } else {
+            let h = (info.len() as u16 + 2).min(area.height / 2);
+            let [a, b] = Layout::vertical([Constraint::Length(h), Constraint::Fill(1)]).areas(area);
+            (a, b)
+        };
+        Paragraph::new(info)
+            .wrap(Wrap { trim: true })
+            .block(Block::bordered().title("order selection"))
+            .render(info_area, buf);
+        let Some(t) = &self.order_table else {
+            return;
+        };
+        let sel = self.selected[Step::Identify.index()];
+        let start = self.identify_rows_start();
+        let rec = t.recommended.as_ref().map(|r| r.n);
+        let st = |x: Option<crate::ident::order_table::Stat>, p: usize| f(x.map(|s| s.mean), p);
+        let yn = |b: bool| if b { "yes" } else { "no" };
+        let rows: Vec<Row> = t
+            .rows
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let mut picks = String::new();
+                for (k, n) in [
+                    ("A", r.picks.aic),
+                    ("B", r.picks.bic),
+                    ("F", r.picks.fpe),
+                    ("V", r.picks.val_fit),
+                ] {
+                    if n > 0 {
+                        picks.push_str(&format!("{k}{n}"));
+                    }
+                }
+                let mark = if Some(r.n) == rec { "★" } else { " " };
+                let cells = vec![
+                    Cell::from(format!("{mark}{}", r.n)),
+                    Cell::from(format!("{}/{}/{}/{}", r.na, r.nb, r.nc, r.nk)),
+                    Cell::from(st(r.aic, 0)),
+                    Cell::from(st(r.bic, 0)),
+                    Cell::from(f(r.fpe.map(|s| s.mean * 1e6), 3)),
+                    Cell::from(f(r.rmse.map(|s| s.mean * 1e3), 3)),
+                    Cell::from(st(r.fit, 1)),
+                    Cell::from(st(r.val_fit, 1)),
+                    Cell::from(yn(r.stable)),
+                    Cell::from(r.cancellations.to_string()),
+                    Cell::from(yn(r.white)),
+                    Cell::from(picks),
+                ];
+                let mut style = Style::new();
+                if Some(r.n) == rec {
+                    style = style.fg(Color::Green).add_modifier(Modifier::BOLD);
+                }
+                if start + i == sel {
+                    style = Style::new().fg(Color::Black).bg(Color::Yellow);
+                }
+                Row::new(cells).style(style)
+            })
+            .collect();
+        let header = Row::new(vec![
+            "n", "na/nb/nc/nk", "AIC", "BIC", "FPE e-6", "RMSE mcm", "fit %", "val %", "stable",
+            "canc", "white", "picks",
+        ])
+        .style(Style::new().fg(Color::Cyan).add_modifier(Modifier::BOLD));
+        let widths = [
+            Constraint::Length(3),
+            Constraint::Length(11),
+            Constraint::Length(7),
+            Constraint::Length(7),
+            Constraint::Length(7),
+            Constraint::Length(8),
+            Constraint::Length(6),
+            Constraint::Length(6),
+            Constraint::Length(6),
+            Constraint::Length(4),
+            Constraint::Length(5),
+            Constraint::Fill(1),
+        ];
+        Table::new(rows, widths)
+            .header(header)
+            .column_spacing(1)
+            .block(Block::bordered().title(format!(
+                "order table ({:?}; ★ recommended; picks: trials choosing it by AIC/BIC/FPE/val fit)",
+                t.structure
+            )))
+            .render(table_area, buf);
+    }
+
+    fn render_validate(&self, area: Rect, aside: Rect, buf: &mut Buffer) {
+        let (Some(v), Some(m)) = (&self.validate_view, &self.session.identification.model) else {
+            not_available(
+                area.union(aside),
+                buf,
+                Step::Validate,
+                "No model yet: run the identification in step 3.",
+            );
+            return;
+        };
+        let mut info: Vec<Line> = Vec::new();
+        if let Some(r) = &v.report {
+            info.push(Line::from(format!(
+                "{} rows {}..{}: fit {} %  RMSE {} cm  stable {}  whiteness Q = {:.1} ({})",
+                if v.fresh { "fresh data" } else { "estimation data (no split)" },
+                r.start,
+                r.end,
+                f(r.scores.fit, 1),
+                f(Some(r.scores.rmse), 5),
+                if r.stable { "yes" } else { "no" },
+                r.whiteness.q,
+                if r.whiteness.white { "white" } else { "not white" }
+            )));
+        }
+        if let Some(e) = &v.error {
+            info.push(Line::styled(e.clone(), Style::new().fg(Color::Red)));
+        }
+        let (info_a, rest) = if aside.width > 0 {
+            (aside, area)
+        } else {
+            let [a, b] = Layout::vertical([Constraint::Length(4), Constraint::Fill(1)]).areas(area);
+            (a, b)
+        };
+        Paragraph::new(info)
+            .wrap(Wrap { trim: true })
+            .block(Block::bordered().title("validation"))
+            .render(info_a, buf);
+        if rest.height < 4 {
+            return;
+        }
+        let [top, bottom] =
+            Layout::vertical([Constraint::Percentage(50), Constraint::Fill(1)]).areas(rest);
+        let [pz_a, bode_a, coef_a] = Layout::horizontal([
+            Constraint::Length((top.height * 2 + 2).min(top.width / 3)),
+            Constraint::Fill(1),
+            Constraint::Length(30.min(top.width / 3)),
+        ])
+        .areas(top);
+        // Pole-zero map in the unit circle.
+        let pz = v.report.as_ref().map(|r| &r.pole_zero);
+        let aspect = (pz_a.width.saturating_sub(2) as f64
+            / (2.0 * pz_a.height.saturating_sub(2).max(1) as f64))
+            .max(0.2);
+        let (xb, yb) = if aspect >= 1.0 {
+            ([-1.3 * aspect, 1.3 * aspect], [-1.3, 1.3])
+        } else {
+            ([-1.3, 1.3], [-1.3 / aspect, 1.3 / aspect])
+        };
+        Canvas::default()
+            .block(Block::bordered().title("poles × zeros ○"))
+            .marker(Marker::Braille)
+            .x_bounds(xb)
+            .y_bounds(yb)
+            .paint(|ctx| {
+                ctx.draw(&CLine::new(xb[0], 0.0, xb[1], 0.0, Color::DarkGray));
+                ctx.draw(&Circle::new(0.0, 0.0, 1.0, Color::White));
+                ctx.layer();
+                if let Some(pz) = pz {
+                    for z in &pz.zeros {
+                        ctx.print(z.re, z.im, Span::raw("○").fg(Color::Yellow));
+                    }
+                    for z in &pz.noise_zeros {
+                        ctx.print(z.re, z.im, Span::raw("◦").fg(Color::Magenta));
+                    }
+                    for p in &pz.poles {
+                        ctx.print(p.re, p.im, Span::raw("×").fg(Color::Red).bold());
+                    }
+                }
+            })
+            .render(pz_a, buf);
+        let [mag_a, ph_a] =
+            Layout::vertical([Constraint::Percentage(50), Constraint::Fill(1)]).areas(bode_a);
+        line_chart(
+            "Bode |G| dB",
+            vec![("dB", &v.mag, Color::Cyan)],
+            None,
+            "log ω",
+            "dB",
+        )
+        .render(mag_a, buf);
+        line_chart(
+            "phase °",
+            vec![("deg", &v.phase, Color::Magenta)],
+            None,
+            "log ω",
+            "deg",
+        )
+        .render(ph_a, buf);
+        // Coefficients ± standard deviation.
+        let sd = m.std.as_ref();
+        let mut lines = Vec::new();
+        let mut coef = |name: &str, vals: &[f64], std: Option<&Vec<f64>>, skip_first: bool| {
+            for (i, x) in vals.iter().enumerate() {
+                if skip_first && i == 0 {
+                    continue;
+                }
+                let s = std.and_then(|s| s.get(i)).copied();
+                lines.push(Line::from(format!("{name}{i} {x:>+10.5} ± {}", f(s, 5))));
+            }
+        };
+        coef("a", &m.a, sd.map(|s| &s.a), true);
+        coef("b", &m.b, sd.map(|s| &s.b), false);
+        coef("c", &m.c, sd.map(|s| &s.c), true);
+        Paragraph::new(lines)
+            .block(Block::bordered().title(format!("coefficients (nk = {})", m.nk)))
+            .render(coef_a, buf);
+        // Residual correlations with their 99 % bounds.
+        let [acf_a, ccf_a] =
+            Layout::horizontal([Constraint::Percentage(50), Constraint::Fill(1)]).areas(bottom);
+        if let Some(r) = &v.report {
+            let band = |c: &[(f64, f64)], b: f64| -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+                let (lo, hi) = (c.first().map_or(0.0, |p| p.0), c.last().map_or(1.0, |p| p.0));
+                (vec![(lo, b), (hi, b)], vec![(lo, -b), (hi, -b)])
+            };
+            let (a_hi, a_lo) = band(&v.acf, r.acf.bound);
+            let (c_hi, c_lo) = band(&v.ccf, r.ccf.bound);
+            let acf_title = format!("residual ACF ({} outside)", r.acf.outside);
+            line_chart(
+                &acf_title,
+                vec![
+                    ("acf", &v.acf, Color::Cyan),
+                    ("99%", &a_hi, Color::Red),
+                    ("", &a_lo, Color::Red),
+                ],
+                None,
+                "lag",
+                "",
+            )
+            .render(acf_a, buf);
+            let ccf_title = format!("input–residual CCF ({} outside)", r.ccf.outside);
+            line_chart(
+                &ccf_title,
+                vec![
+                    ("ccf", &v.ccf, Color::Green),
+                    ("99%", &c_hi, Color::Red),
+                    ("", &c_lo, Color::Red),
+                ],
+                None,
+                "lag",
+                "",
+            )
+            .render(ccf_a, buf);
+        }
     }
 
     fn render_report(&self, area: Rect, buf: &mut Buffer) {
