@@ -1,9 +1,8 @@
 //! The app driven headlessly by `Action`s, as a front end would, from the default scenario
 //! to an exported report; then the saved session is checked field by field.
 //!
-//! The identification step is not in this build yet, so the model the Tune step designs on
-//! is the reference ARMAX(2) model of `tests/control_data/armax2.json`, handed over with
-//! `Action::UseModel` (the path a loaded session or the identification step takes).
+//! Simulate is not in this build yet (the closed-loop runner lands separately); every other
+//! step runs for real: experiment and identification as background jobs.
 #![allow(clippy::unwrap_used)]
 
 use std::path::{Path, PathBuf};
@@ -66,10 +65,42 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
     // The autosave was written after the completed step.
     assert!(a.autosave.path().is_file());
 
-    // 3–4 Identify / Validate: not in this build; the model comes in as a loaded one would.
+    // 3 Identify: ARMAX orders 1–3, one trial, in the background; the recommended row's
+    // model is chosen; then another row is picked by hand.
     a.apply(Action::GoTo(Step::Identify));
-    assert!(a.fields(Step::Identify).is_empty());
-    a.apply(Action::UseModel(model()));
+    a.apply(Action::SetField(FieldId::MaxOrder, "3".into()));
+    a.apply(Action::SetField(FieldId::Trials, "1".into()));
+    select(&mut a, FieldId::RunIdentify);
+    a.apply(Action::Activate);
+    assert!(a.busy());
+    assert!(a.wait_for_jobs(Duration::from_secs(120)));
+    let t = a.session.identification.order_table.as_ref().unwrap();
+    assert_eq!(t.rows.len(), 3);
+    let rec = t.recommended.as_ref().unwrap().n;
+    assert_eq!(a.chosen_order, Some(rec));
+    assert!(a.done[Step::Identify.index()]);
+    let first_row = a.identify_rows_start();
+    assert_eq!(
+        a.selected[Step::Identify.index()],
+        first_row + rec - 1,
+        "recommended row selected"
+    );
+    a.apply(Action::Select(first_row + 1));
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    assert_eq!(a.chosen_order, Some(2));
+    assert_eq!(a.session.identification.settings.order, Some(2));
+    assert_eq!(a.session.identification.model.as_ref().unwrap().na(), 2);
+
+    // 4 Validate: the report on fresh data, then accept.
+    a.apply(Action::GoTo(Step::Validate));
+    let v = a.validate_view.as_ref().unwrap();
+    assert!(v.fresh);
+    assert!(v.report.as_ref().unwrap().scores.fit.unwrap() > 30.0);
+    select(&mut a, FieldId::AcceptModel);
+    a.apply(Action::Activate);
+    assert!(a.done[Step::Validate.index()]);
+    assert_eq!(a.step, Step::Tune);
 
     // 5 Tune: Ziegler–Nichols on the ultimate point, then a gain change, then accept.
     a.apply(Action::GoTo(Step::Tune));
@@ -123,7 +154,11 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
         s.experiment.dataset.as_ref().unwrap().y,
         a.session.experiment.dataset.as_ref().unwrap().y
     );
-    assert_eq!(s.identification.model, Some(model()));
+    assert_eq!(s.identification.model, a.session.identification.model);
+    assert_eq!(
+        s.identification.order_table,
+        a.session.identification.order_table
+    );
     let r = s.controller.result.unwrap();
     assert_eq!(r.pid.kp, a.tune.cfg.kp);
     assert_eq!(r.pid.ki, a.tune.cfg.ki);
@@ -164,7 +199,7 @@ fn bad_typed_values_are_rejected_with_a_message_and_never_applied() {
     assert_eq!(a.session.experiment.design.low, 25.0);
 
     // A forward derivative without the extra integrator is improper: rejected.
-    a.apply(Action::UseModel(model()));
+    a.apply(Action::UseModel(Box::new(model())));
     a.apply(Action::SetField(FieldId::ExtraIntegrator, "off".into()));
     a.apply(Action::SetField(FieldId::DerivativeForm, "forward".into()));
     assert!(a.status.text.contains("improper"), "{}", a.status.text);

@@ -30,7 +30,10 @@ fn select(a: &mut App, id: FieldId) {
 fn every_screen_at_100x30_and_40x12() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     // A sessions folder that does not exist: nothing is listed, nothing written.
-    let mut a = App::with_assets(root.join("assets/fingers"), PathBuf::from("no-such-dir/sessions"));
+    let mut a = App::with_assets(
+        root.join("assets/fingers"),
+        PathBuf::from("no-such-dir/sessions"),
+    );
     a.autosave_enabled = false;
     let both = |a: &App| format!("{}\n{}", render(a, 100, 30), render(a, 40, 12));
     insta::assert_snapshot!("finger", both(&a));

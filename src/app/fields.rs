@@ -328,10 +328,20 @@ impl App {
                     choice(F::Structure, "structure", App::structure_name(st.structure)),
                     num(F::MinOrder, "min order", st.min_order as f64, 0, ""),
                     num(F::MaxOrder, "max order", st.max_order as f64, 0, ""),
-                    choice(F::NcMode, "ARMAX nc", App::nc_mode_name(self.nc_mode)),
+                    choice(
+                        F::NcMode,
+                        "ARMAX nc",
+                        App::nc_mode_name(self.session.identification.settings.nc_mode),
+                    ),
                     num(F::Trials, "trials", st.trials as f64, 0, ""),
                     toggle(F::Detrend, "detrend", st.detrend),
-                    num(F::EstFraction, "estimation part", st.estimation_fraction, 2, ""),
+                    num(
+                        F::EstFraction,
+                        "estimation part",
+                        st.estimation_fraction,
+                        2,
+                        "",
+                    ),
                     button(F::RunIdentify, "[ Run identification ]"),
                 ]
             }
@@ -348,7 +358,7 @@ impl App {
 
     /// Length of the selectable list of `step` (fields plus table rows).
     pub fn list_len(&self, step: Step) -> usize {
-        let rows = match (step, &self.order_table) {
+        let rows = match (step, &self.session.identification.order_table) {
             (Step::Identify, Some(t)) => t.rows.len(),
             _ => 0,
         };
@@ -468,10 +478,11 @@ impl App {
             }
             F::NcMode => {
                 use crate::ident::order_table::NcMode;
-                self.nc_mode = match self.nc_mode {
-                    NcMode::Equal => NcMode::One,
-                    NcMode::One => NcMode::Equal,
-                };
+                self.session.identification.settings.nc_mode =
+                    match self.session.identification.settings.nc_mode {
+                        NcMode::Equal => NcMode::One,
+                        NcMode::One => NcMode::Equal,
+                    };
                 self.invalidate_from(Step::Identify);
                 Ok(())
             }
@@ -681,7 +692,9 @@ impl App {
             F::MinOrder | F::MaxOrder | F::Trials => {
                 let v = parse_number(label, text)?;
                 if v < 1.0 || v.fract() != 0.0 {
-                    return Err(format!("{label}: expected a whole number ≥ 1, found {text}"));
+                    return Err(format!(
+                        "{label}: expected a whole number ≥ 1, found {text}"
+                    ));
                 }
                 let v = v as usize;
                 let st = &self.session.identification.settings;
@@ -711,7 +724,9 @@ impl App {
             F::EstFraction => {
                 let v = parse_number(label, text)?;
                 if !(0.1..=1.0).contains(&v) {
-                    return Err(format!("{label}: expected a fraction in [0.1, 1], found {v}"));
+                    return Err(format!(
+                        "{label}: expected a fraction in [0.1, 1], found {v}"
+                    ));
                 }
                 self.session.identification.settings.estimation_fraction = v;
                 self.invalidate_from(Step::Identify);
@@ -891,6 +906,8 @@ impl App {
             let start = self.identify_rows_start();
             if i >= start {
                 let n = self
+                    .session
+                    .identification
                     .order_table
                     .as_ref()
                     .and_then(|t| t.rows.get(i - start))

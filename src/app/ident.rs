@@ -10,11 +10,10 @@
 use std::ops::Range;
 
 use super::{App, JobKind, JobOutput, Level, Step};
-use crate::experiment::{Dataset, PrbsKind};
+use crate::experiment::Dataset;
 use crate::ident::order_table::{self, NcMode, OrderTable, TableSpec};
 use crate::ident::validation::{self, Report};
 use crate::ident::{Model, Structure};
-use crate::session::DataSource;
 
 /// The Validate step's view of the chosen model.
 #[derive(Debug, Clone, Default)]
@@ -35,17 +34,10 @@ pub struct ValidateView {
     pub error: Option<String>,
 }
 
-/// Estimation and validation rows of `ds` for an estimation fraction.
+/// Estimation and validation rows of `ds` for an estimation fraction (the session
+/// pipeline's split, so the app and `softpid run` agree).
 pub fn split_rows(ds: &Dataset, fraction: f64) -> (Range<usize>, Option<Range<usize>>) {
-    let start = ds.warmup.min(ds.len());
-    let n = ds.len() - start;
-    let est_end = start + ((n as f64) * fraction.clamp(0.0, 1.0)).round() as usize;
-    let est_end = est_end.clamp(start + 1, ds.len());
-    if est_end + 10 <= ds.len() {
-        (start..est_end, Some(est_end..ds.len()))
-    } else {
-        (start..ds.len(), None)
-    }
+    crate::session::pipeline::split_rows(ds.len(), ds.warmup, fraction)
 }
 
 impl ValidateView {
@@ -58,20 +50,18 @@ impl ValidateView {
             Ok(r) => {
                 let f = &r.frequency;
                 let lw = |w: f64| w.max(1e-12).log10();
-                let mag = f
-                    .w
-                    .iter()
-                    .zip(&f.mag_db)
-                    .filter(|(_, v)| v.is_finite())
-                    .map(|(w, v)| (lw(*w), *v))
-                    .collect();
-                let phase = f
-                    .w
-                    .iter()
-                    .zip(&f.phase_deg)
-                    .filter(|(_, v)| v.is_finite())
-                    .map(|(w, v)| (lw(*w), *v))
-                    .collect();
+                let mag =
+                    f.w.iter()
+                        .zip(&f.mag_db)
+                        .filter(|(_, v)| v.is_finite())
+                        .map(|(w, v)| (lw(*w), *v))
+                        .collect();
+                let phase =
+                    f.w.iter()
+                        .zip(&f.phase_deg)
+                        .filter(|(_, v)| v.is_finite())
+                        .map(|(w, v)| (lw(*w), *v))
+                        .collect();
                 let corr = |c: &validation::Correlation| {
                     c.lags
                         .iter()
@@ -104,7 +94,7 @@ impl App {
         TableSpec {
             structure: st.structure,
             orders: (st.min_order..=st.max_order).collect(),
-            nc_mode: self.nc_mode,
+            nc_mode: st.nc_mode,
             nk: st.nk,
             estimation: Some(est),
             validation: val,
@@ -125,48 +115,45 @@ impl App {
             return;
         }
         let spec = self.table_spec(&ds);
-        let generated = self.session.experiment.source == DataSource::Generated;
-        let n_trials = if generated { st.trials.max(1) } else { 1 };
-        let def = self.session.finger.definition.clone();
-        let sim = self.session.finger.sim.clone();
-        let design = self.session.experiment.design.clone();
+        let snapshot = self.session.clone();
+        let chosen = st.order;
         self.spawn(JobKind::Identify, 0, move |ctx| {
-            let make = |i: usize| -> Result<Dataset, String> {
-                if i == 0 {
-                    return Ok(ds.clone());
-                }
-                let mut d = design.clone();
-                if let PrbsKind::Random { seed } = &mut d.kind {
-                    *seed += i as u64;
-                }
-                let mut f = crate::plant::Finger::new(&def, &sim).map_err(|e| e.to_string())?;
-                crate::experiment::run_design(&mut f, &d, Some(&def.name))
-                    .map_err(|e| e.to_string())
-            };
-            ctx.progress(0.0, format!("{n_trials} trial(s)"));
+            ctx.progress(0.0, format!("{} trial(s)", st.trials.max(1)));
+            let trials =
+                crate::session::pipeline::trial_datasets(&snapshot).map_err(|e| e.to_string())?;
             let progress = |p: order_table::Progress| {
                 ctx.progress(
                     0.95 * p.done as f64 / p.total.max(1) as f64,
-                    format!("fitted {}/{} (n = {}, trial {})", p.done, p.total, p.n, p.trial),
+                    format!(
+                        "fitted {}/{} (n = {}, trial {})",
+                        p.done, p.total, p.n, p.trial
+                    ),
                 );
             };
-            let table = order_table::order_table_with(&spec, n_trials, &make, &progress)
-                .map_err(|e| e.to_string())?;
-            let n = table
-                .recommended
-                .as_ref()
-                .map(|r| r.n)
-                .ok_or("no order could be fitted")?;
+            let mut table =
+                order_table::order_table(&spec, &trials, &progress).map_err(|e| e.to_string())?;
+            let n = match chosen.filter(|n| table.row(*n).is_some()) {
+                Some(n) => n,
+                None => table
+                    .recommended
+                    .as_ref()
+                    .map(|r| r.n)
+                    .ok_or("no order could be fitted")?,
+            };
             ctx.progress(0.97, format!("refitting n = {n} (exact likelihood)"));
             let model = refit(&spec, n, table.nk, &ds)?;
+            sanitise_table(&mut table);
             Ok(JobOutput::Table(Box::new(table), n, Box::new(model)))
         });
     }
 
     /// Choose the model of table row `n` (refit in the background).
     pub(crate) fn choose_order(&mut self, n: usize) {
-        let (Some(ds), Some(t)) = (self.session.experiment.dataset.clone(), &self.order_table)
-        else {
+        self.session.identification.settings.order = Some(n);
+        let (Some(ds), Some(t)) = (
+            self.session.experiment.dataset.clone(),
+            &self.session.identification.order_table,
+        ) else {
             return;
         };
         let spec = self.table_spec(&ds);
@@ -230,8 +217,42 @@ fn refit(spec: &TableSpec, n: usize, nk: usize, ds: &Dataset) -> Result<Model, S
         tolerance: crate::ident::FitOptions::default().tolerance,
         ..spec.clone()
     };
-    exact.fit(n, nk, ds).map_err(|e| e.to_string())
+    let mut m = exact.fit(n, nk, ds).map_err(|e| e.to_string())?;
+    // A session file holds only finite numbers: drop statistics that are not.
+    if m.std.as_ref().is_some_and(|sd| {
+        sd.a.iter()
+            .chain(&sd.b)
+            .chain(&sd.c)
+            .any(|v| !(v.is_finite() && *v >= 0.0))
+    }) {
+        m.std = None;
+    }
+    if m.covariance.iter().flatten().any(|v| !v.is_finite()) {
+        m.covariance.clear();
+    }
+    if m.loss.is_some_and(|v| !v.is_finite()) {
+        m.loss = None;
+    }
+    Ok(m)
 }
 
-/// Keep the table type reachable for front ends.
-pub type Table = OrderTable;
+/// As the session pipeline stores a table: per-trial cells dropped, non-finite statistics
+/// removed.
+fn sanitise_table(t: &mut OrderTable) {
+    for r in &mut t.rows {
+        for st in [
+            &mut r.aic,
+            &mut r.bic,
+            &mut r.fpe,
+            &mut r.rmse,
+            &mut r.fit,
+            &mut r.val_rmse,
+            &mut r.val_fit,
+        ] {
+            if st.is_some_and(|v| !(v.mean.is_finite() && v.std.is_finite())) {
+                *st = None;
+            }
+        }
+    }
+    t.cells.clear();
+}

@@ -32,8 +32,8 @@ use crate::session::{Autosave, Session, TuningMethod};
 pub const AUTOSAVE_FILE: &str = ".autosave.json";
 
 pub use fields::{Field, FieldId, FieldKind};
-pub use jobs::{JobCtx, JobEvent, JobKind, RunningJob};
 pub use ident::ValidateView;
+pub use jobs::{JobCtx, JobEvent, JobKind, RunningJob};
 pub use tune::TuneView;
 
 /// The seven steps of the guided walk, in order.
@@ -135,7 +135,7 @@ pub enum Action {
     /// Answer the open yes/no dialog.
     Confirm(bool),
     /// Use this model for the Tune step (e.g. loaded from a model file).
-    UseModel(Model),
+    UseModel(Box<Model>),
     /// Pause or resume the live simulation.
     Pause,
     /// Restart the live simulation.
@@ -222,7 +222,11 @@ pub enum JobOutput {
         tradeoff: Vec<(f64, Option<f64>)>,
     },
     /// The order table, the recommended order and its exact refit.
-    Table(Box<crate::ident::order_table::OrderTable>, usize, Box<Model>),
+    Table(
+        Box<crate::ident::order_table::OrderTable>,
+        usize,
+        Box<Model>,
+    ),
     /// The model of the chosen order.
     Model(usize, Box<Model>),
     /// Files were written (report, C source).
@@ -386,10 +390,6 @@ pub struct App {
     pub experiment_view: ExperimentView,
     /// The dataset as chart series.
     pub dataset_view: DatasetView,
-    /// nc rule of the ARMAX order table (nc = n or nc = 1).
-    pub nc_mode: crate::ident::order_table::NcMode,
-    /// The last order table.
-    pub order_table: Option<crate::ident::order_table::OrderTable>,
     /// Order of the chosen model in the table.
     pub chosen_order: Option<usize>,
     /// Validation view of the chosen model.
@@ -484,8 +484,6 @@ impl App {
             finger_view: FingerView::default(),
             experiment_view: ExperimentView::default(),
             dataset_view: DatasetView::default(),
-            nc_mode: crate::ident::order_table::NcMode::Equal,
-            order_table: None,
             chosen_order: None,
             validate_view: None,
             tune: TuneSettings::default(),
@@ -566,6 +564,14 @@ impl App {
         self.tune_view = None;
         self.refresh_tune(true);
         self.refresh_validate();
+        let id = &self.session.identification;
+        self.chosen_order = id.model.as_ref().and(
+            id.settings.order.or(id
+                .order_table
+                .as_ref()
+                .and_then(|t| t.recommended.as_ref())
+                .map(|r| r.n)),
+        );
         self.dirty = false;
     }
 
@@ -742,7 +748,7 @@ impl App {
                     self.should_quit = true;
                 }
             }
-            Action::UseModel(m) => self.use_model(m),
+            Action::UseModel(m) => self.use_model(*m),
             Action::Pause | Action::Restart | Action::ToggleBaseline | Action::CycleSpeed => {}
             Action::Tick => self.poll_jobs(),
         }
@@ -797,7 +803,8 @@ impl App {
     pub fn set_dataset(&mut self, d: Dataset) {
         self.dataset_view = DatasetView::of(&d);
         self.session.experiment.dataset = Some(d);
-        self.order_table = None;
+        self.session.identification.order_table = None;
+        self.session.identification.settings.order = None;
         self.chosen_order = None;
         self.invalidate_from(Step::Identify);
     }
@@ -898,9 +905,11 @@ impl App {
                 if let Some(i) = t.rows.iter().position(|r| r.n == n) {
                     self.selected[Step::Identify.index()] = rows + i;
                 }
-                self.order_table = Some(*t);
+                self.session.identification.order_table = Some(*t);
                 self.model_chosen(n, *m);
                 let why = self
+                    .session
+                    .identification
                     .order_table
                     .as_ref()
                     .and_then(|t| t.recommended.as_ref())

@@ -735,19 +735,32 @@ impl App {
                 Style::new().fg(Color::Cyan),
             ));
         }
-        match (&self.session.experiment.dataset, &self.order_table) {
+        match (
+            &self.session.experiment.dataset,
+            &self.session.identification.order_table,
+        ) {
             (None, _) => info.push(Line::from("no dataset yet: run the experiment (step 2)")),
-            (Some(_), None) => info.push(Line::from("Enter on [Run identification] fits the order table")),
+            (Some(_), None) => info.push(Line::from(
+                "Enter on [Run identification] fits the order table",
+            )),
             (Some(_), Some(t)) => {
                 if let Some(r) = &t.recommended {
-                    info.push(Line::from(format!("recommended n = {} ★", r.n)).fg(Color::Green).bold());
+                    info.push(
+                        Line::from(format!("recommended n = {} ★", r.n))
+                            .fg(Color::Green)
+                            .bold(),
+                    );
                     info.push(Line::from(r.reason.clone()));
                 }
                 info.push(Line::from(format!(
                     "nk = {}  trials {}  {}  estimation rows {}..{}{}",
                     t.nk,
                     t.trials,
-                    if t.detrend { "detrended" } else { "not detrended" },
+                    if t.detrend {
+                        "detrended"
+                    } else {
+                        "not detrended"
+                    },
                     t.estimation.start,
                     t.estimation.end,
                     t.validation
@@ -756,7 +769,9 @@ impl App {
                         .unwrap_or_default()
                 )));
                 if let Some(n) = self.chosen_order {
-                    info.push(Line::from(format!("chosen model: n = {n} (Enter on a row to change)")));
+                    info.push(Line::from(format!(
+                        "chosen model: n = {n} (Enter on a row to change)"
+                    )));
                 }
             }
         }
@@ -771,7 +786,7 @@ impl App {
             .wrap(Wrap { trim: true })
             .block(Block::bordered().title("order selection"))
             .render(info_area, buf);
-        let Some(t) = &self.order_table else {
+        let Some(t) = &self.session.identification.order_table else {
             return;
         };
         let sel = self.selected[Step::Identify.index()];
@@ -821,8 +836,18 @@ impl App {
             })
             .collect();
         let header = Row::new(vec![
-            "n", "na/nb/nc/nk", "AIC", "BIC", "FPE e-6", "RMSE mcm", "fit %", "val %", "stable",
-            "canc", "white", "picks",
+            "n",
+            "na/nb/nc/nk",
+            "AIC",
+            "BIC",
+            "FPE e-6",
+            "RMSE mcm",
+            "fit %",
+            "val %",
+            "stable",
+            "canc",
+            "white",
+            "picks",
         ])
         .style(Style::new().fg(Color::Cyan).add_modifier(Modifier::BOLD));
         let widths = [
@@ -863,14 +888,22 @@ impl App {
         if let Some(r) = &v.report {
             info.push(Line::from(format!(
                 "{} rows {}..{}: fit {} %  RMSE {} cm  stable {}  whiteness Q = {:.1} ({})",
-                if v.fresh { "fresh data" } else { "estimation data (no split)" },
+                if v.fresh {
+                    "fresh data"
+                } else {
+                    "estimation data (no split)"
+                },
                 r.start,
                 r.end,
                 f(r.scores.fit, 1),
                 f(Some(r.scores.rmse), 5),
                 if r.stable { "yes" } else { "no" },
                 r.whiteness.q,
-                if r.whiteness.white { "white" } else { "not white" }
+                if r.whiteness.white {
+                    "white"
+                } else {
+                    "not white"
+                }
             )));
         }
         if let Some(e) = &v.error {
@@ -969,8 +1002,12 @@ impl App {
         let [acf_a, ccf_a] =
             Layout::horizontal([Constraint::Percentage(50), Constraint::Fill(1)]).areas(bottom);
         if let Some(r) = &v.report {
-            let band = |c: &[(f64, f64)], b: f64| -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
-                let (lo, hi) = (c.first().map_or(0.0, |p| p.0), c.last().map_or(1.0, |p| p.0));
+            type Pts = Vec<(f64, f64)>;
+            let band = |c: &[(f64, f64)], b: f64| -> (Pts, Pts) {
+                let (lo, hi) = (
+                    c.first().map_or(0.0, |p| p.0),
+                    c.last().map_or(1.0, |p| p.0),
+                );
                 (vec![(lo, b), (hi, b)], vec![(lo, -b), (hi, -b)])
             };
             let (a_hi, a_lo) = band(&v.acf, r.acf.bound);
