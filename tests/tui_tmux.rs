@@ -1,0 +1,188 @@
+//! End to end: the real `softpid` binary in a tmux pane (100×30). Starts it, walks the seven
+//! steps with `send-keys` (running the experiment and the identification, applying
+//! Ziegler–Nichols and changing a gain), saves, quits; asserts on `capture-pane` text at
+//! each step, on the saved session file, and that the terminal is back to normal after
+//! quitting (alternate screen off, the shell's output visible).
+//!
+//! Needs tmux (`.ci/run` installs it); without it the test prints why and passes.
+#![allow(clippy::unwrap_used)]
+
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+struct Tmux {
+    socket: String,
+}
+
+impl Tmux {
+    fn run(&self, args: &[&str]) -> String {
+        let out = Command::new("tmux")
+            .arg("-L")
+            .arg(&self.socket)
+            .args(args)
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    }
+
+    fn keys(&self, keys: &[&str]) {
+        for k in keys {
+            self.run(&["send-keys", "-t", "e2e", k]);
+            std::thread::sleep(Duration::from_millis(60));
+        }
+    }
+
+    fn screen(&self) -> String {
+        self.run(&["capture-pane", "-p", "-t", "e2e"])
+    }
+
+    /// Wait until the pane shows `text`; panics with the screen after `secs`.
+    fn wait_for(&self, text: &str, secs: u64) -> String {
+        let end = Instant::now() + Duration::from_secs(secs);
+        loop {
+            let s = self.screen();
+            if s.contains(text) {
+                return s;
+            }
+            if Instant::now() > end {
+                panic!("timed out waiting for {text:?}; screen:\n{s}");
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+}
+
+impl Drop for Tmux {
+    fn drop(&mut self) {
+        let _ = Command::new("tmux")
+            .args(["-L", &self.socket, "kill-server"])
+            .output();
+    }
+}
+
+fn repeat(k: &'static str, n: usize) -> Vec<&'static str> {
+    vec![k; n]
+}
+
+#[test]
+fn walks_all_seven_steps_in_the_real_binary_saves_and_restores_the_terminal() {
+    if Command::new("tmux").arg("-V").output().is_err() {
+        eprintln!("SKIPPED: tmux is not installed (CI installs it in .ci/run)");
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_softpid");
+    let t = Tmux {
+        socket: format!("softpid-e2e-{}", std::process::id()),
+    };
+    let cmd = format!(
+        "cd {} && {bin}; echo SOFTPID-EXITED:$?; sleep 60",
+        tmp.path().display()
+    );
+    t.run(&[
+        "new-session",
+        "-d",
+        "-s",
+        "e2e",
+        "-x",
+        "100",
+        "-y",
+        "30",
+        "-e",
+        "TERM=xterm-256color",
+        &cmd,
+    ]);
+
+    // 1 Finger.
+    let s = t.wait_for("Use this finger", 20);
+    assert!(s.contains("chain at rest"), "{s}");
+    assert!(s.contains("▶1 Finger"), "{s}");
+    t.keys(&repeat("Down", 9));
+    t.keys(&["Enter"]);
+
+    // 2 Experiment: run it.
+    let s = t.wait_for("▶2 Experiment", 10);
+    assert!(s.contains("design preview"), "{s}");
+    t.keys(&repeat("Down", 8));
+    t.keys(&["Enter"]);
+    let s = t.wait_for("experiment done", 60);
+    assert!(s.contains("warm-up 250 shaded"), "{s}");
+
+    // 3 Identify: orders up to 3, one trial; run.
+    t.keys(&["Tab"]);
+    t.wait_for("▶3 Identify", 10);
+    t.keys(&["Down", "Down", "Enter", "BSpace", "3", "Enter"]);
+    t.keys(&["Down", "Down", "Enter", "BSpace", "1", "Enter"]);
+    t.keys(&["Down", "Down", "Down", "Enter"]);
+    let s = t.wait_for("recommended n =", 120);
+    assert!(s.contains("order table"), "{s}");
+    assert!(s.contains("★"), "{s}");
+
+    // 4 Validate: accept the model.
+    t.keys(&["Tab"]);
+    let s = t.wait_for("▶4 Validate", 10);
+    assert!(s.contains("fresh data"), "{s}");
+    assert!(s.contains("residual ACF"), "{s}");
+    t.keys(&["Enter"]);
+
+    // 5 Tune: Ziegler–Nichols, then kp up by a coarse step.
+    let s = t.wait_for("▶5 Tune", 10);
+    assert!(s.contains("root locus"), "{s}");
+    t.keys(&repeat("Down", 6));
+    t.keys(&["Enter"]);
+    let s = t.wait_for("gains by zn", 10);
+    assert!(s.contains("closed loop stable"), "{s}");
+    t.keys(&repeat("Up", 5));
+    t.keys(&["L"]);
+    let s = t.wait_for("gains by manual", 10);
+    assert!(s.contains("loop type 2"), "{s}");
+
+    // 6 Simulate.
+    t.keys(&["Tab"]);
+    t.wait_for("▶6 Simulate", 10);
+
+    // 7 Report: save (the prompt offers sessions/NAME.json).
+    t.keys(&["Tab"]);
+    let s = t.wait_for("▶7 Report", 10);
+    assert!(s.contains("not saved yet"), "{s}");
+    t.keys(&["s"]);
+    t.wait_for("save session as", 10);
+    t.keys(&["Enter"]);
+    let s = t.wait_for("session saved to", 20);
+    assert!(s.contains("sessions/thesis.json"), "{s}");
+
+    // Quit: nothing unsaved, so no question; the shell gets the terminal back.
+    t.keys(&["q"]);
+    let s = t.wait_for("SOFTPID-EXITED:0", 10);
+    assert!(!s.contains("▶"), "the UI is gone after quitting:\n{s}");
+    assert_eq!(
+        t.run(&["display-message", "-p", "-t", "e2e", "#{alternate_on}"])
+            .trim(),
+        "0"
+    );
+
+    // The saved session holds every step's results.
+    let file = tmp.path().join("sessions/thesis.json");
+    let (sess, _) = softpid::session::Session::load(&file).unwrap();
+    assert_eq!(sess.experiment.dataset.as_ref().unwrap().len(), 1050);
+    assert_eq!(sess.identification.settings.max_order, 3);
+    assert_eq!(
+        sess.identification.order_table.as_ref().unwrap().rows.len(),
+        3
+    );
+    assert!(sess.identification.model.is_some());
+    let r = sess.controller.result.unwrap();
+    let zn = softpid::control::TuningRule::ZnPid
+        .gains(r.ultimate.unwrap().ku, r.ultimate.unwrap().pu.unwrap())
+        .unwrap();
+    assert!(
+        (r.pid.kp - 1.1 * zn.kp).abs() < 1e-9 * zn.kp,
+        "kp changed by the coarse step"
+    );
+    assert!(r.stable);
+    assert!(
+        !Path::new(&tmp.path().join("sessions/.autosave.json")).exists(),
+        "clean quit removes the autosave"
+    );
+}
