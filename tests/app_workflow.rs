@@ -261,3 +261,45 @@ fn the_help_overlay_and_prompts_take_keys_first() {
     assert!(a.prompt.is_none());
     assert_eq!(a.session.finger.definition.environment.gravity, 196.2);
 }
+
+#[test]
+fn the_optimiser_runs_in_the_background_and_reports_its_trade_off() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.apply(Action::UseModel(Box::new(model())));
+    a.apply(Action::GoTo(Step::Tune));
+    select(&mut a, FieldId::Optimise);
+    a.apply(Action::Activate);
+    assert!(
+        a.status.text.contains("tuning rule first"),
+        "{}",
+        a.status.text
+    );
+    select(&mut a, FieldId::Rule);
+    a.apply(Action::Activate);
+    let zn_rmse = a.tune_view.as_ref().unwrap().ramp_rmse.unwrap();
+    let ms = a
+        .tune_view
+        .as_ref()
+        .unwrap()
+        .analysis
+        .as_ref()
+        .unwrap()
+        .margins
+        .ms
+        .unwrap();
+    a.apply(Action::SetField(FieldId::MsMax, format!("{ms}")));
+    select(&mut a, FieldId::Optimise);
+    a.apply(Action::Activate);
+    assert!(a.busy());
+    assert!(a.wait_for_jobs(Duration::from_secs(120)));
+    assert_eq!(a.tune.method, "optimise", "{:?}", a.status);
+    let v = a.tune_view.as_ref().unwrap();
+    assert!(v.ramp_rmse.unwrap() <= zn_rmse * (1.0 + 1e-9));
+    assert!(v.analysis.as_ref().unwrap().margins.ms.unwrap() <= ms * (1.0 + 1e-6));
+    assert_eq!(a.tradeoff.len(), 5);
+    assert!(matches!(
+        a.session.controller.settings.method,
+        softpid::session::TuningMethod::Optimise { .. }
+    ));
+}
