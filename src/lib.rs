@@ -13,6 +13,8 @@
 //! * [`control`] — discrete transfer functions, PID, root locus and tuning.
 //! * [`report`] — HTML/Markdown reports with SVG figures and the controller as C.
 //! * [`session`] — the user's whole work in one file: atomic save, validated load, migration.
+//! * [`sim`] — closed-loop simulation on the finger or a model: references, metrics, hunting
+//!   and step checks, candidate selection, robustness sweeps.
 //!
 //! The core modules are pure and deterministic: no I/O besides explicit file helpers, no UI
 //! types, no global state; every random draw takes an explicit seed.
@@ -28,4 +30,5 @@ pub mod ident;
 pub mod plant;
 pub mod report;
 pub mod session;
+pub mod sim;
 pub mod tui;
