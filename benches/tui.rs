@@ -1,5 +1,6 @@
 //! Terminal UI benches: frame render time of the heaviest screens (Tune: root locus with its
-//! ζ/ωn grid, branches, charts; Validate: pole-zero map, Bode, correlations) on ratatui's
+//! ζ/ωn grid, branches, charts; Simulate: three live charts with the baseline, the moving
+//! finger, the metrics table; Validate: pole-zero map, Bode, correlations) on ratatui's
 //! `TestBackend` at 100×30, and the key-press → updated state time of a gain change (one
 //! `Action::Adjust` on kp: PID, loop analysis with exact margins and Ms, root locus of 160
 //! gains, 5 s step and 30 s ramp responses). Targets: < 5 ms per frame, < 2 ms per key.
@@ -43,13 +44,21 @@ fn walked() -> App {
     a.apply(Action::GoTo(Step::Tune));
     select(&mut a, FieldId::Rule);
     a.apply(Action::Activate);
+    // A finished live run with the baseline shown.
+    a.apply(Action::GoTo(Step::Simulate));
+    a.apply(Action::CycleSpeed);
+    a.apply(Action::CycleSpeed);
+    select(&mut a, FieldId::SimRun);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(120)));
+    a.apply(Action::ToggleBaseline);
     a
 }
 
 fn benches(c: &mut Criterion) {
     let mut a = walked();
     let mut term = Terminal::new(TestBackend::new(100, 30)).expect("terminal");
-    for step in [Step::Tune, Step::Validate, Step::Identify, Step::Experiment] {
+    for step in [Step::Tune, Step::Simulate, Step::Validate, Step::Experiment] {
         a.apply(Action::GoTo(step));
         let name = format!("frame_{}_100x30", step.title().to_lowercase());
         c.bench_function(&name, |b| {

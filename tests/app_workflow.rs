@@ -1,8 +1,8 @@
 //! The app driven headlessly by `Action`s, as a front end would, from the default scenario
 //! to an exported report; then the saved session is checked field by field.
 //!
-//! Simulate is not in this build yet (the closed-loop runner lands separately); every other
-//! step runs for real: experiment and identification as background jobs.
+//! Every step runs for real: the experiment, the identification, the live simulation and
+//! the exports as background jobs.
 #![allow(clippy::unwrap_used)]
 
 use std::path::{Path, PathBuf};
@@ -122,6 +122,40 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
     a.apply(Action::Activate);
     assert!(a.done[Step::Tune.index()]);
     assert_eq!(a.step, Step::Simulate);
+
+    // 6 Simulate: live at 1×, paused (no samples arrive), resumed at max speed.
+    select(&mut a, FieldId::SimRun);
+    a.apply(Action::Activate);
+    std::thread::sleep(Duration::from_millis(300));
+    a.apply(Action::Tick);
+    assert!(a.busy());
+    a.apply(Action::Pause);
+    std::thread::sleep(Duration::from_millis(100));
+    a.apply(Action::Tick);
+    let n_paused = a.sim.samples.len();
+    assert!(
+        n_paused > 0 && n_paused < 200,
+        "1× is real time: {n_paused} samples"
+    );
+    std::thread::sleep(Duration::from_millis(200));
+    a.apply(Action::Tick);
+    assert_eq!(a.sim.samples.len(), n_paused, "paused");
+    a.apply(Action::CycleSpeed);
+    a.apply(Action::CycleSpeed);
+    assert_eq!(a.sim.speed, softpid::app::Speed::Max);
+    a.apply(Action::Pause);
+    assert!(a.wait_for_jobs(Duration::from_secs(120)));
+    assert_eq!(a.sim.samples.len(), a.sim.total);
+    let m = a.sim.metrics.as_ref().unwrap();
+    assert!(m.stable, "{:?}", a.status);
+    assert!(a.sim.baseline.is_some(), "{:?}", a.sim.baseline_error);
+    assert!(
+        !a.sim.chain.is_empty(),
+        "the finger is drawn where the run left it"
+    );
+    assert!(a.done[Step::Simulate.index()]);
+    a.apply(Action::ToggleBaseline);
+    assert!(a.sim.baseline_on);
 
     // 7 Report: save as, export the report and the C controller.
     a.apply(Action::GoTo(Step::Report));

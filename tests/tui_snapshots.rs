@@ -62,6 +62,13 @@ fn every_screen_at_100x30_and_40x12() {
     insta::assert_snapshot!("tune", both(&a));
     a.apply(Action::GoTo(Step::Simulate));
     insta::assert_snapshot!("simulate", both(&a));
+    a.apply(Action::CycleSpeed);
+    a.apply(Action::CycleSpeed);
+    select(&mut a, FieldId::SimRun);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(120)));
+    a.apply(Action::ToggleBaseline);
+    insta::assert_snapshot!("simulate_done", both(&a));
     a.apply(Action::GoTo(Step::Report));
     insta::assert_snapshot!("report", both(&a));
 

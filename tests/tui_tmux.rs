@@ -1,6 +1,6 @@
 //! End to end: the real `softpid` binary in a tmux pane (100×30). Starts it, walks the seven
 //! steps with `send-keys` (running the experiment and the identification, applying
-//! Ziegler–Nichols and changing a gain), saves, quits; asserts on `capture-pane` text at
+//! Ziegler–Nichols and changing a gain, running the live simulation), saves, quits; asserts on `capture-pane` text at
 //! each step, on the saved session file, and that the terminal is back to normal after
 //! quitting (alternate screen off, the shell's output visible).
 //!
@@ -138,9 +138,19 @@ fn walks_all_seven_steps_in_the_real_binary_saves_and_restores_the_terminal() {
     let s = t.wait_for("gains by manual", 10);
     assert!(s.contains("loop type 2"), "{s}");
 
-    // 6 Simulate.
+    // 6 Simulate: live at 1×, pause, then max speed to the end, baseline on.
     t.keys(&["Tab"]);
     t.wait_for("▶6 Simulate", 10);
+    t.keys(&["Down", "Enter"]);
+    t.wait_for("[ Pause ]", 10);
+    t.keys(&["Space"]);
+    t.wait_for("[ Resume ]", 10);
+    let s = t.wait_for("paused", 10);
+    assert!(s.contains("ramp tracking on the finger"), "{s}");
+    t.keys(&["x", "x", "Space", "b"]);
+    let s = t.wait_for("simulation finished", 60);
+    assert!(s.contains("baseline"), "{s}");
+    assert!(s.contains("RMSE"), "{s}");
 
     // 7 Report: save (the prompt offers sessions/NAME.json).
     t.keys(&["Tab"]);

@@ -92,6 +92,16 @@ pub enum FieldId {
     Optimise,
     /// Button: accept the controller.
     AcceptController,
+    /// Live simulation speed.
+    SimSpeed,
+    /// Button: run / pause / resume the live simulation.
+    SimRun,
+    /// Button: restart the live simulation.
+    SimRestart,
+    /// Baseline overlay.
+    SimBaseline,
+    /// Button: run the robustness sweep.
+    SimSweep,
     /// Button: save the session.
     Save,
     /// Button: save the session to a new path.
@@ -352,7 +362,21 @@ impl App {
                     vec![button(F::AcceptModel, "[ Accept model ]")]
                 }
             }
-            Step::Simulate => Vec::new(),
+            Step::Simulate => {
+                let running = self.job(super::JobKind::Simulate).is_some();
+                let run = match (running, self.sim.paused) {
+                    (true, false) => "[ Pause ]",
+                    (true, true) => "[ Resume ]",
+                    (false, _) => "[ Run ▶ ]",
+                };
+                vec![
+                    choice(F::SimSpeed, "speed", self.sim.speed.name()),
+                    button(F::SimRun, run),
+                    button(F::SimRestart, "[ Restart ]"),
+                    toggle(F::SimBaseline, "baseline overlay", self.sim.baseline_on),
+                    button(F::SimSweep, "[ Robustness sweep ]"),
+                ]
+            }
         }
     }
 
@@ -508,6 +532,20 @@ impl App {
                 self.set_field(id, &format!("{:.2}", v.clamp(0.1, 1.0)))
             }
             F::RunIdentify | F::AcceptModel => Ok(()),
+            F::SimSpeed => {
+                self.sim.speed = if dir > 0 {
+                    self.sim.speed.next()
+                } else {
+                    self.sim.speed.next().next()
+                };
+                self.sim_control();
+                Ok(())
+            }
+            F::SimBaseline => {
+                self.sim.baseline_on = !self.sim.baseline_on;
+                Ok(())
+            }
+            F::SimRun | F::SimRestart | F::SimSweep => Ok(()),
             F::UseFinger
             | F::RunExperiment
             | F::ImportCsv
@@ -842,6 +880,9 @@ impl App {
             | F::EstFraction
             | F::RunIdentify => Step::Identify,
             F::AcceptModel => Step::Validate,
+            F::SimSpeed | F::SimRun | F::SimRestart | F::SimBaseline | F::SimSweep => {
+                Step::Simulate
+            }
             _ => Step::Tune,
         }
     }
@@ -970,6 +1011,24 @@ impl App {
             F::Rule => self.apply_rule(),
             F::RunIdentify => {
                 self.run_identify();
+                Ok(())
+            }
+            F::SimRun => {
+                if self.job(super::JobKind::Simulate).is_some() {
+                    self.sim.paused = !self.sim.paused;
+                    self.sim_control();
+                } else {
+                    self.start_simulation();
+                }
+                Ok(())
+            }
+            F::SimRestart => {
+                self.sim.paused = false;
+                self.start_simulation();
+                Ok(())
+            }
+            F::SimSweep => {
+                self.start_sweep();
                 Ok(())
             }
             F::AcceptModel => {

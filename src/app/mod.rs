@@ -16,6 +16,7 @@ pub mod geometry;
 pub mod ident;
 pub mod jobs;
 mod sessions;
+pub mod simulate;
 pub mod tune;
 
 use std::path::PathBuf;
@@ -34,6 +35,7 @@ pub const AUTOSAVE_FILE: &str = ".autosave.json";
 pub use fields::{Field, FieldId, FieldKind};
 pub use ident::ValidateView;
 pub use jobs::{JobCtx, JobEvent, JobKind, RunningJob};
+pub use simulate::{SimOutput, SimView, Speed};
 pub use tune::TuneView;
 
 /// The seven steps of the guided walk, in order.
@@ -229,6 +231,8 @@ pub enum JobOutput {
     ),
     /// The model of the chosen order.
     Model(usize, Box<Model>),
+    /// Live simulation or sweep output.
+    Sim(SimOutput),
     /// Files were written (report, C source).
     Written(Vec<PathBuf>),
     /// The session was saved to this file; the number is the edit generation saved.
@@ -394,6 +398,8 @@ pub struct App {
     pub chosen_order: Option<usize>,
     /// Validation view of the chosen model.
     pub validate_view: Option<ValidateView>,
+    /// The Simulate step (live run, baseline, sweep).
+    pub sim: SimView,
     /// Tune inputs (the working copy of the controller; written into the session on every
     /// change).
     pub tune: TuneSettings,
@@ -486,6 +492,7 @@ impl App {
             dataset_view: DatasetView::default(),
             chosen_order: None,
             validate_view: None,
+            sim: SimView::default(),
             tune: TuneSettings::default(),
             tune_view: None,
             tradeoff: Vec::new(),
@@ -749,7 +756,35 @@ impl App {
                 }
             }
             Action::UseModel(m) => self.use_model(*m),
-            Action::Pause | Action::Restart | Action::ToggleBaseline | Action::CycleSpeed => {}
+            Action::Pause => {
+                if self.job(JobKind::Simulate).is_some() {
+                    self.sim.paused = !self.sim.paused;
+                    self.sim_control();
+                    self.say(
+                        Level::Info,
+                        if self.sim.paused { "paused" } else { "resumed" },
+                    );
+                } else if self.step == Step::Simulate {
+                    self.start_simulation();
+                }
+            }
+            Action::Restart => {
+                if self.step == Step::Simulate {
+                    self.sim.paused = false;
+                    self.start_simulation();
+                }
+            }
+            Action::ToggleBaseline => {
+                if self.step == Step::Simulate {
+                    self.sim.baseline_on = !self.sim.baseline_on;
+                }
+            }
+            Action::CycleSpeed => {
+                if self.step == Step::Simulate {
+                    self.sim.speed = self.sim.speed.next();
+                    self.sim_control();
+                }
+            }
             Action::Tick => self.poll_jobs(),
         }
     }
@@ -918,6 +953,7 @@ impl App {
                 self.say(Level::Info, format!("recommended order {n}: {why}"));
             }
             (JobKind::Identify, JobOutput::Model(n, m)) => self.model_chosen(n, *m),
+            (JobKind::Simulate | JobKind::Sweep, JobOutput::Sim(o)) => self.sim_output(o),
             (_, JobOutput::Written(files)) => {
                 let shown: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
                 self.say(Level::Info, format!("written {}", shown.join(", ")));

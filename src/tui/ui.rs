@@ -55,6 +55,19 @@ pub fn layout(area: Rect, app: &App) -> Option<Areas> {
         Layout::horizontal([Constraint::Length(side_w), Constraint::Fill(1)]).areas(body);
     let n_fields = app.fields(app.step).len() as u16;
     let top = matches!(app.step, Step::Identify | Step::Validate);
+    if app.step == Step::Simulate && main.width >= 66 {
+        let [col, c] =
+            Layout::horizontal([Constraint::Length(FIELDS_WIDTH), Constraint::Fill(1)]).areas(main);
+        let [f, a] =
+            Layout::vertical([Constraint::Length(n_fields + 2), Constraint::Fill(1)]).areas(col);
+        return Some(Areas {
+            sidebar,
+            fields: f,
+            content: c,
+            aside: a,
+            status,
+        });
+    }
     if n_fields == 0 {
         return Some(Areas {
             sidebar,
@@ -155,6 +168,13 @@ fn x_range(sets: &[&[(f64, f64)]]) -> [f64; 2] {
 /// One named series of a chart: name, points, colour.
 type Series<'a> = (&'a str, &'a [(f64, f64)], Color);
 
+/// The points of `pts` with t in [t0, t1] (pts sorted by t).
+fn window(pts: &[(f64, f64)], t0: f64, t1: f64) -> &[(f64, f64)] {
+    let a = pts.partition_point(|p| p.0 < t0);
+    let b = pts.partition_point(|p| p.0 <= t1);
+    &pts[a..b.max(a)]
+}
+
 /// A line chart of `series` (name, points, colour) with labelled axes.
 fn line_chart<'a>(
     title: &'a str,
@@ -243,12 +263,7 @@ impl Widget for &App {
             Step::Identify => self.render_identify(content, l.aside, buf),
             Step::Validate => self.render_validate(content, l.aside, buf),
             Step::Tune => self.render_tune(content, buf),
-            Step::Simulate => not_available(
-                content,
-                buf,
-                Step::Simulate,
-                "The live closed-loop simulation lands with the simulation module.",
-            ),
+            Step::Simulate => self.render_simulate(content, l.aside, buf),
             Step::Report => self.render_report(content, buf),
         }
         if self.help {
@@ -1041,6 +1056,224 @@ impl App {
         }
     }
 
+    fn render_simulate(&self, area: Rect, aside: Rect, buf: &mut Buffer) {
+        let v = &self.sim;
+        if self.session.identification.model.is_none() {
+            not_available(
+                area.union(aside),
+                buf,
+                Step::Simulate,
+                "No controller yet: identify a model (step 3) and tune (step 5).",
+            );
+            return;
+        }
+        if area.height < 3 {
+            return;
+        }
+        // A 15 s window that scrolls with the run.
+        let t_now = v.samples.last().map_or(0.0, |s| s.t);
+        let (t0, t1) = ((t_now - 15.0).max(0.0), t_now.max(15.0));
+        let base = v.baseline_on && !v.baseline_y.is_empty();
+        let sweep_h = if v.sweep.is_empty() {
+            0
+        } else {
+            (v.sweep.len() as u16 + 3).min(area.height / 3)
+        };
+        let [track_a, err_a, u_a, sweep_a] = Layout::vertical([
+            Constraint::Percentage(45),
+            Constraint::Percentage(25),
+            Constraint::Fill(1),
+            Constraint::Length(sweep_h),
+        ])
+        .areas(area);
+        let title = format!(
+            "ramp tracking on the finger — {} {}{}",
+            v.speed.name(),
+            if v.paused { "paused " } else { "" },
+            if v.total > 0 {
+                format!("{}/{} samples", v.samples.len(), v.total)
+            } else {
+                String::new()
+            }
+        );
+        let mut series = vec![
+            ("r", window(&v.r, t0, t1), Color::Gray),
+            ("ΔR", window(&v.y, t0, t1), Color::Cyan),
+        ];
+        if base {
+            series.push(("baseline", window(&v.baseline_y, t0, t1), Color::Magenta));
+        }
+        fixed_x(line_chart(&title, series, None, "t s", "cm"), t0, t1).render(track_a, buf);
+        let mut series = vec![("e", window(&v.e, t0, t1), Color::Red)];
+        if base {
+            series.push(("baseline e", window(&v.baseline_e, t0, t1), Color::Magenta));
+        }
+        fixed_x(
+            line_chart("error e = r − ΔR (cm)", series, None, "t s", "cm"),
+            t0,
+            t1,
+        )
+        .render(err_a, buf);
+        fixed_x(
+            line_chart(
+                "control u",
+                vec![("u", window(&v.u, t0, t1), Color::Yellow)],
+                None,
+                "t s",
+                "u",
+            ),
+            t0,
+            t1,
+        )
+        .render(u_a, buf);
+        if sweep_h > 0 {
+            let rows: Vec<Row> = v
+                .sweep
+                .iter()
+                .map(|r| match &r.result {
+                    Ok(m) => Row::new(vec![
+                        r.variation.name.clone(),
+                        if m.stable { "yes".into() } else { "no".into() },
+                        f(Some(m.after_first_flip.rmse), 4),
+                        f(m.hold_ptp(), 4),
+                        if m.hunting() {
+                            "HUNTS".into()
+                        } else {
+                            "no".into()
+                        },
+                        if m.step_ok() {
+                            "ok".into()
+                        } else {
+                            "FAIL".into()
+                        },
+                    ]),
+                    Err(e) => Row::new(vec![r.variation.name.clone(), e.clone()]),
+                })
+                .collect();
+            Table::new(
+                rows,
+                [
+                    Constraint::Length(18),
+                    Constraint::Length(6),
+                    Constraint::Length(9),
+                    Constraint::Length(8),
+                    Constraint::Length(7),
+                    Constraint::Fill(1),
+                ],
+            )
+            .header(
+                Row::new(vec![
+                    "variation",
+                    "stable",
+                    "RMSE*",
+                    "hold ptp",
+                    "hunting",
+                    "step",
+                ])
+                .style(Style::new().fg(Color::Cyan)),
+            )
+            .block(Block::bordered().title("robustness sweep (RMSE* after the first flip, cm)"))
+            .render(sweep_a, buf);
+        }
+        if aside.height < 4 {
+            return;
+        }
+        // The finger, moving; then the metrics of the designed controller and the baseline.
+        let [fing_a, met_a] =
+            Layout::vertical([Constraint::Percentage(45), Constraint::Fill(1)]).areas(aside);
+        let rest = &self.finger_view.rest;
+        let (xb, yb) = bounds(&[rest, &self.finger_view.at_input, &v.chain]);
+        let aspect = (fing_a.width as f64 / (2.0 * fing_a.height.max(1) as f64)).max(0.1);
+        let span = ((yb[1] - yb[0]) * aspect).max(xb[1] - xb[0]);
+        let cx = 0.5 * (xb[0] + xb[1]);
+        Canvas::default()
+            .block(Block::bordered().title(format!("finger at t = {t_now:.2} s")))
+            .marker(Marker::Braille)
+            .x_bounds([cx - 0.5 * span, cx + 0.5 * span])
+            .y_bounds(yb)
+            .paint(|ctx| {
+                draw_chain(ctx, rest, Color::DarkGray);
+                ctx.layer();
+                draw_chain(ctx, &v.chain, Color::Cyan);
+            })
+            .render(fing_a, buf);
+        let d = v.metrics.as_ref();
+        let b = v.baseline.as_ref().map(|e| &e.metrics);
+        let yn = |x: Option<bool>, yes: &str, no: &str| match x {
+            Some(true) => yes.to_string(),
+            Some(false) => no.to_string(),
+            None => "—".into(),
+        };
+        let row = |name: &str, a: String, c: String| Row::new(vec![name.to_string(), a, c]);
+        let rows = vec![
+            row(
+                "RMSE",
+                f(d.map(|m| m.main.rmse), 4),
+                f(b.map(|m| m.main.rmse), 4),
+            ),
+            row(
+                "RMSE* flip",
+                f(d.map(|m| m.after_first_flip.rmse), 4),
+                f(b.map(|m| m.after_first_flip.rmse), 4),
+            ),
+            row(
+                "IAE",
+                f(d.map(|m| m.main.iae), 3),
+                f(b.map(|m| m.main.iae), 3),
+            ),
+            row(
+                "max |e|",
+                f(d.map(|m| m.main.max_abs_error), 4),
+                f(b.map(|m| m.main.max_abs_error), 4),
+            ),
+            row(
+                "effort",
+                f(d.map(|m| m.main.control_effort), 1),
+                f(b.map(|m| m.main.control_effort), 1),
+            ),
+            row(
+                "saturated s",
+                f(d.map(|m| m.main.saturated_s), 2),
+                f(b.map(|m| m.main.saturated_s), 2),
+            ),
+            row(
+                "hold ptp",
+                f(d.and_then(|m| m.hold_ptp()), 4),
+                f(b.and_then(|m| m.hold_ptp()), 4),
+            ),
+            row(
+                "hunting",
+                yn(d.map(|m| m.hunting()), "HUNTS", "no"),
+                yn(b.map(|m| m.hunting()), "HUNTS", "no"),
+            ),
+            row(
+                "step",
+                yn(d.map(|m| m.step_ok()), "ok", "FAIL"),
+                yn(b.map(|m| m.step_ok()), "ok", "FAIL"),
+            ),
+            row(
+                "stable",
+                yn(d.map(|m| m.stable), "yes", "NO"),
+                yn(b.map(|m| m.stable), "yes", "NO"),
+            ),
+        ];
+        let title = match &v.baseline_error {
+            Some(e) => format!("metrics (baseline: {e})"),
+            None => "metrics, cm (baseline: ARX(2,2) + ZN PI)".into(),
+        };
+        Table::new(
+            rows,
+            [
+                Constraint::Length(11),
+                Constraint::Length(9),
+                Constraint::Fill(1),
+            ],
+        )
+        .header(Row::new(vec!["", "designed", "baseline"]).style(Style::new().fg(Color::Cyan)))
+        .block(Block::bordered().title(title))
+        .render(met_a, buf);
+    }
+
     fn render_report(&self, area: Rect, buf: &mut Buffer) {
         let s = &self.session;
         let saved = match (&self.session_path, self.dirty) {
@@ -1154,6 +1387,17 @@ impl App {
             )
             .render(r, buf);
     }
+}
+
+/// Fix the x range of a chart (for the scrolling live window).
+fn fixed_x(c: Chart<'_>, t0: f64, t1: f64) -> Chart<'_> {
+    c.x_axis(
+        Axis::default()
+            .title("t s")
+            .bounds([t0, t1])
+            .labels(axis_labels(t0, t1, 1))
+            .style(Style::new().fg(Color::Gray)),
+    )
 }
 
 fn draw_chain(ctx: &mut Context<'_>, pts: &[(f64, f64)], color: Color) {
