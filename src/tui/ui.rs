@@ -660,14 +660,31 @@ impl App {
         if chart_a.height >= 4 {
             let [s_a, r_a] = Layout::horizontal([Constraint::Percentage(40), Constraint::Fill(1)])
                 .areas(chart_a);
-            line_chart(
-                "model step",
-                vec![("y", &v.step, Color::Green)],
-                None,
-                "t s",
-                "y",
-            )
-            .render(s_a, buf);
+            let curve: Vec<(f64, f64)> = self
+                .tradeoff
+                .iter()
+                .filter_map(|(b, r)| r.map(|r| (*b, r)))
+                .collect();
+            if curve.len() >= 2 {
+                // After the optimiser: its trade-off curve, best ramp RMSE per Ms bound.
+                line_chart(
+                    "trade-off RMSE(Ms)",
+                    vec![("RMSE", &curve, Color::Magenta)],
+                    None,
+                    "Ms",
+                    "cm",
+                )
+                .render(s_a, buf);
+            } else {
+                line_chart(
+                    "model step",
+                    vec![("y", &v.step, Color::Green)],
+                    None,
+                    "t s",
+                    "y",
+                )
+                .render(s_a, buf);
+            }
             line_chart(
                 "model ramp",
                 vec![("r", &v.ramp_r, Color::Gray), ("y", &v.ramp_y, Color::Cyan)],
