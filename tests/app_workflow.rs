@@ -337,3 +337,32 @@ fn the_optimiser_runs_in_the_background_and_reports_its_trade_off() {
         softpid::session::TuningMethod::Optimise { .. }
     ));
 }
+
+#[test]
+fn the_autosave_after_a_step_takes_milliseconds() {
+    // It runs inline on the UI thread (DESIGN: jobs over ~50 ms go to a worker); this keeps
+    // it honest on a session with a dataset and an order table.
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.apply(Action::GoTo(Step::Experiment));
+    select(&mut a, FieldId::RunExperiment);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    a.apply(Action::GoTo(Step::Identify));
+    a.apply(Action::SetField(FieldId::MaxOrder, "2".into()));
+    a.apply(Action::SetField(FieldId::Trials, "1".into()));
+    select(&mut a, FieldId::RunIdentify);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    let mut s = a.session.clone();
+    s.notes = "changed".into();
+    let t = std::time::Instant::now();
+    let mut auto = softpid::session::Autosave::new(tmp.path().join("sessions/.timing.json"));
+    assert!(auto.after_step(&s).unwrap());
+    let ms = t.elapsed().as_secs_f64() * 1e3;
+    let size = std::fs::metadata(tmp.path().join("sessions/.timing.json"))
+        .unwrap()
+        .len();
+    println!("autosave of {size} bytes: {ms:.1} ms");
+    assert!(ms < 50.0, "autosave took {ms:.1} ms");
+}
