@@ -22,6 +22,7 @@
 //! Conventions used throughout: sample time `ts` in seconds, input `u` in the finger's
 //! actuation units (SoMo's `action1`), output `y` = ΔR in cm; polynomials in q⁻¹.
 
+pub mod app;
 pub mod cli;
 pub mod control;
 pub mod experiment;
@@ -30,3 +31,4 @@ pub mod plant;
 pub mod report;
 pub mod session;
 pub mod sim;
+pub mod tui;

@@ -1,0 +1,48 @@
+//! `softpid` (no subcommand) and `softpid tui [SESSION]`: the terminal UI (DESIGN.md §5).
+//!
+//! Without a session the UI opens on the built-in default finger and the thesis scenario;
+//! with one, on that session file.
+
+use std::path::PathBuf;
+
+use super::CliError;
+use crate::app::App;
+use crate::session::Session;
+
+/// Arguments of `softpid tui`.
+#[derive(Debug, Default, clap::Args)]
+pub struct Args {
+    /// Session file to open.
+    #[arg(value_name = "SESSION")]
+    pub session: Option<PathBuf>,
+}
+
+/// Run the terminal UI until the user quits.
+pub fn run(args: Args) -> Result<(), CliError> {
+    let fingers = PathBuf::from("assets/fingers");
+    let sessions = PathBuf::from(crate::session::DEFAULT_DIR);
+    let mut app = match &args.session {
+        Some(p) => {
+            // A bad file is reported before the terminal switches to the UI (exit 2).
+            let (s, warnings) = Session::load(p).map_err(|e| {
+                if e.is_bad_input() {
+                    CliError::bad(e)
+                } else {
+                    CliError::internal(e)
+                }
+            })?;
+            for w in &warnings {
+                eprintln!("warning: {}: {}", w.path, w.message);
+            }
+            App::with_session(s, Some(p.clone()), fingers, sessions)
+        }
+        None => {
+            let mut app = App::with_assets(fingers, sessions);
+            app.check_recovery();
+            app
+        }
+    };
+    app.refresh_session_list();
+    let res = crate::tui::run(app);
+    res.map_err(|e| CliError::internal(format!("terminal error: {e}")))
+}

@@ -1,0 +1,368 @@
+//! The app driven headlessly by `Action`s, as a front end would, from the default scenario
+//! to an exported report; then the saved session is checked field by field.
+//!
+//! Every step runs for real: the experiment, the identification, the live simulation and
+//! the exports as background jobs.
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use softpid::app::{Action, App, Dialog, FieldId, Step};
+use softpid::ident::Model;
+use softpid::session::Session;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn app_in(dir: &Path) -> App {
+    App::with_assets(root().join("assets/fingers"), dir.join("sessions"))
+}
+
+fn model() -> Model {
+    let text = std::fs::read_to_string(root().join("tests/control_data/armax2.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+/// Select the field `id` of the current step.
+fn select(a: &mut App, id: FieldId) {
+    let i = a.fields(a.step).iter().position(|f| f.id == id).unwrap();
+    a.apply(Action::Select(i));
+}
+
+fn type_into(a: &mut App, text: &str) {
+    let p = a.prompt.as_mut().unwrap();
+    p.buffer.clear();
+    for c in text.chars() {
+        a.apply(Action::Input(c));
+    }
+    a.apply(Action::Activate);
+}
+
+#[test]
+fn walks_every_step_to_an_exported_report_and_saves_the_session() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    assert_eq!(a.step, Step::Finger);
+
+    // 1 Finger: accept the default finger.
+    select(&mut a, FieldId::UseFinger);
+    a.apply(Action::Activate);
+    assert!(a.done[Step::Finger.index()]);
+    assert_eq!(a.step, Step::Experiment);
+
+    // 2 Experiment: a shorter design, run in the background.
+    a.apply(Action::SetField(FieldId::Duration, "4".into()));
+    select(&mut a, FieldId::RunExperiment);
+    a.apply(Action::Activate);
+    assert!(a.busy(), "the experiment runs off the UI thread");
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    let d = a.session.experiment.dataset.as_ref().unwrap();
+    assert_eq!(d.len(), 650);
+    assert_eq!(d.warmup, 250);
+    assert!(a.done[Step::Experiment.index()]);
+    // The autosave was written after the completed step.
+    assert!(a.autosave.path().is_file());
+
+    // 3 Identify: ARMAX orders 1–3, one trial, in the background; the recommended row's
+    // model is chosen; then another row is picked by hand.
+    a.apply(Action::GoTo(Step::Identify));
+    a.apply(Action::SetField(FieldId::MaxOrder, "3".into()));
+    a.apply(Action::SetField(FieldId::Trials, "1".into()));
+    select(&mut a, FieldId::RunIdentify);
+    a.apply(Action::Activate);
+    assert!(a.busy());
+    assert!(a.wait_for_jobs(Duration::from_secs(120)));
+    let t = a.session.identification.order_table.as_ref().unwrap();
+    assert_eq!(t.rows.len(), 3);
+    let rec = t.recommended.as_ref().unwrap().n;
+    assert_eq!(a.chosen_order, Some(rec));
+    assert!(a.done[Step::Identify.index()]);
+    let first_row = a.identify_rows_start();
+    assert_eq!(
+        a.selected[Step::Identify.index()],
+        first_row + rec - 1,
+        "recommended row selected"
+    );
+    a.apply(Action::Select(first_row + 1));
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    assert_eq!(a.chosen_order, Some(2));
+    assert_eq!(a.session.identification.settings.order, Some(2));
+    assert_eq!(a.session.identification.model.as_ref().unwrap().na(), 2);
+
+    // 4 Validate: the report on fresh data, then accept.
+    a.apply(Action::GoTo(Step::Validate));
+    let v = a.validate_view.as_ref().unwrap();
+    assert!(v.fresh);
+    assert!(v.report.as_ref().unwrap().scores.fit.unwrap() > 30.0);
+    select(&mut a, FieldId::AcceptModel);
+    a.apply(Action::Activate);
+    assert!(a.done[Step::Validate.index()]);
+    assert_eq!(a.step, Step::Tune);
+
+    // 5 Tune: Ziegler–Nichols on the ultimate point, then a gain change, then accept.
+    a.apply(Action::GoTo(Step::Tune));
+    select(&mut a, FieldId::Rule);
+    a.apply(Action::Activate);
+    let v = a.tune_view.as_ref().unwrap();
+    let u = v.ultimate.unwrap();
+    assert!((a.tune.cfg.kp - 0.6 * u.ku).abs() < 1e-9 * u.ku);
+    assert!(v.analysis.as_ref().unwrap().stable);
+    select(&mut a, FieldId::Kp);
+    let kp0 = a.tune.cfg.kp;
+    a.apply(Action::Adjust {
+        dir: -1,
+        coarse: true,
+    });
+    assert!((a.tune.cfg.kp - 0.9 * kp0).abs() < 1e-9 * kp0);
+    assert_eq!(a.tune.method, "manual");
+    select(&mut a, FieldId::AcceptController);
+    a.apply(Action::Activate);
+    assert!(a.done[Step::Tune.index()]);
+    assert_eq!(a.step, Step::Simulate);
+
+    // 6 Simulate: live at 1×, paused (no samples arrive), resumed at max speed.
+    select(&mut a, FieldId::SimRun);
+    a.apply(Action::Activate);
+    std::thread::sleep(Duration::from_millis(300));
+    a.apply(Action::Tick);
+    assert!(a.busy());
+    a.apply(Action::Pause);
+    std::thread::sleep(Duration::from_millis(100));
+    a.apply(Action::Tick);
+    let n_paused = a.sim.samples.len();
+    assert!(
+        n_paused > 0 && n_paused < 200,
+        "1× is real time: {n_paused} samples"
+    );
+    std::thread::sleep(Duration::from_millis(200));
+    a.apply(Action::Tick);
+    assert_eq!(a.sim.samples.len(), n_paused, "paused");
+    a.apply(Action::CycleSpeed);
+    a.apply(Action::CycleSpeed);
+    assert_eq!(a.sim.speed, softpid::app::Speed::Max);
+    a.apply(Action::Pause);
+    assert!(a.wait_for_jobs(Duration::from_secs(120)));
+    assert_eq!(a.sim.samples.len(), a.sim.total);
+    let m = a.sim.metrics.as_ref().unwrap();
+    assert!(m.stable, "{:?}", a.status);
+    assert!(a.sim.baseline.is_some(), "{:?}", a.sim.baseline_error);
+    assert!(
+        !a.sim.chain.is_empty(),
+        "the finger is drawn where the run left it"
+    );
+    assert!(a.done[Step::Simulate.index()]);
+    a.apply(Action::ToggleBaseline);
+    assert!(a.sim.baseline_on);
+
+    // 7 Report: save as, export the report and the C controller.
+    a.apply(Action::GoTo(Step::Report));
+    let file = tmp.path().join("sessions/walk.json");
+    select(&mut a, FieldId::SaveAs);
+    a.apply(Action::Activate);
+    type_into(&mut a, file.to_str().unwrap());
+    assert!(a.wait_for_jobs(Duration::from_secs(30)));
+    assert!(!a.dirty, "saved: {:?}", a.status);
+    assert_eq!(a.session_path.as_deref(), Some(file.as_path()));
+    let out = tmp.path().join("report");
+    select(&mut a, FieldId::ExportReport);
+    a.apply(Action::Activate);
+    type_into(&mut a, out.to_str().unwrap());
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    assert!(out.join("report.html").is_file(), "{:?}", a.status);
+    assert!(out.join("report.md").is_file());
+    let c_file = tmp.path().join("pid.c");
+    select(&mut a, FieldId::ExportC);
+    a.apply(Action::Activate);
+    type_into(&mut a, c_file.to_str().unwrap());
+    assert!(a.wait_for_jobs(Duration::from_secs(30)));
+    assert!(std::fs::read_to_string(&c_file).unwrap().contains("kp"));
+    assert!(a.done[Step::Report.index()]);
+
+    // The saved session holds what the steps produced.
+    let (s, warnings) = Session::load(&file).unwrap();
+    assert!(warnings.is_empty());
+    assert_eq!(
+        s.experiment.dataset.as_ref().unwrap().y,
+        a.session.experiment.dataset.as_ref().unwrap().y
+    );
+    assert_eq!(s.identification.model, a.session.identification.model);
+    assert_eq!(
+        s.identification.order_table,
+        a.session.identification.order_table
+    );
+    let r = s.controller.result.unwrap();
+    assert_eq!(r.pid.kp, a.tune.cfg.kp);
+    assert_eq!(r.pid.ki, a.tune.cfg.ki);
+    assert!(r.pid.extra_integrator);
+    assert!(r.stable);
+    assert_eq!(r.loop_type, 2);
+
+    // Reopening it restores the working state.
+    let mut b = app_in(tmp.path());
+    b.apply(Action::GoTo(Step::Report));
+    select(&mut b, FieldId::Open);
+    b.apply(Action::Activate);
+    type_into(&mut b, file.to_str().unwrap());
+    assert_eq!(b.tune.cfg.kp, a.tune.cfg.kp);
+    assert!(b.done[Step::Tune.index()]);
+    assert!(!b.dirty);
+}
+
+#[test]
+fn bad_typed_values_are_rejected_with_a_message_and_never_applied() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.apply(Action::GoTo(Step::Experiment));
+    let hold = a.session.experiment.design.hold;
+    select(&mut a, FieldId::Hold);
+    a.apply(Action::Activate); // Enter on a number opens the prompt
+    type_into(&mut a, "abc");
+    assert_eq!(a.session.experiment.design.hold, hold);
+    assert!(a.status.text.contains("not a number"), "{}", a.status.text);
+    a.apply(Action::SetField(FieldId::Hold, "0.015".into()));
+    assert_eq!(a.session.experiment.design.hold, hold);
+    assert!(a.status.text.contains("multiple"), "{}", a.status.text);
+    a.apply(Action::SetField(FieldId::Links, "-3".into()));
+    assert_eq!(a.session.finger.definition.links.count, 10);
+    a.apply(Action::SetField(FieldId::Mass, "-1".into()));
+    assert!(a.session.finger.definition.links.mass > 0.0);
+    a.apply(Action::SetField(FieldId::Low, "inf".into()));
+    assert_eq!(a.session.experiment.design.low, 25.0);
+
+    // A forward derivative without the extra integrator is improper: rejected.
+    a.apply(Action::UseModel(Box::new(model())));
+    a.apply(Action::SetField(FieldId::ExtraIntegrator, "off".into()));
+    a.apply(Action::SetField(FieldId::DerivativeForm, "forward".into()));
+    assert!(a.status.text.contains("improper"), "{}", a.status.text);
+    assert_ne!(a.tune.cfg.derivative, softpid::control::Derivative::Forward);
+}
+
+#[test]
+fn quitting_with_unsaved_changes_asks_first() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.apply(Action::Quit);
+    assert!(a.should_quit, "nothing to save: quits at once");
+
+    let mut a = app_in(tmp.path());
+    a.apply(Action::SetField(FieldId::Stiffness, "150".into()));
+    assert!(a.dirty);
+    a.apply(Action::Quit);
+    assert_eq!(a.dialog, Some(Dialog::ConfirmQuit));
+    a.apply(Action::Confirm(false));
+    assert!(!a.should_quit);
+    a.apply(Action::Quit);
+    a.apply(Action::Confirm(true));
+    assert!(a.should_quit);
+}
+
+#[test]
+fn an_autosave_from_a_crashed_run_is_offered_and_recovered() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.apply(Action::SetField(FieldId::Stiffness, "150".into()));
+    let p = a.write_recovery().unwrap();
+    assert!(p.is_file());
+
+    let mut b = app_in(tmp.path());
+    b.check_recovery();
+    assert_eq!(b.dialog, Some(Dialog::Recover(p)));
+    b.apply(Action::Confirm(true));
+    assert_eq!(
+        b.session.finger.definition.joints.stiffness,
+        softpid::plant::PerJoint::All(150.0)
+    );
+    assert!(b.dirty, "recovered work is not saved yet");
+}
+
+#[test]
+fn the_help_overlay_and_prompts_take_keys_first() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.apply(Action::ToggleHelp);
+    assert!(a.help);
+    a.apply(Action::NextStep);
+    assert_eq!(a.step, Step::Finger, "keys go to the overlay");
+    a.apply(Action::Cancel);
+    assert!(!a.help);
+    select(&mut a, FieldId::Gravity);
+    a.apply(Action::Edit);
+    a.apply(Action::Input('9'));
+    a.apply(Action::Cancel);
+    assert!(a.prompt.is_none());
+    assert_eq!(a.session.finger.definition.environment.gravity, 196.2);
+}
+
+#[test]
+fn the_optimiser_runs_in_the_background_and_reports_its_trade_off() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.apply(Action::UseModel(Box::new(model())));
+    a.apply(Action::GoTo(Step::Tune));
+    select(&mut a, FieldId::Optimise);
+    a.apply(Action::Activate);
+    assert!(
+        a.status.text.contains("tuning rule first"),
+        "{}",
+        a.status.text
+    );
+    select(&mut a, FieldId::Rule);
+    a.apply(Action::Activate);
+    let zn_rmse = a.tune_view.as_ref().unwrap().ramp_rmse.unwrap();
+    let ms = a
+        .tune_view
+        .as_ref()
+        .unwrap()
+        .analysis
+        .as_ref()
+        .unwrap()
+        .margins
+        .ms
+        .unwrap();
+    a.apply(Action::SetField(FieldId::MsMax, format!("{ms}")));
+    select(&mut a, FieldId::Optimise);
+    a.apply(Action::Activate);
+    assert!(a.busy());
+    assert!(a.wait_for_jobs(Duration::from_secs(120)));
+    assert_eq!(a.tune.method, "optimise", "{:?}", a.status);
+    let v = a.tune_view.as_ref().unwrap();
+    assert!(v.ramp_rmse.unwrap() <= zn_rmse * (1.0 + 1e-9));
+    assert!(v.analysis.as_ref().unwrap().margins.ms.unwrap() <= ms * (1.0 + 1e-6));
+    assert_eq!(a.tradeoff.len(), 5);
+    assert!(matches!(
+        a.session.controller.settings.method,
+        softpid::session::TuningMethod::Optimise { .. }
+    ));
+}
+
+#[test]
+fn the_autosave_after_a_step_takes_milliseconds() {
+    // It runs inline on the UI thread (DESIGN: jobs over ~50 ms go to a worker); this keeps
+    // it honest on a session with a dataset and an order table.
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.apply(Action::GoTo(Step::Experiment));
+    select(&mut a, FieldId::RunExperiment);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    a.apply(Action::GoTo(Step::Identify));
+    a.apply(Action::SetField(FieldId::MaxOrder, "2".into()));
+    a.apply(Action::SetField(FieldId::Trials, "1".into()));
+    select(&mut a, FieldId::RunIdentify);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    let mut s = a.session.clone();
+    s.notes = "changed".into();
+    let t = std::time::Instant::now();
+    let mut auto = softpid::session::Autosave::new(tmp.path().join("sessions/.timing.json"));
+    assert!(auto.after_step(&s).unwrap());
+    let ms = t.elapsed().as_secs_f64() * 1e3;
+    let size = std::fs::metadata(tmp.path().join("sessions/.timing.json"))
+        .unwrap()
+        .len();
+    println!("autosave of {size} bytes: {ms:.1} ms");
+    assert!(ms < 50.0, "autosave took {ms:.1} ms");
+}
