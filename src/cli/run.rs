@@ -28,10 +28,10 @@ pub struct Args {
     /// Override one finger field, e.g. `joints.friction=0.2` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Save the session (not available yet).
+    /// Also run the default scenario as a session and save it there.
     #[arg(long, value_name = "S.json")]
     pub session_out: Option<PathBuf>,
-    /// Write a report (not available yet).
+    /// Also write that session's report (HTML, Markdown, SVG figures, C controller) into DIR.
     #[arg(long, value_name = "DIR")]
     pub report: Option<PathBuf>,
     /// Print one JSON document on stdout.
@@ -41,17 +41,10 @@ pub struct Args {
 
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<(), CliError> {
-    if args.session_out.is_some() {
-        return Err(CliError::bad(
-            "--session-out is not available yet in this version of softpid (sessions have not landed)",
-        ));
-    }
-    if args.report.is_some() {
-        return Err(CliError::bad(
-            "--report is not available yet in this version of softpid (reports have not landed)",
-        ));
-    }
     let def = finger_def(args.finger.as_deref(), &args.set)?;
+    if args.session_out.is_some() || args.report.is_some() {
+        save_session_and_report(&args, &def)?;
+    }
     let setup = FingerSetup::new(def);
     let live = !args.json && std::io::stderr().is_terminal();
     let res = run_pipeline(&setup, &PipelineOptions::default(), &|stage, d, n| {
@@ -189,5 +182,29 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    Ok(())
+}
+
+/// `--session-out` / `--report`: the default thesis scenario on this finger run as a session
+/// (experiment → identification → tuning → simulation, the steps of [`crate::session`]),
+/// saved atomically and/or rendered by [`crate::report::write_report`].
+fn save_session_and_report(args: &Args, def: &crate::plant::FingerDef) -> Result<(), CliError> {
+    let mut s = crate::session::Session::default_scenario();
+    s.finger.definition = def.clone();
+    s.finger.source = args
+        .finger
+        .as_ref()
+        .map(|p| p.display().to_string())
+        .or(s.finger.source);
+    crate::session::pipeline::run_all(&mut s).map_err(CliError::bad)?;
+    s.touch();
+    if let Some(p) = &args.session_out {
+        s.save(p).map_err(CliError::bad)?;
+        eprintln!("saved the session to {}", p.display());
+    }
+    if let Some(dir) = &args.report {
+        let w = crate::report::write_report(&s, dir).map_err(CliError::bad)?;
+        eprintln!("wrote the report to {}", w.html.display());
+    }
     Ok(())
 }

@@ -34,7 +34,7 @@ use crate::sim::{
     softpid simulate --model armax2.json --gains 66.58,816.4,1.357 --extra-integrator --dead-band 0.002 --baseline --baseline-model arx2.json\n  \
     softpid simulate --finger tip-mass.toml --model m.json --gains 40,300,0.5 --extra-integrator --reference step --out trace.csv --json")]
 pub struct Args {
-    /// A saved session (not available yet).
+    /// A saved session: simulate its controller on its finger (see `run_session`).
     #[arg(long, value_name = "S.json")]
     pub session: Option<PathBuf>,
     /// Finger definition (TOML); default: the built-in somo-finger.toml.
@@ -276,10 +276,8 @@ pub fn table_header() -> String {
 
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<(), CliError> {
-    if args.session.is_some() {
-        return Err(CliError::bad(
-            "--session is not available yet in this version of softpid (sessions have not landed); pass --model and --gains",
-        ));
+    if let Some(path) = &args.session {
+        return run_session(&args, path);
     }
     let model_path = args
         .model
@@ -548,6 +546,81 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     if let Some(out) = &args.out {
         println!("wrote {}", out.display());
+    }
+    Ok(())
+}
+
+/// `--session S.json`: the session's own controller, model and finger (the finger can be
+/// replaced with `--finger` or edited with `--set`), run by the session's simulation step
+/// (thesis ramp, hold and step checks, the session's baseline and robustness settings;
+/// `--sweep` turns the robustness table on). The session file is not modified.
+fn run_session(args: &Args, path: &Path) -> Result<(), CliError> {
+    let (mut s, warnings) = crate::session::Session::load(path).map_err(CliError::bad)?;
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    if args.finger.is_some() || !args.set.is_empty() {
+        let def = match &args.finger {
+            Some(p) => finger_def(Some(p), &args.set)?,
+            None => {
+                let mut def = s.finger.definition.clone();
+                for kv in &args.set {
+                    let (k, v) = kv.split_once('=').ok_or_else(|| {
+                        CliError::bad(format!(
+                            "--set {kv}: expected KEY=VALUE, e.g. joints.friction=0.2"
+                        ))
+                    })?;
+                    def.set(k.trim(), v.trim()).map_err(CliError::bad)?;
+                }
+                def
+            }
+        };
+        s.finger.definition = def;
+        if let Some(p) = &args.finger {
+            s.finger.source = Some(p.display().to_string());
+        }
+    }
+    if args.sweep {
+        s.simulation.settings.robustness = true;
+    }
+    crate::session::pipeline::simulate(&mut s)
+        .map_err(|e| CliError::bad(format!("session {}: {e}", path.display())))?;
+    let r = s
+        .simulation
+        .result
+        .as_ref()
+        .ok_or_else(|| CliError::internal("the simulation step stored no result"))?;
+    if args.json {
+        let doc = json!({
+            "session": path.display().to_string(),
+            "stable": r.controller.metrics.stable,
+            "metrics": metrics_json(&r.controller.metrics),
+            "baseline": r.baseline.as_ref().map(|b| metrics_json(&b.evaluation.metrics)),
+            "sweep": r.robustness.iter().map(|row| json!({
+                "name": row.name,
+                "metrics": row.metrics.as_ref().map(metrics_json),
+                "error": row.error,
+            })).collect::<Vec<_>>(),
+        });
+        println!("{doc}");
+    } else {
+        println!(
+            "session {}: rest ΔR {:.4} cm, static gain {:.5} cm/unit",
+            path.display(),
+            r.rest_delta_r,
+            r.static_gain
+        );
+        println!("{}", table_header());
+        println!("{}", table_row("session controller", &r.controller.metrics));
+        if let Some(b) = &r.baseline {
+            println!("{}", table_row("baseline", &b.evaluation.metrics));
+        }
+        for row in &r.robustness {
+            match &row.metrics {
+                Some(m) => println!("{}", table_row(&row.name, m)),
+                None => println!("{:<34} {}", row.name, row.error.as_deref().unwrap_or("—")),
+            }
+        }
     }
     Ok(())
 }
