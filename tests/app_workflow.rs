@@ -156,6 +156,27 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
     assert!(a.done[Step::Simulate.index()]);
     a.apply(Action::ToggleBaseline);
     assert!(a.sim.baseline_on);
+    let r = a.session.simulation.result.as_ref().unwrap();
+    assert_eq!(
+        r.controller.trace.samples, a.sim.samples,
+        "the live run is the stored one"
+    );
+    assert!(r.baseline.is_some());
+    // The robustness sweep, in the background, into the session too.
+    select(&mut a, FieldId::SimSweep);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(300)));
+    assert!(!a.sim.sweep.is_empty());
+    assert_eq!(
+        a.session
+            .simulation
+            .result
+            .as_ref()
+            .unwrap()
+            .robustness
+            .len(),
+        a.sim.sweep.len()
+    );
 
     // 7 Report: save as, export the report and the C controller.
     a.apply(Action::GoTo(Step::Report));
@@ -193,12 +214,15 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
         s.identification.order_table,
         a.session.identification.order_table
     );
-    let r = s.controller.result.unwrap();
+    let r = s.controller.result.clone().unwrap();
     assert_eq!(r.pid.kp, a.tune.cfg.kp);
     assert_eq!(r.pid.ki, a.tune.cfg.ki);
     assert!(r.pid.extra_integrator);
     assert!(r.stable);
     assert_eq!(r.loop_type, 2);
+    assert_eq!(s.simulation.result, a.session.simulation.result);
+    // What the app computed step by step is what the session pipeline reproduces.
+    softpid::session::pipeline::check_reproducible(&s).unwrap();
 
     // Reopening it restores the working state.
     let mut b = app_in(tmp.path());
@@ -208,6 +232,9 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
     type_into(&mut b, file.to_str().unwrap());
     assert_eq!(b.tune.cfg.kp, a.tune.cfg.kp);
     assert!(b.done[Step::Tune.index()]);
+    assert!(b.done[Step::Simulate.index()]);
+    assert_eq!(b.sim.samples.len(), a.sim.samples.len());
+    assert_eq!(b.sim.sweep.len(), a.sim.sweep.len());
     assert!(!b.dirty);
 }
 

@@ -778,8 +778,12 @@ impl App {
                     F::Ki => cfg.ki = v,
                     _ => cfg.kd = v,
                 }
-                self.try_controller(cfg, false)?;
-                self.tune.method = "manual".into();
+                // The method goes into the session with the gains: set it first.
+                let before = std::mem::replace(&mut self.tune.method, "manual".into());
+                if let Err(e) = self.try_controller(cfg, false) {
+                    self.tune.method = before;
+                    return Err(e);
+                }
                 Ok(())
             }
             F::ExtraIntegrator => {
@@ -922,8 +926,11 @@ impl App {
         cfg.kp = g.kp;
         cfg.ki = g.ki;
         cfg.kd = g.kd;
-        self.try_controller(cfg, false)?;
-        self.tune.method = rule.name().into();
+        let before = std::mem::replace(&mut self.tune.method, rule.name().into());
+        if let Err(e) = self.try_controller(cfg, false) {
+            self.tune.method = before;
+            return Err(e);
+        }
         self.say(
             Level::Info,
             format!(

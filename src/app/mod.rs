@@ -560,6 +560,13 @@ impl App {
         self.done[Step::Identify.index()] = s.identification.model.is_some();
         self.done[Step::Validate.index()] = s.identification.model.is_some();
         self.done[Step::Tune.index()] = ctl.result.as_ref().is_some_and(|r| r.stable);
+        self.done[Step::Simulate.index()] = s.simulation.result.is_some();
+        self.sim = s
+            .simulation
+            .result
+            .as_ref()
+            .map(SimView::of_result)
+            .unwrap_or_default();
         self.dataset_view = s
             .experiment
             .dataset
@@ -1103,7 +1110,13 @@ impl App {
         let def = self.session.finger.definition.clone();
         let sim = self.session.finger.sim.clone();
         let design = self.session.experiment.design.clone();
-        let name = def.name.clone();
+        // Named as the session pipeline names it, so a re-run reproduces the dataset.
+        let name = self
+            .session
+            .finger
+            .source
+            .clone()
+            .unwrap_or_else(|| def.name.clone());
         self.spawn(JobKind::Experiment, 0, move |ctx| {
             let mut finger = crate::plant::Finger::new(&def, &sim).map_err(|e| e.to_string())?;
             let d = crate::experiment::run_design_with_progress(

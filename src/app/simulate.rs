@@ -6,18 +6,21 @@
 //! the samples are the same whatever the speed or frame rate; it streams them back with the
 //! finger's joint angles (for the moving drawing). Speed and pause go to the job through its
 //! control word. The scenario is the thesis one (ramp from the rest ΔR at the operating
-//! input = the PRBS warm-up level, 10 s hold, 0.25 cm step). The baseline (DESIGN.md §3) is
-//! ARX(2,2) fitted on the session's dataset with the Ziegler–Nichols PI rule, type 1.
+//! input u₀ of the session's simulation settings, 10 s hold, 0.25 cm step). The baseline
+//! (DESIGN.md §3) is the session's ARX model (default ARX(2,2)) fitted on the session's
+//! dataset with the Ziegler–Nichols PI rule, type 1 — as `session::pipeline::simulate`
+//! computes it, so the results written into the session are the ones it reproduces.
 
 use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use super::{App, JobKind, JobOutput, Level, Step};
 use crate::control::Pid;
-use crate::ident::{ArxSpec, FitOptions};
+use crate::session::pipeline::{baseline_model, finger_setup};
+use crate::session::{BaselineResult, RobustnessRow, SimulationResult};
 use crate::sim::metrics::RunMetrics;
 use crate::sim::sweep::{SweepRow, default_variations, sweep};
-use crate::sim::{ClosedLoop, Evaluation, FingerSetup, Sample, Status, run_metrics};
+use crate::sim::{ClosedLoop, Evaluation, FingerSetup, Sample, Scenario, Status, run_metrics};
 
 /// Live simulation speed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -123,20 +126,16 @@ pub enum SimOutput {
     /// New samples and the joint angles after them.
     Samples(Vec<Sample>, Vec<f64>),
     /// The baseline run (or why it failed).
-    Baseline(Result<Box<Evaluation>, String>),
-    /// The run ended.
-    End(Box<RunMetrics>, Status),
+    Baseline(Result<Box<BaselineResult>, String>),
+    /// The run ended: its status and the step's result for the session.
+    End(Box<SimulationResult>, Status),
     /// Sweep rows.
     Sweep(Vec<SweepRow>),
 }
 
 impl App {
     fn finger_setup(&self) -> FingerSetup {
-        FingerSetup {
-            def: self.session.finger.definition.clone(),
-            settings: self.session.finger.sim.clone(),
-            u0: self.session.experiment.design.warmup_level,
-        }
+        finger_setup(&self.session)
     }
 
     /// Start (or restart) the live simulation of the current controller.
@@ -153,14 +152,7 @@ impl App {
             return;
         }
         let setup = self.finger_setup();
-        let data = self.session.experiment.dataset.clone();
-        let nk = self
-            .session
-            .identification
-            .model
-            .as_ref()
-            .map_or(1, |m| m.nk.max(1));
-        let detrend = self.session.identification.settings.detrend;
+        let snapshot = self.session.clone();
         let keep_speed = self.sim.speed;
         self.sim = SimView {
             speed: keep_speed,
@@ -169,34 +161,33 @@ impl App {
             ..SimView::default()
         };
         self.spawn(JobKind::Simulate, keep_speed.code(), move |ctx| {
-            let scenario = setup.thesis_scenario().map_err(|e| e.to_string())?;
+            let err = |e: crate::sim::SimError| e.to_string();
+            let rest = setup.rest_delta_r().map_err(err)?;
+            let static_gain = setup.static_gain().map_err(err)?;
+            let scenario = Scenario::thesis(rest);
             let ts = pid.config().ts;
-            // The baseline first: ARX(2,2) on the same experiment, ZN PI (type 1).
-            if let Some(d) = &data {
-                let res = (|| -> Result<Box<Evaluation>, String> {
-                    let arx = ArxSpec { na: 2, nb: 2, nk }
-                        .fit_with(
-                            d,
-                            &FitOptions {
-                                detrend,
-                                ..FitOptions::default()
-                            },
-                        )
-                        .map_err(|e| e.to_string())?;
-                    let cfg = crate::sim::candidates::baseline_config(&arx, "baseline")
-                        .map_err(|e| e.to_string())?;
-                    let bpid = Pid::new(cfg).map_err(|e| e.to_string())?;
-                    setup
-                        .simulate(&bpid, &scenario)
-                        .map(Box::new)
-                        .map_err(|e| e.to_string())
-                })();
-                ctx.partial(JobOutput::Sim(SimOutput::Baseline(res)));
+            // The baseline first (a full run, ~50 ms), then the live run.
+            let baseline = snapshot.simulation.settings.baseline_arx.map(|(na, nb)| {
+                (|| -> Result<BaselineResult, String> {
+                    let model = baseline_model(&snapshot, na, nb).map_err(|e| e.to_string())?;
+                    let cfg =
+                        crate::sim::candidates::baseline_config(&model, &format!("ARX({na},{nb})"))
+                            .map_err(err)?;
+                    let bpid = Pid::new(cfg.clone()).map_err(|e| e.to_string())?;
+                    let evaluation = setup.simulate(&bpid, &scenario).map_err(err)?;
+                    Ok(BaselineResult {
+                        model,
+                        pid: cfg,
+                        evaluation,
+                    })
+                })()
+            });
+            if let Some(b) = &baseline {
+                ctx.partial(JobOutput::Sim(SimOutput::Baseline(b.clone().map(Box::new))));
             }
-            let finger = setup.at_rest().map_err(|e| e.to_string())?;
+            let finger = setup.at_rest().map_err(err)?;
             let opts = setup.loop_options(&pid);
-            let mut cl = ClosedLoop::new(finger, pid, scenario.samples(ts), opts)
-                .map_err(|e| e.to_string())?;
+            let mut cl = ClosedLoop::new(finger, pid, scenario.samples(ts), opts).map_err(err)?;
             let total = cl.progress().1;
             ctx.partial(JobOutput::Sim(SimOutput::Start(total)));
             while !cl.is_finished() {
@@ -224,8 +215,18 @@ impl App {
             }
             let status = cl.status();
             let trace = cl.into_trace();
-            let m = run_metrics(&trace, &scenario);
-            Ok(JobOutput::Sim(SimOutput::End(Box::new(m), status)))
+            let metrics = run_metrics(&trace, &scenario);
+            Ok(JobOutput::Sim(SimOutput::End(
+                Box::new(SimulationResult {
+                    rest_delta_r: rest,
+                    static_gain,
+                    scenario,
+                    controller: Evaluation { trace, metrics },
+                    baseline: baseline.and_then(Result::ok),
+                    robustness: Vec::new(),
+                }),
+                status,
+            )))
         });
     }
 
@@ -240,7 +241,7 @@ impl App {
         };
         let setup = self.finger_setup();
         self.spawn(JobKind::Sweep, 0, move |ctx| {
-            let scenario = setup.thesis_scenario().map_err(|e| e.to_string())?;
+            let scenario = Scenario::thesis(setup.rest_delta_r().map_err(|e| e.to_string())?);
             let vars = default_variations(&setup);
             let rows = sweep(&setup, &pid, &scenario, &vars, &|done, total| {
                 ctx.progress(
@@ -278,16 +279,25 @@ impl App {
                 }
                 self.sim.q = q;
             }
-            SimOutput::Baseline(Ok(ev)) => {
+            SimOutput::Baseline(Ok(b)) => {
+                let ev = b.evaluation;
                 self.sim.baseline_y = ev.trace.samples.iter().map(|x| (x.t, x.y)).collect();
                 self.sim.baseline_e = ev.trace.samples.iter().map(|x| (x.t, x.e)).collect();
-                self.sim.baseline = Some(*ev);
+                self.sim.baseline = Some(ev);
             }
             SimOutput::Baseline(Err(e)) => self.sim.baseline_error = Some(e),
-            SimOutput::End(m, status) => {
-                let stable = m.stable;
-                self.sim.metrics = Some(*m);
+            SimOutput::End(mut r, status) => {
+                let stable = r.controller.metrics.stable;
+                self.sim.metrics = Some(r.controller.metrics.clone());
                 self.sim.status = Some(status);
+                r.robustness = robustness_rows(&self.sim.sweep);
+                // The session holds only finite numbers: a run whose metrics are not (an early
+                // divergence) is shown but not stored.
+                if crate::session::finite::check(&*r).is_ok() {
+                    self.session.simulation.result = Some(*r);
+                } else {
+                    self.session.simulation.result = None;
+                }
                 self.complete(Step::Simulate);
                 self.say(
                     if stable { Level::Info } else { Level::Warn },
@@ -301,12 +311,77 @@ impl App {
             }
             SimOutput::Sweep(rows) => {
                 let n = rows.len();
+                if let Some(r) = &mut self.session.simulation.result {
+                    r.robustness = robustness_rows(&rows);
+                    self.dirty = true;
+                }
                 self.sim.sweep = rows;
                 self.say(
                     Level::Info,
                     format!("robustness sweep done: {n} variations"),
                 );
             }
+        }
+    }
+}
+
+/// Sweep rows as the session stores them (non-finite metrics become an error).
+fn robustness_rows(rows: &[SweepRow]) -> Vec<RobustnessRow> {
+    rows.iter()
+        .map(|row| {
+            let (metrics, error) = match &row.result {
+                Ok(m) if crate::session::finite::check(m).is_ok() => (Some(m.clone()), None),
+                Ok(_) => (
+                    None,
+                    Some("the metrics are not finite numbers (the run diverged early)".to_string()),
+                ),
+                Err(e) => (None, Some(e.clone())),
+            };
+            RobustnessRow {
+                name: row.variation.name.clone(),
+                overrides: row.variation.overrides.clone(),
+                metrics,
+                error,
+            }
+        })
+        .collect()
+}
+
+impl SimView {
+    /// The view of a stored simulation result (after opening a session).
+    pub fn of_result(r: &SimulationResult) -> Self {
+        let s = &r.controller.trace.samples;
+        let b = r.baseline.as_ref().map(|b| &b.evaluation);
+        SimView {
+            total: s.len(),
+            r: s.iter().map(|x| (x.t, x.r)).collect(),
+            y: s.iter().map(|x| (x.t, x.y)).collect(),
+            e: s.iter().map(|x| (x.t, x.e)).collect(),
+            u: s.iter().map(|x| (x.t, x.u)).collect(),
+            samples: s.clone(),
+            metrics: Some(r.controller.metrics.clone()),
+            baseline_y: b
+                .map(|e| e.trace.samples.iter().map(|x| (x.t, x.y)).collect())
+                .unwrap_or_default(),
+            baseline_e: b
+                .map(|e| e.trace.samples.iter().map(|x| (x.t, x.e)).collect())
+                .unwrap_or_default(),
+            baseline: b.cloned(),
+            sweep: r
+                .robustness
+                .iter()
+                .map(|row| SweepRow {
+                    variation: crate::sim::Variation {
+                        name: row.name.clone(),
+                        overrides: row.overrides.clone(),
+                    },
+                    result: match (&row.metrics, &row.error) {
+                        (Some(m), _) => Ok(m.clone()),
+                        (None, e) => Err(e.clone().unwrap_or_default()),
+                    },
+                })
+                .collect(),
+            ..SimView::default()
         }
     }
 }
