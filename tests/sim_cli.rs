@@ -191,7 +191,7 @@ fn bad_input_exits_2_with_one_sentence_naming_the_flag_or_file() {
         ])
         .contains("/no/arx.json")
     );
-    assert!(bad(&["simulate", "--session", "s.json"]).contains("not available yet"));
+    assert!(bad(&["simulate", "--session", "/no/s.json"]).contains("/no/s.json"));
     let dir = tempfile::tempdir().unwrap();
     let r = dir.path().join("r.csv");
     std::fs::write(&r, "t,r\n0,1\n0.5,x\n").unwrap();
@@ -209,9 +209,47 @@ fn bad_input_exits_2_with_one_sentence_naming_the_flag_or_file() {
 }
 
 #[test]
-fn run_session_and_report_outputs_are_not_available_yet() {
-    assert!(bad(&["run", "--session-out", "s.json"]).contains("not available yet"));
-    assert!(bad(&["run", "--report", "dir"]).contains("not available yet"));
+fn run_saves_a_loadable_session_and_its_report_and_simulate_reruns_the_session() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = dir.path().join("s.json");
+    let report = dir.path().join("report");
+    let out = bin()
+        .args(["run", "--json", "--session-out"])
+        .arg(&session)
+        .arg("--report")
+        .arg(&report)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (s, warnings) = softpid::session::Session::load(&session).unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert!(
+        s.simulation.result.is_some(),
+        "the saved session holds the simulation"
+    );
+    assert!(report.join("report.html").is_file());
+    let out = bin()
+        .args(["simulate", "--json", "--session"])
+        .arg(&session)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let stored = &s.simulation.result.as_ref().unwrap().controller.metrics;
+    assert_eq!(
+        v["metrics"]["rmse"].as_f64().unwrap(),
+        stored.main.rmse,
+        "same run, same numbers"
+    );
+    assert!(bad(&["simulate", "--session", "/no/s.json"]).contains("/no/s.json"));
 }
 
 #[test]
