@@ -218,21 +218,8 @@ fn refit(spec: &TableSpec, n: usize, nk: usize, ds: &Dataset) -> Result<Model, S
         ..spec.clone()
     };
     let mut m = exact.fit(n, nk, ds).map_err(|e| e.to_string())?;
-    // A session file holds only finite numbers: drop statistics that are not.
-    if m.std.as_ref().is_some_and(|sd| {
-        sd.a.iter()
-            .chain(&sd.b)
-            .chain(&sd.c)
-            .any(|v| !(v.is_finite() && *v >= 0.0))
-    }) {
-        m.std = None;
-    }
-    if m.covariance.iter().flatten().any(|v| !v.is_finite()) {
-        m.covariance.clear();
-    }
-    if m.loss.is_some_and(|v| !v.is_finite()) {
-        m.loss = None;
-    }
+    // A session file holds only finite numbers: the session's own sanitiser.
+    crate::session::pipeline::sanitise_model(&mut m);
     Ok(m)
 }
 

@@ -140,7 +140,7 @@ fn finite_stat(s: &mut Option<Stat>) {
 }
 
 /// Drop statistics that are not finite numbers (a session file holds none).
-fn sanitise_model(m: &mut Model) {
+pub fn sanitise_model(m: &mut Model) {
     if m.std.as_ref().is_some_and(|sd| {
         sd.a.iter()
             .chain(&sd.b)
