@@ -17,14 +17,23 @@
 //! C ∂ε/∂bⱼ = −u(t−nk−j), C ∂ε/∂cₖ = −ε(t−k), C ∂ε/∂xₘ = 0 with a unit initial state — the
 //! regressors filtered by 1/C. Start: a high-order ARX (orders max(na,nb)+nc+3) gives
 //! residuals ê, then the pseudo-linear regression of y on [−y, u, ê] lags gives (A, B, C)
-//! (Hannan–Rissanen). Every trial C is kept minimum phase with a margin: roots of modulus
-//! ≥ 0.999 are reflected to 1/z̄ with the modulus capped at 0.999 (without the cap, over-fitted
-//! orders spend most iterations creeping a C root towards the unit circle). Stop when the Gauss–Newton step promises a relative
-//! improvement below `tolerance`, when three accepted steps in a row improve by less than
-//! `tolerance` (relative; a minimum on the stability boundary of C, where the undamped step
-//! points outside, ends this way), or when no damped step improves (all three: converged);
+//! (Hannan–Rissanen), and the initial states x set to their optimum for that (A, B, C)
+//! (ε is affine in x). Every trial C is kept minimum phase with a margin: a step that would
+//! take a root of C to modulus ≥ 0.999 is halved until it does not (a feasible backtrack);
+//! if that fails, or for the start value, roots of modulus ≥ 0.999 are reflected to 1/z̄ with
+//! the modulus capped at 0.999 (without the cap, over-fitted orders spend most iterations
+//! creeping a C root towards the unit circle). Stop when the Gauss–Newton step promises a
+//! relative improvement below `tolerance`, when three accepted steps in a row improve by less
+//! than `tolerance` (relative; a minimum on the stability boundary of C, where the undamped
+//! step points outside, ends this way), or when no damped step improves (all three: converged);
 //! or at `max_iterations` (not converged, reported).
 //! λ = Σε²/(N − dim ϑ); cov θ = λ (J_rᵀJ_r)⁻¹ (θ block) at the optimum; V = Σε²/N.
+//!
+//! **Cost.** The columns of J_r within one polynomial are shifts of each other up to a
+//! multiple of the impulse response h of 1/C ([`Family`]): each is built in O(N) from its
+//! neighbour, and J_rᵀJ_r follows from the first row and column of each block by an O(1)
+//! update per entry, so an iteration costs O(N·(dim + nc)) plus the dim³ solve instead of
+//! O(N·dim²). The Hannan–Rissanen regressions use the same structure (h = δ).
 
 use nalgebra::{Cholesky, DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -102,7 +111,8 @@ impl ArmaxSpec {
             exact: false,
             neg_u: &neg_u,
         };
-        let th0 = prob.start()?;
+        let mut th0 = prob.start()?;
+        prob.optimal_states(&mut th0);
         // The exact likelihood is optimised from the start value directly: starting it from
         // the conditional optimum (biased towards the unit circle) lets it stick at the
         // stationary point of the likelihood at |c| = 1 more often.
@@ -145,6 +155,9 @@ impl ArmaxSpec {
     }
 }
 
+/// Smallest Marquardt damping (relative to diag H): the "undamped" Gauss–Newton step.
+const MU_MIN: f64 = 1e-12;
+
 /// The optimiser's outcome.
 struct Solution {
     theta: Vec<f64>,
@@ -181,52 +194,61 @@ impl Problem<'_> {
         self.na + self.nb + 2 * self.nc
     }
 
-    /// Equation error w(t) = A y − B u, t = n₀…L−1.
+    /// Equation error w(t) = A y − B u, t = n₀…L−1 (one axpy per coefficient).
     fn w(&self, th: &[f64]) -> Vec<f64> {
-        let (na, nb) = (self.na, self.nb);
-        (self.n0..self.y.len())
-            .map(|t| {
-                let mut v = self.y[t];
-                for (i, ai) in th[..na].iter().enumerate() {
-                    v += ai * self.y[t - 1 - i];
-                }
-                for (j, bj) in th[na..na + nb].iter().enumerate() {
-                    v -= bj * self.u[t - self.nk - j];
-                }
-                v
-            })
-            .collect()
+        let (na, nb, n0, nk) = (self.na, self.nb, self.n0, self.nk);
+        let n = self.n();
+        let mut w = self.y[n0..].to_vec();
+        for (i, ai) in th[..na].iter().enumerate() {
+            let s = n0 - 1 - i;
+            for (d, v) in w.iter_mut().zip(&self.y[s..s + n]) {
+                *d += ai * v;
+            }
+        }
+        for (j, bj) in th[na..na + nb].iter().enumerate() {
+            let s = n0 - nk - j;
+            for (d, v) in w.iter_mut().zip(&self.u[s..s + n]) {
+                *d -= bj * v;
+            }
+        }
+        w
     }
 
-    /// Prediction errors for ϑ.
+    /// Prediction errors for ϑ: ε = w/C from the initial states x.
     fn eps(&self, th: &[f64]) -> Vec<f64> {
         let (na, nb, nc) = (self.na, self.nb, self.nc);
         let c = &th[na + nb..na + nb + nc];
         let x = &th[na + nb + nc..];
-        let mut e = self.w(th);
-        for t in 0..e.len() {
-            let mut v = e[t];
-            for k in 1..=nc {
-                let prev = if t >= k { e[t - k] } else { x[k - t - 1] };
-                v -= c[k - 1] * prev;
-            }
-            e[t] = v;
-        }
+        let w = self.w(th);
+        let mut e = vec![0.0; w.len()];
+        filter_inv_c(c, &mut e, &w, x);
         e
     }
 
-    /// J_r = ∂[ε; x]/∂ϑ ((N + nc) × dim), column by column (module header): the top N rows
-    /// are the regressors filtered by 1/C, the bottom nc rows the identity of the x prior.
-    fn jacobian(&self, th: &[f64], e: &[f64]) -> DMatrix<f64> {
+    /// The top N rows of J_r = ∂[ε; x]/∂ϑ (module header) as dim columns of length N, built
+    /// with the shift recursion of [`Family`]: one 1/C filter per polynomial plus the impulse
+    /// response h, O(N·(dim + nc)) instead of O(N·dim·nc).
+    ///
+    /// a: col_i(t) = (1/C) y(n₀−1−i+t) (zero state at t = 0), α_i = y(n₀−2−i);
+    /// b: col_j(t) = (1/C)(−u)(n₀−nk−j+t), α_j = −u(n₀−nk−j−1);
+    /// c: col_k(t) = (1/C) ext(nc−k+t) with ext = [−x_nc … −x₁, −ε], α = ext(nc−k−1);
+    /// x: the free responses g_m (unit pre-sample state ε(−m−1) = 1) satisfy
+    /// g_{m−1}(t) = g_m(t−1) − c_m h(t) with g_{nc−1} = −c_nc h, so they form a family in the
+    /// order m = nc−1 … 0.
+    fn columns(&self, th: &[f64], e: &[f64]) -> Columns {
         let (na, nb, nc, n0, nk) = (self.na, self.nb, self.nc, self.n0, self.nk);
         let n = self.n();
-        let rows = n + nc;
         let dim = self.dim();
         let c = &th[na + nb..na + nb + nc];
         let x = &th[na + nb + nc..];
-        let mut jm = DMatrix::<f64>::zeros(rows, dim);
-        let js = jm.as_mut_slice();
-        // −ε extended backwards by the initial states: ext[nc + s] = −ε(s), ext[nc − m] = −x_m.
+        let mut h = vec![0.0; n];
+        // h(t) = δ(t) − Σ c_k h(t−k), the impulse response of 1/C.
+        let mut imp = vec![0.0; n];
+        imp[0] = 1.0;
+        filter_inv_c(c, &mut h, &imp, &[]);
+        let mut buf = vec![0.0; n * dim];
+        let mut fams = Vec::with_capacity(4);
+        // ext[nc + s] = −ε(s), ext[nc − m] = −x_m.
         let mut ext = vec![0.0; nc + n];
         for m in 1..=nc {
             ext[nc - m] = -x[m - 1];
@@ -234,44 +256,80 @@ impl Problem<'_> {
         for (d, v) in ext[nc..].iter_mut().zip(e) {
             *d = -v;
         }
-        let zeros = vec![0.0; n];
-        let none: [f64; 0] = [];
-        for i in 0..na {
-            let s0 = n0 - 1 - i;
-            filter_inv_c(
-                c,
-                &mut js[i * rows..i * rows + n],
-                &self.y[s0..s0 + n],
-                &none,
-            );
+        if na > 0 {
+            let cols: Vec<usize> = (0..na).collect();
+            let alpha: Vec<f64> = (0..na - 1).map(|i| self.y[n0 - 2 - i]).collect();
+            filter_inv_c(c, &mut buf[..n], &self.y[n0 - 1..n0 - 1 + n], &[]);
+            fams.push(Family { cols, alpha });
         }
-        for j in 0..nb {
-            let s0 = n0 - nk - j;
-            let col = na + j;
+        {
+            let cols: Vec<usize> = (na..na + nb).collect();
+            let alpha: Vec<f64> = (0..nb - 1).map(|j| self.neg_u[n0 - nk - j - 1]).collect();
+            let s0 = n0 - nk;
             filter_inv_c(
                 c,
-                &mut js[col * rows..col * rows + n],
+                &mut buf[na * n..(na + 1) * n],
                 &self.neg_u[s0..s0 + n],
-                &none,
+                &[],
             );
+            fams.push(Family { cols, alpha });
         }
-        for k in 1..=nc {
-            let col = na + nb + k - 1;
+        if nc > 0 {
+            let cols: Vec<usize> = (na + nb..na + nb + nc).collect();
+            let alpha: Vec<f64> = (0..nc - 1).map(|i| ext[nc - 2 - i]).collect();
+            let col0 = na + nb;
             filter_inv_c(
                 c,
-                &mut js[col * rows..col * rows + n],
-                &ext[nc - k..nc - k + n],
-                &none,
+                &mut buf[col0 * n..(col0 + 1) * n],
+                &ext[nc - 1..nc - 1 + n],
+                &[],
             );
+            fams.push(Family { cols, alpha });
+            // x: X_i = g_{nc−1−i}, ϑ column na+nb+nc+(nc−1−i); X_0 = −c_nc h, α_i = −c_{nc−1−i}.
+            let base = na + nb + nc;
+            let cols: Vec<usize> = (0..nc).map(|i| base + nc - 1 - i).collect();
+            let alpha: Vec<f64> = (0..nc - 1).map(|i| -c[nc - 2 - i]).collect();
+            let cn = c[nc - 1];
+            let col0 = cols[0];
+            for (d, hv) in buf[col0 * n..(col0 + 1) * n].iter_mut().zip(&h) {
+                *d = -cn * hv;
+            }
+            fams.push(Family { cols, alpha });
         }
-        for m in 0..nc {
-            let col = na + nb + nc + m;
-            let mut pre = vec![0.0; nc];
-            pre[m] = 1.0;
-            filter_inv_c(c, &mut js[col * rows..col * rows + n], &zeros, &pre);
-            js[col * rows + n + m] = 1.0;
+        for f in &fams {
+            for (i, a) in f.alpha.iter().enumerate() {
+                let (src, dst) = (f.cols[i], f.cols[i + 1]);
+                // dst(t) = src(t−1) + α h(t), src(−1) = 0.
+                let (s, d) = if src < dst {
+                    let (lo, hi) = buf.split_at_mut(dst * n);
+                    (&lo[src * n..(src + 1) * n], &mut hi[..n])
+                } else {
+                    let (lo, hi) = buf.split_at_mut(src * n);
+                    (&hi[..n], &mut lo[dst * n..(dst + 1) * n])
+                };
+                d[0] = *a;
+                for t in 1..n {
+                    d[t] = s[t - 1] + a * h[t];
+                }
+            }
         }
-        jm
+        Columns { n, buf, h, fams }
+    }
+
+    /// The normal equations of the conditional problem at ϑ: J_rᵀJ_r (with the identity of
+    /// the x prior rows) and J_rᵀr, r = [ε; x], plus the columns they came from.
+    fn normal(&self, th: &[f64], e: &[f64]) -> Normal {
+        let cols = self.columns(th, e);
+        let dim = self.dim();
+        let mut jtj = cols.gram(dim);
+        let x0 = self.na + self.nb + self.nc;
+        let x = &th[x0..];
+        let mut jtr = DVector::from_fn(dim, |j, _| dot(cols.col(j), e));
+        for (m, xm) in x.iter().enumerate() {
+            jtj[(x0 + m, x0 + m)] += 1.0;
+            jtr[x0 + m] += xm;
+        }
+        Normal { jtj, jtr, cols }
     }
 
     /// Start value: high-order ARX, then pseudo-linear regression (Hannan–Rissanen).
@@ -293,13 +351,22 @@ impl Problem<'_> {
         while nh > 1 && len < arx_n0(nh, nh, nk) + 4 * (2 * nh) {
             nh -= 1;
         }
-        let Ok(long) = arx_ls_opt(self.u, self.y, nh, nh, nk, false) else {
-            plain(&mut th)?;
-            return Ok(th);
-        };
         let h0 = arx_n0(nh, nh, nk);
+        let long_resid = match shifted_lstsq(
+            &[(self.y, h0 - 1, nh, -1.0), (self.u, h0 - nk, nh, 1.0)],
+            &self.y[h0..],
+        ) {
+            Some((_, r)) => r,
+            None => match arx_ls_opt(self.u, self.y, nh, nh, nk, false) {
+                Ok(long) => long.resid.as_slice().to_vec(),
+                Err(_) => {
+                    plain(&mut th)?;
+                    return Ok(th);
+                }
+            },
+        };
         let mut ehat = vec![0.0; len];
-        ehat[h0..].copy_from_slice(long.resid.as_slice());
+        ehat[h0..].copy_from_slice(&long_resid);
         let s0 = (h0 + nc).max(self.n0);
         if len <= s0 + 2 * (na + nb + nc) {
             plain(&mut th)?;
@@ -307,6 +374,15 @@ impl Problem<'_> {
         }
         let rows = len - s0;
         let p = na + nb + nc;
+        let mut fams = vec![(self.u, s0 - nk, nb, 1.0), (&ehat[..], s0 - 1, nc, 1.0)];
+        if na > 0 {
+            fams.insert(0, (self.y, s0 - 1, na, -1.0));
+        }
+        if let Some((theta, _)) = shifted_lstsq(&fams, &self.y[s0..]) {
+            th[..p].copy_from_slice(&theta);
+            self.stabilise(&mut th)?;
+            return Ok(th);
+        }
         let phi = DMatrix::from_fn(rows, p, |r, j| {
             let t = r + s0;
             if j < na {
@@ -326,6 +402,54 @@ impl Problem<'_> {
             _ => plain(&mut th)?,
         }
         Ok(th)
+    }
+
+    /// Set the initial states x of ϑ to their optimum for the current (A, B, C): ε is affine
+    /// in x, ε = ε₀ + G x, so x = −(GᵀG + I)⁻¹ Gᵀε₀ minimises Σε² + Σx².
+    fn optimal_states(&self, th: &mut [f64]) {
+        let nc = self.nc;
+        if nc == 0 {
+            return;
+        }
+        let x0 = self.na + self.nb + nc;
+        th[x0..].iter_mut().for_each(|v| *v = 0.0);
+        let e0 = self.eps(th);
+        let g = free_responses(&th[self.na + self.nb..x0], e0.len());
+        let m = DMatrix::from_fn(nc, nc, |i, k| dot(&g[i], &g[k]) + f64::from(i == k));
+        let rhs = DVector::from_fn(nc, |i, _| -dot(&g[i], &e0));
+        if let Some(ch) = Cholesky::new(m) {
+            let x = ch.solve(&rhs);
+            if x.iter().all(|v| v.is_finite()) {
+                th[x0..].copy_from_slice(x.as_slice());
+            }
+        }
+    }
+
+    /// Shorten the step from `th` to `cand` (halving, at most 20 times) until C of `cand`
+    /// has all roots inside the reflection radius; `th` itself is inside.
+    fn keep_inside(&self, th: &[f64], cand: &mut [f64]) {
+        let (na, nb, nc) = (self.na, self.nb, self.nc);
+        if nc == 0 {
+            return;
+        }
+        let rho = roots::MAX_REFLECTED_RADIUS;
+        let inside = |v: &[f64]| {
+            let mut c = Vec::with_capacity(nc + 1);
+            c.push(1.0);
+            c.extend_from_slice(&v[na + nb..na + nb + nc]);
+            roots::within_radius(&c, rho)
+        };
+        if inside(cand) || !inside(th) {
+            return;
+        }
+        for _ in 0..20 {
+            for (cv, tv) in cand.iter_mut().zip(th) {
+                *cv = tv + 0.5 * (*cv - tv);
+            }
+            if inside(cand) {
+                return;
+            }
+        }
     }
 
     /// Reflect unstable C roots of ϑ in place.
@@ -364,36 +488,28 @@ impl Problem<'_> {
         obj.is_finite().then_some(Eval { eps, f, obj })
     }
 
-    /// Residuals r̃ = f·[ε; x] and their Jacobian J̃ = f (J_r + r dᵀ) (= J_r = ∂[ε; x]/∂ϑ in
-    /// the conditional case).
-    fn scaled_system(&self, th: &[f64], ev: &Eval) -> (DVector<f64>, DMatrix<f64>) {
+    /// The LM system at ϑ: H̃ = J̃ᵀJ̃ and g̃ = J̃ᵀr̃ of the residuals r̃ = f·[ε; x] with
+    /// J̃ = f (J_r + r dᵀ), formed from the conditional normal equations without building J̃:
+    /// H̃ = f² (JᵀJ + v dᵀ + d vᵀ + s d dᵀ), g̃ = f² (v + s d), v = J_rᵀr, s = rᵀr (in the
+    /// conditional case H̃ = J_rᵀJ_r, g̃ = v).
+    fn system(&self, th: &[f64], ev: &Eval) -> Sys {
         let (na, nb, nc) = (self.na, self.nb, self.nc);
         let n = ev.eps.len();
-        let rows = n + nc;
-        let mut jt = self.jacobian(th, &ev.eps);
-        let x = &th[na + nb + nc..];
-        let r = DVector::from_iterator(rows, ev.eps.iter().chain(x.iter()).copied());
+        let nm = self.normal(th, &ev.eps);
         if !(self.exact && nc > 0) {
-            return (r, jt);
+            return Sys {
+                h: nm.jtj.clone(),
+                g: nm.jtr,
+                jtj: nm.jtj,
+            };
         }
-        let mut dcol: Vec<(usize, f64)> = Vec::with_capacity(nc);
+        let mut d = DVector::<f64>::zeros(self.dim());
         {
-            let jr = &jt;
             // d ln det(I + GᵀG)/d c_k = 2 tr(M⁻¹ Gᵀ ∂G/∂c_k); G = the x columns of J_ε.
             let c = &th[na + nb..na + nb + nc];
-            let g: Vec<&[f64]> = (0..nc)
-                .map(|m| {
-                    let idx = na + nb + nc + m;
-                    &jr.as_slice()[idx * rows..idx * rows + n]
-                })
-                .collect();
-            let mm = DMatrix::from_fn(nc, nc, |i, k| {
-                g[i].iter().zip(g[k]).map(|(a, b)| a * b).sum::<f64>() + f64::from(i == k)
-            });
-            if let Some(minv) = Cholesky::new(mm)
-                .map(|ch| ch.inverse())
-                .filter(|_| self.exact)
-            {
+            let g: Vec<&[f64]> = (0..nc).map(|m| nm.cols.col(na + nb + nc + m)).collect();
+            let mm = DMatrix::from_fn(nc, nc, |i, k| dot(g[i], g[k]) + f64::from(i == k));
+            if let Some(minv) = Cholesky::new(mm).map(|ch| ch.inverse()) {
                 // ⟨g_m', C⁻¹ s⟩ = ⟨C⁻ᵀ g_m', s⟩: one backward (adjoint) filter per m', then
                 // q_m = Σ_m' M⁻¹[m, m'] C⁻ᵀ g_m' and tr_k = −Σ_m ⟨q_m, s_km⟩ with
                 // s_km(t) = g_m(t−k) (t ≥ k) and the unit pre-sample value at t = k−1−m.
@@ -430,15 +546,17 @@ impl Problem<'_> {
                         let pre = if m < k { q[m][k - 1 - m] } else { 0.0 };
                         tr -= dot + pre;
                     }
-                    dcol.push((na + nb + k - 1, 2.0 * tr / (2.0 * n as f64)));
+                    d[na + nb + k - 1] = 2.0 * tr / (2.0 * n as f64);
                 }
             }
         }
-        for (col, dj) in dcol {
-            jt.column_mut(col).axpy(dj, &r, 1.0);
-        }
-        jt *= ev.f;
-        (r * ev.f, jt)
+        let s = sumsq(&ev.eps) + sumsq(&th[na + nb + nc..]);
+        let v = &nm.jtr;
+        let f2 = ev.f * ev.f;
+        let vd = v * d.transpose();
+        let h = (&nm.jtj + &vd + vd.transpose() + (&d * d.transpose()) * s) * f2;
+        let g = (v + &d * s) * f2;
+        Sys { h, g, jtj: nm.jtj }
     }
 
     /// Levenberg–Marquardt from ϑ₀ on the exact-likelihood least-squares form.
@@ -451,17 +569,18 @@ impl Problem<'_> {
         let mut converged = false;
         let mut iterations = 0;
         let mut stalled = 0;
-        let (mut r, mut jm) = self.scaled_system(&th, &ev);
+        let mut sys = self.system(&th, &ev);
+        let mut current = true;
         for it in 0..max_iter {
             iterations = it + 1;
-            let h = jm.tr_mul(&jm);
-            let g = jm.tr_mul(&r);
+            let (h, g) = (&sys.h, &sys.g);
             let dg: Vec<f64> = (0..dim).map(|i| h[(i, i)]).collect();
             let dmax = dg.iter().fold(0.0f64, |m, v| m.max(*v));
             let floor = 1e-14 * dmax.max(f64::MIN_POSITIVE);
             // Expected improvement of the (almost) undamped Gauss–Newton step.
-            if let Some(delta) = solve_damped(&h, &g, &dg, 1e-12, floor) {
-                let pred = -delta.dot(&g);
+            let gn = solve_damped(h, g, &dg, MU_MIN, floor);
+            if let Some(delta) = &gn {
+                let pred = -delta.dot(g);
                 if pred <= tol * ev.obj {
                     converged = true;
                     break;
@@ -469,9 +588,15 @@ impl Problem<'_> {
             }
             let mut accepted = false;
             while mu < 1e12 {
-                if let Some(delta) = solve_damped(&h, &g, &dg, mu, floor) {
+                let step = if mu <= MU_MIN {
+                    gn.clone()
+                } else {
+                    solve_damped(h, g, &dg, mu, floor)
+                };
+                if let Some(delta) = step {
                     let mut cand: Vec<f64> =
                         th.iter().zip(delta.iter()).map(|(a, d)| a + d).collect();
+                    self.keep_inside(&th, &mut cand);
                     self.stabilise(&mut cand)?;
                     if let Some(ec) = self.evaluate(&cand).filter(|ec| ec.obj < ev.obj) {
                         if ev.obj - ec.obj <= tol * ev.obj {
@@ -481,7 +606,8 @@ impl Problem<'_> {
                         }
                         th = cand;
                         ev = ec;
-                        mu = (mu * 0.1).max(1e-12);
+                        current = false;
+                        mu = (mu * 0.1).max(MU_MIN);
                         accepted = true;
                         break;
                     }
@@ -494,14 +620,16 @@ impl Problem<'_> {
                 converged = true;
                 break;
             }
-            (r, jm) = self.scaled_system(&th, &ev);
+            sys = self.system(&th, &ev);
+            current = true;
         }
-        // cov from the unscaled J_r (= J̃ in the conditional case).
-        let cov_unscaled = if self.exact && self.nc > 0 {
-            inverse_normal(&self.jacobian(&th, &ev.eps))?
+        // cov from the unscaled J_rᵀJ_r at the final ϑ.
+        let jtj = if current {
+            sys.jtj
         } else {
-            inverse_normal(&jm)?
+            self.normal(&th, &ev.eps).jtj
         };
+        let cov_unscaled = inverse_normal(&jtj)?;
         Ok(Solution {
             loss: sumsq(&ev.eps),
             theta: th,
@@ -530,12 +658,56 @@ fn filter_inv_c(c: &[f64], col: &mut [f64], src: &[f64], pre: &[f64]) {
         }
         col[t] = v;
     }
-    for t in head..n {
-        let mut v = src[t];
-        for (k, ck) in c.iter().enumerate() {
-            v -= ck * col[t - k - 1];
+    if head < n {
+        match nc {
+            0 => col[head..].copy_from_slice(&src[head..]),
+            1 => steady::<1>(c, col, src, head),
+            2 => steady::<2>(c, col, src, head),
+            3 => steady::<3>(c, col, src, head),
+            4 => steady::<4>(c, col, src, head),
+            5 => steady::<5>(c, col, src, head),
+            6 => steady::<6>(c, col, src, head),
+            7 => steady::<7>(c, col, src, head),
+            8 => steady::<8>(c, col, src, head),
+            9 => steady::<9>(c, col, src, head),
+            10 => steady::<10>(c, col, src, head),
+            _ => {
+                for t in head..n {
+                    let mut v = src[t];
+                    for (k, ck) in c.iter().enumerate() {
+                        v -= ck * col[t - k - 1];
+                    }
+                    col[t] = v;
+                }
+            }
         }
-        col[t] = v;
+    }
+}
+
+/// The steady part (t ≥ K = nc) of [`filter_inv_c`] with the last K outputs held in a
+/// fixed-size register window. The older terms c₂…c_K are summed (two partial sums) apart
+/// from the newest, c₁ d(t−1), so the loop-carried dependence is one multiply-add.
+fn steady<const K: usize>(c: &[f64], col: &mut [f64], src: &[f64], start: usize) {
+    let cc: [f64; K] = std::array::from_fn(|k| c[k]);
+    // hist[k] = d(t−1−k).
+    let mut hist: [f64; K] = std::array::from_fn(|k| col[start - 1 - k]);
+    for (d, s) in col[start..].iter_mut().zip(&src[start..]) {
+        let (mut p0, mut p1) = (0.0, 0.0);
+        let mut k = 1;
+        while k + 1 < K {
+            p0 += cc[k] * hist[k];
+            p1 += cc[k + 1] * hist[k + 1];
+            k += 2;
+        }
+        if k < K {
+            p0 += cc[k] * hist[k];
+        }
+        let v = (*s - (p0 + p1)) - cc[0] * hist[0];
+        for k in (1..K).rev() {
+            hist[k] = hist[k - 1];
+        }
+        hist[0] = v;
+        *d = v;
     }
 }
 
@@ -546,6 +718,203 @@ struct Eval {
     f: f64,
     /// f² (Σε² + Σx²).
     obj: f64,
+}
+
+/// The LM system at one ϑ (see [`Problem::system`]).
+struct Sys {
+    /// H̃ = J̃ᵀJ̃.
+    h: DMatrix<f64>,
+    /// g̃ = J̃ᵀr̃.
+    g: DVector<f64>,
+    /// The unscaled J_rᵀJ_r (the covariance's information matrix).
+    jtj: DMatrix<f64>,
+}
+
+/// Conditional normal equations at one ϑ.
+struct Normal {
+    jtj: DMatrix<f64>,
+    jtr: DVector<f64>,
+    cols: Columns,
+}
+
+/// A family of m columns c₀…c_{m−1} of length N with c_{i+1}(t) = c_i(t−1) + α_i h(t) and
+/// c_i(−1) = 0 (a shift, plus the impulse response of 1/C scaled by the sample that enters).
+/// For two families c (α) and d (β), ⟨c_{i+1}, d_{j+1}⟩ = ⟨c_i, d_j⟩ − c_i(N−1) d_j(N−1)
+/// plus α_i D^d_j, β_j D^c_i and α_i β_j E, with D_i = Σ_{t≥1} h(t) c_i(t−1) and E = Σ h²;
+/// so the Gram matrix needs only the first row and column of each block by dot products.
+struct Family {
+    /// ϑ indices of c₀…c_{m−1}.
+    cols: Vec<usize>,
+    /// α₀…α_{m−2}.
+    alpha: Vec<f64>,
+}
+
+/// The top rows of J_r, column-major, with their family structure.
+struct Columns {
+    n: usize,
+    buf: Vec<f64>,
+    h: Vec<f64>,
+    fams: Vec<Family>,
+}
+
+impl Columns {
+    fn col(&self, j: usize) -> &[f64] {
+        &self.buf[j * self.n..(j + 1) * self.n]
+    }
+
+    /// The Gram matrix ΣₜJ(t)ᵀJ(t) of the columns (dim × dim), from the family structure.
+    fn gram(&self, dim: usize) -> DMatrix<f64> {
+        let n = self.n;
+        let mut out = DMatrix::<f64>::zeros(dim, dim);
+        let e = dot(&self.h, &self.h);
+        let dvals: Vec<Vec<f64>> = self
+            .fams
+            .iter()
+            .map(|f| {
+                f.alpha
+                    .iter()
+                    .enumerate()
+                    .map(|(i, _)| dot(&self.h[1..], &self.col(f.cols[i])[..n - 1]))
+                    .collect()
+            })
+            .collect();
+        let last: Vec<Vec<f64>> = self
+            .fams
+            .iter()
+            .map(|f| f.cols.iter().map(|&j| self.col(j)[n - 1]).collect())
+            .collect();
+        for p in 0..self.fams.len() {
+            for q in p..self.fams.len() {
+                let (fp, fq) = (&self.fams[p], &self.fams[q]);
+                let (mp, mq) = (fp.cols.len(), fq.cols.len());
+                let mut s = vec![0.0; mp * mq];
+                for j in 0..mq {
+                    s[j] = dot(self.col(fp.cols[0]), self.col(fq.cols[j]));
+                }
+                for i in 1..mp {
+                    s[i * mq] = if p == q {
+                        s[i]
+                    } else {
+                        dot(self.col(fp.cols[i]), self.col(fq.cols[0]))
+                    };
+                }
+                for i in 0..mp - 1 {
+                    let j0 = if p == q { i } else { 0 };
+                    for j in j0..mq - 1 {
+                        let (a, b) = (fp.alpha[i], fq.alpha[j]);
+                        s[(i + 1) * mq + j + 1] = s[i * mq + j] - last[p][i] * last[q][j]
+                            + a * dvals[q][j]
+                            + b * dvals[p][i]
+                            + a * b * e;
+                    }
+                }
+                for i in 0..mp {
+                    let j0 = if p == q { i } else { 0 };
+                    for j in j0..mq {
+                        let v = s[i * mq + j];
+                        out[(fp.cols[i], fq.cols[j])] = v;
+                        out[(fq.cols[j], fp.cols[i])] = v;
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Least squares min ‖rhs − Φθ‖ for regressors that are shifted copies of a few sequences:
+/// family f = (src, o, m, σ) contributes the m columns σ·src(o − j + t), j = 0…m−1,
+/// t = 0…rows−1, in order. The Gram matrix comes from the shift structure ([`Family`] with
+/// h = δ), O(rows·p) instead of O(rows·p²); solved by the column-scaled Cholesky factor.
+/// `None` when ΦᵀΦ is ill-conditioned (smallest scaled pivot ≤ 1e-5), for the QR fallback.
+/// Returns θ and the residuals.
+fn shifted_lstsq(
+    fams: &[(&[f64], usize, usize, f64)],
+    rhs: &[f64],
+) -> Option<(Vec<f64>, Vec<f64>)> {
+    let n = rhs.len();
+    let p: usize = fams.iter().map(|f| f.2).sum();
+    if n == 0 || p == 0 {
+        return None;
+    }
+    let mut buf = vec![0.0; n * p];
+    let mut families = Vec::with_capacity(fams.len());
+    let mut col = 0;
+    for &(src, o, m, sign) in fams {
+        if m == 0 {
+            continue;
+        }
+        for j in 0..m {
+            let start = o.checked_sub(j)?;
+            let seg = src.get(start..start + n)?;
+            for (d, v) in buf[(col + j) * n..(col + j + 1) * n].iter_mut().zip(seg) {
+                *d = sign * v;
+            }
+        }
+        let alpha: Vec<f64> = (0..m - 1).map(|j| sign * src[o - j - 1]).collect();
+        families.push(Family {
+            cols: (col..col + m).collect(),
+            alpha,
+        });
+        col += m;
+    }
+    let mut h = vec![0.0; n];
+    h[0] = 1.0;
+    let cols = Columns {
+        n,
+        buf,
+        h,
+        fams: families,
+    };
+    let g = cols.gram(p);
+    let sc: Vec<f64> = (0..p).map(|i| g[(i, i)].sqrt()).collect();
+    if !sc.iter().all(|v| *v > 0.0 && v.is_finite()) {
+        return None;
+    }
+    let gs = DMatrix::from_fn(p, p, |i, k| g[(i, k)] / (sc[i] * sc[k]));
+    let ch = Cholesky::new(gs)?;
+    let lmin = ch
+        .l()
+        .diagonal()
+        .iter()
+        .fold(f64::INFINITY, |a, v| a.min(v.abs()));
+    if lmin <= 1e-5 {
+        return None;
+    }
+    let bs = DVector::from_fn(p, |i, _| dot(cols.col(i), rhs) / sc[i]);
+    let ts = ch.solve(&bs);
+    let theta: Vec<f64> = (0..p).map(|i| ts[i] / sc[i]).collect();
+    if !theta.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let mut resid = rhs.to_vec();
+    for (i, t) in theta.iter().enumerate() {
+        for (r, v) in resid.iter_mut().zip(cols.col(i)) {
+            *r -= t * v;
+        }
+    }
+    Some((theta, resid))
+}
+
+/// ⟨a, b⟩ with four partial sums (vectorisable; fixed order, so deterministic).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0; 4];
+    let ca = a.chunks_exact(4);
+    let cb = b.chunks_exact(4);
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
+    }
+    let mut tail = 0.0;
+    for (x, y) in ra.iter().zip(rb) {
+        tail += x * y;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// Free responses g_m of 1/C to a unit initial state ε(−m−1) = 1 (m = 0…nc−1).
@@ -593,11 +962,10 @@ fn solve_damped(
     d.iter().all(|v| v.is_finite()).then_some(d)
 }
 
-/// (JᵀJ)⁻¹ through the column-scaled Cholesky factor, or the SVD pseudo-inverse when the
+/// H⁻¹ = (JᵀJ)⁻¹ through the column-scaled Cholesky factor, or the SVD pseudo-inverse when the
 /// information matrix is singular (over-parameterised orders with cancelling roots).
-fn inverse_normal(j: &DMatrix<f64>) -> Result<DMatrix<f64>, IdentError> {
-    let p = j.ncols();
-    let h = j.tr_mul(j);
+fn inverse_normal(h: &DMatrix<f64>) -> Result<DMatrix<f64>, IdentError> {
+    let p = h.ncols();
     let s: Vec<f64> = (0..p)
         .map(|i| {
             let v = h[(i, i)].sqrt();
@@ -625,6 +993,68 @@ mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
 
+    impl Problem<'_> {
+        /// J_r = ∂[ε; x]/∂ϑ ((N + nc) × dim), each column filtered on its own (the reference for
+        /// the shift recursion of [`Problem::columns`]): the top N rows
+        /// are the regressors filtered by 1/C, the bottom nc rows the identity of the x prior.
+        fn dense_jacobian(&self, th: &[f64], e: &[f64]) -> DMatrix<f64> {
+            let (na, nb, nc, n0, nk) = (self.na, self.nb, self.nc, self.n0, self.nk);
+            let n = self.n();
+            let rows = n + nc;
+            let dim = self.dim();
+            let c = &th[na + nb..na + nb + nc];
+            let x = &th[na + nb + nc..];
+            let mut jm = DMatrix::<f64>::zeros(rows, dim);
+            let js = jm.as_mut_slice();
+            // −ε extended backwards by the initial states: ext[nc + s] = −ε(s), ext[nc − m] = −x_m.
+            let mut ext = vec![0.0; nc + n];
+            for m in 1..=nc {
+                ext[nc - m] = -x[m - 1];
+            }
+            for (d, v) in ext[nc..].iter_mut().zip(e) {
+                *d = -v;
+            }
+            let zeros = vec![0.0; n];
+            let none: [f64; 0] = [];
+            for i in 0..na {
+                let s0 = n0 - 1 - i;
+                filter_inv_c(
+                    c,
+                    &mut js[i * rows..i * rows + n],
+                    &self.y[s0..s0 + n],
+                    &none,
+                );
+            }
+            for j in 0..nb {
+                let s0 = n0 - nk - j;
+                let col = na + j;
+                filter_inv_c(
+                    c,
+                    &mut js[col * rows..col * rows + n],
+                    &self.neg_u[s0..s0 + n],
+                    &none,
+                );
+            }
+            for k in 1..=nc {
+                let col = na + nb + k - 1;
+                filter_inv_c(
+                    c,
+                    &mut js[col * rows..col * rows + n],
+                    &ext[nc - k..nc - k + n],
+                    &none,
+                );
+            }
+            for m in 0..nc {
+                let col = na + nb + nc + m;
+                let mut pre = vec![0.0; nc];
+                pre[m] = 1.0;
+                filter_inv_c(c, &mut js[col * rows..col * rows + n], &zeros, &pre);
+                js[col * rows + n + m] = 1.0;
+            }
+            jm
+        }
+    }
+
     fn problem_data() -> (Vec<f64>, Vec<f64>) {
         let n = 300;
         let mut u = vec![0.0; n];
@@ -650,6 +1080,83 @@ mod tests {
     }
 
     #[test]
+    fn shift_recursion_gram_matches_the_dense_jacobian() {
+        let (u, y) = problem_data();
+        let neg_u: Vec<f64> = u.iter().map(|v| -v).collect();
+        for (na, nb, nc, nk) in [
+            (2, 2, 1, 1),
+            (0, 3, 2, 0),
+            (3, 1, 3, 2),
+            (10, 10, 10, 0),
+            (1, 4, 0, 3),
+        ] {
+            let p = Problem {
+                u: &u,
+                y: &y,
+                na,
+                nb,
+                nc,
+                nk,
+                n0: arx_n0(na, nb, nk),
+                exact: false,
+                neg_u: &neg_u,
+            };
+            let mut th = p.start().unwrap();
+            for (i, v) in th.iter_mut().enumerate() {
+                *v += 0.02 * ((i * 7 % 5) as f64 - 2.0);
+            }
+            p.stabilise(&mut th).unwrap();
+            let eps = p.eps(&th);
+            let dense = p.dense_jacobian(&th, &eps);
+            let nm = p.normal(&th, &eps);
+            let n = eps.len();
+            for j in 0..p.dim() {
+                let scale = dense.column(j).amax().max(1e-300);
+                for t in 0..n {
+                    assert!(
+                        (nm.cols.col(j)[t] - dense[(t, j)]).abs() <= 1e-11 * scale,
+                        "({na},{nb},{nc},{nk}) column {j} row {t}"
+                    );
+                }
+            }
+            let want = dense.tr_mul(&dense);
+            let r = DVector::from_iterator(
+                n + nc,
+                eps.iter().chain(th[na + nb + nc..].iter()).copied(),
+            );
+            let want_g = dense.tr_mul(&r);
+            for i in 0..p.dim() {
+                for k in 0..p.dim() {
+                    let s = (want[(i, i)] * want[(k, k)]).sqrt();
+                    assert!(
+                        (nm.jtj[(i, k)] - want[(i, k)]).abs() <= 1e-10 * s,
+                        "({na},{nb},{nc},{nk}) JᵀJ[{i},{k}] {} vs {}",
+                        nm.jtj[(i, k)],
+                        want[(i, k)]
+                    );
+                }
+                assert!((nm.jtr[i] - want_g[i]).abs() <= 1e-10 * want_g.norm());
+            }
+        }
+    }
+
+    #[test]
+    fn shifted_least_squares_matches_the_dense_solution() {
+        let (u, y) = problem_data();
+        let (na, nb, nk) = (4, 3, 1);
+        let n0 = arx_n0(na, nb, nk);
+        let (theta, resid) =
+            shifted_lstsq(&[(&y, n0 - 1, na, -1.0), (&u, n0 - nk, nb, 1.0)], &y[n0..]).unwrap();
+        let dense = arx_ls_opt(&u, &y, na, nb, nk, false).unwrap();
+        for (a, b) in theta.iter().zip(dense.theta.iter()) {
+            assert!((a - b).abs() < 1e-10 * (1.0 + b.abs()), "{a} vs {b}");
+        }
+        for (a, b) in resid.iter().zip(dense.resid.iter()) {
+            assert!((a - b).abs() < 1e-10);
+        }
+    }
+
+    #[test]
     fn analytic_gradient_matches_finite_differences() {
         let (u, y) = problem_data();
         let neg_u: Vec<f64> = u.iter().map(|v| -v).collect();
@@ -671,8 +1178,7 @@ mod tests {
             }
             p.stabilise(&mut th).unwrap();
             let ev = p.evaluate(&th).unwrap();
-            let (r, jt) = p.scaled_system(&th, &ev);
-            let g = jt.tr_mul(&r) * 2.0;
+            let g = p.system(&th, &ev).g * 2.0;
             for i in 0..p.dim() {
                 let h = 1e-6 * th[i].abs().max(1e-3);
                 let mut tp = th.clone();

@@ -84,8 +84,9 @@ pub struct TableSpec {
     /// Iteration cap of the ARMAX optimiser.
     pub max_iterations: usize,
     /// Relative tolerance of the ARMAX optimiser ([`FitOptions::tolerance`]). The default
-    /// 1e-6 leaves the criteria within N·1e-6 (≈ 0.001 for N = 550) of their converged
-    /// values, far inside the recommendation margin.
+    /// 1e-4 is MATLAB's `armax` default (`Tolerance` 0.01 %): it leaves the criteria within
+    /// about N·1e-4 (≈ 0.06 for N = 550) of their converged values, far inside the
+    /// recommendation margin (0.02·N).
     pub tolerance: f64,
     /// ARMAX cells by the exact likelihood ([`FitOptions::exact`]); the default `false` uses
     /// the conditional likelihood, 2–3× faster at high orders, with criteria that differ by
@@ -107,7 +108,7 @@ impl Default for TableSpec {
             validation_data: None,
             detrend: false,
             max_iterations: 100,
-            tolerance: 1e-6,
+            tolerance: 1e-4,
             exact: false,
         }
     }
