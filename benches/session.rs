@@ -1,5 +1,8 @@
 //! Session and report costs on `sessions/example.json` (the thesis scenario, ≈ 0.5 MB):
-//! serialising, parsing + validating, an atomic save (with fsync), and rendering the report.
+//! serialising, parsing + validating, an atomic save (with fsync), and rendering the report;
+//! and the two end-to-end report commands of the sessions issue, run as a user runs them
+//! (the release binary, target: under 2 s each): `softpid report sessions/example.json
+//! --out DIR` and `softpid run --report DIR` (the whole pipeline plus the session's steps).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use softpid::session::Session;
@@ -28,9 +31,42 @@ fn bench(c: &mut Criterion) {
     });
 }
 
+/// Run the softpid binary built with the bench profile; panics (a bench setup error) if it
+/// fails.
+fn softpid(args: &[&str]) {
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_softpid"))
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .expect("run softpid");
+    assert!(st.success(), "softpid {args:?} failed");
+}
+
+fn commands(c: &mut Criterion) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("report");
+    let out = out.to_str().expect("utf-8 temp path");
+    let example = concat!(env!("CARGO_MANIFEST_DIR"), "/sessions/example.json");
+    let mut g = c.benchmark_group("command");
+    g.sample_size(10);
+    g.bench_function("report_example_out_dir", |b| {
+        b.iter(|| softpid(&["report", example, "--out", out]))
+    });
+    g.bench_function("run_report_dir", |b| {
+        b.iter(|| softpid(&["run", "--report", out]))
+    });
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
     targets = bench
 }
-criterion_main!(benches);
+criterion_group! {
+    name = end_to_end;
+    config = Criterion::default();
+    targets = commands
+}
+criterion_main!(benches, end_to_end);

@@ -214,3 +214,29 @@ fn hunting_detector_flags_a_limit_cycle_but_not_noise_or_rest() {
     let (f, a) = dominant_frequency(&[1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0], 0.01);
     assert!((f - 50.0).abs() < 1e-9 && (a - 2.0).abs() < 1e-9);
 }
+
+#[test]
+fn dominant_frequency_finds_a_hunting_sinusoid_and_matches_the_direct_dft() {
+    // 0.95 Hz, 0.044 cm amplitude (the thesis loop's hunting) plus a weaker 3.2 Hz tone,
+    // 5 s at 100 Hz: whole cycles of neither, so leakage is present.
+    let x: Vec<f64> = (0..500)
+        .map(|k| {
+            let t = k as f64 * 0.01;
+            0.3 + 0.044 * (2.0 * std::f64::consts::PI * 0.95 * t).sin()
+                + 0.01 * (2.0 * std::f64::consts::PI * 3.2 * t + 0.4).cos()
+        })
+        .collect();
+    let (f, a) = dominant_frequency(&x, 0.01);
+    assert!((f - 0.95).abs() < 1e-9, "{f}");
+    // The direct DFT at that frequency.
+    let mean = x.iter().sum::<f64>() / 500.0;
+    let (mut re, mut im) = (0.0, 0.0);
+    for (k, v) in x.iter().enumerate() {
+        let w = 2.0 * std::f64::consts::PI * 0.95 * 0.01 * k as f64;
+        re += (v - mean) * w.cos();
+        im -= (v - mean) * w.sin();
+    }
+    let direct = 2.0 * (re * re + im * im).sqrt() / 500.0;
+    assert!((a - direct).abs() < 1e-10, "{a} vs {direct}");
+    assert!((a - 0.044).abs() < 0.004, "{a}");
+}

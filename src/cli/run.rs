@@ -42,17 +42,29 @@ pub struct Args {
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<(), CliError> {
     let def = finger_def(args.finger.as_deref(), &args.set)?;
-    if args.session_out.is_some() || args.report.is_some() {
-        save_session_and_report(&args, &def)?;
-    }
-    let setup = FingerSetup::new(def);
-    let live = !args.json && std::io::stderr().is_terminal();
-    let res = run_pipeline(&setup, &PipelineOptions::default(), &|stage, d, n| {
-        if live {
-            eprint!("\r{stage} {d}/{n}          ");
-        }
-    })
-    .map_err(CliError::bad)?;
+    let with_session = args.session_out.is_some() || args.report.is_some();
+    let setup = FingerSetup::new(def.clone());
+    let live = !args.json && !with_session && std::io::stderr().is_terminal();
+    // The session (and its report) and the candidate pipeline are independent: run them
+    // side by side on the worker pool.
+    let (saved, res) = rayon::join(
+        || {
+            if with_session {
+                save_session_and_report(&args, &def)
+            } else {
+                Ok(())
+            }
+        },
+        || {
+            run_pipeline(&setup, &PipelineOptions::default(), &|stage, d, n| {
+                if live {
+                    eprint!("\r{stage} {d}/{n}          ");
+                }
+            })
+        },
+    );
+    saved?;
+    let res = res.map_err(CliError::bad)?;
     if live {
         eprintln!();
     }

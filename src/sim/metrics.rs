@@ -183,36 +183,47 @@ pub fn peak_to_peak(x: &[f64]) -> f64 {
 /// Dominant frequency (Hz) and its sinusoid amplitude of the mean-removed signal `x` sampled
 /// every `ts` s: the largest |X(f)| on a 0.05 Hz grid from 0.2 Hz to the Nyquist frequency,
 /// A = 2|X(f)|/N. `(0, 0)` for fewer than 4 samples.
+///
+/// |X(f)|² by the Goertzel recursion sₙ = dₙ + 2cos(ω) sₙ₋₁ − sₙ₋₂,
+/// |X|² = s²_{N−1} + s²_{N−2} − 2cos(ω) s_{N−1} s_{N−2}, four grid frequencies per pass over
+/// the samples (independent recursions, so the loop is not bound by one dependency chain).
 pub fn dominant_frequency(x: &[f64], ts: f64) -> (f64, f64) {
+    const LANES: usize = 4;
     let n = x.len();
     if n < 4 {
         return (0.0, 0.0);
     }
     let mean = x.iter().sum::<f64>() / n as f64;
+    let d: Vec<f64> = x.iter().map(|v| v - mean).collect();
     let nyq = 0.5 / ts;
-    let (mut best_f, mut best_a) = (0.0, 0.0);
+    let mut grid = Vec::new();
     let mut f = 0.2;
     while f <= nyq + 1e-9 {
-        let w = 2.0 * std::f64::consts::PI * f * ts;
-        // Rotate a unit phasor instead of calling sin/cos per sample (re-normalised each step
-        // would be overkill: 500 samples lose < 1e-13 in magnitude).
-        let (sw, cw) = w.sin_cos();
-        let (mut c, mut s) = (1.0_f64, 0.0_f64);
-        let (mut re, mut im) = (0.0, 0.0);
-        for v in x {
-            let d = v - mean;
-            re += d * c;
-            im -= d * s;
-            let c2 = c * cw - s * sw;
-            s = s * cw + c * sw;
-            c = c2;
-        }
-        let a = 2.0 * (re * re + im * im).sqrt() / n as f64;
-        if a > best_a {
-            best_a = a;
-            best_f = f;
-        }
+        grid.push(f);
         f += 0.05;
+    }
+    let (mut best_f, mut best_a) = (0.0, 0.0);
+    for chunk in grid.chunks(LANES) {
+        let mut coeff = [0.0; LANES];
+        for (c, f) in coeff.iter_mut().zip(chunk) {
+            *c = 2.0 * (2.0 * std::f64::consts::PI * f * ts).cos();
+        }
+        let (mut s1, mut s2) = ([0.0; LANES], [0.0; LANES]);
+        for v in &d {
+            for j in 0..LANES {
+                let s0 = v + coeff[j] * s1[j] - s2[j];
+                s2[j] = s1[j];
+                s1[j] = s0;
+            }
+        }
+        for (j, f) in chunk.iter().enumerate() {
+            let p = s1[j] * s1[j] + s2[j] * s2[j] - coeff[j] * s1[j] * s2[j];
+            let a = 2.0 * p.max(0.0).sqrt() / n as f64;
+            if a > best_a {
+                best_a = a;
+                best_f = *f;
+            }
+        }
     }
     (best_f, best_a)
 }
