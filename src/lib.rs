@@ -13,6 +13,7 @@
 //! * [`control`] — discrete transfer functions, PID, root locus and tuning.
 //! * [`report`] — HTML/Markdown reports with SVG figures and the controller as C.
 //! * [`session`] — the user's whole work in one file: atomic save, validated load, migration.
+//! * `gui` (feature `gui`) — the egui desktop window on the same [`app`] core as [`tui`].
 //! * [`sim`] — closed-loop simulation on the finger or a model: references, metrics, hunting
 //!   and step checks, candidate selection, robustness sweeps.
 //!
@@ -26,6 +27,8 @@ pub mod app;
 pub mod cli;
 pub mod control;
 pub mod experiment;
+#[cfg(feature = "gui")]
+pub mod gui;
 pub mod ident;
 pub mod plant;
 pub mod report;

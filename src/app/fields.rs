@@ -910,6 +910,42 @@ impl App {
         Ok(())
     }
 
+    /// Move the design along the root locus to the varied gain `k` (see
+    /// [`super::Action::SetLocusGain`]).
+    pub(crate) fn set_locus_gain(&mut self, k: f64) -> Result<(), String> {
+        if self.session.identification.model.is_none() {
+            return Err("no model to tune on yet".into());
+        }
+        if !k.is_finite() || k < 0.0 {
+            return Err(format!("root locus: the gain must be ≥ 0, found {k}"));
+        }
+        let mut cfg = self.tune.cfg.clone();
+        match self.tune.locus_gain {
+            LocusGain::Overall => {
+                cfg.kp *= k;
+                cfg.ki *= k;
+                cfg.kd *= k;
+            }
+            LocusGain::Kp => cfg.kp = k,
+            LocusGain::Ki => cfg.ki = k,
+            LocusGain::Kd => cfg.kd = k,
+        }
+        let before = std::mem::replace(&mut self.tune.method, "manual".into());
+        if let Err(e) = self.try_controller(cfg, false) {
+            self.tune.method = before;
+            return Err(e);
+        }
+        let c = &self.tune.cfg;
+        self.say(
+            Level::Info,
+            format!(
+                "from the root locus: kp {:.4}, ki {:.4}, kd {:.5}",
+                c.kp, c.ki, c.kd
+            ),
+        );
+        Ok(())
+    }
+
     /// Apply the selected tuning rule to the ultimate point.
     pub(crate) fn apply_rule(&mut self) -> Result<(), String> {
         let rule = TuningRule::ALL

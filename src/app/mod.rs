@@ -36,7 +36,7 @@ pub use fields::{Field, FieldId, FieldKind};
 pub use ident::ValidateView;
 pub use jobs::{JobCtx, JobEvent, JobKind, RunningJob};
 pub use simulate::{SimOutput, SimView, Speed};
-pub use tune::TuneView;
+pub use tune::{LocusPoint, TuneView};
 
 /// The seven steps of the guided walk, in order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -148,6 +148,12 @@ pub enum Action {
     CycleSpeed,
     /// Drain job messages and advance the live simulation display.
     Tick,
+    /// Put the closed-loop poles where the root locus has the varied gain K (the GUI's
+    /// pole drag): kp, ki or kd becomes K, or, for the overall gain, all three are scaled
+    /// by K. Rejected with a message when K is negative or the controller invalid.
+    SetLocusGain(f64),
+    /// Replace the open prompt's text (a front end with its own text box or file dialog).
+    PromptText(String),
 }
 
 /// Severity of the status line message.
@@ -669,6 +675,11 @@ impl App {
                         p.buffer.pop();
                     }
                 }
+                Action::PromptText(text) => {
+                    if let Some(p) = &mut self.prompt {
+                        p.buffer = text;
+                    }
+                }
                 Action::Activate => {
                     if let Some(p) = self.prompt.take() {
                         self.submit_prompt(p);
@@ -745,7 +756,12 @@ impl App {
                 Ok(()) => {}
                 Err(msg) => self.say(Level::Error, msg),
             },
-            Action::Input(_) | Action::Backspace | Action::Confirm(_) => {}
+            Action::Input(_) | Action::Backspace | Action::Confirm(_) | Action::PromptText(_) => {}
+            Action::SetLocusGain(k) => {
+                if let Err(msg) = self.set_locus_gain(k) {
+                    self.say(Level::Error, msg);
+                }
+            }
             Action::Cancel => {
                 let kind = self.jobs.last().map(|j| j.kind);
                 if let Some(k) = kind {

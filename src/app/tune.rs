@@ -30,6 +30,8 @@ pub struct TuneView {
     pub ol_zeros: Vec<(f64, f64)>,
     /// Root-locus branches, each a list of (re, im) points for increasing K.
     pub branches: Vec<Vec<(f64, f64)>>,
+    /// The gain K of each branch point (the same grid for every branch).
+    pub locus_gains: Vec<f64>,
     /// Current value of the varied gain K (where the closed-loop poles sit on the locus).
     pub locus_k: f64,
     /// Largest K on the locus grid.
@@ -46,6 +48,19 @@ pub struct TuneView {
     pub ramp_ess: Option<f64>,
     /// Why something could not be computed.
     pub error: Option<String>,
+}
+
+/// A point of the root locus found by [`TuneView::nearest_on_locus`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocusPoint {
+    /// The varied gain K there.
+    pub k: f64,
+    /// Distance from the query point, in the z-plane.
+    pub distance: f64,
+    /// Index of the branch into [`TuneView::branches`].
+    pub branch: usize,
+    /// The point on the branch, (re, im).
+    pub at: (f64, f64),
 }
 
 fn pts(v: &[C64]) -> Vec<(f64, f64)> {
@@ -137,7 +152,10 @@ impl TuneView {
                     v.ol_zeros = pts(&z);
                 }
                 match p.locus(&ks) {
-                    Ok(rl) => v.branches = rl.branches.iter().map(|b| pts(b)).collect(),
+                    Ok(rl) => {
+                        v.branches = rl.branches.iter().map(|b| pts(b)).collect();
+                        v.locus_gains = rl.gains;
+                    }
                     Err(e) => v.error = Some(format!("root locus: {e}")),
                 }
             }
@@ -157,6 +175,42 @@ impl TuneView {
             v.ramp_r = series(ts, &r);
         }
         v
+    }
+
+    /// The locus point nearest to `(re, im)` in the z-plane, on `branch` only when given:
+    /// its gain K, interpolated linearly along the branch segment it lies on. None without
+    /// a locus (or when `branch` does not exist).
+    pub fn nearest_on_locus(&self, re: f64, im: f64, branch: Option<usize>) -> Option<LocusPoint> {
+        let mut best: Option<LocusPoint> = None;
+        for (bi, b) in self.branches.iter().enumerate() {
+            if branch.is_some_and(|want| want != bi) {
+                continue;
+            }
+            for (i, w) in b.windows(2).enumerate() {
+                let (Some(&k0), Some(&k1)) = (self.locus_gains.get(i), self.locus_gains.get(i + 1))
+                else {
+                    continue;
+                };
+                let (dx, dy) = (w[1].0 - w[0].0, w[1].1 - w[0].1);
+                let len2 = dx * dx + dy * dy;
+                let s = if len2 > 0.0 {
+                    (((re - w[0].0) * dx + (im - w[0].1) * dy) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let (px, py) = (w[0].0 + s * dx, w[0].1 + s * dy);
+                let d = (re - px).hypot(im - py);
+                if d.is_finite() && best.is_none_or(|b| d < b.distance) {
+                    best = Some(LocusPoint {
+                        k: k0 + s * (k1 - k0),
+                        distance: d,
+                        branch: bi,
+                        at: (px, py),
+                    });
+                }
+            }
+        }
+        best
     }
 
     /// Closed-loop poles as (re, im).

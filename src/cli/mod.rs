@@ -2,7 +2,7 @@
 //!
 //! Each subcommand lives in its own file and returns `Result<(), CliError>`; this module maps
 //! the result to the process exit code: 0 success, 2 bad input (one sentence naming the file,
-//! line or field), 1 internal failure. Subcommands owned by later work say so and exit 2.
+//! line or field), 1 internal failure.
 
 use std::ffi::OsString;
 use std::fmt;
@@ -10,8 +10,8 @@ use std::fmt;
 use clap::{Parser, Subcommand};
 
 pub mod experiment;
+pub mod gui;
 pub mod identify;
-pub mod placeholder;
 pub mod report;
 pub mod run;
 pub mod simulate;
@@ -75,7 +75,7 @@ pub enum Command {
     /// Terminal UI on a session file.
     Tui(tui::Args),
     /// Desktop window (built with `--features gui`).
-    Gui(placeholder::Args),
+    Gui(gui::Args),
     /// Run a PRBS experiment on a finger and write the dataset.
     Experiment(experiment::Args),
     /// Estimate ARX/ARMAX models over a range of orders and recommend one.
@@ -119,7 +119,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         None => tui::run(tui::Args::default()),
         Some(Command::Tui(args)) => tui::run(args),
-        Some(Command::Gui(_)) => placeholder::not_available("softpid gui"),
+        Some(Command::Gui(args)) => gui::run(args),
         Some(Command::Experiment(args)) => experiment::run(args),
         Some(Command::Identify(args)) => identify::run(args),
         Some(Command::Tune(args)) => tune::run(args),

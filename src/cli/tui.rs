@@ -3,7 +3,7 @@
 //! Without a session the UI opens on the built-in default finger and the thesis scenario;
 //! with one, on that session file.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use super::CliError;
 use crate::app::App;
@@ -19,11 +19,18 @@ pub struct Args {
 
 /// Run the terminal UI until the user quits.
 pub fn run(args: Args) -> Result<(), CliError> {
+    let app = load_app(args.session.as_deref())?;
+    let res = crate::tui::run(app);
+    res.map_err(|e| CliError::internal(format!("terminal error: {e}")))
+}
+
+/// The app on the session at `path` (a bad file is exit 2, reported before any UI starts),
+/// or on the default scenario with the crash-recovery offer; shared with `softpid gui`.
+pub fn load_app(path: Option<&Path>) -> Result<App, CliError> {
     let fingers = PathBuf::from("assets/fingers");
     let sessions = PathBuf::from(crate::session::DEFAULT_DIR);
-    let mut app = match &args.session {
+    let mut app = match path {
         Some(p) => {
-            // A bad file is reported before the terminal switches to the UI (exit 2).
             let (s, warnings) = Session::load(p).map_err(|e| {
                 if e.is_bad_input() {
                     CliError::bad(e)
@@ -34,7 +41,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             for w in &warnings {
                 eprintln!("warning: {}: {}", w.path, w.message);
             }
-            App::with_session(s, Some(p.clone()), fingers, sessions)
+            App::with_session(s, Some(p.to_path_buf()), fingers, sessions)
         }
         None => {
             let mut app = App::with_assets(fingers, sessions);
@@ -43,6 +50,5 @@ pub fn run(args: Args) -> Result<(), CliError> {
         }
     };
     app.refresh_session_list();
-    let res = crate::tui::run(app);
-    res.map_err(|e| CliError::internal(format!("terminal error: {e}")))
+    Ok(app)
 }

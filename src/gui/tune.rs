@@ -1,0 +1,261 @@
+//! Step 5, Tune: the controller's fields with sliders for kp, ki and kd; the root locus in
+//! the z-plane, where dragging a closed-loop pole (■) along its branch sets the varied gain
+//! K ([`Action::SetLocusGain`], as MATLAB's Control System Designer does); the loop analysis
+//! (ultimate point, margins, ramp error) and the model's step and ramp responses.
+//!
+//! The locus view is fixed to |re|, |im| ≤ 1.3 so the unit circle is always in sight and a
+//! drag never rescales the plot under the pointer.
+
+use egui::RichText;
+use egui_plot::{Legend, MarkerShape, Plot, PlotBounds, PlotPoint, Points};
+
+use super::identify::unit_circle;
+use super::widgets::{self, StepUi, color};
+use crate::app::{Action, FieldId, TuneView};
+
+/// Pointer distance (points) within which a press grabs a closed-loop pole.
+pub const GRAB_RADIUS: f32 = 14.0;
+
+/// Draw the Tune step.
+pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
+    let app = s.app;
+    let Some(v) = &app.tune_view else {
+        widgets::unavailable(
+            ui,
+            "No model yet: identify one in step 3 (or open a session with a model).",
+        );
+        return;
+    };
+    egui::Panel::left("softpid-tune-fields")
+        .resizable(false)
+        .exact_size(300.0)
+        .show(ui, |ui| {
+            widgets::field_list(ui, s);
+            ui.separator();
+            ui.strong("gain sliders");
+            sliders(ui, s, v);
+        });
+    let h = ui.available_height();
+    let side = (0.62 * h).min(0.5 * ui.available_width()).max(200.0);
+    ui.horizontal_top(|ui| {
+        ui.vertical(|ui| {
+            ui.label(format!(
+                "root locus: {} (K = {:.4}) — drag a ■ along its branch",
+                crate::app::fields::locus_gain_name(app.tune.locus_gain),
+                v.locus_k
+            ));
+            locus(ui, s, v, side);
+        });
+        ui.vertical(|ui| analysis(ui, s, v));
+    });
+    let h2 = ui.available_height() - 4.0;
+    let curve: Vec<(f64, f64)> = app
+        .tradeoff
+        .iter()
+        .filter_map(|(b, r)| r.map(|r| (*b, r)))
+        .collect();
+    ui.columns(2, |cols| {
+        if curve.len() >= 2 {
+            widgets::chart(
+                &mut cols[0],
+                "softpid-tune-tradeoff",
+                h2,
+                "Ms bound",
+                "ramp RMSE cm",
+                vec![widgets::line("trade-off RMSE(Ms)", &curve, color::SECOND)],
+            );
+        } else {
+            widgets::chart(
+                &mut cols[0],
+                "softpid-tune-step",
+                h2,
+                "t s",
+                "y",
+                vec![widgets::line("model step response", &v.step, color::OUTPUT)],
+            );
+        }
+        widgets::chart(
+            &mut cols[1],
+            "softpid-tune-ramp",
+            h2,
+            "t s",
+            "cm",
+            vec![
+                widgets::line("ramp reference", &v.ramp_r, color::REFERENCE),
+                widgets::line("model ramp response", &v.ramp_y, color::INPUT),
+            ],
+        );
+    });
+}
+
+fn analysis(ui: &mut egui::Ui, s: &StepUi<'_>, v: &TuneView) {
+    let an = v.analysis.as_ref();
+    let m = an.map(|a| &a.margins);
+    let u = v.ultimate.as_ref();
+    ui.horizontal(|ui| {
+        ui.label("closed loop");
+        match an.map(|a| a.stable) {
+            Some(true) => ui.label(RichText::new("stable").color(color::OUTPUT).strong()),
+            Some(false) => ui.label(RichText::new("UNSTABLE").color(color::ERROR).strong()),
+            None => ui.label("—"),
+        };
+        ui.label(format!(
+            "loop type {}",
+            an.map_or("—".into(), |a| a.constants.loop_type.to_string())
+        ));
+    });
+    let f = widgets::fmt;
+    ui.label(format!(
+        "ku {}   ωu {} rad/s   Pu {} s",
+        f(u.map(|u| u.ku), 4),
+        f(u.map(|u| u.wu), 3),
+        f(u.and_then(|u| u.pu), 4)
+    ));
+    ui.label(format!(
+        "GM {}   PM {}°   Ms {}",
+        f(m.and_then(|m| m.gm), 3),
+        f(m.and_then(|m| m.pm), 1),
+        f(m.and_then(|m| m.ms), 3)
+    ));
+    ui.label(format!(
+        "ramp e_ss {} cm   model ramp RMSE {} cm",
+        f(v.ramp_ess, 5),
+        f(v.ramp_rmse, 5)
+    ));
+    let c = &s.app.tune.cfg;
+    ui.label(format!(
+        "kp {:.4}   ki {:.4}   kd {:.5}{}",
+        c.kp,
+        c.ki,
+        c.kd,
+        if c.extra_integrator {
+            "   + extra integrator"
+        } else {
+            ""
+        }
+    ));
+    ui.label(format!("gains by {}", s.app.tune.method));
+    if let Some(e) = &v.error {
+        widgets::error_label(ui, e);
+    }
+    if !s.app.tradeoff.is_empty() {
+        let t: Vec<String> = s
+            .app
+            .tradeoff
+            .iter()
+            .map(|(b, r)| format!("Ms≤{b:.2}: {}", f(*r, 4)))
+            .collect();
+        ui.label(format!("trade-off {}", t.join("  ")));
+    }
+}
+
+/// Sliders for kp, ki, kd: each sends `SetField` as it moves. The range is three times the
+/// value (fixed while the slider is held, so it does not run away under the pointer).
+fn sliders(ui: &mut egui::Ui, s: &mut StepUi<'_>, v: &TuneView) {
+    let c = &s.app.tune.cfg;
+    let ku = v.ultimate.map_or(1.0, |u| u.ku);
+    for (id, name, value, fallback) in [
+        (FieldId::Kp, "kp", c.kp, ku),
+        (FieldId::Ki, "ki", c.ki, ku),
+        (FieldId::Kd, "kd", c.kd, 0.01 * ku),
+    ] {
+        let auto = if value > 0.0 { 3.0 * value } else { fallback };
+        let max = *s.view.slider_max.entry(id).or_insert(auto);
+        let mut x = value;
+        let r = ui.add(
+            egui::Slider::new(&mut x, 0.0..=max.max(value))
+                .text(name)
+                .max_decimals(6),
+        );
+        if r.changed() && x != value {
+            s.out.push(Action::SetField(id, format!("{x}")));
+        }
+        if !r.dragged() && !r.has_focus() {
+            s.view.slider_max.insert(id, auto);
+        }
+    }
+}
+
+fn locus(ui: &mut egui::Ui, s: &mut StepUi<'_>, v: &TuneView, side: f32) {
+    let app = s.app;
+    let poles = v.closed_loop_poles();
+    let resp = Plot::new("softpid-locus")
+        .width(side)
+        .height(side)
+        .legend(Legend::default())
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .allow_boxed_zoom(false)
+        .allow_double_click_reset(false)
+        .x_axis_label("Re z")
+        .y_axis_label("Im z")
+        .show(ui, |p| {
+            p.set_plot_bounds(PlotBounds::from_min_max([-1.3, -1.3], [1.3, 1.3]));
+            for g in &app.zeta_grid {
+                p.line(widgets::line("", g, egui::Color32::from_gray(60)).width(0.7));
+            }
+            p.line(widgets::line("unit circle", &unit_circle(), color::FAINT));
+            for b in &v.branches {
+                p.line(widgets::line("root locus", b, color::INPUT).width(1.5));
+            }
+            let arr =
+                |z: &[(f64, f64)]| -> Vec<[f64; 2]> { z.iter().map(|p| [p.0, p.1]).collect() };
+            p.points(
+                Points::new("open-loop poles", arr(&v.ol_poles))
+                    .shape(MarkerShape::Cross)
+                    .radius(6.0)
+                    .color(color::THIRD),
+            );
+            p.points(
+                Points::new("open-loop zeros", arr(&v.ol_zeros))
+                    .shape(MarkerShape::Circle)
+                    .radius(5.0)
+                    .color(color::THIRD),
+            );
+            p.points(
+                Points::new("closed-loop poles", arr(&poles))
+                    .shape(MarkerShape::Square)
+                    .filled(true)
+                    .radius(6.0)
+                    .color(color::ERROR),
+            );
+        });
+    let t = resp.transform;
+    s.view.locus_transform = Some(t);
+    let r = &resp.response;
+    let screen = |re: f64, im: f64| t.position_from_point(&PlotPoint::new(re, im));
+    let nearest_pole = |pos: egui::Pos2| {
+        poles
+            .iter()
+            .map(|&(re, im)| (screen(re, im).distance(pos), re, im))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    };
+    if let Some(pos) = r.hover_pos()
+        && nearest_pole(pos).is_some_and(|p| p.0 <= GRAB_RADIUS)
+    {
+        ui.ctx().set_cursor_icon(egui::CursorIcon::Grab);
+    }
+    if r.drag_started() {
+        let origin = ui.input(|i| i.pointer.press_origin());
+        s.view.drag_branch = origin
+            .and_then(nearest_pole)
+            .filter(|p| p.0 <= GRAB_RADIUS)
+            .and_then(|(_, re, im)| v.nearest_on_locus(re, im, None))
+            .map(|lp| lp.branch);
+    }
+    if let Some(b) = s.view.drag_branch {
+        ui.ctx().set_cursor_icon(egui::CursorIcon::Grabbing);
+        if let Some(pos) = r.interact_pointer_pos() {
+            let z = t.value_from_position(pos);
+            if let Some(lp) = v.nearest_on_locus(z.x, z.y, Some(b))
+                && (lp.k - v.locus_k).abs() > 1e-9 * v.locus_k.abs().max(1e-12)
+            {
+                s.out.push(Action::SetLocusGain(lp.k));
+            }
+        }
+        if r.drag_stopped() || !r.dragged() {
+            s.view.drag_branch = None;
+        }
+    }
+}
