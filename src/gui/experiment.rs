@@ -25,7 +25,7 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
         widgets::error_label(ui, e);
     }
     for w in &v.warnings {
-        ui.label(egui::RichText::new(format!("⚠ {w}")).color(color::THIRD));
+        ui.label(egui::RichText::new(format!("! {w}")).color(color::THIRD));
     }
     let h = 0.5 * (ui.available_height() - 8.0);
     if let Some(d) = &app.session.experiment.dataset {

@@ -37,7 +37,7 @@ pub fn show_identify(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
     };
     if let Some(r) = &t.recommended {
         ui.label(
-            RichText::new(format!("recommended n = {} ★", r.n))
+            RichText::new(format!("recommended n = {} *", r.n))
                 .color(color::OUTPUT)
                 .strong(),
         );
@@ -93,7 +93,7 @@ pub fn show_identify(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
                 ui.end_row();
                 for (i, r) in t.rows.iter().enumerate() {
                     let chosen = app.chosen_order == Some(r.n);
-                    let mark = if Some(r.n) == rec { " ★" } else { "" };
+                    let mark = if Some(r.n) == rec { " *" } else { "" };
                     let row = ui
                         .selectable_label(chosen || start + i == sel, format!("n = {}{mark}", r.n));
                     if row.clicked() {
@@ -129,7 +129,7 @@ pub fn show_identify(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
                 }
             });
         ui.label(
-            "★ recommended; picks: trials choosing the order by AIC / BIC / FPE / validation fit",
+            "* recommended; picks: trials choosing the order by AIC / BIC / FPE / validation fit",
         );
     });
 }

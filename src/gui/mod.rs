@@ -80,6 +80,7 @@ pub struct GuiApp {
     pub view: ViewState,
     screenshot: Option<ScreenshotPlan>,
     closing: bool,
+    fonts_ready: bool,
 }
 
 /// View-only state: nothing here is saved or shared with the core.
@@ -93,6 +94,8 @@ pub struct ViewState {
     slider_max: HashMap<FieldId, f64>,
     /// The root-locus branch of the closed-loop pole being dragged.
     drag_branch: Option<usize>,
+    /// A view of the root-locus plot to switch to on the next frame.
+    locus_view: Option<egui_plot::PlotBounds>,
     /// Screen transform of the root-locus plot, from the last frame.
     locus_transform: Option<egui_plot::PlotTransform>,
     /// A file dialog running on its own thread: its answer arrives here.
@@ -125,6 +128,7 @@ impl GuiApp {
             view: ViewState::default(),
             screenshot: None,
             closing: false,
+            fonts_ready: false,
         }
     }
 
@@ -149,8 +153,20 @@ impl GuiApp {
             .map(|t| t.position_from_point(&egui_plot::PlotPoint::new(re, im)))
     }
 
+    /// The z-plane region the root-locus plot showed last frame.
+    pub fn locus_bounds(&self) -> Option<egui_plot::PlotBounds> {
+        self.view.locus_transform.as_ref().map(|t| *t.bounds())
+    }
+
     /// One frame: drain the jobs, draw from `&App`, then apply what the user asked for.
+    /// The very first frame only installs the fonts (they apply from the next frame on).
     pub fn show(&mut self, ui: &mut egui::Ui) {
+        if !self.fonts_ready {
+            self.fonts_ready = true;
+            install_fonts(ui.ctx());
+            ui.ctx().request_repaint();
+            return;
+        }
         self.app.apply(Action::Tick);
         let mut out: Vec<Action> = Vec::new();
         self.poll_file_dialog(&mut out);
@@ -313,6 +329,19 @@ impl eframe::App for GuiApp {
     }
 }
 
+/// The bundled fonts, with the monospace one (Hack) as a fallback of the proportional
+/// family: it has the arrows and shapes the app's texts use (← → ▶ ■ ○), so nothing is
+/// drawn as tofu and no system font is needed.
+pub fn install_fonts(ctx: &egui::Context) {
+    let mut fonts = egui::FontDefinitions::default();
+    if let Some(fam) = fonts.families.get_mut(&egui::FontFamily::Proportional)
+        && !fam.iter().any(|f| f == "Hack")
+    {
+        fam.push("Hack".to_owned());
+    }
+    ctx.set_fonts(fonts);
+}
+
 fn write_png(path: &std::path::Path, img: &egui::ColorImage) -> Result<(), String> {
     let file = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let [w, h] = img.size;
@@ -372,7 +401,7 @@ fn step_list(ui: &mut egui::Ui, app: &App, out: &mut Vec<Action>) {
                 out.push(Action::GoTo(s));
             }
             if app.done[i] {
-                ui.label(RichText::new("✓").color(Color32::from_rgb(80, 190, 90)));
+                ui.label(RichText::new("√").color(Color32::from_rgb(80, 190, 90)));
             }
         });
     }
@@ -515,7 +544,7 @@ fn modals(
 pub const HELP: &[(&str, &str)] = &[
     (
         "steps",
-        "click a step on the left; ✓ marks the completed ones",
+        "click a step on the left; √ marks the completed ones",
     ),
     (
         "number fields",

@@ -3,8 +3,10 @@
 //! K ([`Action::SetLocusGain`], as MATLAB's Control System Designer does); the loop analysis
 //! (ultimate point, margins, ramp error) and the model's step and ramp responses.
 //!
-//! The locus view is fixed to |re|, |im| ≤ 1.3 so the unit circle is always in sight and a
-//! drag never rescales the plot under the pointer.
+//! The locus view starts on the unit circle (|re|, |im| ≤ 1.3) and never rescales itself
+//! when the locus changes, so a drag never moves the plot under the pointer; the scroll
+//! wheel, a right-button box, "Zoom to the poles" and "Whole circle" change it (with
+//! ts = 10 ms the dominant poles crowd near z = 1, where a zoomed view is needed to drag).
 
 use egui::RichText;
 use egui_plot::{Legend, MarkerShape, Plot, PlotBounds, PlotPoint, Points};
@@ -44,6 +46,14 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
                 crate::app::fields::locus_gain_name(app.tune.locus_gain),
                 v.locus_k
             ));
+            ui.horizontal(|ui| {
+                if ui.button("Zoom to the poles").clicked() {
+                    s.view.locus_view = Some(pole_view(v));
+                }
+                if ui.button("Whole circle").clicked() {
+                    s.view.locus_view = Some(PlotBounds::from_min_max([-1.3, -1.3], [1.3, 1.3]));
+                }
+            });
             locus(ui, s, v, side);
         });
         ui.vertical(|ui| analysis(ui, s, v));
@@ -176,22 +186,43 @@ fn sliders(ui: &mut egui::Ui, s: &mut StepUi<'_>, v: &TuneView) {
     }
 }
 
+/// A square view around the closed-loop poles (at least ±0.05 around their centre).
+fn pole_view(v: &TuneView) -> PlotBounds {
+    let poles = v.closed_loop_poles();
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for (re, im) in &poles {
+        x0 = x0.min(*re);
+        x1 = x1.max(*re);
+        y0 = y0.min(*im);
+        y1 = y1.max(*im);
+    }
+    if poles.is_empty() {
+        return PlotBounds::from_min_max([-1.3, -1.3], [1.3, 1.3]);
+    }
+    let half = (0.75 * (x1 - x0).max(y1 - y0)).max(0.05);
+    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    PlotBounds::from_min_max([cx - half, cy - half], [cx + half, cy + half])
+}
+
 fn locus(ui: &mut egui::Ui, s: &mut StepUi<'_>, v: &TuneView, side: f32) {
     let app = s.app;
     let poles = v.closed_loop_poles();
+    let new_view = s.view.locus_view.take();
     let resp = Plot::new("softpid-locus")
         .width(side)
         .height(side)
+        .data_aspect(1.0)
+        .default_x_bounds(-1.3, 1.3)
+        .default_y_bounds(-1.3, 1.3)
         .legend(Legend::default())
         .allow_drag(false)
-        .allow_zoom(false)
-        .allow_scroll(false)
-        .allow_boxed_zoom(false)
-        .allow_double_click_reset(false)
+        .allow_double_click_reset(true)
         .x_axis_label("Re z")
         .y_axis_label("Im z")
         .show(ui, |p| {
-            p.set_plot_bounds(PlotBounds::from_min_max([-1.3, -1.3], [1.3, 1.3]));
+            if let Some(b) = new_view {
+                p.set_plot_bounds(b);
+            }
             for g in &app.zeta_grid {
                 p.line(widgets::line("", g, egui::Color32::from_gray(60)).width(0.7));
             }

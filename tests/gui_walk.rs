@@ -1,0 +1,150 @@
+//! The desktop window driven headlessly by egui_kittest (no GPU): a click-through of all
+//! seven steps on the default scenario — the experiment, the identification, the model
+//! choice in the order table, Ziegler–Nichols then a typed kp, the live simulation to its
+//! end — and a session saved through the Save-as prompt, checked against the app's state.
+#![cfg(feature = "gui")]
+#![allow(clippy::unwrap_used)]
+
+mod gui_common;
+
+use std::time::Duration;
+
+use gui_common::{app_in, click, click_containing, frames, harness, settle, type_into};
+use softpid::app::{Speed, Step};
+use softpid::session::Session;
+use softpid::sim::Status;
+
+#[test]
+fn clicks_through_every_step_runs_the_simulation_to_the_end_and_saves_the_session() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut h = harness(app_in(tmp.path()));
+    assert_eq!(h.state().app.step, Step::Finger);
+
+    // 1 Finger: accept the built-in finger.
+    click(&mut h, "Use this finger");
+    assert!(h.state().app.done[Step::Finger.index()]);
+    assert_eq!(h.state().app.step, Step::Experiment);
+
+    // 2 Experiment: a shorter design, typed into its field, run in the background.
+    type_into(&mut h, "duration", "4");
+    assert_eq!(h.state().app.session.experiment.design.duration, 4.0);
+    click(&mut h, "Run experiment");
+    assert!(
+        h.state().app.busy(),
+        "the experiment runs off the UI thread"
+    );
+    assert!(settle(&mut h, Duration::from_secs(60)));
+    let n = h
+        .state()
+        .app
+        .session
+        .experiment
+        .dataset
+        .as_ref()
+        .unwrap()
+        .len();
+    assert_eq!(n, 650);
+    assert!(h.state().app.done[Step::Experiment.index()]);
+
+    // 3 Identify: ARMAX orders 1–3, one trial; then order 2 chosen in the table.
+    click(&mut h, "3 Identify");
+    type_into(&mut h, "max order", "3");
+    type_into(&mut h, "trials", "1");
+    click(&mut h, "Run identification");
+    assert!(settle(&mut h, Duration::from_secs(120)));
+    let app = &h.state().app;
+    let t = app.session.identification.order_table.as_ref().unwrap();
+    assert_eq!(t.rows.len(), 3);
+    assert_eq!(app.chosen_order, t.recommended.as_ref().map(|r| r.n));
+    click_containing(&mut h, "n = 2");
+    assert!(settle(&mut h, Duration::from_secs(60)));
+    assert_eq!(h.state().app.chosen_order, Some(2));
+    assert_eq!(h.state().app.session.identification.settings.order, Some(2));
+
+    // 4 Validate: the checks on fresh data, then accept.
+    click(&mut h, "4 Validate");
+    assert!(h.state().app.validate_view.as_ref().unwrap().fresh);
+    click(&mut h, "Accept model");
+    assert!(h.state().app.done[Step::Validate.index()]);
+    assert_eq!(h.state().app.step, Step::Tune);
+
+    // 5 Tune: Ziegler–Nichols, then kp typed into its field, then accept.
+    click(&mut h, "Apply rule");
+    let ku = h
+        .state()
+        .app
+        .tune_view
+        .as_ref()
+        .unwrap()
+        .ultimate
+        .unwrap()
+        .ku;
+    assert!((h.state().app.tune.cfg.kp - 0.6 * ku).abs() < 1e-9 * ku);
+    let kp = format!("{}", 0.5 * ku);
+    type_into(&mut h, "kp", &kp);
+    assert_eq!(h.state().app.tune.cfg.kp, 0.5 * ku);
+    assert_eq!(h.state().app.tune.method, "manual");
+    assert!(
+        h.state()
+            .app
+            .tune_view
+            .as_ref()
+            .unwrap()
+            .analysis
+            .as_ref()
+            .unwrap()
+            .stable,
+        "kp = ku/2 keeps the loop stable"
+    );
+    click(&mut h, "Accept controller");
+    assert_eq!(h.state().app.step, Step::Simulate);
+
+    // 6 Simulate: speed to max (click the speed twice), run to the end.
+    click(&mut h, "1×");
+    click(&mut h, "10×");
+    assert_eq!(h.state().app.sim.speed, Speed::Max);
+    click(&mut h, "Run ▶");
+    assert!(h.state().app.busy());
+    assert!(
+        settle(&mut h, Duration::from_secs(180)),
+        "the live run ends"
+    );
+    let sim = &h.state().app.sim;
+    assert_eq!(sim.status, Some(Status::Finished));
+    assert_eq!(sim.samples.len(), sim.total);
+    assert!(sim.metrics.is_some());
+    assert!(
+        !sim.chain.is_empty(),
+        "the finger drawing moved with the run"
+    );
+    assert!(h.state().app.done[Step::Simulate.index()]);
+
+    // 7 Report: Save as… with a typed path.
+    click(&mut h, "7 Report");
+    click(&mut h, "Save as…");
+    assert!(h.state().app.prompt.is_some());
+    let file = tmp.path().join("walk.json");
+    type_into(&mut h, "prompt text", &file.display().to_string());
+    click(&mut h, "OK");
+    assert!(settle(&mut h, Duration::from_secs(30)));
+    frames(&mut h, 2);
+    assert!(file.is_file(), "session written");
+    let app = &h.state().app;
+    assert!(!app.dirty);
+    assert_eq!(app.session_path.as_deref(), Some(file.as_path()));
+
+    // The saved file holds what the window showed.
+    let (s, _warnings) = Session::load(&file).unwrap();
+    assert_eq!(s.experiment.dataset.as_ref().unwrap().len(), 650);
+    assert_eq!(s.identification.settings.order, Some(2));
+    assert_eq!(
+        s.identification.model.as_ref().unwrap(),
+        app.session.identification.model.as_ref().unwrap()
+    );
+    let pid = &s.controller.result.as_ref().unwrap().pid;
+    assert_eq!(pid.kp, 0.5 * ku);
+    assert_eq!((pid.ki, pid.kd), (app.tune.cfg.ki, app.tune.cfg.kd));
+    let r = s.simulation.result.as_ref().unwrap();
+    let m = app.sim.metrics.as_ref().unwrap();
+    assert_eq!(r.controller.metrics.main.rmse, m.main.rmse);
+}
