@@ -46,7 +46,7 @@ fn clicks_through_every_step_runs_the_simulation_to_the_end_and_saves_the_sessio
     assert_eq!(n, 650);
     assert!(h.state().app.done[Step::Experiment.index()]);
 
-    // 3 Identify: ARMAX orders 1–3, one trial; then order 2 chosen in the table.
+    // 3 Identify: ARMAX orders 1–3, one trial; then another order chosen in the table.
     click(&mut h, "3 Identify");
     type_into(&mut h, "max order", "3");
     type_into(&mut h, "trials", "1");
@@ -56,10 +56,16 @@ fn clicks_through_every_step_runs_the_simulation_to_the_end_and_saves_the_sessio
     let t = app.session.identification.order_table.as_ref().unwrap();
     assert_eq!(t.rows.len(), 3);
     assert_eq!(app.chosen_order, t.recommended.as_ref().map(|r| r.n));
-    click_containing(&mut h, "n = 2");
+    // Another row than the recommended one, picked by hand.
+    let rec = t.recommended.as_ref().unwrap().n;
+    let pick = if rec == 2 { 3 } else { 2 };
+    click_containing(&mut h, &format!("order {pick}"));
     assert!(settle(&mut h, Duration::from_secs(60)));
-    assert_eq!(h.state().app.chosen_order, Some(2));
-    assert_eq!(h.state().app.session.identification.settings.order, Some(2));
+    assert_eq!(h.state().app.chosen_order, Some(pick));
+    assert_eq!(
+        h.state().app.session.identification.settings.order,
+        Some(pick)
+    );
 
     // 4 Validate: the checks on fresh data, then accept.
     click(&mut h, "4 Validate");
@@ -79,7 +85,12 @@ fn clicks_through_every_step_runs_the_simulation_to_the_end_and_saves_the_sessio
         .ultimate
         .unwrap()
         .ku;
-    assert!((h.state().app.tune.cfg.kp - 0.6 * ku).abs() < 1e-9 * ku);
+    let kp_zn = h.state().app.tune.cfg.kp;
+    assert!(
+        (kp_zn - 0.6 * ku).abs() < 1e-9 * ku,
+        "kp {kp_zn} after the rule, ku {ku}; status: {}",
+        h.state().app.status.text
+    );
     let kp = format!("{}", 0.5 * ku);
     type_into(&mut h, "kp", &kp);
     assert_eq!(h.state().app.tune.cfg.kp, 0.5 * ku);
@@ -136,7 +147,7 @@ fn clicks_through_every_step_runs_the_simulation_to_the_end_and_saves_the_sessio
     // The saved file holds what the window showed.
     let (s, _warnings) = Session::load(&file).unwrap();
     assert_eq!(s.experiment.dataset.as_ref().unwrap().len(), 650);
-    assert_eq!(s.identification.settings.order, Some(2));
+    assert_eq!(s.identification.settings.order, Some(pick));
     assert_eq!(
         s.identification.model.as_ref().unwrap(),
         app.session.identification.model.as_ref().unwrap()

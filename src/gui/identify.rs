@@ -94,8 +94,10 @@ pub fn show_identify(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
                 for (i, r) in t.rows.iter().enumerate() {
                     let chosen = app.chosen_order == Some(r.n);
                     let mark = if Some(r.n) == rec { " *" } else { "" };
-                    let row = ui
-                        .selectable_label(chosen || start + i == sel, format!("n = {}{mark}", r.n));
+                    let row = ui.selectable_label(
+                        chosen || start + i == sel,
+                        format!("order {}{mark}", r.n),
+                    );
                     if row.clicked() {
                         s.activate(start + i);
                     }

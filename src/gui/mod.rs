@@ -180,6 +180,7 @@ impl GuiApp {
                 .resizable(false)
                 .exact_size(150.0)
                 .show(ui, |ui| step_list(ui, app, &mut out));
+            browse = modals(ui, app, view, &mut out);
             egui::CentralPanel::default().show(ui, |ui| {
                 let mut s = widgets::StepUi {
                     app,
@@ -196,7 +197,6 @@ impl GuiApp {
                     Step::Report => report::show(ui, &mut s),
                 }
             });
-            browse = modals(ui.ctx(), app, view, &mut out);
         }
         if let Some((target, current)) = browse {
             self.start_file_dialog(&target, &current);
@@ -450,10 +450,11 @@ fn shortcuts(ctx: &egui::Context, app: &App, out: &mut Vec<Action>) {
     }
 }
 
-/// The open dialog, prompt or help, over the window. Returns the prompt's target and text
-/// when the user asked for the desktop file dialog.
+/// The open dialog or prompt as a bar above the step's panel (so it stays in the
+/// window's accessibility tree), and the help window. Returns the prompt's target and
+/// text when the user asked for the desktop file dialog.
 fn modals(
-    ctx: &egui::Context,
+    ui: &mut egui::Ui,
     app: &App,
     view: &mut ViewState,
     out: &mut Vec<Action>,
@@ -466,7 +467,7 @@ fn modals(
                 p.display()
             ),
         };
-        egui::Modal::new(egui::Id::unique("softpid-dialog")).show(ctx, |ui| {
+        egui::Panel::top("softpid-dialog").show(ui, |ui| {
             ui.label(question);
             ui.horizontal(|ui| {
                 if ui.button("Yes").clicked() {
@@ -482,7 +483,7 @@ fn modals(
     if let Some(p) = &app.prompt {
         let text = view.prompt_text.get_or_insert_with(|| p.buffer.clone());
         let mut browse = false;
-        egui::Modal::new(egui::Id::unique("softpid-prompt")).show(ctx, |ui| {
+        egui::Panel::top("softpid-prompt").show(ui, |ui| {
             ui.label(&p.title);
             let r = ui.name_inputs("prompt text", |ui| {
                 ui.add(egui::TextEdit::singleline(text).desired_width(420.0))
@@ -522,7 +523,7 @@ fn modals(
         egui::Window::new("Help")
             .open(&mut open)
             .collapsible(false)
-            .show(ctx, |ui| {
+            .show(ui.ctx(), |ui| {
                 for (k, v) in HELP {
                     ui.horizontal(|ui| {
                         ui.label(RichText::new(*k).strong());

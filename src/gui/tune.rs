@@ -172,12 +172,10 @@ fn sliders(ui: &mut egui::Ui, s: &mut StepUi<'_>, v: &TuneView) {
         let auto = if value > 0.0 { 3.0 * value } else { fallback };
         let max = *s.view.slider_max.entry(id).or_insert(auto);
         let mut x = value;
-        let r = ui.add(
-            egui::Slider::new(&mut x, 0.0..=max.max(value))
-                .text(name)
-                .max_decimals(6),
-        );
-        if r.changed() && x != value {
+        let r = ui.add(egui::Slider::new(&mut x, 0.0..=max.max(value)).text(name));
+        // Only a user's move counts: drawing a slider may round or clamp the value shown.
+        let by_user = r.dragged() || r.has_focus() || r.clicked();
+        if by_user && r.changed() && x != value {
             s.out.push(Action::SetField(id, format!("{x}")));
         }
         if !r.dragged() && !r.has_focus() {
