@@ -122,7 +122,14 @@ impl ScreenshotPlan {
 
 impl GuiApp {
     /// The window on `app`.
-    pub fn new(app: App) -> Self {
+    pub fn new(mut app: App) -> Self {
+        // The core's greeting names the terminal's keys; say the window's instead.
+        if app.status.text.starts_with("Welcome") {
+            app.say(
+                Level::Info,
+                "Welcome: click a step on the left, type values into the fields and press Enter; Help lists the controls",
+            );
+        }
         Self {
             app,
             view: ViewState::default(),
@@ -270,9 +277,13 @@ impl GuiApp {
             return;
         }
         if ctx.input(|i| i.viewport().close_requested()) && !self.closing {
-            // Unsaved changes: ask first, as `q` does in the terminal.
-            ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
-            self.app.apply(Action::Quit);
+            if self.app.dirty {
+                // Unsaved changes: ask first, as `q` does in the terminal.
+                ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
+                self.app.apply(Action::Quit);
+            } else {
+                self.closing = true;
+            }
         }
     }
 

@@ -184,6 +184,13 @@ fn sliders(ui: &mut egui::Ui, s: &mut StepUi<'_>, v: &TuneView) {
     }
 }
 
+/// The runs of a branch within |re|, |im| ≤ 4 (finite): branches heading to infinity would
+/// otherwise give the plot points it cannot draw.
+fn near_runs(b: &[(f64, f64)]) -> Vec<&[(f64, f64)]> {
+    let near = |p: &(f64, f64)| p.0.abs() <= 4.0 && p.1.abs() <= 4.0;
+    b.split(|p| !near(p)).filter(|r| r.len() >= 2).collect()
+}
+
 /// A square view around the closed-loop poles (at least ±0.05 around their centre).
 fn pole_view(v: &TuneView) -> PlotBounds {
     let poles = v.closed_loop_poles();
@@ -226,27 +233,29 @@ fn locus(ui: &mut egui::Ui, s: &mut StepUi<'_>, v: &TuneView, side: f32) {
             }
             p.line(widgets::line("unit circle", &unit_circle(), color::FAINT));
             for b in &v.branches {
-                p.line(widgets::line("root locus", b, color::INPUT).width(1.5));
+                for run in near_runs(b) {
+                    p.line(widgets::line("root locus", run, color::INPUT).width(2.5));
+                }
             }
             let arr =
                 |z: &[(f64, f64)]| -> Vec<[f64; 2]> { z.iter().map(|p| [p.0, p.1]).collect() };
             p.points(
                 Points::new("open-loop poles", arr(&v.ol_poles))
                     .shape(MarkerShape::Cross)
-                    .radius(6.0)
+                    .radius(4.0)
                     .color(color::THIRD),
             );
             p.points(
                 Points::new("open-loop zeros", arr(&v.ol_zeros))
                     .shape(MarkerShape::Circle)
-                    .radius(5.0)
+                    .radius(4.0)
                     .color(color::THIRD),
             );
             p.points(
                 Points::new("closed-loop poles", arr(&poles))
                     .shape(MarkerShape::Square)
                     .filled(true)
-                    .radius(6.0)
+                    .radius(4.0)
                     .color(color::ERROR),
             );
         });
