@@ -5,7 +5,9 @@
 //! [`crate::app::App`] keeps the receiving end and drains it on every
 //! [`crate::app::Action::Tick`], so the front end never blocks on a job. Cancelling sets a
 //! shared flag the job may poll ([`JobCtx::cancelled`]) and forgets the job at once; late
-//! messages of a forgotten job are dropped with its channel.
+//! messages of a forgotten job are dropped with its channel. A front end that sleeps until
+//! something happens (the desktop window) gives the app a [`Waker`]: every message a job
+//! sends also calls it, so the front end redraws when a job reports progress.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
@@ -58,10 +60,40 @@ pub enum JobEvent {
     Failed(String),
 }
 
+/// Called from a worker thread after each message it sends (no UI types: a front end puts
+/// its own "redraw now" in the closure). The default does nothing.
+#[derive(Clone, Default)]
+pub struct Waker(Option<Arc<dyn Fn() + Send + Sync>>);
+
+impl Waker {
+    /// A waker calling `f`.
+    pub fn new(f: impl Fn() + Send + Sync + 'static) -> Self {
+        Self(Some(Arc::new(f)))
+    }
+
+    /// Call it (no-op for the default waker).
+    pub fn wake(&self) {
+        if let Some(f) = &self.0 {
+            f();
+        }
+    }
+}
+
+impl std::fmt::Debug for Waker {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.is_some() {
+            "Waker(set)"
+        } else {
+            "Waker(none)"
+        })
+    }
+}
+
 /// The worker's side of a job: progress reporting and the cancel flag.
 #[derive(Debug, Clone)]
 pub struct JobCtx {
     tx: Sender<JobEvent>,
+    waker: Waker,
     cancel: Arc<AtomicBool>,
     /// Shared control word for jobs that take commands while running (the live simulation
     /// reads its speed and pause state from it).
@@ -71,14 +103,19 @@ pub struct JobCtx {
 impl JobCtx {
     /// Report progress `frac` ∈ [0, 1] with a label. Returns false when the app is gone.
     pub fn progress(&self, frac: f64, label: impl Into<String>) -> bool {
-        self.tx
+        let ok = self
+            .tx
             .send(JobEvent::Progress(frac.clamp(0.0, 1.0), label.into()))
-            .is_ok()
+            .is_ok();
+        self.waker.wake();
+        ok
     }
 
     /// Send intermediate output. Returns false when the app is gone.
     pub fn partial(&self, out: JobOutput) -> bool {
-        self.tx.send(JobEvent::Partial(out)).is_ok()
+        let ok = self.tx.send(JobEvent::Partial(out)).is_ok();
+        self.waker.wake();
+        ok
     }
 
     /// True once the app cancelled the job.
@@ -110,11 +147,20 @@ impl RunningJob {
     where
         F: FnOnce(&JobCtx) -> Result<JobOutput, String> + Send + 'static,
     {
+        Self::spawn_with_waker(id, kind, control, Waker::default(), work)
+    }
+
+    /// As [`RunningJob::spawn`], calling `waker` after every message the job sends.
+    pub fn spawn_with_waker<F>(id: u64, kind: JobKind, control: u32, waker: Waker, work: F) -> Self
+    where
+        F: FnOnce(&JobCtx) -> Result<JobOutput, String> + Send + 'static,
+    {
         let (tx, rx) = mpsc::channel();
         let cancel = Arc::new(AtomicBool::new(false));
         let control = Arc::new(AtomicU32::new(control));
         let ctx = JobCtx {
             tx: tx.clone(),
+            waker: waker.clone(),
             cancel: cancel.clone(),
             control: control.clone(),
         };
@@ -129,6 +175,7 @@ impl RunningJob {
                     Err(_) => JobEvent::Failed(format!("the {} job panicked", kind.name())),
                 };
                 let _ = tx.send(ev);
+                waker.wake();
             });
         if let Err(e) = spawned {
             let (tx2, rx2) = mpsc::channel();

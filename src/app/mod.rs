@@ -34,7 +34,7 @@ pub const AUTOSAVE_FILE: &str = ".autosave.json";
 
 pub use fields::{Field, FieldId, FieldKind};
 pub use ident::ValidateView;
-pub use jobs::{JobCtx, JobEvent, JobKind, RunningJob};
+pub use jobs::{JobCtx, JobEvent, JobKind, RunningJob, Waker};
 pub use simulate::{SimOutput, SimView, Speed};
 pub use tune::{LocusPoint, TuneView};
 
@@ -425,6 +425,8 @@ pub struct App {
     pub exports: Vec<String>,
     /// Counts edits, so a save that finishes after a later edit leaves the app dirty.
     pub generation: u64,
+    /// Called by every job message (a front end's "redraw now"; none by default).
+    pub waker: Waker,
     next_job: u64,
 }
 
@@ -508,6 +510,7 @@ impl App {
             zeta_grid: geometry::zeta_wn_grid(),
             exports: Vec::new(),
             generation: 0,
+            waker: Waker::default(),
             next_job: 1,
         };
         app.load_session_state();
@@ -621,7 +624,13 @@ impl App {
         self.cancel_job(kind);
         let id = self.next_job;
         self.next_job += 1;
-        self.jobs.push(RunningJob::spawn(id, kind, control, work));
+        self.jobs.push(RunningJob::spawn_with_waker(
+            id,
+            kind,
+            control,
+            self.waker.clone(),
+            work,
+        ));
         self.say(Level::Info, format!("{} running…", kind.name()));
     }
 

@@ -6,8 +6,9 @@
 //! `tune`, `simulate`, `report`), and the status line with the running jobs at the bottom.
 //! Each frame first drains the jobs ([`Action::Tick`]), then renders from `&App` while
 //! collecting the actions the user's clicks and edits ask for, and applies them after the
-//! frame's drawing: state never changes while drawing. While a job runs the window repaints
-//! every [`FRAME`] (the live simulation streams at that rate), so a job never blocks a frame.
+//! frame's drawing: state never changes while drawing. Jobs run on worker threads and wake
+//! the window with every message they send (the app's [`crate::app::Waker`]), so it repaints
+//! when a job reports progress and a job never blocks a frame.
 //!
 //! View-only state lives in [`ViewState`]: text being typed into a field, slider ranges, the
 //! pole being dragged on the root locus, a pending file dialog. Numbers follow the app's
@@ -171,6 +172,9 @@ impl GuiApp {
         if !self.fonts_ready {
             self.fonts_ready = true;
             install_fonts(ui.ctx());
+            // Jobs wake the window with each message: it repaints when a job reports.
+            let ctx = ui.ctx().clone();
+            self.app.waker = crate::app::Waker::new(move || ctx.request_repaint());
             ui.ctx().request_repaint();
             return;
         }
@@ -216,7 +220,8 @@ impl GuiApp {
             self.view.prompt_text = None;
         }
         if self.app.busy() {
-            ui.ctx().request_repaint_after(FRAME);
+            // The jobs' waker repaints on each message; this is only a backstop.
+            ui.ctx().request_repaint_after(4 * FRAME);
         }
     }
 

@@ -1,11 +1,13 @@
-//! The two actions the desktop window added to the app core: `SetLocusGain` (dragging a
-//! closed-loop pole along the root locus) and `PromptText` (a text box or file dialog
-//! filling the open prompt). Driven headlessly, as a front end would.
+//! What the desktop window added to the app core: `SetLocusGain` (dragging a closed-loop
+//! pole along the root locus), `PromptText` (a text box or file dialog filling the open
+//! prompt) and the jobs' `Waker`. Driven headlessly, as a front end would.
 #![allow(clippy::unwrap_used)]
 
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
-use softpid::app::{Action, App, FieldId, Level, Step};
+use softpid::app::{Action, App, FieldId, Level, Step, Waker};
 use softpid::control::LocusGain;
 use softpid::ident::Model;
 
@@ -115,7 +117,7 @@ fn nearest_locus_point_gives_back_the_gain_of_a_branch_point() {
 }
 
 #[test]
-fn prompt_text_replaces_the_open_prompt_buffer() {
+fn prompt_text_replaces_the_open_prompt_buffer_and_the_save_job_wakes_the_front_end() {
     let tmp = tempfile::tempdir().unwrap();
     let mut a = tuned(tmp.path());
     a.apply(Action::GoTo(Step::Report));
@@ -133,9 +135,19 @@ fn prompt_text_replaces_the_open_prompt_buffer() {
         a.prompt.as_ref().unwrap().buffer,
         file.display().to_string()
     );
+    // The save runs as a job; its messages wake the front end.
+    let wakes = Arc::new(AtomicUsize::new(0));
+    let w = wakes.clone();
+    a.waker = Waker::new(move || {
+        w.fetch_add(1, Ordering::Relaxed);
+    });
     a.apply(Action::Activate);
     assert!(a.wait_for_jobs(std::time::Duration::from_secs(30)));
     assert!(file.is_file());
+    assert!(
+        wakes.load(Ordering::Relaxed) >= 1,
+        "the finished job woke the front end"
+    );
     // Without an open prompt the action does nothing.
     a.apply(Action::PromptText("ignored".into()));
     assert!(a.prompt.is_none());
