@@ -104,7 +104,7 @@ fn dragging_a_closed_loop_pole_along_its_branch_sets_the_gain() {
     // The overall gain scales the three gains together: the PID zeros stay put.
     for (now, before) in [(c.ki, ki0), (c.kd, kd0)] {
         assert!(
-            (now - scale * before).abs() <= 1e-6 * before.abs(),
+            (now - scale * before).abs() <= 1e-9 * before.abs(),
             "{now} is not {scale} × {before}"
         );
     }
