@@ -34,9 +34,9 @@ pub const AUTOSAVE_FILE: &str = ".autosave.json";
 
 pub use fields::{Field, FieldId, FieldKind};
 pub use ident::ValidateView;
-pub use jobs::{JobCtx, JobEvent, JobKind, RunningJob};
+pub use jobs::{JobCtx, JobEvent, JobKind, RunningJob, Waker};
 pub use simulate::{SimOutput, SimView, Speed};
-pub use tune::TuneView;
+pub use tune::{LocusPoint, TuneView};
 
 /// The seven steps of the guided walk, in order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -148,6 +148,12 @@ pub enum Action {
     CycleSpeed,
     /// Drain job messages and advance the live simulation display.
     Tick,
+    /// Put the closed-loop poles where the root locus has the varied gain K (the GUI's
+    /// pole drag): kp, ki or kd becomes K, or, for the overall gain, all three are scaled
+    /// by K. Rejected with a message when K is negative or the controller invalid.
+    SetLocusGain(f64),
+    /// Replace the open prompt's text (a front end with its own text box or file dialog).
+    PromptText(String),
 }
 
 /// Severity of the status line message.
@@ -419,6 +425,8 @@ pub struct App {
     pub exports: Vec<String>,
     /// Counts edits, so a save that finishes after a later edit leaves the app dirty.
     pub generation: u64,
+    /// Called by every job message (a front end's "redraw now"; none by default).
+    pub waker: Waker,
     next_job: u64,
 }
 
@@ -502,6 +510,7 @@ impl App {
             zeta_grid: geometry::zeta_wn_grid(),
             exports: Vec::new(),
             generation: 0,
+            waker: Waker::default(),
             next_job: 1,
         };
         app.load_session_state();
@@ -615,7 +624,13 @@ impl App {
         self.cancel_job(kind);
         let id = self.next_job;
         self.next_job += 1;
-        self.jobs.push(RunningJob::spawn(id, kind, control, work));
+        self.jobs.push(RunningJob::spawn_with_waker(
+            id,
+            kind,
+            control,
+            self.waker.clone(),
+            work,
+        ));
         self.say(Level::Info, format!("{} running…", kind.name()));
     }
 
@@ -667,6 +682,11 @@ impl App {
                 Action::Backspace => {
                     if let Some(p) = &mut self.prompt {
                         p.buffer.pop();
+                    }
+                }
+                Action::PromptText(text) => {
+                    if let Some(p) = &mut self.prompt {
+                        p.buffer = text;
                     }
                 }
                 Action::Activate => {
@@ -745,7 +765,12 @@ impl App {
                 Ok(()) => {}
                 Err(msg) => self.say(Level::Error, msg),
             },
-            Action::Input(_) | Action::Backspace | Action::Confirm(_) => {}
+            Action::Input(_) | Action::Backspace | Action::Confirm(_) | Action::PromptText(_) => {}
+            Action::SetLocusGain(k) => {
+                if let Err(msg) = self.set_locus_gain(k) {
+                    self.say(Level::Error, msg);
+                }
+            }
             Action::Cancel => {
                 let kind = self.jobs.last().map(|j| j.kind);
                 if let Some(k) = kind {
