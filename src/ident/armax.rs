@@ -896,25 +896,27 @@ fn shifted_lstsq(
     Some((theta, resid))
 }
 
-/// ⟨a, b⟩ with four partial sums (vectorisable; fixed order, so deterministic).
+/// ⟨a, b⟩ with four partial sums (two SIMD lanes × two chains; fixed order, so
+/// deterministic).
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [0.0; 4];
-    let ca = a.chunks_exact(4);
-    let cb = b.chunks_exact(4);
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        acc[0] += x[0] * y[0];
-        acc[1] += x[1] * y[1];
-        acc[2] += x[2] * y[2];
-        acc[3] += x[3] * y[3];
+    let (mut p, mut q) = ([0.0f64; 2], [0.0f64; 2]);
+    let mut i = 0;
+    while i + 4 <= n {
+        let (x, y) = (&a[i..i + 4], &b[i..i + 4]);
+        p[0] += x[0] * y[0];
+        p[1] += x[1] * y[1];
+        q[0] += x[2] * y[2];
+        q[1] += x[3] * y[3];
+        i += 4;
     }
     let mut tail = 0.0;
-    for (x, y) in ra.iter().zip(rb) {
-        tail += x * y;
+    while i < n {
+        tail += a[i] * b[i];
+        i += 1;
     }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+    (p[0] + p[1]) + (q[0] + q[1]) + tail
 }
 
 /// Free responses g_m of 1/C to a unit initial state ε(−m−1) = 1 (m = 0…nc−1).
