@@ -324,7 +324,8 @@ impl Problem<'_> {
         let mut jtj = cols.gram(dim);
         let x0 = self.na + self.nb + self.nc;
         let x = &th[x0..];
-        let mut jtr = DVector::from_fn(dim, |j, _| dot(cols.col(j), e));
+        let all: Vec<&[f64]> = (0..dim).map(|j| cols.col(j)).collect();
+        let mut jtr = DVector::from_vec(multi_dot(e, &all));
         for (m, xm) in x.iter().enumerate() {
             jtj[(x0 + m, x0 + m)] += 1.0;
             jtr[x0 + m] += xm;
@@ -765,17 +766,19 @@ impl Columns {
     /// The Gram matrix ΣₜJ(t)ᵀJ(t) of the columns (dim × dim), from the family structure.
     fn gram(&self, dim: usize) -> DMatrix<f64> {
         let n = self.n;
+        let nf = self.fams.len();
         let mut out = DMatrix::<f64>::zeros(dim, dim);
         let e = dot(&self.h, &self.h);
+        // D_i = ⟨h(1..), c_i(..N−1)⟩ for every column but each family's last.
         let dvals: Vec<Vec<f64>> = self
             .fams
             .iter()
             .map(|f| {
-                f.alpha
+                let cols: Vec<&[f64]> = f.cols[..f.cols.len() - 1]
                     .iter()
-                    .enumerate()
-                    .map(|(i, _)| dot(&self.h[1..], &self.col(f.cols[i])[..n - 1]))
-                    .collect()
+                    .map(|&j| &self.col(j)[..n - 1])
+                    .collect();
+                multi_dot(&self.h[1..], &cols)
             })
             .collect();
         let last: Vec<Vec<f64>> = self
@@ -783,19 +786,41 @@ impl Columns {
             .iter()
             .map(|f| f.cols.iter().map(|&j| self.col(j)[n - 1]).collect())
             .collect();
-        for p in 0..self.fams.len() {
-            for q in p..self.fams.len() {
+        // First rows: ⟨c^p_0, c^q_j⟩ for q ≥ p and every j, one pass over c^p_0.
+        let rows: Vec<Vec<f64>> = (0..nf)
+            .map(|p| {
+                let cols: Vec<&[f64]> = self.fams[p..]
+                    .iter()
+                    .flat_map(|f| f.cols.iter().map(|&j| self.col(j)))
+                    .collect();
+                multi_dot(self.col(self.fams[p].cols[0]), &cols)
+            })
+            .collect();
+        // First columns: ⟨c^p_i, c^q_0⟩ for p < q and i ≥ 1, one pass over c^q_0.
+        let firsts: Vec<Vec<f64>> = (0..nf)
+            .map(|q| {
+                let cols: Vec<&[f64]> = self.fams[..q]
+                    .iter()
+                    .flat_map(|f| f.cols[1..].iter().map(|&j| self.col(j)))
+                    .collect();
+                multi_dot(self.col(self.fams[q].cols[0]), &cols)
+            })
+            .collect();
+        for p in 0..nf {
+            // Offset of family q's columns in rows[p].
+            let mut row_off = 0;
+            for q in p..nf {
                 let (fp, fq) = (&self.fams[p], &self.fams[q]);
                 let (mp, mq) = (fp.cols.len(), fq.cols.len());
+                // Offset of family p's columns (i ≥ 1) in firsts[q].
+                let first_off: usize = self.fams[..p].iter().map(|f| f.cols.len() - 1).sum();
                 let mut s = vec![0.0; mp * mq];
-                for j in 0..mq {
-                    s[j] = dot(self.col(fp.cols[0]), self.col(fq.cols[j]));
-                }
+                s[..mq].copy_from_slice(&rows[p][row_off..row_off + mq]);
                 for i in 1..mp {
                     s[i * mq] = if p == q {
                         s[i]
                     } else {
-                        dot(self.col(fp.cols[i]), self.col(fq.cols[0]))
+                        firsts[q][first_off + i - 1]
                     };
                 }
                 for i in 0..mp - 1 {
@@ -816,10 +841,48 @@ impl Columns {
                         out[(fq.cols[j], fp.cols[i])] = v;
                     }
                 }
+                row_off += mq;
             }
         }
         out
     }
+}
+
+/// ⟨a, b_k⟩ for every k, four b's per pass over `a` (each with two two-lane partial sums, so
+/// a is loaded once per four products); the same sums in the same order as [`dot`].
+fn multi_dot(a: &[f64], bs: &[&[f64]]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(bs.len());
+    let mut chunks = bs.chunks_exact(4);
+    for c in chunks.by_ref() {
+        let n = c.iter().fold(a.len(), |m, b| m.min(b.len()));
+        let a = &a[..n];
+        let (b0, b1, b2, b3) = (&c[0][..n], &c[1][..n], &c[2][..n], &c[3][..n]);
+        let mut p = [[0.0f64; 2]; 4];
+        let mut q = [[0.0f64; 2]; 4];
+        let mut i = 0;
+        while i + 4 <= n {
+            let x = &a[i..i + 4];
+            for (k, b) in [b0, b1, b2, b3].iter().enumerate() {
+                let y = &b[i..i + 4];
+                p[k][0] += x[0] * y[0];
+                p[k][1] += x[1] * y[1];
+                q[k][0] += x[2] * y[2];
+                q[k][1] += x[3] * y[3];
+            }
+            i += 4;
+        }
+        for (k, b) in [b0, b1, b2, b3].iter().enumerate() {
+            let mut tail = 0.0;
+            for t in i..n {
+                tail += a[t] * b[t];
+            }
+            out.push((p[k][0] + p[k][1]) + (q[k][0] + q[k][1]) + tail);
+        }
+    }
+    for b in chunks.remainder() {
+        out.push(dot(a, b));
+    }
+    out
 }
 
 /// Least squares min ‖rhs − Φθ‖ for regressors that are shifted copies of a few sequences:

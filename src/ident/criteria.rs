@@ -199,6 +199,12 @@ pub fn scores_from_errors(eps: &[f64], d: usize, fit: Option<f64>) -> Scores {
 
 /// Scores of `m` on an already cut (and offset) window.
 pub(crate) fn scores_on_window(m: &Model, w: &Window) -> Result<Scores, IdentError> {
+    check_window(m, w)?;
+    let eps = prediction_errors(m, &w.u, &w.y);
+    scores_with_errors(m, w, &eps)
+}
+
+fn check_window(m: &Model, w: &Window) -> Result<(), IdentError> {
     let n0 = model_n0(m);
     if w.u.len() <= n0 + 1 {
         return Err(IdentError::NotEnoughSamples {
@@ -206,10 +212,15 @@ pub(crate) fn scores_on_window(m: &Model, w: &Window) -> Result<Scores, IdentErr
             found: w.u.len(),
         });
     }
-    let eps = prediction_errors(m, &w.u, &w.y);
+    Ok(())
+}
+
+/// [`scores_on_window`] with the window's prediction errors `eps` already computed.
+pub(crate) fn scores_with_errors(m: &Model, w: &Window, eps: &[f64]) -> Result<Scores, IdentError> {
+    check_window(m, w)?;
     let yhat = simulate(m, &w.u, Some(&w.y));
     let fit = Some(fit_percent(&w.y, &yhat)).filter(|f| f.is_finite() && *f > -1e6);
-    let s = scores_from_errors(&eps, m.n_params(), fit);
+    let s = scores_from_errors(eps, m.n_params(), fit);
     if [s.v, s.aic, s.bic, s.fpe].iter().all(|v| v.is_finite()) {
         Ok(s)
     } else {

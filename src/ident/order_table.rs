@@ -442,7 +442,9 @@ fn cell(
     est_range: &Range<usize>,
 ) -> Result<Cell, IdentError> {
     let model = spec.fit(n, nk, ds)?;
-    let est = criteria::scores(&model, ds, est_range.clone())?;
+    let w = data::window(ds, Some(est_range.clone()), false, model.offsets())?;
+    let eps = criteria::prediction_errors(&model, &w.u, &w.y);
+    let est = criteria::scores_with_errors(&model, &w, &eps)?;
     let val = match (&spec.validation_data, &spec.validation) {
         (Some(vd), r) => {
             let r = r.clone().unwrap_or_else(|| data::default_range(vd));
@@ -451,8 +453,6 @@ fn cell(
         (None, Some(r)) => Some(criteria::scores(&model, ds, r.clone())?),
         (None, None) => None,
     };
-    let w = data::window(ds, Some(est_range.clone()), false, model.offsets())?;
-    let eps = criteria::prediction_errors(&model, &w.u, &w.y);
     let pz = validation::poles_zeros(&model)?;
     let canc = validation::cancellations(&pz, validation::CANCELLATION_DISTANCE);
     Ok(Cell {
