@@ -18,7 +18,10 @@
 //! regressors filtered by 1/C. Start: a high-order ARX (orders max(na,nb)+nc+3) gives
 //! residuals ê, then the pseudo-linear regression of y on [−y, u, ê] lags gives (A, B, C)
 //! (Hannan–Rissanen), and the initial states x set to their optimum for that (A, B, C)
-//! (ε is affine in x). Every trial C is kept minimum phase with a margin: a step that would
+//! (ε is affine in x). An accepted step that overshot (the parabola through φ(0), φ'(0), φ(1)
+//! along it has its minimum inside (0.05, 0.95)) is replaced by that point when it is lower
+//! (a quadratic line search; the PEM objective of over-parameterised orders is far from
+//! quadratic, and the Gauss–Newton gain ratio there is ≈ 0.25). Every trial C is kept minimum phase with a margin: a step that would
 //! take a root of C to modulus ≥ 0.999 is halved until it does not (a feasible backtrack);
 //! if that fails, or for the start value, roots of modulus ≥ 0.999 are reflected to 1/z̄ with
 //! the modulus capped at 0.999 (without the cap, over-fitted orders spend most iterations
@@ -426,6 +429,37 @@ impl Problem<'_> {
         }
     }
 
+    /// Quadratic line search along an accepted step δ = cand − th: with φ(α) the objective at
+    /// th + αδ, φ(0), φ'(0) = 2gᵀδ and φ(1) give the parabola's minimiser α*; when it lies in
+    /// (0.05, 0.95) (the step overshot: the gain ratio was low) and φ(α*) < φ(1), that point
+    /// is returned instead.
+    fn line_search(
+        &self,
+        th: &[f64],
+        cand: &[f64],
+        g: &DVector<f64>,
+        ev: &Eval,
+        ec: &Eval,
+    ) -> Result<Option<(Vec<f64>, Eval)>, IdentError> {
+        let step: Vec<f64> = cand.iter().zip(th).map(|(c, t)| c - t).collect();
+        let slope = 2.0 * step.iter().zip(g.iter()).map(|(a, b)| a * b).sum::<f64>();
+        let curv = ec.obj - ev.obj - slope;
+        if !(slope < 0.0 && curv > 0.0) {
+            return Ok(None);
+        }
+        let alpha = -slope / (2.0 * curv);
+        if !(alpha > 0.05 && alpha < 0.95) {
+            return Ok(None);
+        }
+        let mut c2: Vec<f64> = th.iter().zip(&step).map(|(t, d)| t + alpha * d).collect();
+        self.keep_inside(th, &mut c2);
+        self.stabilise(&mut c2)?;
+        Ok(self
+            .evaluate(&c2)
+            .filter(|e2| e2.obj < ec.obj)
+            .map(|e2| (c2, e2)))
+    }
+
     /// Shorten the step from `th` to `cand` (halving, at most 20 times) until C of `cand`
     /// has all roots inside the reflection radius; `th` itself is inside.
     fn keep_inside(&self, th: &[f64], cand: &mut [f64]) {
@@ -599,7 +633,11 @@ impl Problem<'_> {
                         th.iter().zip(delta.iter()).map(|(a, d)| a + d).collect();
                     self.keep_inside(&th, &mut cand);
                     self.stabilise(&mut cand)?;
-                    if let Some(ec) = self.evaluate(&cand).filter(|ec| ec.obj < ev.obj) {
+                    if let Some(mut ec) = self.evaluate(&cand).filter(|ec| ec.obj < ev.obj) {
+                        if let Some((c2, e2)) = self.line_search(&th, &cand, g, &ev, &ec)? {
+                            cand = c2;
+                            ec = e2;
+                        }
                         if ev.obj - ec.obj <= tol * ev.obj {
                             stalled += 1;
                         } else {
