@@ -17,6 +17,7 @@ pub mod ident;
 pub mod jobs;
 mod sessions;
 pub mod simulate;
+pub mod text;
 pub mod tune;
 
 use std::path::PathBuf;

@@ -8,7 +8,7 @@ use egui::RichText;
 use egui_plot::{Legend, MarkerShape, Plot, Points};
 
 use super::widgets::{self, StepUi, color};
-use crate::app::{JobKind, Step};
+use crate::app::{JobKind, Step, text};
 use crate::ident::order_table::Stat;
 
 /// Draw the Identify step.
@@ -43,23 +43,7 @@ pub fn show_identify(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
         );
         ui.label(&r.reason);
     }
-    ui.label(format!(
-        "{:?}, nk = {}, trials {}, {}, estimation rows {}..{}{}",
-        t.structure,
-        t.nk,
-        t.trials,
-        if t.detrend {
-            "detrended"
-        } else {
-            "not detrended"
-        },
-        t.estimation.start,
-        t.estimation.end,
-        t.validation
-            .as_ref()
-            .map(|v| format!(", validation {}..{}", v.start, v.end))
-            .unwrap_or_default()
-    ));
+    ui.label(format!("{:?}  {}", t.structure, text::table_settings(t)));
     if let Some(n) = app.chosen_order {
         ui.label(format!("chosen model: n = {n} (click a row to change)"));
     }

@@ -14,62 +14,19 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
         .show(ui, |ui| widgets::field_list(ui, s));
     let app = s.app;
     let ss = &app.session;
-    let saved = match (&app.session_path, app.dirty) {
-        (Some(p), false) => format!("saved to {}", p.display()),
-        (Some(p), true) => format!("{} (unsaved changes)", p.display()),
-        (None, _) => "not saved yet".to_string(),
-    };
-    let ds = ss
-        .experiment
-        .dataset
-        .as_ref()
-        .map_or("none".to_string(), |d| {
-            format!("{} samples, warm-up {}", d.len(), d.warmup)
-        });
-    let model = ss
-        .identification
-        .model
-        .as_ref()
-        .map_or("none".to_string(), |m| {
-            format!(
-                "{:?} na={} nb={} nc={} nk={}",
-                m.structure,
-                m.na(),
-                m.nb(),
-                m.nc(),
-                m.nk
-            )
-        });
-    let ctl = ss
-        .controller
-        .result
-        .as_ref()
-        .map_or("none".to_string(), |r| {
-            format!(
-                "kp {:.4} ki {:.4} kd {:.5}{} — {}",
-                r.pid.kp,
-                r.pid.ki,
-                r.pid.kd,
-                if r.pid.extra_integrator {
-                    " + extra integrator"
-                } else {
-                    ""
-                },
-                if r.stable { "stable" } else { "unstable" }
-            )
-        });
+    let sum = app.session_summary();
     ui.heading(format!("session {}", ss.name));
     egui::Grid::new("softpid-report-summary")
         .num_columns(2)
         .spacing([16.0, 4.0])
         .show(ui, |ui| {
             for (k, v) in [
-                ("file", saved),
+                ("file", sum.saved),
                 ("autosave", app.autosave.path().display().to_string()),
                 ("finger", ss.finger.definition.name.clone()),
-                ("dataset", ds),
-                ("model", model),
-                ("controller", ctl),
+                ("dataset", sum.dataset),
+                ("model", sum.model),
+                ("controller", sum.controller),
             ] {
                 ui.label(RichText::new(k).strong());
                 ui.label(v);

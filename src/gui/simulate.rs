@@ -7,6 +7,7 @@ use egui::RichText;
 use egui_plot::{Legend, Line, Plot};
 
 use super::widgets::{self, StepUi, color};
+use crate::app::text;
 use crate::sim::Status;
 
 /// Draw the Simulate step.
@@ -123,12 +124,6 @@ fn metrics(ui: &mut egui::Ui, s: &StepUi<'_>) {
     let v = &s.app.sim;
     let d = v.metrics.as_ref();
     let b = v.baseline.as_ref().map(|e| &e.metrics);
-    let f = widgets::fmt;
-    let yn = |x: Option<bool>, yes: &str, no: &str| match x {
-        Some(true) => yes.to_string(),
-        Some(false) => no.to_string(),
-        None => "—".into(),
-    };
     ui.strong("metrics, cm");
     match &v.baseline_error {
         Some(e) => widgets::error_label(ui, &format!("baseline: {e}")),
@@ -143,58 +138,7 @@ fn metrics(ui: &mut egui::Ui, s: &StepUi<'_>) {
                 ui.label(RichText::new(h).strong());
             }
             ui.end_row();
-            let rows = [
-                (
-                    "RMSE",
-                    f(d.map(|m| m.main.rmse), 4),
-                    f(b.map(|m| m.main.rmse), 4),
-                ),
-                (
-                    "RMSE* flip",
-                    f(d.map(|m| m.after_first_flip.rmse), 4),
-                    f(b.map(|m| m.after_first_flip.rmse), 4),
-                ),
-                (
-                    "IAE",
-                    f(d.map(|m| m.main.iae), 3),
-                    f(b.map(|m| m.main.iae), 3),
-                ),
-                (
-                    "max |e|",
-                    f(d.map(|m| m.main.max_abs_error), 4),
-                    f(b.map(|m| m.main.max_abs_error), 4),
-                ),
-                (
-                    "effort",
-                    f(d.map(|m| m.main.control_effort), 1),
-                    f(b.map(|m| m.main.control_effort), 1),
-                ),
-                (
-                    "saturated s",
-                    f(d.map(|m| m.main.saturated_s), 2),
-                    f(b.map(|m| m.main.saturated_s), 2),
-                ),
-                (
-                    "hold ptp",
-                    f(d.and_then(|m| m.hold_ptp()), 4),
-                    f(b.and_then(|m| m.hold_ptp()), 4),
-                ),
-                (
-                    "hunting",
-                    yn(d.map(|m| m.hunting()), "HUNTS", "no"),
-                    yn(b.map(|m| m.hunting()), "HUNTS", "no"),
-                ),
-                (
-                    "step",
-                    yn(d.map(|m| m.step_ok()), "ok", "FAIL"),
-                    yn(b.map(|m| m.step_ok()), "ok", "FAIL"),
-                ),
-                (
-                    "stable",
-                    yn(d.map(|m| m.stable), "yes", "NO"),
-                    yn(b.map(|m| m.stable), "yes", "NO"),
-                ),
-            ];
+            let rows = text::metric_rows(d, b);
             for (name, a, c) in rows {
                 ui.label(name);
                 ui.label(a);
@@ -213,14 +157,7 @@ fn sweep(ui: &mut egui::Ui, s: &StepUi<'_>) {
             egui::Grid::new("softpid-sweep-table")
                 .striped(true)
                 .show(ui, |ui| {
-                    for h in [
-                        "variation",
-                        "stable",
-                        "RMSE*",
-                        "hold ptp",
-                        "hunting",
-                        "step",
-                    ] {
+                    for h in text::SWEEP_HEADERS {
                         ui.label(RichText::new(h).strong());
                     }
                     ui.end_row();
@@ -228,11 +165,9 @@ fn sweep(ui: &mut egui::Ui, s: &StepUi<'_>) {
                         ui.label(&r.variation.name);
                         match &r.result {
                             Ok(m) => {
-                                ui.label(if m.stable { "yes" } else { "no" });
-                                ui.label(widgets::fmt(Some(m.after_first_flip.rmse), 4));
-                                ui.label(widgets::fmt(m.hold_ptp(), 4));
-                                ui.label(if m.hunting() { "HUNTS" } else { "no" });
-                                ui.label(if m.step_ok() { "ok" } else { "FAIL" });
+                                for c in text::sweep_cells(m) {
+                                    ui.label(c);
+                                }
                             }
                             Err(e) => {
                                 ui.label(e);

@@ -63,12 +63,7 @@ pub fn line(name: &str, v: &[(f64, f64)], c: Color32) -> Line<'static> {
 }
 
 /// A number at fixed precision, or "—".
-pub fn fmt(v: Option<f64>, prec: usize) -> String {
-    match v {
-        Some(x) if x.is_finite() => format!("{x:.prec$}"),
-        _ => "—".into(),
-    }
-}
+pub use crate::app::text::fmt_opt as fmt;
 
 /// A chart of `series` against `x_label`, `height` points tall.
 pub fn chart(

@@ -18,6 +18,7 @@ use ratatui::widgets::{
 
 use super::keys::help_lines;
 use crate::app::geometry::bounds;
+use crate::app::text::{self, fmt_opt as f};
 use crate::app::{App, Dialog, FieldKind, JobKind, Level, PromptTarget, Step};
 
 /// Smallest usable terminal width.
@@ -117,14 +118,6 @@ fn centered(area: Rect, w: u16, h: u16) -> Rect {
         w,
         h,
     )
-}
-
-/// Fixed-precision number or a dash for none / non-finite.
-fn f(v: Option<f64>, prec: usize) -> String {
-    match v {
-        Some(x) if x.is_finite() => format!("{x:.prec$}"),
-        _ => "—".into(),
-    }
 }
 
 fn axis_labels(lo: f64, hi: f64, prec: usize) -> Vec<Line<'static>> {
@@ -784,22 +777,7 @@ impl App {
                     );
                     info.push(Line::from(r.reason.clone()));
                 }
-                info.push(Line::from(format!(
-                    "nk = {}  trials {}  {}  estimation rows {}..{}{}",
-                    t.nk,
-                    t.trials,
-                    if t.detrend {
-                        "detrended"
-                    } else {
-                        "not detrended"
-                    },
-                    t.estimation.start,
-                    t.estimation.end,
-                    t.validation
-                        .as_ref()
-                        .map(|v| format!(", validation {}..{}", v.start, v.end))
-                        .unwrap_or_default()
-                )));
+                info.push(Line::from(text::table_settings(t)));
                 if let Some(n) = self.chosen_order {
                     info.push(Line::from(format!(
                         "chosen model: n = {n} (Enter on a row to change)"
@@ -1148,22 +1126,9 @@ impl App {
                 .sweep
                 .iter()
                 .map(|r| match &r.result {
-                    Ok(m) => Row::new(vec![
-                        r.variation.name.clone(),
-                        if m.stable { "yes".into() } else { "no".into() },
-                        f(Some(m.after_first_flip.rmse), 4),
-                        f(m.hold_ptp(), 4),
-                        if m.hunting() {
-                            "HUNTS".into()
-                        } else {
-                            "no".into()
-                        },
-                        if m.step_ok() {
-                            "ok".into()
-                        } else {
-                            "FAIL".into()
-                        },
-                    ]),
+                    Ok(m) => Row::new(
+                        std::iter::once(r.variation.name.clone()).chain(text::sweep_cells(m)),
+                    ),
                     Err(e) => Row::new(vec![r.variation.name.clone(), e.clone()]),
                 })
                 .collect();
@@ -1178,17 +1143,7 @@ impl App {
                     Constraint::Fill(1),
                 ],
             )
-            .header(
-                Row::new(vec![
-                    "variation",
-                    "stable",
-                    "RMSE*",
-                    "hold ptp",
-                    "hunting",
-                    "step",
-                ])
-                .style(Style::new().fg(Color::Cyan)),
-            )
+            .header(Row::new(text::SWEEP_HEADERS).style(Style::new().fg(Color::Cyan)))
             .block(Block::bordered().title("robustness sweep (RMSE* after the first flip, cm)"))
             .render(sweep_a, buf);
         }
@@ -1216,64 +1171,10 @@ impl App {
             .render(fing_a, buf);
         let d = v.metrics.as_ref();
         let b = v.baseline.as_ref().map(|e| &e.metrics);
-        let yn = |x: Option<bool>, yes: &str, no: &str| match x {
-            Some(true) => yes.to_string(),
-            Some(false) => no.to_string(),
-            None => "—".into(),
-        };
-        let row = |name: &str, a: String, c: String| Row::new(vec![name.to_string(), a, c]);
-        let rows = vec![
-            row(
-                "RMSE",
-                f(d.map(|m| m.main.rmse), 4),
-                f(b.map(|m| m.main.rmse), 4),
-            ),
-            row(
-                "RMSE* flip",
-                f(d.map(|m| m.after_first_flip.rmse), 4),
-                f(b.map(|m| m.after_first_flip.rmse), 4),
-            ),
-            row(
-                "IAE",
-                f(d.map(|m| m.main.iae), 3),
-                f(b.map(|m| m.main.iae), 3),
-            ),
-            row(
-                "max |e|",
-                f(d.map(|m| m.main.max_abs_error), 4),
-                f(b.map(|m| m.main.max_abs_error), 4),
-            ),
-            row(
-                "effort",
-                f(d.map(|m| m.main.control_effort), 1),
-                f(b.map(|m| m.main.control_effort), 1),
-            ),
-            row(
-                "saturated s",
-                f(d.map(|m| m.main.saturated_s), 2),
-                f(b.map(|m| m.main.saturated_s), 2),
-            ),
-            row(
-                "hold ptp",
-                f(d.and_then(|m| m.hold_ptp()), 4),
-                f(b.and_then(|m| m.hold_ptp()), 4),
-            ),
-            row(
-                "hunting",
-                yn(d.map(|m| m.hunting()), "HUNTS", "no"),
-                yn(b.map(|m| m.hunting()), "HUNTS", "no"),
-            ),
-            row(
-                "step",
-                yn(d.map(|m| m.step_ok()), "ok", "FAIL"),
-                yn(b.map(|m| m.step_ok()), "ok", "FAIL"),
-            ),
-            row(
-                "stable",
-                yn(d.map(|m| m.stable), "yes", "NO"),
-                yn(b.map(|m| m.stable), "yes", "NO"),
-            ),
-        ];
+        let rows: Vec<Row> = text::metric_rows(d, b)
+            .into_iter()
+            .map(|(name, a, c)| Row::new(vec![name.to_string(), a, c]))
+            .collect();
         let title = match &v.baseline_error {
             Some(e) => format!("metrics (baseline: {e})"),
             None => "metrics, cm (baseline: ARX(2,2) + ZN PI)".into(),
@@ -1293,59 +1194,16 @@ impl App {
 
     fn render_report(&self, area: Rect, buf: &mut Buffer) {
         let s = &self.session;
-        let saved = match (&self.session_path, self.dirty) {
-            (Some(p), false) => format!("saved to {}", p.display()),
-            (Some(p), true) => format!("{} (unsaved changes)", p.display()),
-            (None, _) => "not saved yet".to_string(),
-        };
-        let ds = s
-            .experiment
-            .dataset
-            .as_ref()
-            .map_or("none".to_string(), |d| {
-                format!("{} samples, warm-up {}", d.len(), d.warmup)
-            });
-        let model = s
-            .identification
-            .model
-            .as_ref()
-            .map_or("none".to_string(), |m| {
-                format!(
-                    "{:?} na={} nb={} nc={} nk={}",
-                    m.structure,
-                    m.na(),
-                    m.nb(),
-                    m.nc(),
-                    m.nk
-                )
-            });
-        let ctl = s
-            .controller
-            .result
-            .as_ref()
-            .map_or("none".to_string(), |r| {
-                format!(
-                    "kp {:.4} ki {:.4} kd {:.5}{} — {}",
-                    r.pid.kp,
-                    r.pid.ki,
-                    r.pid.kd,
-                    if r.pid.extra_integrator {
-                        " + extra integrator"
-                    } else {
-                        ""
-                    },
-                    if r.stable { "stable" } else { "unstable" }
-                )
-            });
+        let sum = self.session_summary();
         let mut lines = vec![
             Line::from(format!("session  {}", s.name)).bold(),
-            Line::from(format!("file     {saved}")),
+            Line::from(format!("file     {}", sum.saved)),
             Line::from(format!("autosave {}", self.autosave.path().display())),
             Line::from(""),
             Line::from(format!("finger     {}", s.finger.definition.name)),
-            Line::from(format!("dataset    {ds}")),
-            Line::from(format!("model      {model}")),
-            Line::from(format!("controller {ctl}")),
+            Line::from(format!("dataset    {}", sum.dataset)),
+            Line::from(format!("model      {}", sum.model)),
+            Line::from(format!("controller {}", sum.controller)),
             Line::from(""),
         ];
         if self.exports.is_empty() {

@@ -1,0 +1,194 @@
+//! Display strings both front ends show the same way (one source of truth per table): the
+//! designed-versus-baseline metrics of the Simulate step, the robustness-sweep cells, the
+//! order table's settings line and the Report step's session summary. Values keep the units
+//! of DESIGN.md §3 (ΔR and errors in cm, times in s); a missing or non-finite value is "—".
+
+use super::App;
+use crate::ident::order_table::OrderTable;
+use crate::sim::metrics::RunMetrics;
+
+/// `v` with `prec` decimals, or "—" when absent or not finite.
+pub fn fmt_opt(v: Option<f64>, prec: usize) -> String {
+    match v {
+        Some(x) if x.is_finite() => format!("{x:.prec$}"),
+        _ => "—".into(),
+    }
+}
+
+fn yes_no(x: Option<bool>, yes: &str, no: &str) -> String {
+    match x {
+        Some(true) => yes.to_string(),
+        Some(false) => no.to_string(),
+        None => "—".into(),
+    }
+}
+
+/// The Simulate step's metrics table: (name, designed, baseline) per row.
+pub fn metric_rows(
+    designed: Option<&RunMetrics>,
+    baseline: Option<&RunMetrics>,
+) -> Vec<(&'static str, String, String)> {
+    let (d, b) = (designed, baseline);
+    let num = |name, prec, get: fn(&RunMetrics) -> Option<f64>| {
+        (
+            name,
+            fmt_opt(d.and_then(get), prec),
+            fmt_opt(b.and_then(get), prec),
+        )
+    };
+    let flag = |name, yes, no, get: fn(&RunMetrics) -> bool| {
+        (
+            name,
+            yes_no(d.map(get), yes, no),
+            yes_no(b.map(get), yes, no),
+        )
+    };
+    vec![
+        num("RMSE", 4, |m| Some(m.main.rmse)),
+        num("RMSE* flip", 4, |m| Some(m.after_first_flip.rmse)),
+        num("IAE", 3, |m| Some(m.main.iae)),
+        num("max |e|", 4, |m| Some(m.main.max_abs_error)),
+        num("effort", 1, |m| Some(m.main.control_effort)),
+        num("saturated s", 2, |m| Some(m.main.saturated_s)),
+        num("hold ptp", 4, RunMetrics::hold_ptp),
+        flag("hunting", "HUNTS", "no", RunMetrics::hunting),
+        flag("step", "ok", "FAIL", RunMetrics::step_ok),
+        flag("stable", "yes", "NO", |m| m.stable),
+    ]
+}
+
+/// Column headers of [`sweep_cells`] (after the variation's name).
+pub const SWEEP_HEADERS: [&str; 6] = [
+    "variation",
+    "stable",
+    "RMSE*",
+    "hold ptp",
+    "hunting",
+    "step",
+];
+
+/// One robustness-sweep row after the variation's name: stable, RMSE after the first flip,
+/// hold peak-to-peak, hunting, step.
+pub fn sweep_cells(m: &RunMetrics) -> [String; 5] {
+    [
+        if m.stable { "yes" } else { "no" }.into(),
+        fmt_opt(Some(m.after_first_flip.rmse), 4),
+        fmt_opt(m.hold_ptp(), 4),
+        if m.hunting() { "HUNTS" } else { "no" }.into(),
+        if m.step_ok() { "ok" } else { "FAIL" }.into(),
+    ]
+}
+
+/// The order table's settings: nk, trials, detrending and the row ranges.
+pub fn table_settings(t: &OrderTable) -> String {
+    format!(
+        "nk = {}  trials {}  {}  estimation rows {}..{}{}",
+        t.nk,
+        t.trials,
+        if t.detrend {
+            "detrended"
+        } else {
+            "not detrended"
+        },
+        t.estimation.start,
+        t.estimation.end,
+        t.validation
+            .as_ref()
+            .map(|v| format!(", validation {}..{}", v.start, v.end))
+            .unwrap_or_default()
+    )
+}
+
+/// The Report step's summary of the session, one string per item.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionSummary {
+    /// Where the session is saved and whether it has unsaved changes.
+    pub saved: String,
+    /// The dataset's length and warm-up, or "none".
+    pub dataset: String,
+    /// The chosen model's structure and orders, or "none".
+    pub model: String,
+    /// The controller's gains and loop stability, or "none".
+    pub controller: String,
+}
+
+impl App {
+    /// The session summary shown on the Report step.
+    pub fn session_summary(&self) -> SessionSummary {
+        let s = &self.session;
+        let saved = match (&self.session_path, self.dirty) {
+            (Some(p), false) => format!("saved to {}", p.display()),
+            (Some(p), true) => format!("{} (unsaved changes)", p.display()),
+            (None, _) => "not saved yet".to_string(),
+        };
+        let dataset = s
+            .experiment
+            .dataset
+            .as_ref()
+            .map_or("none".to_string(), |d| {
+                format!("{} samples, warm-up {}", d.len(), d.warmup)
+            });
+        let model = s
+            .identification
+            .model
+            .as_ref()
+            .map_or("none".to_string(), |m| {
+                format!(
+                    "{:?} na={} nb={} nc={} nk={}",
+                    m.structure,
+                    m.na(),
+                    m.nb(),
+                    m.nc(),
+                    m.nk
+                )
+            });
+        let controller = s
+            .controller
+            .result
+            .as_ref()
+            .map_or("none".to_string(), |r| {
+                format!(
+                    "kp {:.4} ki {:.4} kd {:.5}{} — {}",
+                    r.pid.kp,
+                    r.pid.ki,
+                    r.pid.kd,
+                    if r.pid.extra_integrator {
+                        " + extra integrator"
+                    } else {
+                        ""
+                    },
+                    if r.stable { "stable" } else { "unstable" }
+                )
+            });
+        SessionSummary {
+            saved,
+            dataset,
+            model,
+            controller,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn missing_or_non_finite_values_show_a_dash_and_both_columns_have_every_row() {
+        assert_eq!(fmt_opt(Some(0.012345), 4), "0.0123");
+        assert_eq!(fmt_opt(Some(f64::NAN), 4), "—");
+        assert_eq!(fmt_opt(None, 2), "—");
+        let rows = metric_rows(None, None);
+        assert_eq!(rows.len(), 10);
+        assert!(rows.iter().all(|(_, d, b)| d == "—" && b == "—"));
+        assert_eq!(rows[1].0, "RMSE* flip");
+    }
+
+    #[test]
+    fn a_new_app_summarises_an_unsaved_session_without_a_model() {
+        let app = App::new();
+        let s = app.session_summary();
+        assert_eq!(s.saved, "not saved yet");
+        assert_eq!(s.model, "none");
+    }
+}
