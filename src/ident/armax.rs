@@ -27,9 +27,10 @@
 //! the modulus capped at 0.999 (without the cap, over-fitted orders spend most iterations
 //! creeping a C root towards the unit circle). Stop when the Gauss–Newton step promises a
 //! relative improvement below `tolerance`, when three accepted steps in a row improve by less
-//! than `tolerance` (relative; a minimum on the stability boundary of C, where the undamped
-//! step points outside, ends this way), or when no damped step improves (all three: converged);
-//! or at `max_iterations` (not converged, reported).
+//! than `tolerance` (relative), when one step that had to be cut back at the stability margin
+//! improves by less than `tolerance` (a minimum on the margin of C, where the undamped step
+//! points outside: the cut-back steps only shrink from there), or when no damped step
+//! improves (all: converged); or at `max_iterations` (not converged, reported).
 //! λ = Σε²/(N − dim ϑ); cov θ = λ (J_rᵀJ_r)⁻¹ (θ block) at the optimum; V = Σε²/N.
 //!
 //! **Cost.** The columns of J_r within one polynomial are shifts of each other up to a
@@ -129,7 +130,7 @@ impl ArmaxSpec {
         let dim = prob.dim();
         let lambda = ssr / (n - dim) as f64;
         let d = na + nb + nc;
-        let cov = sol.cov_unscaled.view((0, 0), (d, d)).into_owned() * lambda;
+        let cov = sol.cov_unscaled * lambda;
         let th = &sol.theta;
         let mut a = vec![1.0];
         a.extend_from_slice(&th[..na]);
@@ -158,6 +159,10 @@ impl ArmaxSpec {
     }
 }
 
+/// Accepted steps in a row that improve by less than the tolerance before the optimiser
+/// stops (one is enough when the step was cut back at the stability margin of C).
+const STALL_STEPS: usize = 3;
+
 /// Smallest Marquardt damping (relative to diag H): the "undamped" Gauss–Newton step.
 const MU_MIN: f64 = 1e-12;
 
@@ -165,6 +170,7 @@ const MU_MIN: f64 = 1e-12;
 struct Solution {
     theta: Vec<f64>,
     loss: f64,
+    /// The θ block of (J_rᵀJ_r)⁻¹ (initial states marginalised out).
     cov_unscaled: DMatrix<f64>,
     iterations: usize,
     converged: bool,
@@ -263,7 +269,11 @@ impl Problem<'_> {
             let cols: Vec<usize> = (0..na).collect();
             let alpha: Vec<f64> = (0..na - 1).map(|i| self.y[n0 - 2 - i]).collect();
             filter_inv_c(c, &mut buf[..n], &self.y[n0 - 1..n0 - 1 + n], &[]);
-            fams.push(Family { cols, alpha });
+            fams.push(Family {
+                cols,
+                alpha,
+                head: None,
+            });
         }
         {
             let cols: Vec<usize> = (na..na + nb).collect();
@@ -275,7 +285,11 @@ impl Problem<'_> {
                 &self.neg_u[s0..s0 + n],
                 &[],
             );
-            fams.push(Family { cols, alpha });
+            fams.push(Family {
+                cols,
+                alpha,
+                head: None,
+            });
         }
         if nc > 0 {
             let cols: Vec<usize> = (na + nb..na + nb + nc).collect();
@@ -287,7 +301,11 @@ impl Problem<'_> {
                 &ext[nc - 1..nc - 1 + n],
                 &[],
             );
-            fams.push(Family { cols, alpha });
+            fams.push(Family {
+                cols,
+                alpha,
+                head: None,
+            });
             // x: X_i = g_{nc−1−i}, ϑ column na+nb+nc+(nc−1−i); X_0 = −c_nc h, α_i = −c_{nc−1−i}.
             let base = na + nb + nc;
             let cols: Vec<usize> = (0..nc).map(|i| base + nc - 1 - i).collect();
@@ -297,7 +315,11 @@ impl Problem<'_> {
             for (d, hv) in buf[col0 * n..(col0 + 1) * n].iter_mut().zip(&h) {
                 *d = -cn * hv;
             }
-            fams.push(Family { cols, alpha });
+            fams.push(Family {
+                cols,
+                alpha,
+                head: Some(-cn),
+            });
         }
         for f in &fams {
             for (i, a) in f.alpha.iter().enumerate() {
@@ -419,8 +441,12 @@ impl Problem<'_> {
         th[x0..].iter_mut().for_each(|v| *v = 0.0);
         let e0 = self.eps(th);
         let g = free_responses(&th[self.na + self.nb..x0], e0.len());
-        let m = DMatrix::from_fn(nc, nc, |i, k| dot(&g[i], &g[k]) + f64::from(i == k));
-        let rhs = DVector::from_fn(nc, |i, _| -dot(&g[i], &e0));
+        let mut m = g.gram(nc);
+        for i in 0..nc {
+            m[(i, i)] += 1.0;
+        }
+        let cols: Vec<&[f64]> = (0..nc).map(|i| g.col(i)).collect();
+        let rhs = -DVector::from_vec(multi_dot(&e0, &cols));
         if let Some(ch) = Cholesky::new(m) {
             let x = ch.solve(&rhs);
             if x.iter().all(|v| v.is_finite()) {
@@ -452,7 +478,7 @@ impl Problem<'_> {
             return Ok(None);
         }
         let mut c2: Vec<f64> = th.iter().zip(&step).map(|(t, d)| t + alpha * d).collect();
-        self.keep_inside(th, &mut c2);
+        let _ = self.keep_inside(th, &mut c2);
         self.stabilise(&mut c2)?;
         Ok(self
             .evaluate(&c2)
@@ -461,11 +487,12 @@ impl Problem<'_> {
     }
 
     /// Shorten the step from `th` to `cand` (halving, at most 20 times) until C of `cand`
-    /// has all roots inside the reflection radius; `th` itself is inside.
-    fn keep_inside(&self, th: &[f64], cand: &mut [f64]) {
+    /// has all roots inside the reflection radius; `th` itself is inside. True when the step
+    /// was shortened.
+    fn keep_inside(&self, th: &[f64], cand: &mut [f64]) -> bool {
         let (na, nb, nc) = (self.na, self.nb, self.nc);
         if nc == 0 {
-            return;
+            return false;
         }
         let rho = roots::MAX_REFLECTED_RADIUS;
         let inside = |v: &[f64]| {
@@ -475,16 +502,17 @@ impl Problem<'_> {
             roots::within_radius(&c, rho)
         };
         if inside(cand) || !inside(th) {
-            return;
+            return false;
         }
         for _ in 0..20 {
             for (cv, tv) in cand.iter_mut().zip(th) {
                 *cv = tv + 0.5 * (*cv - tv);
             }
             if inside(cand) {
-                return;
+                return true;
             }
         }
+        true
     }
 
     /// Reflect unstable C roots of ϑ in place.
@@ -511,10 +539,10 @@ impl Problem<'_> {
         let mut lndet = 0.0;
         if nc > 0 && self.exact {
             let c = &th[na + nb..na + nb + nc];
-            let g = free_responses(c, eps.len());
-            let m = DMatrix::from_fn(nc, nc, |i, k| {
-                g[i].iter().zip(&g[k]).map(|(a, b)| a * b).sum::<f64>() + f64::from(i == k)
-            });
+            let mut m = free_responses(c, eps.len()).gram(nc);
+            for i in 0..nc {
+                m[(i, i)] += 1.0;
+            }
             let ch = Cholesky::new(m)?;
             lndet = 2.0 * ch.l().diagonal().iter().map(|v| v.ln()).sum::<f64>();
         }
@@ -631,7 +659,7 @@ impl Problem<'_> {
                 if let Some(delta) = step {
                     let mut cand: Vec<f64> =
                         th.iter().zip(delta.iter()).map(|(a, d)| a + d).collect();
-                    self.keep_inside(&th, &mut cand);
+                    let walled = self.keep_inside(&th, &mut cand);
                     self.stabilise(&mut cand)?;
                     if let Some(mut ec) = self.evaluate(&cand).filter(|ec| ec.obj < ev.obj) {
                         if let Some((c2, e2)) = self.line_search(&th, &cand, g, &ev, &ec)? {
@@ -640,6 +668,11 @@ impl Problem<'_> {
                         }
                         if ev.obj - ec.obj <= tol * ev.obj {
                             stalled += 1;
+                            if walled {
+                                // Cut back to stay inside the stability margin and still
+                                // below `tol`: the minimum is on the margin.
+                                stalled = STALL_STEPS;
+                            }
                         } else {
                             stalled = 0;
                         }
@@ -653,7 +686,7 @@ impl Problem<'_> {
                 }
                 mu *= 10.0;
             }
-            if !accepted || stalled >= 3 {
+            if !accepted || stalled >= STALL_STEPS {
                 // No damped step lowers the objective, or three steps in a row lowered it by
                 // less than `tol` (relative): a (possibly constrained) minimum.
                 converged = true;
@@ -668,7 +701,7 @@ impl Problem<'_> {
         } else {
             self.normal(&th, &ev.eps).jtj
         };
-        let cov_unscaled = inverse_normal(&jtj)?;
+        let cov_unscaled = theta_block_inverse(&jtj, self.na + self.nb + self.nc)?;
         Ok(Solution {
             loss: sumsq(&ev.eps),
             theta: th,
@@ -786,6 +819,10 @@ struct Family {
     cols: Vec<usize>,
     /// α₀…α_{m−2}.
     alpha: Vec<f64>,
+    /// `Some(κ)` when c₀ = κ h (the free responses of the initial states): then
+    /// ⟨c_i, h⟩ = D_{i−1} + α_{i−1} E for i ≥ 1 gives every product with c₀ without a pass
+    /// over the data.
+    head: Option<f64>,
 }
 
 /// The top rows of J_r, column-major, with their family structure.
@@ -807,11 +844,16 @@ impl Columns {
         let nf = self.fams.len();
         let mut out = DMatrix::<f64>::zeros(dim, dim);
         let e = dot(&self.h, &self.h);
+        // h = δ (plain shifts, as in the least-squares start) makes every D_i zero.
+        let delta = self.h.get(1..).is_none_or(|t| t.iter().all(|v| *v == 0.0));
         // D_i = ⟨h(1..), c_i(..N−1)⟩ for every column but each family's last.
         let dvals: Vec<Vec<f64>> = self
             .fams
             .iter()
             .map(|f| {
+                if delta {
+                    return vec![0.0; f.cols.len() - 1];
+                }
                 let cols: Vec<&[f64]> = f.cols[..f.cols.len() - 1]
                     .iter()
                     .map(|&j| &self.col(j)[..n - 1])
@@ -819,30 +861,61 @@ impl Columns {
                 multi_dot(&self.h[1..], &cols)
             })
             .collect();
-        let last: Vec<Vec<f64>> = self
+        // ⟨h, c^q_j⟩ = D^q_{j−1} + α^q_{j−1} E for j ≥ 1; ⟨h, c^q_0⟩ = κ E for a head
+        // family, one dot otherwise (only needed when some family has a head).
+        let any_head = self.fams.iter().any(|f| f.head.is_some());
+        let h0: Vec<f64> = self
             .fams
             .iter()
-            .map(|f| f.cols.iter().map(|&j| self.col(j)[n - 1]).collect())
+            .map(|f| match f.head {
+                _ if !any_head => 0.0,
+                Some(k) => k * e,
+                None => dot(&self.h, self.col(f.cols[0])),
+            })
             .collect();
+        let hdot = |q: usize, j: usize| {
+            if j == 0 {
+                h0[q]
+            } else {
+                dvals[q][j - 1] + self.fams[q].alpha[j - 1] * e
+            }
+        };
         // First rows: ⟨c^p_0, c^q_j⟩ for q ≥ p and every j, one pass over c^p_0.
         let rows: Vec<Vec<f64>> = (0..nf)
-            .map(|p| {
-                let cols: Vec<&[f64]> = self.fams[p..]
-                    .iter()
-                    .flat_map(|f| f.cols.iter().map(|&j| self.col(j)))
-                    .collect();
-                multi_dot(self.col(self.fams[p].cols[0]), &cols)
+            .map(|p| match self.fams[p].head {
+                Some(k) => (p..nf)
+                    .flat_map(|q| (0..self.fams[q].cols.len()).map(move |j| (q, j)))
+                    .map(|(q, j)| k * hdot(q, j))
+                    .collect(),
+                None => {
+                    let cols: Vec<&[f64]> = self.fams[p..]
+                        .iter()
+                        .flat_map(|f| f.cols.iter().map(|&j| self.col(j)))
+                        .collect();
+                    multi_dot(self.col(self.fams[p].cols[0]), &cols)
+                }
             })
             .collect();
         // First columns: ⟨c^p_i, c^q_0⟩ for p < q and i ≥ 1, one pass over c^q_0.
         let firsts: Vec<Vec<f64>> = (0..nf)
-            .map(|q| {
-                let cols: Vec<&[f64]> = self.fams[..q]
-                    .iter()
-                    .flat_map(|f| f.cols[1..].iter().map(|&j| self.col(j)))
-                    .collect();
-                multi_dot(self.col(self.fams[q].cols[0]), &cols)
+            .map(|q| match self.fams[q].head {
+                Some(k) => (0..q)
+                    .flat_map(|p| (1..self.fams[p].cols.len()).map(move |i| (p, i)))
+                    .map(|(p, i)| k * hdot(p, i))
+                    .collect(),
+                None => {
+                    let cols: Vec<&[f64]> = self.fams[..q]
+                        .iter()
+                        .flat_map(|f| f.cols[1..].iter().map(|&j| self.col(j)))
+                        .collect();
+                    multi_dot(self.col(self.fams[q].cols[0]), &cols)
+                }
             })
+            .collect();
+        let last: Vec<Vec<f64>> = self
+            .fams
+            .iter()
+            .map(|f| f.cols.iter().map(|&j| self.col(j)[n - 1]).collect())
             .collect();
         for p in 0..nf {
             // Offset of family q's columns in rows[p].
@@ -956,6 +1029,7 @@ fn shifted_lstsq(
         families.push(Family {
             cols: (col..col + m).collect(),
             alpha,
+            head: None,
         });
         col += m;
     }
@@ -1020,28 +1094,43 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     (p[0] + p[1]) + (q[0] + q[1]) + tail
 }
 
-/// Free responses g_m of 1/C to a unit initial state ε(−m−1) = 1 (m = 0…nc−1).
-pub(crate) fn free_responses(c: &[f64], n: usize) -> Vec<Vec<f64>> {
+/// Free responses g_m of 1/C to a unit initial state ε(−m−1) = 1 (m = 0…nc−1) as the
+/// columns of one [`Family`] (column m = g_m): g_{nc−1} = −c_nc h and
+/// g_{m−1}(t) = g_m(t−1) − c_m h(t), h the impulse response of 1/C, so they cost one filter
+/// and nc shifts, and their Gram matrix follows from one row of dot products.
+fn free_responses(c: &[f64], n: usize) -> Columns {
     let nc = c.len();
-    (0..nc)
-        .map(|m| {
-            let mut g = vec![0.0; n];
-            for t in 0..n {
-                let mut v = 0.0;
-                for (k, ck) in c.iter().enumerate() {
-                    let lag = k + 1;
-                    let prev = if t >= lag {
-                        g[t - lag]
-                    } else {
-                        f64::from(lag - t - 1 == m)
-                    };
-                    v -= ck * prev;
-                }
-                g[t] = v;
+    let mut h = vec![0.0; n];
+    if n > 0 {
+        let mut imp = vec![0.0; n];
+        imp[0] = 1.0;
+        filter_inv_c(c, &mut h, &imp, &[]);
+    }
+    let mut buf = vec![0.0; n * nc];
+    let mut fams = Vec::with_capacity(1);
+    if nc > 0 && n > 0 {
+        let cn = c[nc - 1];
+        let last = nc - 1;
+        for (d, hv) in buf[last * n..].iter_mut().zip(&h) {
+            *d = -cn * hv;
+        }
+        for m in (1..nc).rev() {
+            // g_{m−1}(t) = g_m(t−1) − c_m h(t), g_m(−1) = 0.
+            let a = -c[m - 1];
+            let (lo, hi) = buf.split_at_mut(m * n);
+            let (dst, src) = (&mut lo[(m - 1) * n..], &hi[..n]);
+            dst[0] = a * h[0];
+            for t in 1..n {
+                dst[t] = src[t - 1] + a * h[t];
             }
-            g
-        })
-        .collect()
+        }
+        fams.push(Family {
+            cols: (0..nc).rev().collect(),
+            alpha: (0..nc - 1).map(|i| -c[nc - 2 - i]).collect(),
+            head: Some(-cn),
+        });
+    }
+    Columns { n, buf, h, fams }
 }
 
 fn sumsq(e: &[f64]) -> f64 {
@@ -1063,6 +1152,34 @@ fn solve_damped(
     let ch = Cholesky::new(m)?;
     let d = ch.solve(&(-g));
     d.iter().all(|v| v.is_finite()).then_some(d)
+}
+
+/// The leading d × d block of H⁻¹ for H = [[H_θθ, H_θx], [H_xθ, H_xx]]: the inverse of the
+/// Schur complement S = H_θθ − H_θx H_xx⁻¹ H_xθ (H_xx = GᵀG + I is positive definite), so
+/// only a d × d matrix is inverted; the full inverse if H_xx fails to factor.
+fn theta_block_inverse(h: &DMatrix<f64>, d: usize) -> Result<DMatrix<f64>, IdentError> {
+    let p = h.ncols();
+    if d == p {
+        return inverse_normal(h);
+    }
+    let hxx = h.view((d, d), (p - d, p - d)).into_owned();
+    let Some(ch) = Cholesky::new(hxx) else {
+        return Ok(inverse_normal(h)?.view((0, 0), (d, d)).into_owned());
+    };
+    // W = L⁻¹ H_xθ, S = H_θθ − WᵀW.
+    let mut w = h.view((d, 0), (p - d, d)).into_owned();
+    ch.l_dirty().solve_lower_triangular_mut(&mut w);
+    let mut s = h.view((0, 0), (d, d)).into_owned();
+    s -= w.tr_mul(&w);
+    // Symmetric by construction up to rounding; make it exact.
+    for i in 0..d {
+        for k in 0..i {
+            let v = 0.5 * (s[(i, k)] + s[(k, i)]);
+            s[(i, k)] = v;
+            s[(k, i)] = v;
+        }
+    }
+    inverse_normal(&s)
 }
 
 /// H⁻¹ = (JᵀJ)⁻¹ through the column-scaled Cholesky factor, or the SVD pseudo-inverse when the
@@ -1241,6 +1358,65 @@ mod tests {
                 assert!((nm.jtr[i] - want_g[i]).abs() <= 1e-10 * want_g.norm());
             }
         }
+    }
+
+    #[test]
+    fn free_responses_by_shifts_match_the_direct_recursion_and_gram() {
+        // C = (1 − 1.9 cos 0.7 q⁻¹ + 0.9025 q⁻²)(1 + 0.9 q⁻¹)(1 − 0.3 q⁻¹): roots 0.95 e^{±0.7i},
+        // −0.9, 0.3 (slow decay, alternating signs).
+        let c = [-0.853_200_16, -0.239_420_09, 0.933_864_04, -0.243_675];
+        let n = 200;
+        let g = free_responses(&c, n);
+        let mut gm = DMatrix::<f64>::zeros(n, c.len());
+        for m in 0..c.len() {
+            // ε(t) = −Σ c_k ε(t−k) from the unit pre-sample state ε(−m−1) = 1.
+            let mut e = vec![0.0; n];
+            for t in 0..n {
+                let mut v = 0.0;
+                for (k, ck) in c.iter().enumerate() {
+                    let lag = k + 1;
+                    let prev = if t >= lag {
+                        e[t - lag]
+                    } else {
+                        f64::from(lag - t - 1 == m)
+                    };
+                    v -= ck * prev;
+                }
+                e[t] = v;
+            }
+            for t in 0..n {
+                assert!((g.col(m)[t] - e[t]).abs() <= 1e-13, "g_{m}({t})");
+                gm[(t, m)] = e[t];
+            }
+        }
+        let want = gm.tr_mul(&gm);
+        let got = g.gram(c.len());
+        assert!((got - &want).amax() <= 1e-12 * want.amax());
+    }
+
+    #[test]
+    fn theta_block_of_the_inverse_by_schur_complement_matches_the_full_inverse() {
+        let (u, y) = problem_data();
+        let neg_u: Vec<f64> = u.iter().map(|v| -v).collect();
+        let p = Problem {
+            u: &u,
+            y: &y,
+            na: 3,
+            nb: 3,
+            nc: 3,
+            nk: 1,
+            n0: arx_n0(3, 3, 1),
+            exact: false,
+            neg_u: &neg_u,
+        };
+        let mut th = p.start().unwrap();
+        p.optimal_states(&mut th);
+        let h = p.normal(&th, &p.eps(&th)).jtj;
+        let full = inverse_normal(&h).unwrap();
+        let d = 9;
+        let block = theta_block_inverse(&h, d).unwrap();
+        let want = full.view((0, 0), (d, d)).into_owned();
+        assert!((block - &want).amax() <= 1e-9 * want.amax());
     }
 
     #[test]
