@@ -14,13 +14,14 @@
 
 use std::ops::Range;
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{Cholesky, DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use super::IdentError;
-use super::arx::lstsq;
+use super::arx::lstsq_opt;
 use super::data::{self, Window};
 use super::model::Model;
+use super::structured::{Columns, filter_inv_c, free_responses, multi_dot};
 use crate::experiment::Dataset;
 
 /// Criteria of one model on one window.
@@ -50,119 +51,129 @@ pub(crate) fn model_n0(m: &Model) -> usize {
     m.na().max(m.nk + m.nb() - 1)
 }
 
-/// w(t) = A y − B q⁻ⁿᵏ u for t = n₀ … L−1 (length L − n₀).
+/// w(t) = A y − B q⁻ⁿᵏ u for t = n₀ … L−1 (length L − n₀), one axpy per coefficient.
 pub(crate) fn equation_error(m: &Model, u: &[f64], y: &[f64]) -> Vec<f64> {
     let n0 = model_n0(m);
-    (n0..y.len())
-        .map(|t| {
-            let mut w = y[t];
-            for (i, ai) in m.a.iter().enumerate().skip(1) {
-                w += ai * y[t - i];
-            }
-            for (j, bj) in m.b.iter().enumerate() {
-                w -= bj * u[t - m.nk - j];
-            }
-            w
-        })
-        .collect()
+    if y.len() <= n0 || u.len() < y.len() {
+        return Vec::new();
+    }
+    let n = y.len() - n0;
+    let mut w = y[n0..].to_vec();
+    for (i, ai) in m.a.iter().enumerate().skip(1) {
+        let s = n0 - i;
+        for (d, v) in w.iter_mut().zip(&y[s..s + n]) {
+            *d += ai * v;
+        }
+    }
+    for (j, bj) in m.b.iter().enumerate() {
+        let s = n0 - m.nk - j;
+        for (d, v) in w.iter_mut().zip(&u[s..s + n]) {
+            *d -= bj * v;
+        }
+    }
+    w
 }
 
-/// Filter `w` by 1/C with the pre-sample outputs `x` (x[k−1] = ε(−k)).
-pub(crate) fn inv_c_filter(c: &[f64], w: &[f64], x: &[f64]) -> Vec<f64> {
-    let nc = c.len() - 1;
+/// One-step prediction errors on a window, initial states of 1/C estimated (module header):
+/// ε = ε₀ + G x with ε₀ the zero-state response, G the free responses of 1/C and
+/// x = −(GᵀG + I)⁻¹ Gᵀ ε₀, the minimiser of Σ ε² + Σ x².
+pub fn prediction_errors(m: &Model, u: &[f64], y: &[f64]) -> Vec<f64> {
+    let w = equation_error(m, u, y);
+    let c = &m.c[1..];
+    let nc = c.len();
     let mut e = vec![0.0; w.len()];
-    for t in 0..w.len() {
-        let mut v = w[t];
-        for k in 1..=nc {
-            let prev = if t >= k { e[t - k] } else { x[k - t - 1] };
-            v -= c[k] * prev;
+    filter_inv_c(c, &mut e, &w, &[]);
+    if nc == 0 || w.len() <= 2 * nc {
+        return e;
+    }
+    let g = free_responses(c, w.len());
+    let mut mm = g.gram(nc);
+    for k in 0..nc {
+        mm[(k, k)] += 1.0;
+    }
+    let cols: Vec<&[f64]> = (0..nc).map(|k| g.col(k)).collect();
+    let rhs = -DVector::from_vec(multi_dot(&e, &cols));
+    if let Some(ch) = Cholesky::new(mm) {
+        let x = ch.solve(&rhs);
+        if x.iter().all(|v| v.is_finite()) {
+            for (k, xk) in x.iter().enumerate() {
+                for (d, gv) in e.iter_mut().zip(g.col(k)) {
+                    *d += xk * gv;
+                }
+            }
         }
-        e[t] = v;
     }
     e
 }
 
-/// One-step prediction errors on a window, initial states of 1/C estimated (module header).
-pub fn prediction_errors(m: &Model, u: &[f64], y: &[f64]) -> Vec<f64> {
-    let w = equation_error(m, u, y);
-    let nc = m.nc();
-    let zero = vec![0.0; nc];
-    let e0 = inv_c_filter(&m.c, &w, &zero);
-    if nc == 0 || w.len() <= 2 * nc {
-        return e0;
-    }
-    // Free responses of 1/C to each initial state.
-    let cols: Vec<Vec<f64>> = (0..nc)
-        .map(|k| {
-            let mut x = vec![0.0; nc];
-            x[k] = 1.0;
-            inv_c_filter(&m.c, &vec![0.0; w.len()], &x)
-        })
-        .collect();
-    let n = w.len();
-    let g = DMatrix::from_fn(n + nc, nc, |t, k| {
-        if t < n {
-            cols[k][t]
-        } else {
-            f64::from(t - n == k)
-        }
-    });
-    let rhs = DVector::from_iterator(n + nc, e0.iter().map(|v| -v).chain(zero.iter().copied()));
-    match lstsq(g, &rhs) {
-        Ok(sol) => sol.resid.iter().take(n).map(|v| -v).collect(),
-        Err(_) => e0,
-    }
-}
-
 /// Simulated output (B/A) q⁻ⁿᵏ u on a window; when `y` is given, the na initial output states
-/// are fitted to it by least squares, else they are zero.
+/// are fitted to it by least squares, else they are zero. The free responses F of 1/A come
+/// from the shift recursion and the states from the column-scaled normal equations of
+/// min ‖y − ŷ₀ − F x‖; when those are ill-conditioned (slow, nearly collinear responses) by QR.
 pub fn simulate(m: &Model, u: &[f64], y: Option<&[f64]>) -> Vec<f64> {
     let na = m.na();
     let l = u.len();
     let u0 = u.first().copied().unwrap_or(0.0);
-    let run = |x: &[f64], with_input: bool| {
-        let mut out = vec![0.0; l];
-        for t in 0..l {
-            let mut v = 0.0;
-            if with_input {
-                for (j, bj) in m.b.iter().enumerate() {
-                    let s = t as isize - (m.nk + j) as isize;
-                    v += bj * if s >= 0 { u[s as usize] } else { u0 };
-                }
-            }
-            for i in 1..=na {
-                let prev = if t >= i { out[t - i] } else { x[i - t - 1] };
-                v -= m.a[i] * prev;
-            }
-            out[t] = v;
+    // v(t) = Σ b_j u(t − nk − j), the input before the window held at u(0).
+    let mut v = vec![0.0; l];
+    for (j, bj) in m.b.iter().enumerate() {
+        let s = (m.nk + j).min(l);
+        for d in &mut v[..s] {
+            *d += bj * u0;
         }
-        out
-    };
-    let zero = vec![0.0; na];
-    let base = run(&zero, true);
+        for (d, x) in v[s..].iter_mut().zip(u) {
+            *d += bj * x;
+        }
+    }
+    let a = &m.a[1..];
+    let mut base = vec![0.0; l];
+    filter_inv_c(a, &mut base, &v, &[]);
     let Some(y) = y else {
         return base;
     };
     if na == 0 || l <= 2 * na {
         return base;
     }
-    let cols: Vec<Vec<f64>> = (0..na)
-        .map(|k| {
-            let mut x = vec![0.0; na];
-            x[k] = 1.0;
-            run(&x, false)
-        })
-        .collect();
-    let f = DMatrix::from_fn(l, na, |t, k| cols[k][t]);
-    let rhs = DVector::from_iterator(l, y.iter().zip(&base).map(|(a, b)| a - b));
-    match lstsq(f, &rhs) {
-        Ok(sol) => base
-            .iter()
-            .zip(rhs.iter().zip(sol.resid.iter()))
-            .map(|(b, (r, e))| b + r - e)
-            .collect(),
-        Err(_) => base,
+    let f = free_responses(a, l);
+    let rhs: Vec<f64> = y.iter().zip(&base).map(|(a, b)| a - b).collect();
+    let x = initial_states(&f, na, &rhs).unwrap_or_else(|| {
+        let fm = DMatrix::from_fn(l, na, |t, k| f.col(k)[t]);
+        match lstsq_opt(fm, &DVector::from_column_slice(&rhs), false) {
+            Ok(sol) => sol.theta.iter().copied().collect(),
+            Err(_) => vec![0.0; na],
+        }
+    });
+    if x.iter().all(|v| v.is_finite()) {
+        for (k, xk) in x.iter().enumerate() {
+            for (d, fv) in base.iter_mut().zip(f.col(k)) {
+                *d += xk * fv;
+            }
+        }
     }
+    base
+}
+
+/// argmin ‖rhs − F x‖ by the column-scaled Cholesky factor of FᵀF; `None` when a scaled pivot
+/// is ≤ 1e-5 (condition number ≳ 1e10: QR is needed) or the result is not finite.
+fn initial_states(f: &Columns, na: usize, rhs: &[f64]) -> Option<Vec<f64>> {
+    let g = f.gram(na);
+    let sc: Vec<f64> = (0..na).map(|i| g[(i, i)].sqrt()).collect();
+    if !sc.iter().all(|v| *v > 0.0 && v.is_finite()) {
+        return None;
+    }
+    let gs = DMatrix::from_fn(na, na, |i, k| g[(i, k)] / (sc[i] * sc[k]));
+    let ch = Cholesky::new(gs)?;
+    if ch.l().diagonal().iter().any(|v| v.abs() <= 1e-5) {
+        return None;
+    }
+    let cols: Vec<&[f64]> = (0..na).map(|k| f.col(k)).collect();
+    let b = DVector::from_iterator(
+        na,
+        multi_dot(rhs, &cols).iter().zip(&sc).map(|(v, s)| v / s),
+    );
+    let x = ch.solve(&b);
+    let out: Vec<f64> = x.iter().zip(&sc).map(|(v, s)| v / s).collect();
+    out.iter().all(|v| v.is_finite()).then_some(out)
 }
 
 /// MATLAB `compare` fit %: 100 (1 − ‖y − ŷ‖ / ‖y − ȳ‖).

@@ -20,6 +20,7 @@ mod error;
 mod model;
 pub mod order_table;
 mod roots;
+mod structured;
 pub mod validation;
 
 pub use armax::ArmaxSpec;
