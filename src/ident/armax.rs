@@ -48,7 +48,8 @@ use super::data::{self, FitOptions, MAX_DELAY, MAX_ORDER};
 use super::model::{EstimationInfo, Model, Structure};
 use super::roots;
 use super::structured::{
-    Columns, Family, dot, filter_inv_c, free_responses, multi_dot, shifted_lstsq,
+    Columns, Family, dot, filter_inv_c, filter_inv_c_lanes, free_responses, multi_dot,
+    shifted_lstsq,
 };
 use crate::experiment::Dataset;
 
@@ -247,7 +248,7 @@ impl Problem<'_> {
     /// x: the free responses g_m (unit pre-sample state ε(−m−1) = 1) satisfy
     /// g_{m−1}(t) = g_m(t−1) − c_m h(t) with g_{nc−1} = −c_nc h, so they form a family in the
     /// order m = nc−1 … 0.
-    fn columns(&self, th: &[f64], e: &[f64]) -> Columns {
+    fn columns(&self, th: &[f64], e: &[f64], mut buf: Vec<f64>) -> Columns {
         let (na, nb, nc, n0, nk) = (self.na, self.nb, self.nc, self.n0, self.nk);
         let n = self.n();
         let dim = self.dim();
@@ -257,8 +258,12 @@ impl Problem<'_> {
         // h(t) = δ(t) − Σ c_k h(t−k), the impulse response of 1/C.
         let mut imp = vec![0.0; n];
         imp[0] = 1.0;
-        filter_inv_c(c, &mut h, &imp, &[]);
-        let mut buf = vec![0.0; n * dim];
+        // Every entry is overwritten below, so a recycled buffer of the right size is used
+        // as it is.
+        if buf.len() != n * dim {
+            buf.clear();
+            buf.resize(n * dim, 0.0);
+        }
         let mut fams = Vec::with_capacity(4);
         // ext[nc + s] = −ε(s), ext[nc − m] = −x_m.
         let mut ext = vec![0.0; nc + n];
@@ -268,10 +273,32 @@ impl Problem<'_> {
         for (d, v) in ext[nc..].iter_mut().zip(e) {
             *d = -v;
         }
+        {
+            // The first column of each polynomial's family and h: four 1/C filters in one
+            // pass.
+            let s0 = n0 - nk;
+            let mut heads: Vec<(usize, &[f64])> = Vec::with_capacity(3);
+            if na > 0 {
+                heads.push((0, &self.y[n0 - 1..n0 - 1 + n]));
+            }
+            heads.push((na, &self.neg_u[s0..s0 + n]));
+            if nc > 0 {
+                heads.push((na + nb, &ext[nc - 1..nc - 1 + n]));
+            }
+            let mut chunks: Vec<Option<&mut [f64]>> = buf.chunks_exact_mut(n).map(Some).collect();
+            let mut outs: Vec<&mut [f64]> = vec![&mut h];
+            let mut srcs: Vec<&[f64]> = vec![&imp];
+            for (j, src) in heads {
+                if let Some(col) = chunks.get_mut(j).and_then(Option::take) {
+                    outs.push(col);
+                    srcs.push(src);
+                }
+            }
+            filter_inv_c_lanes(c, &mut outs, &srcs);
+        }
         if na > 0 {
             let cols: Vec<usize> = (0..na).collect();
             let alpha: Vec<f64> = (0..na - 1).map(|i| self.y[n0 - 2 - i]).collect();
-            filter_inv_c(c, &mut buf[..n], &self.y[n0 - 1..n0 - 1 + n], &[]);
             fams.push(Family {
                 cols,
                 alpha,
@@ -281,13 +308,6 @@ impl Problem<'_> {
         {
             let cols: Vec<usize> = (na..na + nb).collect();
             let alpha: Vec<f64> = (0..nb - 1).map(|j| self.neg_u[n0 - nk - j - 1]).collect();
-            let s0 = n0 - nk;
-            filter_inv_c(
-                c,
-                &mut buf[na * n..(na + 1) * n],
-                &self.neg_u[s0..s0 + n],
-                &[],
-            );
             fams.push(Family {
                 cols,
                 alpha,
@@ -297,13 +317,6 @@ impl Problem<'_> {
         if nc > 0 {
             let cols: Vec<usize> = (na + nb..na + nb + nc).collect();
             let alpha: Vec<f64> = (0..nc - 1).map(|i| ext[nc - 2 - i]).collect();
-            let col0 = na + nb;
-            filter_inv_c(
-                c,
-                &mut buf[col0 * n..(col0 + 1) * n],
-                &ext[nc - 1..nc - 1 + n],
-                &[],
-            );
             fams.push(Family {
                 cols,
                 alpha,
@@ -346,8 +359,8 @@ impl Problem<'_> {
 
     /// The normal equations of the conditional problem at ϑ: J_rᵀJ_r (with the identity of
     /// the x prior rows) and J_rᵀr, r = [ε; x], plus the columns they came from.
-    fn normal(&self, th: &[f64], e: &[f64]) -> Normal {
-        let cols = self.columns(th, e);
+    fn normal(&self, th: &[f64], e: &[f64], spare: Vec<f64>) -> Normal {
+        let cols = self.columns(th, e, spare);
         let dim = self.dim();
         let mut jtj = cols.gram(dim);
         let x0 = self.na + self.nb + self.nc;
@@ -558,15 +571,16 @@ impl Problem<'_> {
     /// J̃ = f (J_r + r dᵀ), formed from the conditional normal equations without building J̃:
     /// H̃ = f² (JᵀJ + v dᵀ + d vᵀ + s d dᵀ), g̃ = f² (v + s d), v = J_rᵀr, s = rᵀr (in the
     /// conditional case H̃ = J_rᵀJ_r, g̃ = v).
-    fn system(&self, th: &[f64], ev: &Eval) -> Sys {
+    fn system(&self, th: &[f64], ev: &Eval, spare: Vec<f64>) -> Sys {
         let (na, nb, nc) = (self.na, self.nb, self.nc);
         let n = ev.eps.len();
-        let nm = self.normal(th, &ev.eps);
+        let nm = self.normal(th, &ev.eps, spare);
         if !(self.exact && nc > 0) {
             return Sys {
                 h: nm.jtj.clone(),
                 g: nm.jtr,
                 jtj: nm.jtj,
+                spare: nm.cols.buf,
             };
         }
         let mut d = DVector::<f64>::zeros(self.dim());
@@ -622,7 +636,12 @@ impl Problem<'_> {
         let vd = v * d.transpose();
         let h = (&nm.jtj + &vd + vd.transpose() + (&d * d.transpose()) * s) * f2;
         let g = (v + &d * s) * f2;
-        Sys { h, g, jtj: nm.jtj }
+        Sys {
+            h,
+            g,
+            jtj: nm.jtj,
+            spare: nm.cols.buf,
+        }
     }
 
     /// Levenberg–Marquardt from ϑ₀ on the exact-likelihood least-squares form.
@@ -635,7 +654,7 @@ impl Problem<'_> {
         let mut converged = false;
         let mut iterations = 0;
         let mut stalled = 0;
-        let mut sys = self.system(&th, &ev);
+        let mut sys = self.system(&th, &ev, Vec::new());
         let mut current = true;
         for it in 0..max_iter {
             iterations = it + 1;
@@ -695,14 +714,15 @@ impl Problem<'_> {
                 converged = true;
                 break;
             }
-            sys = self.system(&th, &ev);
+            sys = self.system(&th, &ev, std::mem::take(&mut sys.spare));
             current = true;
         }
         // cov from the unscaled J_rᵀJ_r at the final ϑ.
         let jtj = if current {
             sys.jtj
         } else {
-            self.normal(&th, &ev.eps).jtj
+            self.normal(&th, &ev.eps, std::mem::take(&mut sys.spare))
+                .jtj
         };
         let cov_unscaled = theta_block_inverse(&jtj, self.na + self.nb + self.nc)?;
         Ok(Solution {
@@ -732,6 +752,8 @@ struct Sys {
     g: DVector<f64>,
     /// The unscaled J_rᵀJ_r (the covariance's information matrix).
     jtj: DMatrix<f64>,
+    /// The storage of the Jacobian columns, recycled by the next system.
+    spare: Vec<f64>,
 }
 
 /// Conditional normal equations at one ϑ.
@@ -936,7 +958,7 @@ mod tests {
             p.stabilise(&mut th).unwrap();
             let eps = p.eps(&th);
             let dense = p.dense_jacobian(&th, &eps);
-            let nm = p.normal(&th, &eps);
+            let nm = p.normal(&th, &eps, Vec::new());
             let n = eps.len();
             for j in 0..p.dim() {
                 let scale = dense.column(j).amax().max(1e-300);
@@ -1019,7 +1041,7 @@ mod tests {
         };
         let mut th = p.start().unwrap();
         p.optimal_states(&mut th);
-        let h = p.normal(&th, &p.eps(&th)).jtj;
+        let h = p.normal(&th, &p.eps(&th), Vec::new()).jtj;
         let full = inverse_normal(&h).unwrap();
         let d = 9;
         let block = theta_block_inverse(&h, d).unwrap();
@@ -1065,7 +1087,7 @@ mod tests {
             }
             p.stabilise(&mut th).unwrap();
             let ev = p.evaluate(&th).unwrap();
-            let g = p.system(&th, &ev).g * 2.0;
+            let g = p.system(&th, &ev, Vec::new()).g * 2.0;
             for i in 0..p.dim() {
                 let h = 1e-6 * th[i].abs().max(1e-3);
                 let mut tp = th.clone();
