@@ -48,7 +48,7 @@ use super::data::{self, FitOptions, MAX_DELAY, MAX_ORDER};
 use super::model::{EstimationInfo, Model, Structure};
 use super::roots;
 use super::structured::{
-    Columns, Family, dot, filter_inv_c, filter_inv_c_lanes, free_responses, multi_dot,
+    Columns, Family, axpy_many, dot, filter_inv_c, filter_inv_c_lanes, free_responses, multi_dot,
     shifted_lstsq,
 };
 use crate::experiment::Dataset;
@@ -210,20 +210,15 @@ impl Problem<'_> {
     /// Equation error w(t) = A y − B u, t = n₀…L−1 (one axpy per coefficient).
     fn w(&self, th: &[f64]) -> Vec<f64> {
         let (na, nb, n0, nk) = (self.na, self.nb, self.n0, self.nk);
-        let n = self.n();
         let mut w = self.y[n0..].to_vec();
+        let mut terms: Vec<(f64, &[f64])> = Vec::with_capacity(na + nb);
         for (i, ai) in th[..na].iter().enumerate() {
-            let s = n0 - 1 - i;
-            for (d, v) in w.iter_mut().zip(&self.y[s..s + n]) {
-                *d += ai * v;
-            }
+            terms.push((*ai, &self.y[n0 - 1 - i..]));
         }
         for (j, bj) in th[na..na + nb].iter().enumerate() {
-            let s = n0 - nk - j;
-            for (d, v) in w.iter_mut().zip(&self.u[s..s + n]) {
-                *d -= bj * v;
-            }
+            terms.push((*bj, &self.neg_u[n0 - nk - j..]));
         }
+        axpy_many(&mut w, &terms);
         w
     }
 

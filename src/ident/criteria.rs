@@ -21,7 +21,7 @@ use super::IdentError;
 use super::arx::lstsq_opt;
 use super::data::{self, Window};
 use super::model::Model;
-use super::structured::{Columns, filter_inv_c, free_responses, multi_dot};
+use super::structured::{Columns, axpy_many, filter_inv_c, free_responses, multi_dot};
 use crate::experiment::Dataset;
 
 /// Criteria of one model on one window.
@@ -59,18 +59,15 @@ pub(crate) fn equation_error(m: &Model, u: &[f64], y: &[f64]) -> Vec<f64> {
     }
     let n = y.len() - n0;
     let mut w = y[n0..].to_vec();
+    let mut terms: Vec<(f64, &[f64])> = Vec::with_capacity(m.a.len() + m.b.len());
     for (i, ai) in m.a.iter().enumerate().skip(1) {
-        let s = n0 - i;
-        for (d, v) in w.iter_mut().zip(&y[s..s + n]) {
-            *d += ai * v;
-        }
+        terms.push((*ai, &y[n0 - i..n0 - i + n]));
     }
     for (j, bj) in m.b.iter().enumerate() {
         let s = n0 - m.nk - j;
-        for (d, v) in w.iter_mut().zip(&u[s..s + n]) {
-            *d -= bj * v;
-        }
+        terms.push((-bj, &u[s..s + n]));
     }
+    axpy_many(&mut w, &terms);
     w
 }
 

@@ -349,9 +349,13 @@ pub fn order_table(
         .unwrap_or_else(|| data::default_range(&trials[0]));
     let total = spec.orders.len() * trials.len();
     let done = AtomicUsize::new(0);
-    let cells: Vec<Result<Cell, IdentError>> = (0..total)
+    // Cells are scheduled from the highest order down (the costliest first, so the cheap
+    // ones fill the end and both threads finish together), then put back in (order, trial)
+    // order.
+    let mut cells: Vec<Result<Cell, IdentError>> = (0..total)
         .into_par_iter()
-        .map(|idx| {
+        .map(|rev| {
+            let idx = total - 1 - rev;
             let (oi, trial) = (idx / trials.len(), idx % trials.len());
             let n = spec.orders[oi];
             let r = cell(spec, n, nk, trial, &trials[trial], &est_range);
@@ -365,6 +369,7 @@ pub fn order_table(
             r
         })
         .collect();
+    cells.reverse();
     let mut grid: Vec<Vec<Result<Cell, IdentError>>> = Vec::new();
     let mut it = cells.into_iter();
     for _ in &spec.orders {

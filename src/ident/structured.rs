@@ -441,11 +441,12 @@ pub(crate) fn shifted_lstsq(
         return None;
     }
     let mut resid = rhs.to_vec();
-    for (i, t) in theta.iter().enumerate() {
-        for (r, v) in resid.iter_mut().zip(cols.col(i)) {
-            *r -= t * v;
-        }
-    }
+    let terms: Vec<(f64, &[f64])> = theta
+        .iter()
+        .enumerate()
+        .map(|(i, t)| (-t, cols.col(i)))
+        .collect();
+    axpy_many(&mut resid, &terms);
     Some((theta, resid))
 }
 
@@ -509,6 +510,25 @@ pub(crate) fn free_responses(c: &[f64], n: usize) -> Columns {
         });
     }
     Columns { n, buf, h, fams }
+}
+
+/// w += Σ_k a_k s_k for terms (a_k, s_k) (each s_k at least as long as w), four terms per
+/// pass over w: w(t) += (a₀s₀(t) + a₁s₁(t)) + (a₂s₂(t) + a₃s₃(t)).
+pub(crate) fn axpy_many(w: &mut [f64], terms: &[(f64, &[f64])]) {
+    let n = w.len();
+    let mut chunks = terms.chunks_exact(4);
+    for c in chunks.by_ref() {
+        let (a0, a1, a2, a3) = (c[0].0, c[1].0, c[2].0, c[3].0);
+        let (s0, s1, s2, s3) = (&c[0].1[..n], &c[1].1[..n], &c[2].1[..n], &c[3].1[..n]);
+        for t in 0..n {
+            w[t] += (a0 * s0[t] + a1 * s1[t]) + (a2 * s2[t] + a3 * s3[t]);
+        }
+    }
+    for &(a, src) in chunks.remainder() {
+        for (d, v) in w.iter_mut().zip(src) {
+            *d += a * v;
+        }
+    }
 }
 
 #[cfg(test)]
