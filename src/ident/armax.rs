@@ -48,8 +48,7 @@ use super::data::{self, FitOptions, MAX_DELAY, MAX_ORDER};
 use super::model::{EstimationInfo, Model, Structure};
 use super::roots;
 use super::structured::{
-    Columns, Family, axpy_many, dot, filter_inv_c, filter_inv_c_lanes, free_responses, multi_dot,
-    shifted_lstsq,
+    Columns, Family, axpy_many, dot, filter_inv_c, free_responses, multi_dot, shifted_lstsq,
 };
 use crate::experiment::Dataset;
 
@@ -269,8 +268,7 @@ impl Problem<'_> {
             *d = -v;
         }
         {
-            // The first column of each polynomial's family and h: four 1/C filters in one
-            // pass.
+            // The first column of each polynomial's family, and h: one 1/C filter each.
             let s0 = n0 - nk;
             let mut heads: Vec<(usize, &[f64])> = Vec::with_capacity(3);
             if na > 0 {
@@ -289,7 +287,9 @@ impl Problem<'_> {
                     srcs.push(src);
                 }
             }
-            filter_inv_c_lanes(c, &mut outs, &srcs);
+            for (o, s) in outs.iter_mut().zip(&srcs) {
+                filter_inv_c(c, o, s, &[]);
+            }
         }
         if na > 0 {
             let cols: Vec<usize> = (0..na).collect();
@@ -645,7 +645,7 @@ impl Problem<'_> {
         let mut ev = self
             .evaluate(&th)
             .ok_or(IdentError::Numerical("ARMAX start value"))?;
-        let mut mu = 1e-3;
+        let mut mu: f64 = 1e-3;
         let mut converged = false;
         let mut iterations = 0;
         let mut stalled = 0;
@@ -657,21 +657,30 @@ impl Problem<'_> {
             let dg: Vec<f64> = (0..dim).map(|i| h[(i, i)]).collect();
             let dmax = dg.iter().fold(0.0f64, |m, v| m.max(*v));
             let floor = 1e-14 * dmax.max(f64::MIN_POSITIVE);
-            // Expected improvement of the (almost) undamped Gauss–Newton step.
-            let gn = solve_damped(h, g, &dg, MU_MIN, floor);
-            if let Some(delta) = &gn {
-                let pred = -delta.dot(g);
-                if pred <= tol * ev.obj {
+            // Expected improvement of the (almost) undamped Gauss–Newton step, gᵀH⁻¹g. The
+            // damped step at the current μ is solved first: its gᵀ(H + μD)⁻¹g is a lower bound,
+            // so when it already exceeds the tolerance the Gauss–Newton solve is skipped (the
+            // same decision either way).
+            let mu0 = mu.max(MU_MIN);
+            let mut first = solve_damped(h, g, &dg, mu0, floor);
+            let bound_met = first.as_ref().is_some_and(|d| -d.dot(g) > tol * ev.obj);
+            if !bound_met {
+                let gn = if mu0 <= MU_MIN {
+                    first.clone()
+                } else {
+                    solve_damped(h, g, &dg, MU_MIN, floor)
+                };
+                if gn.is_some_and(|d| -d.dot(g) <= tol * ev.obj) {
                     converged = true;
                     break;
                 }
             }
             let mut accepted = false;
             while mu < 1e12 {
-                let step = if mu <= MU_MIN {
-                    gn.clone()
-                } else {
-                    solve_damped(h, g, &dg, mu, floor)
+                let step = match first.take() {
+                    Some(d) => Some(d),
+                    None if mu <= mu0 => None,
+                    None => solve_damped(h, g, &dg, mu, floor),
                 };
                 if let Some(delta) = step {
                     let mut cand: Vec<f64> =

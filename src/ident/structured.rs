@@ -58,126 +58,46 @@ pub(crate) fn filter_inv_c(c: &[f64], col: &mut [f64], src: &[f64], pre: &[f64])
     }
 }
 
-/// [`filter_inv_c`] on several signals of one length at once, from zero pre-sample values:
-/// `outs[l] = srcs[l] / C`. Four signals share each pass (the lanes of one register window),
-/// so the four recursions' latencies overlap; each lane does the same operations in the same
-/// order as [`filter_inv_c`], so the results are identical.
-pub(crate) fn filter_inv_c_lanes(c: &[f64], outs: &mut [&mut [f64]], srcs: &[&[f64]]) {
-    let nc = c.len();
-    let n = outs.first().map_or(0, |o| o.len());
-    let mut start = 0;
-    while start < outs.len() {
-        let end = (start + 4).min(outs.len());
-        if end - start < 2 || nc == 0 || nc > 10 || n <= nc {
-            for l in start..end {
-                filter_inv_c(c, outs[l], srcs[l], &[]);
-            }
-            start = end;
-            continue;
-        }
-        let zeros = vec![0.0; n];
-        let mut pad: Vec<Vec<f64>> = (end - start..4).map(|_| vec![0.0; n]).collect();
-        let mut group: Vec<&mut [f64]> = outs[start..end].iter_mut().map(|o| &mut **o).collect();
-        group.extend(pad.iter_mut().map(|p| p.as_mut_slice()));
-        let mut src: Vec<&[f64]> = srcs[start..end].to_vec();
-        src.resize(4, &zeros);
-        for (o, s) in group.iter_mut().zip(&src) {
-            filter_inv_c(c, &mut o[..nc], &s[..nc], &[]);
-        }
-        // Four lanes by construction (the group is padded).
-        let (Ok(mut os), Ok(ss)) = (
-            <[&mut [f64]; 4]>::try_from(group),
-            <[&[f64]; 4]>::try_from(src),
-        ) else {
-            start = end;
-            continue;
-        };
-        match nc {
-            1 => steady_lanes::<1>(c, &mut os, &ss, n),
-            2 => steady_lanes::<2>(c, &mut os, &ss, n),
-            3 => steady_lanes::<3>(c, &mut os, &ss, n),
-            4 => steady_lanes::<4>(c, &mut os, &ss, n),
-            5 => steady_lanes::<5>(c, &mut os, &ss, n),
-            6 => steady_lanes::<6>(c, &mut os, &ss, n),
-            7 => steady_lanes::<7>(c, &mut os, &ss, n),
-            8 => steady_lanes::<8>(c, &mut os, &ss, n),
-            9 => steady_lanes::<9>(c, &mut os, &ss, n),
-            _ => steady_lanes::<10>(c, &mut os, &ss, n),
-        }
-        start = end;
-    }
-}
-
-/// The steady part t = K … n−1 of four [`filter_inv_c`] recursions side by side (lane l of
-/// `hist[k]` is output l at t−1−k), the same sums in the same order as [`steady`].
-fn steady_lanes<const K: usize>(
-    c: &[f64],
-    outs: &mut [&mut [f64]; 4],
-    srcs: &[&[f64]; 4],
-    n: usize,
-) {
-    let cc: [f64; K] = std::array::from_fn(|k| c[k]);
-    let mut hist: [[f64; 4]; K] =
-        std::array::from_fn(|k| std::array::from_fn(|l| outs[l][K - 1 - k]));
-    let [o0, o1, o2, o3] = outs;
-    let (o0, o1, o2, o3) = (&mut o0[..n], &mut o1[..n], &mut o2[..n], &mut o3[..n]);
-    let (s0, s1, s2, s3) = (&srcs[0][..n], &srcs[1][..n], &srcs[2][..n], &srcs[3][..n]);
-    for t in K..n {
-        let s = [s0[t], s1[t], s2[t], s3[t]];
-        let mut p0 = [0.0f64; 4];
-        let mut p1 = [0.0f64; 4];
-        let mut k = 1;
-        while k + 1 < K {
-            for l in 0..4 {
-                p0[l] += cc[k] * hist[k][l];
-                p1[l] += cc[k + 1] * hist[k + 1][l];
-            }
-            k += 2;
-        }
-        if k < K {
-            for l in 0..4 {
-                p0[l] += cc[k] * hist[k][l];
-            }
-        }
-        let mut v = [0.0f64; 4];
-        for l in 0..4 {
-            v[l] = (s[l] - (p0[l] + p1[l])) - cc[0] * hist[0][l];
-        }
-        for k in (1..K).rev() {
-            hist[k] = hist[k - 1];
-        }
-        hist[0] = v;
-        o0[t] = v[0];
-        o1[t] = v[1];
-        o2[t] = v[2];
-        o3[t] = v[3];
-    }
-}
-
 /// The steady part (t ≥ K = nc) of [`filter_inv_c`] with the last K outputs held in a
-/// fixed-size register window. The older terms c₂…c_K are summed (two partial sums) apart
-/// from the newest, c₁ d(t−1), so the loop-carried dependence is one multiply-add.
+/// fixed-size register window, two samples per step: d(t) = s(t) − Σₖ cₖ d(t−k) and
+/// d(t+1) = s(t+1) − c₁ s(t) + Σₖ (c₁cₖ − cₖ₊₁) d(t−k) (c_{K+1} = 0) use the same history, so
+/// the two sums run side by side and the loop-carried chain is half as long per sample.
 fn steady<const K: usize>(c: &[f64], col: &mut [f64], src: &[f64], start: usize) {
     let cc: [f64; K] = std::array::from_fn(|k| c[k]);
+    // Two samples per step from the same history: d(t+1) = s(t+1) − c₁ s(t)
+    // + Σₖ (c₁cₖ − cₖ₊₁) d(t−k) (c_{K+1} = 0), so the two sums are independent.
+    let ee: [f64; K] =
+        std::array::from_fn(|k| cc[0] * cc[k] - if k + 1 < K { cc[k + 1] } else { 0.0 });
     // hist[k] = d(t−1−k).
     let mut hist: [f64; K] = std::array::from_fn(|k| col[start - 1 - k]);
-    for (d, s) in col[start..].iter_mut().zip(&src[start..]) {
-        let (mut p0, mut p1) = (0.0, 0.0);
-        let mut k = 1;
-        while k + 1 < K {
-            p0 += cc[k] * hist[k];
-            p1 += cc[k + 1] * hist[k + 1];
-            k += 2;
+    let n = col.len().min(src.len());
+    let mut t = start;
+    while t + 1 < n {
+        // Oldest terms first, the newest (just computed) last: a short dependence chain.
+        let (mut a, mut b) = (0.0, 0.0);
+        for k in (0..K).rev() {
+            a += cc[k] * hist[k];
+            b += ee[k] * hist[k];
         }
-        if k < K {
-            p0 += cc[k] * hist[k];
+        let v0 = src[t] - a;
+        let v1 = (src[t + 1] - cc[0] * src[t]) + b;
+        for k in (2..K).rev() {
+            hist[k] = hist[k - 2];
         }
-        let v = (*s - (p0 + p1)) - cc[0] * hist[0];
-        for k in (1..K).rev() {
-            hist[k] = hist[k - 1];
+        if K >= 2 {
+            hist[1] = v0;
         }
-        hist[0] = v;
-        *d = v;
+        hist[0] = v1;
+        col[t] = v0;
+        col[t + 1] = v1;
+        t += 2;
+    }
+    if t < n {
+        let mut a = 0.0;
+        for k in (0..K).rev() {
+            a += cc[k] * hist[k];
+        }
+        col[t] = src[t] - a;
     }
 }
 
@@ -536,30 +456,34 @@ mod tests {
     use super::*;
 
     #[test]
-    fn four_lane_filter_is_bit_identical_to_the_single_filter() {
-        let n = 97;
-        let sig = |k: usize| -> Vec<f64> {
-            (0..n)
-                .map(|t| ((t * (k + 3) * 7919) % 101) as f64 / 50.0 - 1.0)
-                .collect()
-        };
-        for nc in [0usize, 1, 2, 3, 7, 10] {
-            let c: Vec<f64> = (0..nc)
-                .map(|k| 0.9 * (-0.6f64).powi(k as i32 + 1))
+    fn two_sample_filter_matches_the_direct_recursion() {
+        for n in [1usize, 2, 9, 10, 11, 96, 97] {
+            let src: Vec<f64> = (0..n)
+                .map(|t| ((t * 7919) % 101) as f64 / 50.0 - 1.0)
                 .collect();
-            for lanes in [1usize, 2, 3, 4, 5, 6] {
-                let srcs: Vec<Vec<f64>> = (0..lanes).map(sig).collect();
-                let mut outs: Vec<Vec<f64>> = vec![vec![0.0; n]; lanes];
-                {
-                    let mut o: Vec<&mut [f64]> =
-                        outs.iter_mut().map(|v| v.as_mut_slice()).collect();
-                    let s: Vec<&[f64]> = srcs.iter().map(|v| v.as_slice()).collect();
-                    filter_inv_c_lanes(&c, &mut o, &s);
+            for nc in 0..=10usize {
+                let c: Vec<f64> = (0..nc)
+                    .map(|k| 0.9 * (-0.6f64).powi(k as i32 + 1))
+                    .collect();
+                let pre: Vec<f64> = (0..nc).map(|k| 0.1 * k as f64 - 0.2).collect();
+                let mut got = vec![0.0; n];
+                filter_inv_c(&c, &mut got, &src, &pre);
+                let mut want = vec![0.0; n];
+                for t in 0..n {
+                    let mut v = src[t];
+                    for k in 1..=nc {
+                        let prev = if t >= k { want[t - k] } else { pre[k - t - 1] };
+                        v -= c[k - 1] * prev;
+                    }
+                    want[t] = v;
                 }
-                for (o, s) in outs.iter().zip(&srcs) {
-                    let mut want = vec![0.0; n];
-                    filter_inv_c(&c, &mut want, s, &[]);
-                    assert_eq!(o, &want, "nc {nc}, {lanes} lanes");
+                for t in 0..n {
+                    assert!(
+                        (got[t] - want[t]).abs() <= 1e-12 * (1.0 + want[t].abs()),
+                        "n {n} nc {nc} t {t}: {} vs {}",
+                        got[t],
+                        want[t]
+                    );
                 }
             }
         }
