@@ -37,7 +37,11 @@
 //! multiple of the impulse response h of 1/C ([`Family`]): each is built in O(N) from its
 //! neighbour, and J_rᵀJ_r follows from the first row and column of each block by an O(1)
 //! update per entry, so an iteration costs O(N·(dim + nc)) plus the dim³ solve instead of
-//! O(N·dim²). The Hannan–Rissanen regressions use the same structure (h = δ).
+//! O(N·dim²) (`super::structured`). The x columns start with a multiple of h, so their
+//! products come from the D sums without a pass over the data; the gradient J_rᵀε is
+//! (J_rᵀJ_r) κ + J_rᵀv with v = (1/C) y(n₀ + t) the a family's lead column (ε is a
+//! combination of J_r's columns and v; see [`Problem::normal`]). The Hannan–Rissanen
+//! regressions use the same structure (h = δ).
 
 use nalgebra::{Cholesky, DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -252,11 +256,12 @@ impl Problem<'_> {
         // h(t) = δ(t) − Σ c_k h(t−k), the impulse response of 1/C.
         let mut imp = vec![0.0; n];
         imp[0] = 1.0;
-        // Every entry is overwritten below, so a recycled buffer of the right size is used
-        // as it is.
-        if buf.len() != n * dim {
+        // Column `dim` is the lead column v = (1/C) y(n₀ + t) ahead of the a family (see
+        // [`Problem::normal`]). Every entry is overwritten below, so a recycled buffer of the
+        // right size is used as it is.
+        if buf.len() != n * (dim + 1) {
             buf.clear();
-            buf.resize(n * dim, 0.0);
+            buf.resize(n * (dim + 1), 0.0);
         }
         let mut fams = Vec::with_capacity(4);
         // ext[nc + s] = −ε(s), ext[nc − m] = −x_m.
@@ -271,9 +276,7 @@ impl Problem<'_> {
             // The first column of each polynomial's family, and h: one 1/C filter each.
             let s0 = n0 - nk;
             let mut heads: Vec<(usize, &[f64])> = Vec::with_capacity(3);
-            if na > 0 {
-                heads.push((0, &self.y[n0 - 1..n0 - 1 + n]));
-            }
+            heads.push((dim, &self.y[n0..n0 + n]));
             heads.push((na, &self.neg_u[s0..s0 + n]));
             if nc > 0 {
                 heads.push((na + nb, &ext[nc - 1..nc - 1 + n]));
@@ -291,9 +294,10 @@ impl Problem<'_> {
                 filter_inv_c(c, o, s, &[]);
             }
         }
-        if na > 0 {
-            let cols: Vec<usize> = (0..na).collect();
-            let alpha: Vec<f64> = (0..na - 1).map(|i| self.y[n0 - 2 - i]).collect();
+        {
+            // The lead column, then a₀…a_{na−1}: α = y(n₀−1), y(n₀−2), ….
+            let cols: Vec<usize> = std::iter::once(dim).chain(0..na).collect();
+            let alpha: Vec<f64> = (0..na).map(|i| self.y[n0 - 1 - i]).collect();
             fams.push(Family {
                 cols,
                 alpha,
@@ -354,14 +358,24 @@ impl Problem<'_> {
 
     /// The normal equations of the conditional problem at ϑ: J_rᵀJ_r (with the identity of
     /// the x prior rows) and J_rᵀr, r = [ε; x], plus the columns they came from.
+    ///
+    /// J_rᵀε needs no pass over the data: ε = (1/C)(A y − B u) + G x is a combination of the
+    /// Jacobian's own columns, ε = v + Σ aᵢ J_{aᵢ} + Σ bⱼ J_{bⱼ} + Σ x_m J_{x_m} with the lead
+    /// column v = (1/C) y(n₀ + t), so J_rᵀε = (J_rᵀJ_r) κ + J_rᵀv (κ = ϑ with the c entries
+    /// zeroed), and J_rᵀv is the extra row of the Gram matrix with v as the a family's first
+    /// column.
     fn normal(&self, th: &[f64], e: &[f64], spare: Vec<f64>) -> Normal {
         let cols = self.columns(th, e, spare);
         let dim = self.dim();
-        let mut jtj = cols.gram(dim);
+        let g = cols.gram(dim + 1);
+        let mut jtj = g.view((0, 0), (dim, dim)).into_owned();
         let x0 = self.na + self.nb + self.nc;
         let x = &th[x0..];
-        let all: Vec<&[f64]> = (0..dim).map(|j| cols.col(j)).collect();
-        let mut jtr = DVector::from_vec(multi_dot(e, &all));
+        let mut kappa = DVector::from_column_slice(th);
+        for k in self.na + self.nb..x0 {
+            kappa[k] = 0.0;
+        }
+        let mut jtr = &jtj * kappa + g.view((0, dim), (dim, 1));
         for (m, xm) in x.iter().enumerate() {
             jtj[(x0 + m, x0 + m)] += 1.0;
             jtr[x0 + m] += xm;
