@@ -52,7 +52,7 @@ use super::data::{self, FitOptions, MAX_DELAY, MAX_ORDER};
 use super::model::{EstimationInfo, Model, Structure};
 use super::roots;
 use super::structured::{
-    Columns, Family, axpy_many, dot, filter_inv_c, free_responses, multi_dot, shifted_lstsq,
+    Columns, Family, axpy_many, dot, filter_inv_c, free_responses, prior_states, shifted_lstsq,
 };
 use crate::experiment::Dataset;
 
@@ -465,18 +465,8 @@ impl Problem<'_> {
         let x0 = self.na + self.nb + nc;
         th[x0..].iter_mut().for_each(|v| *v = 0.0);
         let e0 = self.eps(th);
-        let g = free_responses(&th[self.na + self.nb..x0], e0.len());
-        let mut m = g.gram(nc);
-        for i in 0..nc {
-            m[(i, i)] += 1.0;
-        }
-        let cols: Vec<&[f64]> = (0..nc).map(|i| g.col(i)).collect();
-        let rhs = -DVector::from_vec(multi_dot(&e0, &cols));
-        if let Some(ch) = Cholesky::new(m) {
-            let x = ch.solve(&rhs);
-            if x.iter().all(|v| v.is_finite()) {
-                th[x0..].copy_from_slice(x.as_slice());
-            }
+        if let Some((x, _)) = prior_states(&th[self.na + self.nb..x0], &e0) {
+            th[x0..].copy_from_slice(&x);
         }
     }
 

@@ -14,14 +14,14 @@
 
 use std::ops::Range;
 
-use nalgebra::{Cholesky, DMatrix, DVector};
+use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use super::IdentError;
 use super::arx::lstsq_opt;
 use super::data::{self, Window};
 use super::model::Model;
-use super::structured::{Columns, axpy_many, filter_inv_c, free_responses, multi_dot};
+use super::structured::{axpy_many, columns_lstsq, filter_inv_c, free_responses, prior_states};
 use crate::experiment::Dataset;
 
 /// Criteria of one model on one window.
@@ -83,20 +83,10 @@ pub fn prediction_errors(m: &Model, u: &[f64], y: &[f64]) -> Vec<f64> {
     if nc == 0 || w.len() <= 2 * nc {
         return e;
     }
-    let g = free_responses(c, w.len());
-    let mut mm = g.gram(nc);
-    for k in 0..nc {
-        mm[(k, k)] += 1.0;
-    }
-    let cols: Vec<&[f64]> = (0..nc).map(|k| g.col(k)).collect();
-    let rhs = -DVector::from_vec(multi_dot(&e, &cols));
-    if let Some(ch) = Cholesky::new(mm) {
-        let x = ch.solve(&rhs);
-        if x.iter().all(|v| v.is_finite()) {
-            for (k, xk) in x.iter().enumerate() {
-                for (d, gv) in e.iter_mut().zip(g.col(k)) {
-                    *d += xk * gv;
-                }
+    if let Some((x, g)) = prior_states(c, &e) {
+        for (k, xk) in x.iter().enumerate() {
+            for (d, gv) in e.iter_mut().zip(g.col(k)) {
+                *d += xk * gv;
             }
         }
     }
@@ -133,7 +123,7 @@ pub fn simulate(m: &Model, u: &[f64], y: Option<&[f64]>) -> Vec<f64> {
     }
     let f = free_responses(a, l);
     let rhs: Vec<f64> = y.iter().zip(&base).map(|(a, b)| a - b).collect();
-    let x = initial_states(&f, na, &rhs).unwrap_or_else(|| {
+    let x = columns_lstsq(&f, na, &rhs).unwrap_or_else(|| {
         let fm = DMatrix::from_fn(l, na, |t, k| f.col(k)[t]);
         match lstsq_opt(fm, &DVector::from_column_slice(&rhs), false) {
             Ok(sol) => sol.theta.iter().copied().collect(),
@@ -148,29 +138,6 @@ pub fn simulate(m: &Model, u: &[f64], y: Option<&[f64]>) -> Vec<f64> {
         }
     }
     base
-}
-
-/// argmin ‖rhs − F x‖ by the column-scaled Cholesky factor of FᵀF; `None` when a scaled pivot
-/// is ≤ 1e-5 (condition number ≳ 1e10: QR is needed) or the result is not finite.
-fn initial_states(f: &Columns, na: usize, rhs: &[f64]) -> Option<Vec<f64>> {
-    let g = f.gram(na);
-    let sc: Vec<f64> = (0..na).map(|i| g[(i, i)].sqrt()).collect();
-    if !sc.iter().all(|v| *v > 0.0 && v.is_finite()) {
-        return None;
-    }
-    let gs = DMatrix::from_fn(na, na, |i, k| g[(i, k)] / (sc[i] * sc[k]));
-    let ch = Cholesky::new(gs)?;
-    if ch.l().diagonal().iter().any(|v| v.abs() <= 1e-5) {
-        return None;
-    }
-    let cols: Vec<&[f64]> = (0..na).map(|k| f.col(k)).collect();
-    let b = DVector::from_iterator(
-        na,
-        multi_dot(rhs, &cols).iter().zip(&sc).map(|(v, s)| v / s),
-    );
-    let x = ch.solve(&b);
-    let out: Vec<f64> = x.iter().zip(&sc).map(|(v, s)| v / s).collect();
-    out.iter().all(|v| v.is_finite()).then_some(out)
 }
 
 /// MATLAB `compare` fit %: 100 (1 − ‖y − ŷ‖ / ‖y − ȳ‖).

@@ -339,27 +339,7 @@ pub(crate) fn shifted_lstsq(
         h,
         fams: families,
     };
-    let g = cols.gram(p);
-    let sc: Vec<f64> = (0..p).map(|i| g[(i, i)].sqrt()).collect();
-    if !sc.iter().all(|v| *v > 0.0 && v.is_finite()) {
-        return None;
-    }
-    let gs = DMatrix::from_fn(p, p, |i, k| g[(i, k)] / (sc[i] * sc[k]));
-    let ch = Cholesky::new(gs)?;
-    let lmin = ch
-        .l()
-        .diagonal()
-        .iter()
-        .fold(f64::INFINITY, |a, v| a.min(v.abs()));
-    if lmin <= 1e-5 {
-        return None;
-    }
-    let bs = DVector::from_fn(p, |i, _| dot(cols.col(i), rhs) / sc[i]);
-    let ts = ch.solve(&bs);
-    let theta: Vec<f64> = (0..p).map(|i| ts[i] / sc[i]).collect();
-    if !theta.iter().all(|v| v.is_finite()) {
-        return None;
-    }
+    let theta = columns_lstsq(&cols, p, rhs)?;
     let mut resid = rhs.to_vec();
     let terms: Vec<(f64, &[f64])> = theta
         .iter()
@@ -430,6 +410,48 @@ pub(crate) fn free_responses(c: &[f64], n: usize) -> Columns {
         });
     }
     Columns { n, buf, h, fams }
+}
+
+/// argmin ‖rhs − Σ θ_j col_j‖ over the first `p` columns, by the column-scaled Cholesky factor
+/// of their Gram matrix (from the family structure); `None` when a scaled pivot is ≤ 1e-5
+/// (condition number ≳ 1e10: the caller falls back to QR) or θ is not finite.
+pub(crate) fn columns_lstsq(cols: &Columns, p: usize, rhs: &[f64]) -> Option<Vec<f64>> {
+    let g = cols.gram(p);
+    let sc: Vec<f64> = (0..p).map(|i| g[(i, i)].sqrt()).collect();
+    if !sc.iter().all(|v| *v > 0.0 && v.is_finite()) {
+        return None;
+    }
+    let gs = DMatrix::from_fn(p, p, |i, k| g[(i, k)] / (sc[i] * sc[k]));
+    let ch = Cholesky::new(gs)?;
+    if ch.l().diagonal().iter().any(|v| v.abs() <= 1e-5) {
+        return None;
+    }
+    let all: Vec<&[f64]> = (0..p).map(|j| cols.col(j)).collect();
+    let b = DVector::from_iterator(p, multi_dot(rhs, &all).iter().zip(&sc).map(|(v, s)| v / s));
+    let x = ch.solve(&b);
+    let theta: Vec<f64> = x.iter().zip(&sc).map(|(v, s)| v / s).collect();
+    theta.iter().all(|v| v.is_finite()).then_some(theta)
+}
+
+/// The initial states of 1/C that minimise Σ (ε₀ + G x)² + Σ x² (the pre-sample innovations
+/// with their N(0, λ) prior): x = −(GᵀG + I)⁻¹ Gᵀ ε₀, G the free responses of 1/C on the
+/// length of ε₀. Returns x and G; `None` when C is empty or x is not finite.
+pub(crate) fn prior_states(c: &[f64], e0: &[f64]) -> Option<(Vec<f64>, Columns)> {
+    let nc = c.len();
+    if nc == 0 {
+        return None;
+    }
+    let g = free_responses(c, e0.len());
+    let mut m = g.gram(nc);
+    for k in 0..nc {
+        m[(k, k)] += 1.0;
+    }
+    let cols: Vec<&[f64]> = (0..nc).map(|k| g.col(k)).collect();
+    let rhs = -DVector::from_vec(multi_dot(e0, &cols));
+    let x = Cholesky::new(m)?.solve(&rhs);
+    x.iter()
+        .all(|v| v.is_finite())
+        .then(|| (x.as_slice().to_vec(), g))
 }
 
 /// w += Σ_k a_k s_k for terms (a_k, s_k) (each s_k at least as long as w), four terms per
