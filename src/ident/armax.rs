@@ -1071,6 +1071,14 @@ mod tests {
         for (a, b) in resid.iter().zip(dense.resid.iter()) {
             assert!((a - b).abs() < 1e-10);
         }
+        // The same regression with the y family second: rhs is then not the first family's
+        // lead column, and Φᵀrhs comes from dot products.
+        let (theta2, _) =
+            shifted_lstsq(&[(&u, n0 - nk, nb, 1.0), (&y, n0 - 1, na, -1.0)], &y[n0..]).unwrap();
+        let swapped = theta2[nb..].iter().chain(&theta2[..nb]);
+        for (a, b) in swapped.zip(dense.theta.iter()) {
+            assert!((a - b).abs() < 1e-10 * (1.0 + b.abs()), "{a} vs {b}");
+        }
     }
 
     #[test]

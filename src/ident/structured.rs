@@ -309,10 +309,27 @@ pub(crate) fn shifted_lstsq(
     if n == 0 || p == 0 {
         return None;
     }
-    let mut buf = vec![0.0; n * p];
+    // When rhs is the first family's next sample src₀(o₀ + 1 + t) (y regressed on its own
+    // past), σ₀·rhs is that family's lead column: Φᵀrhs is then one more row of the structured
+    // Gram matrix (column p) instead of p dot products.
+    let lead = fams
+        .first()
+        .filter(|f| f.2 > 0)
+        .and_then(|&(src, o, _, sign)| {
+            src.get(o + 1..o + 1 + n)
+                .filter(|s| *s == rhs)
+                .map(|_| sign)
+        });
+    let pc = p + usize::from(lead.is_some());
+    let mut buf = vec![0.0; n * pc];
+    if let Some(sign) = lead {
+        for (d, v) in buf[p * n..].iter_mut().zip(rhs) {
+            *d = sign * v;
+        }
+    }
     let mut families = Vec::with_capacity(fams.len());
     let mut col = 0;
-    for &(src, o, m, sign) in fams {
+    for (f, &(src, o, m, sign)) in fams.iter().enumerate() {
         if m == 0 {
             continue;
         }
@@ -323,9 +340,18 @@ pub(crate) fn shifted_lstsq(
                 *d = sign * v;
             }
         }
-        let alpha: Vec<f64> = (0..m - 1).map(|j| sign * src[o - j - 1]).collect();
+        let with_lead = f == 0 && lead.is_some();
+        let first = with_lead.then(|| sign * src[o]);
+        let alpha: Vec<f64> = first
+            .into_iter()
+            .chain((0..m - 1).map(|j| sign * src[o - j - 1]))
+            .collect();
         families.push(Family {
-            cols: (col..col + m).collect(),
+            cols: with_lead
+                .then_some(p)
+                .into_iter()
+                .chain(col..col + m)
+                .collect(),
             alpha,
             head: None,
         });
@@ -339,7 +365,14 @@ pub(crate) fn shifted_lstsq(
         h,
         fams: families,
     };
-    let theta = columns_lstsq(&cols, p, rhs)?;
+    let theta = match lead {
+        Some(sign) => {
+            let g = cols.gram(p + 1);
+            let b: Vec<f64> = (0..p).map(|i| sign * g[(i, p)]).collect();
+            gram_lstsq(g.view((0, 0), (p, p)).into_owned(), &b)?
+        }
+        None => columns_lstsq(&cols, p, rhs)?,
+    };
     let mut resid = rhs.to_vec();
     let terms: Vec<(f64, &[f64])> = theta
         .iter()
@@ -416,7 +449,14 @@ pub(crate) fn free_responses(c: &[f64], n: usize) -> Columns {
 /// of their Gram matrix (from the family structure); `None` when a scaled pivot is ≤ 1e-5
 /// (condition number ≳ 1e10: the caller falls back to QR) or θ is not finite.
 pub(crate) fn columns_lstsq(cols: &Columns, p: usize, rhs: &[f64]) -> Option<Vec<f64>> {
-    let g = cols.gram(p);
+    let all: Vec<&[f64]> = (0..p).map(|j| cols.col(j)).collect();
+    gram_lstsq(cols.gram(p), &multi_dot(rhs, &all))
+}
+
+/// θ = G⁻¹ b for the Gram matrix G = ΦᵀΦ and b = Φᵀ rhs, by the column-scaled Cholesky
+/// factor ([`columns_lstsq`]'s conditions).
+fn gram_lstsq(g: DMatrix<f64>, b: &[f64]) -> Option<Vec<f64>> {
+    let p = g.nrows();
     let sc: Vec<f64> = (0..p).map(|i| g[(i, i)].sqrt()).collect();
     if !sc.iter().all(|v| *v > 0.0 && v.is_finite()) {
         return None;
@@ -426,9 +466,8 @@ pub(crate) fn columns_lstsq(cols: &Columns, p: usize, rhs: &[f64]) -> Option<Vec
     if ch.l().diagonal().iter().any(|v| v.abs() <= 1e-5) {
         return None;
     }
-    let all: Vec<&[f64]> = (0..p).map(|j| cols.col(j)).collect();
-    let b = DVector::from_iterator(p, multi_dot(rhs, &all).iter().zip(&sc).map(|(v, s)| v / s));
-    let x = ch.solve(&b);
+    let bs = DVector::from_iterator(p, b.iter().zip(&sc).map(|(v, s)| v / s));
+    let x = ch.solve(&bs);
     let theta: Vec<f64> = x.iter().zip(&sc).map(|(v, s)| v / s).collect();
     theta.iter().all(|v| v.is_finite()).then_some(theta)
 }
