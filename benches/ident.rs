@@ -3,8 +3,8 @@
 //! Peers on this machine kind (../shared/reference/README.md): statsmodels 113 ms/fit,
 //! sysidentpy 3.1 ms/fit, numpy ARX 0.12 ms/fit; order table: statsmodels Powell 31.5 s,
 //! sysidentpy 0.76 s. Target: ≥ 20× faster than sysidentpy run side by side (on 2026-12-12
-//! sysidentpy took 2.69 ms per fit and 0.59–0.73 s per table, median 0.63 s; these benches
-//! 0.100 ms and 29–32 ms on two cores).
+//! sysidentpy took 2.69 ms per fit and 0.59–0.73 s per table, median 0.64 s; these benches
+//! 0.100 ms and 29–33 ms on two cores, median 30.6 ms).
 #![allow(clippy::unwrap_used, missing_docs)]
 
 use std::hint::black_box;
