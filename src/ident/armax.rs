@@ -913,6 +913,27 @@ mod tests {
         }
     }
 
+    /// The PEM problem of orders (na, nb, nc, nk) on (u, y), −u given.
+    fn problem<'a>(
+        u: &'a [f64],
+        y: &'a [f64],
+        neg_u: &'a [f64],
+        (na, nb, nc, nk): (usize, usize, usize, usize),
+        exact: bool,
+    ) -> Problem<'a> {
+        Problem {
+            u,
+            y,
+            na,
+            nb,
+            nc,
+            nk,
+            n0: arx_n0(na, nb, nk),
+            exact,
+            neg_u,
+        }
+    }
+
     fn problem_data() -> (Vec<f64>, Vec<f64>) {
         let n = 300;
         let mut u = vec![0.0; n];
@@ -948,17 +969,7 @@ mod tests {
             (10, 10, 10, 0),
             (1, 4, 0, 3),
         ] {
-            let p = Problem {
-                u: &u,
-                y: &y,
-                na,
-                nb,
-                nc,
-                nk,
-                n0: arx_n0(na, nb, nk),
-                exact: false,
-                neg_u: &neg_u,
-            };
+            let p = problem(&u, &y, &neg_u, (na, nb, nc, nk), false);
             let mut th = p.start().unwrap();
             for (i, v) in th.iter_mut().enumerate() {
                 *v += 0.02 * ((i * 7 % 5) as f64 - 2.0);
@@ -1036,17 +1047,7 @@ mod tests {
     fn theta_block_of_the_inverse_by_schur_complement_matches_the_full_inverse() {
         let (u, y) = problem_data();
         let neg_u: Vec<f64> = u.iter().map(|v| -v).collect();
-        let p = Problem {
-            u: &u,
-            y: &y,
-            na: 3,
-            nb: 3,
-            nc: 3,
-            nk: 1,
-            n0: arx_n0(3, 3, 1),
-            exact: false,
-            neg_u: &neg_u,
-        };
+        let p = problem(&u, &y, &neg_u, (3, 3, 3, 1), false);
         let mut th = p.start().unwrap();
         p.optimal_states(&mut th);
         let h = p.normal(&th, &p.eps(&th), Vec::new()).jtj;
@@ -1086,17 +1087,7 @@ mod tests {
         let (u, y) = problem_data();
         let neg_u: Vec<f64> = u.iter().map(|v| -v).collect();
         for (na, nb, nc) in [(2, 2, 1), (2, 2, 2), (3, 3, 3)] {
-            let p = Problem {
-                u: &u,
-                y: &y,
-                na,
-                nb,
-                nc,
-                nk: 1,
-                n0: arx_n0(na, nb, 1),
-                exact: true,
-                neg_u: &neg_u,
-            };
+            let p = problem(&u, &y, &neg_u, (na, nb, nc, 1), true);
             let mut th = p.start().unwrap();
             for (i, v) in th.iter_mut().enumerate() {
                 *v += 0.01 * ((i * 7 % 5) as f64 - 2.0);

@@ -409,7 +409,8 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// Free responses g_m of 1/C to a unit initial state ε(−m−1) = 1 (m = 0…nc−1) as the
 /// columns of one [`Family`] (column m = g_m): g_{nc−1} = −c_nc h and
 /// g_{m−1}(t) = g_m(t−1) − c_m h(t), h the impulse response of 1/C, so they cost one filter
-/// and nc shifts, and their Gram matrix follows from one row of dot products.
+/// and nc shifts; the family is headed by κ h (κ = −c_nc), so its Gram matrix needs only the
+/// D sums.
 pub(crate) fn free_responses(c: &[f64], n: usize) -> Columns {
     let nc = c.len();
     let mut h = vec![0.0; n];
