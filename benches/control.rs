@@ -1,4 +1,4 @@
-//! Control benches against the python-control anchor (shared/reference/README.md; the
+//! Control benches against the python-control anchor (tests/data/reference/README.md; the
 //! anchor's medians on a similar 2-core machine: root_locus_map of 1000 gains 50 ms,
 //! forced_response of a 30 s closed loop 11.4 ms, margin() 23–45 ms).
 //!

@@ -1,6 +1,6 @@
 //! Identification benches: one ARMAX(2,2,1,0) fit on the 550-row reference window, one
 //! ARX(2,2,0) fit, and the whole order table n = 1..10 (na = nb = nc = n) × 10 trials.
-//! Peers on this machine kind (../shared/reference/README.md): statsmodels 113 ms/fit,
+//! Peers on this machine kind (tests/data/reference/README.md): statsmodels 113 ms/fit,
 //! sysidentpy 3.1 ms/fit, numpy ARX 0.12 ms/fit; order table: statsmodels Powell 31.5 s,
 //! sysidentpy 0.76 s. Target: ≥ 20× faster than sysidentpy run side by side (on 2026-12-12
 //! sysidentpy took 2.69 ms per fit and 0.59–0.73 s per table, median 0.64 s; these benches

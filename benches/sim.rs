@@ -18,7 +18,7 @@ use softpid::sim::{FingerSetup, LoopOptions, Reference, run_loop, sweep};
 
 fn model(name: &str) -> Model {
     let p = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/control_data")
+        .join("tests/data/reference/closedloop")
         .join(format!("{name}.json"));
     softpid::cli::tune::load_model(&p).expect("reference model")
 }

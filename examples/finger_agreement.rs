@@ -32,7 +32,7 @@ fn main() {
     let reference = args
         .get(4)
         .cloned()
-        .unwrap_or_else(|| "../shared/reference/finger/prbs_seed1_q.csv".into());
+        .unwrap_or_else(|| "tests/data/reference/finger/prbs_seed1_q.csv".into());
     let rows = read(&reference);
     let def = match args.get(5) {
         Some(p) => FingerDef::load(std::path::Path::new(p)).unwrap(),

@@ -2,10 +2,19 @@
 # Side-by-side speed of the finger simulation: PyBullet/SoMo (the peers' script, 0.1 ms) and
 # softpid's criterion bench (default settings), in one run on this machine.
 # Needs a Python venv with pybullet==3.2.7 and numpy: PYTHON=/path/to/venv/bin/python.
+# The peers' scripts are not part of this repository (see tests/data/reference/README.md):
+# give their folder as the first argument or in SOFTPID_PEERS.
+#   scripts/speed_vs_pybullet.sh /path/to/peers
 set -euo pipefail
+PEERS=${1:-${SOFTPID_PEERS:-}}
+if [ -z "$PEERS" ] || [ ! -f "$PEERS/run_pybullet_finger.py" ]; then
+  echo "speed_vs_pybullet.sh: the peers' folder (with run_pybullet_finger.py) is needed:" \
+       "pass it as the first argument or set SOFTPID_PEERS (got '${PEERS}')" >&2
+  exit 2
+fi
+PEERS=$(cd "$PEERS" && pwd)
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
-PEERS=../shared/reference/peers
 out=$(mktemp)
 for n in 5 10 20 40; do
   for api in loop array; do

@@ -1,6 +1,6 @@
 //! softpid — from a soft robotic finger to a tuned, verified discrete PID controller.
 //!
-//! Data flows one way (see `../shared/DESIGN.md` §2):
+//! Data flows one way (see `docs/architecture.md` §2):
 //!
 //! ```text
 //! plant ── experiment ──> Dataset ──> ident ──> Model ──> control ──> Controller

@@ -21,7 +21,8 @@ fn app_in(dir: &Path) -> App {
 }
 
 fn model() -> Model {
-    let text = std::fs::read_to_string(root().join("tests/control_data/armax2.json")).unwrap();
+    let text = std::fs::read_to_string(root().join("tests/data/reference/closedloop/armax2.json"))
+        .unwrap();
     serde_json::from_str(&text).unwrap()
 }
 
@@ -329,13 +330,9 @@ fn the_optimiser_runs_in_the_background_and_reports_its_trade_off() {
     let mut a = app_in(tmp.path());
     a.apply(Action::UseModel(Box::new(model())));
     a.apply(Action::GoTo(Step::Tune));
-    select(&mut a, FieldId::Optimise);
-    a.apply(Action::Activate);
-    assert!(
-        a.status.text.contains("tuning rule first"),
-        "{}",
-        a.status.text
-    );
+    // Tune opens on the rule's design as soon as a model exists (never on zero gains).
+    assert_eq!(a.tune.method, "zn");
+    assert!(a.tune.cfg.kp > 0.0 && a.tune.cfg.ki > 0.0 && a.tune.cfg.kd > 0.0);
     select(&mut a, FieldId::Rule);
     a.apply(Action::Activate);
     let zn_rmse = a.tune_view.as_ref().unwrap().ramp_rmse.unwrap();
@@ -392,4 +389,238 @@ fn the_autosave_after_a_step_takes_milliseconds() {
         .len();
     println!("autosave of {size} bytes: {ms:.1} ms");
     assert!(ms < 50.0, "autosave took {ms:.1} ms");
+}
+
+/// The controller as the Tune step holds it, the session's settings and its result, in one
+/// tuple: what every controller-structure edit must change (or leave) together.
+fn controller_everywhere(
+    a: &App,
+) -> (
+    softpid::control::PidConfig,
+    softpid::session::ControllerSettings,
+    Option<softpid::control::PidConfig>,
+) {
+    (
+        a.tune.cfg.clone(),
+        a.session.controller.settings.clone(),
+        a.session.controller.result.as_ref().map(|r| r.pid.clone()),
+    )
+}
+
+#[test]
+fn dead_band_limits_anti_windup_and_filter_n_set_by_field_reach_tune_and_session_and_bad_values_change_nothing()
+ {
+    use softpid::control::{AntiWindup, Derivative};
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.autosave_enabled = false;
+    a.apply(Action::UseModel(Box::new(model())));
+    a.apply(Action::GoTo(Step::Tune));
+    select(&mut a, FieldId::Rule);
+    a.apply(Action::Activate);
+    assert_eq!(a.tune.method, "zn");
+    let set = |a: &mut App, id: FieldId, text: &str| {
+        a.apply(Action::SetField(id, text.into()));
+        assert_ne!(
+            a.status.level,
+            softpid::app::Level::Error,
+            "{id:?} = {text}: {}",
+            a.status.text
+        );
+    };
+
+    set(&mut a, FieldId::DeadBand, "0.002");
+    set(&mut a, FieldId::OutputLimits, "on");
+    // Turned on, the limits start at the finger's input range (0–40 actuation units).
+    let range = a
+        .session
+        .finger
+        .definition
+        .input_range()
+        .unwrap_or((0.0, 40.0));
+    assert_eq!(a.tune.cfg.limits, Some(range));
+    set(&mut a, FieldId::UMin, "5");
+    set(&mut a, FieldId::UMax, "35.5");
+    set(&mut a, FieldId::AntiWindupMode, "back-calculation");
+    set(&mut a, FieldId::TrackingTime, "0.05");
+    set(&mut a, FieldId::DerivativeForm, "filtered");
+    set(&mut a, FieldId::FilterN, "250");
+
+    let want_db = 0.002;
+    let want_limits = Some((5.0, 35.5));
+    let want_aw = AntiWindup::BackCalculation { tt: 0.05 };
+    let want_d = Derivative::Filtered { n: 250.0 };
+    let (cfg, settings, pid) = controller_everywhere(&a);
+    let pid = pid.expect("the analysed controller is stored in the session");
+    for c in [&cfg, &pid] {
+        assert_eq!(c.dead_band, want_db);
+        assert_eq!(c.limits, want_limits);
+        assert_eq!(c.anti_windup, want_aw);
+        assert_eq!(c.derivative, want_d);
+    }
+    assert_eq!(settings.dead_band, want_db);
+    assert_eq!(settings.limits, want_limits);
+    assert_eq!(settings.anti_windup, want_aw);
+    assert_eq!(settings.derivative, want_d);
+    // Not gain edits: the gains are still the rule's.
+    assert_eq!(a.tune.method, "zn");
+    // The screen shows what was set.
+    let shown = |a: &App, id: FieldId| {
+        a.fields(Step::Tune)
+            .into_iter()
+            .find(|f| f.id == id)
+            .unwrap()
+            .value
+    };
+    assert_eq!(shown(&a, FieldId::DeadBand), "0.0020");
+    assert_eq!(shown(&a, FieldId::UMax), "35.50");
+    assert_eq!(shown(&a, FieldId::AntiWindupMode), "back-calculation");
+    assert_eq!(shown(&a, FieldId::TrackingTime), "0.0500");
+    assert_eq!(shown(&a, FieldId::FilterN), "250.00");
+
+    // Invalid values: rejected with a message naming the field as shown, nothing changes.
+    let before = controller_everywhere(&a);
+    for (id, text, label) in [
+        (FieldId::DeadBand, "-0.001", "dead-band (cm)"),
+        (FieldId::DeadBand, "abc", "dead-band (cm)"),
+        (FieldId::UMin, "35.5", "u min"),
+        (FieldId::UMin, "40", "u min"),
+        (FieldId::UMax, "5", "u max"),
+        (FieldId::UMax, "inf", "u max"),
+        (FieldId::TrackingTime, "0", "tracking time Tt (s)"),
+        (FieldId::TrackingTime, "-1", "tracking time Tt (s)"),
+        (FieldId::FilterN, "0", "filter N (rad/s)"),
+        (FieldId::FilterN, "-10", "filter N (rad/s)"),
+        (FieldId::AntiWindupMode, "sometimes", "anti-windup"),
+        (FieldId::OutputLimits, "maybe", "output limits"),
+    ] {
+        a.say(softpid::app::Level::Info, "");
+        a.apply(Action::SetField(id, text.into()));
+        assert_eq!(
+            a.status.level,
+            softpid::app::Level::Error,
+            "{id:?} = {text}"
+        );
+        assert!(
+            a.status.text.starts_with(&format!("{label}: ")),
+            "{id:?} = {text}: {}",
+            a.status.text
+        );
+        assert_eq!(
+            controller_everywhere(&a),
+            before,
+            "{id:?} = {text} was applied"
+        );
+    }
+    // The typed-number prompt takes the same text.
+    select(&mut a, FieldId::DeadBand);
+    a.apply(Action::Activate);
+    type_into(&mut a, "-1");
+    assert!(a.status.text.contains("≥ 0"), "{}", a.status.text);
+    assert_eq!(controller_everywhere(&a), before);
+    select(&mut a, FieldId::DeadBand);
+    a.apply(Action::Activate);
+    type_into(&mut a, "1e-3");
+    assert_eq!(a.tune.cfg.dead_band, 0.001);
+    assert_eq!(a.session.controller.settings.dead_band, 0.001);
+
+    // Fields that do not apply show "—" and refuse edits: N without the filtered
+    // derivative, u min/u max without limits, Tt without back-calculation.
+    set(&mut a, FieldId::DerivativeForm, "forward");
+    set(&mut a, FieldId::OutputLimits, "off");
+    set(&mut a, FieldId::AntiWindupMode, "clamping");
+    assert_eq!(a.session.controller.settings.limits, None);
+    assert_eq!(
+        a.session.controller.settings.anti_windup,
+        AntiWindup::Clamping
+    );
+    let before = controller_everywhere(&a);
+    for (id, label) in [
+        (FieldId::FilterN, "filter N (rad/s)"),
+        (FieldId::UMin, "u min"),
+        (FieldId::UMax, "u max"),
+        (FieldId::TrackingTime, "tracking time Tt (s)"),
+    ] {
+        assert_eq!(shown(&a, id), "—");
+        a.apply(Action::SetField(id, "1".into()));
+        assert_eq!(a.status.level, softpid::app::Level::Error);
+        assert!(
+            a.status.text.starts_with(&format!("{label}: ")),
+            "{}",
+            a.status.text
+        );
+        select(&mut a, id);
+        a.apply(Action::Activate);
+        assert!(
+            a.prompt.is_none(),
+            "{id:?}: no prompt for a field that does not apply"
+        );
+        a.apply(Action::Adjust {
+            dir: 1,
+            coarse: false,
+        });
+        assert_eq!(controller_everywhere(&a), before);
+    }
+}
+
+#[test]
+fn the_new_tune_fields_step_with_the_arrow_keys_and_cycle_their_choices() {
+    use softpid::control::{AntiWindup, Derivative};
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.autosave_enabled = false;
+    a.apply(Action::UseModel(Box::new(model())));
+    a.apply(Action::GoTo(Step::Tune));
+    select(&mut a, FieldId::Rule);
+    a.apply(Action::Activate);
+    let step = |a: &mut App, id: FieldId, dir: i32, coarse: bool| {
+        select(a, id);
+        a.apply(Action::Adjust { dir, coarse });
+    };
+    // Dead-band: 0.0005 cm fine, 0.005 cm coarse, never below 0.
+    step(&mut a, FieldId::DeadBand, 1, false);
+    assert_eq!(a.tune.cfg.dead_band, 0.0005);
+    step(&mut a, FieldId::DeadBand, 1, true);
+    assert_eq!(a.tune.cfg.dead_band, 0.0055);
+    step(&mut a, FieldId::DeadBand, -1, true);
+    step(&mut a, FieldId::DeadBand, -1, true);
+    assert_eq!(a.tune.cfg.dead_band, 0.0);
+    // Enter flips the limits on; the bounds then step by 0.5.
+    select(&mut a, FieldId::OutputLimits);
+    a.apply(Action::Activate);
+    let (lo, hi) = a.tune.cfg.limits.unwrap();
+    step(&mut a, FieldId::UMax, -1, false);
+    assert_eq!(a.tune.cfg.limits, Some((lo, hi - 0.5)));
+    // Anti-windup cycles none → clamping → back-calculation (with a positive Tt) → none.
+    assert_eq!(a.tune.cfg.anti_windup, AntiWindup::None);
+    step(&mut a, FieldId::AntiWindupMode, 1, false);
+    assert_eq!(a.tune.cfg.anti_windup, AntiWindup::Clamping);
+    step(&mut a, FieldId::AntiWindupMode, 1, false);
+    let AntiWindup::BackCalculation { tt } = a.tune.cfg.anti_windup else {
+        panic!("{:?}", a.tune.cfg.anti_windup)
+    };
+    assert!(tt >= a.tune.cfg.ts, "{tt}");
+    step(&mut a, FieldId::TrackingTime, 1, true);
+    let AntiWindup::BackCalculation { tt: tt2 } = a.tune.cfg.anti_windup else {
+        panic!("{:?}", a.tune.cfg.anti_windup)
+    };
+    assert!((tt2 - 1.1 * tt).abs() < 1e-12, "{tt} → {tt2}");
+    step(&mut a, FieldId::AntiWindupMode, 1, false);
+    assert_eq!(a.tune.cfg.anti_windup, AntiWindup::None);
+    // The filtered derivative starts at N = 100 rad/s; N steps by 1 % / 10 % and is kept
+    // when "filtered" is chosen again.
+    a.apply(Action::SetField(FieldId::DerivativeForm, "filtered".into()));
+    assert_eq!(a.tune.cfg.derivative, Derivative::Filtered { n: 100.0 });
+    step(&mut a, FieldId::FilterN, 1, true);
+    let Derivative::Filtered { n } = a.tune.cfg.derivative else {
+        panic!()
+    };
+    assert!((n - 110.0).abs() < 1e-9, "{n}");
+    a.apply(Action::SetField(FieldId::DerivativeForm, "filtered".into()));
+    assert_eq!(a.tune.cfg.derivative, Derivative::Filtered { n });
+    // The analysis follows N like a gain: C(z) changed, so did the stored result.
+    assert_eq!(
+        a.session.controller.result.as_ref().unwrap().pid.derivative,
+        Derivative::Filtered { n }
+    );
 }

@@ -62,7 +62,7 @@ fn zn_with_extra_integrator_on_armax2_reports_the_design_keys() {
         iv.iter()
             .any(|v| v[0].as_f64().unwrap() < 1.0 && rel(v[1].as_f64().unwrap(), gm) < 1e-12)
     );
-    // Ramp RMSE of ZN on its model: shared/reference/README.md, 0.00580 cm.
+    // Ramp RMSE of ZN on its model: tests/data/reference/README.md, 0.00580 cm.
     assert!((d["ramp_response"]["rmse"].as_f64().unwrap() - 0.0058).abs() < 5e-6);
 }
 
@@ -82,6 +82,25 @@ fn arx2_pi_baseline_crosses_at_minus_one_and_is_type_one() {
             .iter()
             .any(|n| n.as_str().unwrap().contains("z = −1"))
     );
+}
+
+#[test]
+fn arx_model_file_without_c_means_c_equals_one_as_matlab_idpoly() {
+    // MATLAB's idpoly(A, B) and every ARX user leave C out: the file without "c" must tune
+    // exactly like the same file with "c": [1.0].
+    let text = std::fs::read_to_string(closedloop_path("arx2")).unwrap();
+    let mut v: Value = serde_json::from_str(&text).unwrap();
+    v.as_object_mut().unwrap().remove("c");
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("arx2_no_c.json");
+    std::fs::write(&p, serde_json::to_string(&v).unwrap()).unwrap();
+    let without = tune_json(&["--model", p.to_str().unwrap(), "--method", "zn-pi"]);
+    let with = tune_json(&["--model", &closedloop_path("arx2"), "--method", "zn-pi"]);
+    assert_eq!(without["gains"], with["gains"]);
+    assert_eq!(without["ku"], with["ku"]);
+    let m: softpid::ident::Model = serde_json::from_value(v).unwrap();
+    assert_eq!(m.c, vec![1.0]);
+    m.validate().unwrap();
 }
 
 #[test]
@@ -270,7 +289,7 @@ fn bad_input_exits_2_with_a_sentence_naming_the_problem() {
 
 #[test]
 fn robust_models_flag_reports_the_baseline_as_unstable_elsewhere() {
-    // shared/reference/README.md: the ZN-PI designed on ARX(2,2) is called unstable by every
+    // tests/data/reference/README.md: the ZN-PI designed on ARX(2,2) is called unstable by every
     // other identified model.
     let others = ["armax2", "armax3", "armax4", "arx4"]
         .map(closedloop_path)

@@ -2,7 +2,7 @@
 //! loops — agreeing where python-control is right, and documenting where its `margin()`
 //! is not (spurious ω = 0 gain margins, an inaccurate 'frd' fallback, a missed crossover).
 //! Reference numbers: python-control 0.10.2 + numpy 2.3.5 running
-//! shared/reference/peers/control_anchor.py (and its `exact_margins`) in a venv.
+//! the peer script `control_anchor.py` (tests/data/reference/README.md) (and its `exact_margins`) in a venv.
 #![allow(clippy::unwrap_used)]
 
 mod control_common;

@@ -30,7 +30,7 @@ fn optimiser_beats_ziegler_nichols_at_the_same_ms() {
     let ms_zn = an.margins.ms.unwrap();
     let r = thesis_ramp(0.01);
     let rmse_zn = tracking_metrics(&r, &closed_loop_response(&l, &r).unwrap()).rmse;
-    // shared/reference/README.md: ZN on its model 0.00580 cm.
+    // tests/data/reference/README.md: ZN on its model 0.00580 cm.
     assert!((rmse_zn - 0.00580).abs() < 5e-6, "{rmse_zn}");
     let res = optimise(&zn, &g, zn.gains(), &OptimiseOptions::new(ms_zn)).unwrap();
     assert!(
@@ -72,7 +72,7 @@ fn tradeoff_curve_respects_each_bound() {
 
 #[test]
 fn zn_pi_designed_on_arx2_is_unstable_on_every_other_identified_model() {
-    // shared/reference/README.md: a single-model design is not enough.
+    // tests/data/reference/README.md: a single-model design is not enough.
     let g = Tf::from_model(&load_model("arx2")).unwrap();
     let u = ultimate_p_only(&g, false).unwrap().unwrap();
     let pi = TuningRule::ZnPi.gains(u.ku, u.pu.unwrap()).unwrap();

@@ -1,5 +1,5 @@
 //! The PID object: its difference equation equals its C(z), the closed loop simulated with
-//! it equals the closed-loop transfer function (DESIGN.md §3 timing), invalid
+//! it equals the closed-loop transfer function (docs/architecture.md §3 timing), invalid
 //! configurations are errors, bumpless start, anti-windup and the dead-band.
 #![allow(clippy::unwrap_used)]
 
@@ -218,7 +218,7 @@ fn dead_band_stops_integration_for_small_errors_only() {
 
 #[test]
 fn closed_loop_with_the_pid_difference_equation_equals_the_transfer_function() {
-    // DESIGN.md §3: u_k from y_k and r_k, held until t_{k+1}; the loop analysed is C·G.
+    // docs/architecture.md §3: u_k from y_k and r_k, held until t_{k+1}; the loop analysed is C·G.
     let r = thesis_ramp(0.01);
     for name in ["armax2", "arx2", "armax4"] {
         let g = Tf::from_model(&load_model(name)).unwrap();
@@ -308,7 +308,7 @@ fn type_two_loop_ramp_error_converges_to_zero() {
 #[test]
 fn anchor_plant_pid_loops_match_python_control_forced_response() {
     // python-control 0.10.2 forced_response of feedback(C·Ts/(z−1)·G, 1) to the 30 s
-    // triangle (shared/reference/peers/control_anchor.py gains), y[100], y[1000], y[3000].
+    // triangle (the peer script `control_anchor.py` (tests/data/reference/README.md) gains), y[100], y[1000], y[3000].
     let g = anchor_plant();
     let pid = Pid::new(PidConfig::thesis(148.95, 1325.45, 4.19, 0.01)).unwrap();
     let l = pid.tf().unwrap().series(&g).unwrap();

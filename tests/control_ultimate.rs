@@ -1,5 +1,5 @@
 //! Exact ultimate gain and period: closed-form cases, the python-control anchor plant and
-//! the identified finger models (shared/reference/closedloop, nk = 1).
+//! the identified finger models (tests/data/reference/closedloop, nk = 1).
 #![allow(clippy::unwrap_used)]
 
 mod control_common;
@@ -81,7 +81,7 @@ fn a_locus_that_never_reaches_the_circle_has_no_finite_ultimate_gain() {
 
 #[test]
 fn anchor_plant_with_extra_integrator_matches_python_control_anchor() {
-    // shared/reference/peers/control_anchor.py (numpy roots of D(z)N(1/z) − D(1/z)N(z),
+    // the peer script `control_anchor.py` (tests/data/reference/README.md) (numpy roots of D(z)N(1/z) − D(1/z)N(z),
     // Newton-polished): Ku = 248.22585974681905, Pu = 0.22492143730487782 s,
     // ωu = 27.9350220346619 rad/s. python-control's margin() gives 248.226515 (2.6e-6 off).
     let u = ultimate_p_only(&anchor_plant(), true).unwrap().unwrap();

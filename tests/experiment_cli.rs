@@ -20,13 +20,9 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-fn reference_dir() -> Option<PathBuf> {
-    [
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference"),
-        PathBuf::from("/work/shared/reference"),
-    ]
-    .into_iter()
-    .find(|p| p.join("finger").is_dir())
+/// The reference data copied into the repository (`tests/data/reference`).
+fn reference_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/reference")
 }
 
 #[test]
@@ -180,9 +176,7 @@ fn set_overrides_a_finger_field() {
 
 #[test]
 fn replays_the_reference_prbs_input_with_held_before() {
-    let Some(r) = reference_dir() else {
-        return;
-    };
+    let r = reference_dir();
     let dir = tempfile::tempdir().unwrap();
     let src = r.join("finger/prbs_seed1.csv");
     let o = softpid(
@@ -322,13 +316,11 @@ fn bad_replay_input_exits_2_naming_the_file_and_line() {
         &["--input-from", bad.to_str().unwrap(), "--hold", "0.2"],
         &["cannot be used with"],
     );
-    if let Some(r) = reference_dir() {
-        let steps = r.join("finger/steps.csv");
-        rejects(
-            &["--input-from", steps.to_str().unwrap()],
-            &["steps.csv:1:", "static map"],
-        );
-    }
+    let steps = reference_dir().join("finger/steps.csv");
+    rejects(
+        &["--input-from", steps.to_str().unwrap()],
+        &["steps.csv:1:", "static map"],
+    );
 }
 
 #[test]

@@ -10,14 +10,10 @@ use softpid::experiment::{
     to_csv_string, write_csv,
 };
 
-/// The shared reference data (`shared/reference` beside the repository), when present.
-fn reference_dir() -> Option<PathBuf> {
-    [
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference"),
-        PathBuf::from("/work/shared/reference"),
-    ]
-    .into_iter()
-    .find(|p| p.join("finger").is_dir())
+/// The reference data copied into the repository (`tests/data/reference`, provenance in its
+/// README).
+fn reference_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/reference")
 }
 
 fn held_before() -> ReadOptions {
@@ -35,10 +31,7 @@ fn err_text(text: &str) -> String {
 
 #[test]
 fn reads_prbs_seed1_with_held_before_shift() {
-    let Some(dir) = reference_dir() else {
-        eprintln!("reference data not found; skipped");
-        return;
-    };
+    let dir = reference_dir();
     let path = dir.join("finger/prbs_seed1.csv");
     let raw = read_csv(&path, &ReadOptions::default()).unwrap();
     assert_eq!(raw.len(), 1051);
@@ -66,9 +59,7 @@ fn reads_prbs_seed1_with_held_before_shift() {
 
 #[test]
 fn reads_joint_angles_as_channels() {
-    let Some(dir) = reference_dir() else {
-        return;
-    };
+    let dir = reference_dir();
     let d = read_csv(&dir.join("finger/prbs_seed1_q.csv"), &held_before()).unwrap();
     assert_eq!(d.len(), 1050);
     let names: Vec<&str> = d.channels.iter().map(|c| c.name.as_str()).collect();
@@ -79,9 +70,7 @@ fn reads_joint_angles_as_channels() {
 
 #[test]
 fn reads_every_reference_time_series() {
-    let Some(dir) = reference_dir() else {
-        return;
-    };
+    let dir = reference_dir();
     for (rel, rows) in [
         ("finger/prbs_seed1.csv", 1051),
         ("finger/prbs_seed1_q.csv", 1051),
@@ -100,9 +89,7 @@ fn reads_every_reference_time_series() {
 
 #[test]
 fn static_map_and_table_files_are_rejected_with_a_clear_error() {
-    let Some(dir) = reference_dir() else {
-        return;
-    };
+    let dir = reference_dir();
     let e = read_csv(&dir.join("finger/steps.csv"), &ReadOptions::default())
         .unwrap_err()
         .to_string();
@@ -324,4 +311,167 @@ proptest! {
         }
         prop_assert_eq!(back, d);
     }
+}
+
+// The CSV layer (the `#` preamble by hand, the rest by the csv crate): quoting, BOM, CRLF, blank
+// and comment lines, with the same line numbers and exact floats.
+
+fn csv_layer_err(text: &str) -> String {
+    parse_csv_str(text, "f.csv", &ReadOptions::default())
+        .unwrap_err()
+        .to_string()
+}
+
+const PLAIN_DATASET: &str = "# softpid dataset\n# ts = 0.01\n# warmup_rows = 1\nt,u,y,q1\n0,27.5,0,-0.5\n0.01,25,0.1,1e-300\n0.02,30,0.2,0.3\n";
+
+#[test]
+fn quoted_header_and_quoted_values_read_like_plain_ones() {
+    let plain = parse_csv_str(PLAIN_DATASET, "f.csv", &ReadOptions::default()).unwrap();
+    let quoted = "# softpid dataset\n# ts = 0.01\n# warmup_rows = 1\n\"t\",\"u\",\"y\",\"q1\"\n\"0\",\"27.5\",\"0\",\"-0.5\"\n\"0.01\", \"25\" ,\"0.1\",\"1e-300\"\n0.02,\"30\",0.2,\"0.3\"\n";
+    let d = parse_csv_str(quoted, "f.csv", &ReadOptions::default()).unwrap();
+    assert_eq!(d, plain);
+    assert_eq!(d.warmup, 1);
+    assert_eq!(d.channel("q1").unwrap()[1].to_bits(), 1e-300f64.to_bits());
+    // A quoted comma is part of the field, not a separator.
+    assert_eq!(
+        csv_layer_err("t,u,y\n0,1,2\n0.01,\"1,5\",2\n"),
+        "f.csv:3: column `u`: `1,5` is not a number"
+    );
+}
+
+#[test]
+fn a_byte_order_mark_is_skipped_and_the_preamble_still_read() {
+    let plain = parse_csv_str(PLAIN_DATASET, "f.csv", &ReadOptions::default()).unwrap();
+    let with_bom = format!("\u{feff}{PLAIN_DATASET}");
+    assert_eq!(
+        parse_csv_str(&with_bom, "f.csv", &ReadOptions::default()).unwrap(),
+        plain
+    );
+    let d = parse_csv_str(
+        "\u{feff}t,u,y\n0,1,2\n0.01,1,2\n",
+        "f.csv",
+        &ReadOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(d.u, vec![1.0, 1.0]);
+    assert_eq!(
+        csv_layer_err("\u{feff}# ts = 0.01\nt,u,y\n0,1,2\n0.01,1,x\n"),
+        "f.csv:4: column `y`: `x` is not a number"
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bom.csv");
+    std::fs::write(&path, &with_bom).unwrap();
+    let back = read_csv(&path, &ReadOptions::default()).unwrap();
+    assert_eq!(back.u, plain.u);
+    assert_eq!(back.meta.source, path.display().to_string());
+}
+
+#[test]
+fn crlf_line_endings_read_like_lf_and_keep_the_line_numbers() {
+    let plain = parse_csv_str(PLAIN_DATASET, "f.csv", &ReadOptions::default()).unwrap();
+    let crlf = PLAIN_DATASET.replace('\n', "\r\n");
+    assert_eq!(
+        parse_csv_str(&crlf, "f.csv", &ReadOptions::default()).unwrap(),
+        plain
+    );
+    let text = "# c\r\nt,u,y\r\n0,1,2\r\n0.01,1,2\r\n0.02,abc,2\r\n";
+    assert_eq!(
+        csv_layer_err(text),
+        "f.csv:5: column `u`: `abc` is not a number"
+    );
+    assert_eq!(
+        csv_layer_err("t,u,y\r\n0,1,2\r\n0.01,1,2\r\n0.01,1,2\r\n"),
+        "f.csv:4: time does not increase: t = 0.01 after t = 0.01 on line 3"
+    );
+}
+
+#[test]
+fn blank_and_comment_lines_between_rows_count_in_the_line_numbers() {
+    let text =
+        "\n# ts = 0.01\n\nt,u,y\n0,1,2\n\n   \n# a note\n  # indented\n0.01,1,2\n\n0.02,1,\"\"\n";
+    assert_eq!(csv_layer_err(text), "f.csv:12: column `y`: empty value");
+    let ok = text.replace(",\"\"", ",3");
+    let d = parse_csv_str(&ok, "f.csv", &ReadOptions::default()).unwrap();
+    assert_eq!(d.y, vec![2.0, 2.0, 3.0]);
+    assert_eq!(d.t, vec![0.0, 0.01, 0.02]);
+}
+
+#[test]
+fn malformed_quoting_and_headers_name_the_line_and_column() {
+    assert_eq!(
+        csv_layer_err("t,u,y\n0,1,2\n0.01,\"1,2\n0.02,1,2\n"),
+        "f.csv:3: column `u`: a quoted value runs over several lines (a `\"` is not closed)"
+    );
+    assert_eq!(
+        csv_layer_err("# c\n\"t\",\"u,y\n0,1,2\n"),
+        "f.csv:2: header column 2: a quoted name runs over several lines (a `\"` is not closed)"
+    );
+    assert_eq!(
+        csv_layer_err("\"t;u;y\"\n0;1;2\n"),
+        "f.csv:1: the header has a single column; the file must be comma-separated"
+    );
+    assert_eq!(
+        csv_layer_err("t,\"\",y\n0,1,2\n"),
+        "f.csv:1: header column 2 has no name"
+    );
+    assert_eq!(
+        csv_layer_err("t,u,y\n0,1,2\n0.01,1,2,\n"),
+        "f.csv:3: 4 fields, but the header names 3 columns"
+    );
+}
+
+#[test]
+fn write_then_read_with_crlf_and_bom_is_still_exact() {
+    let d = sample_dataset();
+    let text = format!("\u{feff}{}", to_csv_string(&d).replace('\n', "\r\n"));
+    let back = parse_csv_str(&text, "mem.csv", &ReadOptions::default()).unwrap();
+    assert_eq!(back, d);
+    assert_eq!(back.channels[0].values[0].to_bits(), (-0.0f64).to_bits());
+}
+
+fn csvish_text() -> impl Strategy<Value = String> {
+    proptest::collection::vec(
+        prop_oneof![
+            Just("0".to_string()),
+            Just("0.01".to_string()),
+            Just("t".to_string()),
+            Just("u".to_string()),
+            Just("y".to_string()),
+            Just("# ts = 0.01".to_string()),
+            Just(",".to_string()),
+            Just("\"".to_string()),
+            Just(" ".to_string()),
+            Just("\n".to_string()),
+            Just("\r".to_string()),
+            Just("\u{feff}".to_string()),
+            Just("é".to_string()),
+            any::<char>().prop_map(String::from),
+        ],
+        0..80,
+    )
+    .prop_map(|v| v.concat())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(512))]
+    #[test]
+    fn no_input_panics(text in csvish_text(), held in any::<bool>()) {
+        let opts = ReadOptions { held_before: held, ..ReadOptions::default() };
+        let _ = parse_csv_str(&text, "f.csv", &opts);
+    }
+}
+
+#[test]
+fn old_mac_cr_line_endings_read_like_lf_and_count_as_lines() {
+    let plain = parse_csv_str(PLAIN_DATASET, "f.csv", &ReadOptions::default()).unwrap();
+    let cr = PLAIN_DATASET.replace('\n', "\r");
+    assert_eq!(
+        parse_csv_str(&cr, "f.csv", &ReadOptions::default()).unwrap(),
+        plain
+    );
+    assert_eq!(
+        csv_layer_err("# ts = 0.01\rt,u,y\r0,1,2\r# note\r0.01,1,x\r"),
+        "f.csv:5: column `y`: `x` is not a number"
+    );
 }

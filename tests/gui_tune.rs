@@ -13,7 +13,8 @@ use softpid::ident::Model;
 
 /// The window on the Tune step with the ARMAX(2) test model and Ziegler–Nichols gains.
 fn tuned(dir: &std::path::Path) -> egui_kittest::Harness<'static, softpid::gui::GuiApp> {
-    let text = std::fs::read_to_string(root().join("tests/control_data/armax2.json")).unwrap();
+    let text = std::fs::read_to_string(root().join("tests/data/reference/closedloop/armax2.json"))
+        .unwrap();
     let m: Model = serde_json::from_str(&text).unwrap();
     let mut app = app_in(dir);
     app.autosave_enabled = false;
@@ -153,4 +154,45 @@ fn a_press_away_from_every_pole_does_not_change_the_gain() {
     h.drop_at(b);
     frames(&mut h, 2);
     assert_eq!(h.state().app.tune.cfg.kp, kp0);
+}
+
+#[test]
+fn the_tune_panel_shows_the_dead_band_field_and_typing_into_it_sets_the_dead_band() {
+    use egui_kittest::kittest::{Queryable, by};
+    let tmp = tempfile::tempdir().unwrap();
+    let mut h = tuned(tmp.path());
+    assert_eq!(h.state().app.tune.cfg.dead_band, 0.0);
+    // Shown: the field's label and its text box, with the app's value.
+    h.get_by_label("dead-band (cm)");
+    let value = h
+        .get(
+            by().role(egui::accesskit::Role::TextInput)
+                .label("dead-band (cm)"),
+        )
+        .value();
+    assert_eq!(value.as_deref(), Some("0"));
+    type_into(&mut h, "dead-band (cm)", "0.002");
+    let app = &h.state().app;
+    assert_eq!(app.tune.cfg.dead_band, 0.002);
+    assert_eq!(app.session.controller.settings.dead_band, 0.002);
+    assert_eq!(
+        app.session
+            .controller
+            .result
+            .as_ref()
+            .unwrap()
+            .pid
+            .dead_band,
+        0.002
+    );
+    // A negative dead-band is refused with the field's name and changes nothing.
+    type_into(&mut h, "dead-band (cm)", "-0.001");
+    let app = &h.state().app;
+    assert_eq!(app.tune.cfg.dead_band, 0.002);
+    assert_eq!(app.status.level, softpid::app::Level::Error);
+    assert!(
+        app.status.text.starts_with("dead-band (cm): "),
+        "{}",
+        app.status.text
+    );
 }

@@ -292,17 +292,6 @@ fn no_panic_on_reference_files(ramp_rows: Option<usize>) {
         ("finger/step_response.csv", false),
         ("finger/ramp.csv", false),
     ];
-    // The two large files are only in the shared folder: skipped when it is absent.
-    let files: Vec<(&str, bool)> = files
-        .into_iter()
-        .filter(|(f, _)| {
-            let found = reference_opt(f).is_some();
-            if !found {
-                eprintln!("skipping {f}: not found");
-            }
-            found
-        })
-        .collect();
     let jobs: Vec<(usize, usize, bool)> = (0..files.len())
         .flat_map(|f| (1..=10).flat_map(move |n| [(f, n, false), (f, n, true)]))
         .collect();

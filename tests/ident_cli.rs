@@ -1,4 +1,4 @@
-//! `softpid identify` end to end: the binary on the reference files, JSON keys of DESIGN.md §5,
+//! `softpid identify` end to end: the binary on the reference files, JSON keys of docs/architecture.md §5,
 //! the model file, and exit code 2 with a sentence naming the file or flag on bad input.
 #![allow(clippy::unwrap_used)]
 
@@ -247,11 +247,11 @@ fn a_separate_validation_file_is_used_for_val_fit() {
     assert!(val > 70.0, "{val}");
 }
 
-/// The other PyBullet records of the repository (tests/data/pybullet: a stiff short finger, a
+/// The other PyBullet records of the repository (tests/data/reference/pybullet: a stiff short finger, a
 /// tip mass, PRBS seed 2), checked the way the acceptance checks prbs_seed1.csv.
 #[test]
 fn other_pybullet_records_recommend_an_order_with_validation_fit_above_75_percent() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pybullet");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/reference/pybullet");
     let files = [
         "somo_prbs_seed2.csv",
         "stiff_short_prbs_seed1.csv",
@@ -259,10 +259,7 @@ fn other_pybullet_records_recommend_an_order_with_validation_fit_above_75_percen
     ];
     for f in files {
         let p = dir.join(f);
-        if !p.is_file() {
-            eprintln!("skipping {f}: not in this checkout");
-            continue;
-        }
+        assert!(p.is_file(), "reference record {} is missing", p.display());
         let p = p.display().to_string();
         for extra in [&[][..], &["--nc1"][..]] {
             let mut args = vec![

@@ -1,5 +1,5 @@
 //! The finger simulator against analytic cases and the PyBullet/SoMo reference
-//! (`../shared/reference/finger/`): energy, modal frequencies, static map, step response,
+//! (`tests/data/reference/finger/`): energy, modal frequencies, static map, step response,
 //! PRBS agreement, stiction, determinism and failure reporting.
 #![allow(clippy::unwrap_used)]
 
@@ -467,11 +467,11 @@ fn a_folding_chain_reports_divergence_instead_of_nan() {
     ));
 }
 
-/// Agreement on fingers and seeds beyond `shared/reference` (`tests/data/pybullet/`, made with
+/// Agreement on fingers and seeds beyond `tests/data/reference` (`tests/data/reference/pybullet/`, made with
 /// the peers' PyBullet script; see its README).
 fn agreement(finger: Option<&str>, file: &str, settings: &SimSettings) -> (f64, f64, Vec<f64>) {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/pybullet")
+        .join("tests/data/reference/pybullet")
         .join(file);
     let text = std::fs::read_to_string(path).unwrap();
     let rows: Vec<Vec<f64>> = text

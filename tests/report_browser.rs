@@ -7,6 +7,7 @@
 
 use std::process::Command;
 
+mod common;
 mod session_common;
 
 fn chromium() -> Option<&'static str> {
@@ -22,12 +23,15 @@ fn chromium() -> Option<&'static str> {
 
 #[test]
 fn headless_chromium_renders_the_report_non_blank() {
-    let Some(browser) = chromium() else {
-        println!(
-            "SKIPPED: headless Chromium is not installed (apt-get install chromium); the browser check did not run"
-        );
+    let browser = chromium();
+    if !common::tool_present_or_skip(
+        browser.is_some(),
+        "headless Chromium",
+        "the browser check did not run (apt-get install chromium)",
+    ) {
         return;
-    };
+    }
+    let Some(browser) = browser else { return };
     let dir = tempfile::tempdir().unwrap();
     let s = session_common::full_session();
     let w = softpid::report::write_report(&s, dir.path()).unwrap();

@@ -5,6 +5,8 @@
 //! backward/trapezoidal integrators and a bumpless start.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use std::io::Write;
 use std::process::Command;
 
@@ -124,8 +126,11 @@ fn check(cfg: PidConfig, bumpless: Option<(f64, f64)>) {
 
 #[test]
 fn generated_c_matches_the_rust_pid_on_a_test_signal() {
-    if !cc_available() {
-        println!("SKIPPED: no C compiler `cc` on this machine");
+    if !common::tool_present_or_skip(
+        cc_available(),
+        "the C compiler `cc`",
+        "the generated C was not compiled (apt-get install gcc)",
+    ) {
         return;
     }
     // The thesis controller (forward Euler, forward derivative on the extra integrator).
@@ -175,8 +180,11 @@ fn generated_c_matches_the_rust_pid_on_a_test_signal() {
 
 #[test]
 fn generated_c_of_the_example_session_controller_compiles_cleanly() {
-    if !cc_available() {
-        println!("SKIPPED: no C compiler `cc` on this machine");
+    if !common::tool_present_or_skip(
+        cc_available(),
+        "the C compiler `cc`",
+        "the generated C was not compiled (apt-get install gcc)",
+    ) {
         return;
     }
     let text = std::fs::read_to_string(concat!(

@@ -1,4 +1,4 @@
-//! `softpid simulate` and `softpid run` through the binary: JSON keys of DESIGN.md §5, the
+//! `softpid simulate` and `softpid run` through the binary: JSON keys of docs/architecture.md §5, the
 //! trace file, exit code 2 with one sentence naming the flag or file on bad input.
 #![allow(clippy::unwrap_used, missing_docs)]
 
@@ -9,7 +9,7 @@ fn bin() -> Command {
 }
 
 fn data(name: &str) -> String {
-    format!("{}/tests/control_data/{name}", env!("CARGO_MANIFEST_DIR"))
+    format!("{}/tests/data/reference/closedloop/{name}", env!("CARGO_MANIFEST_DIR"))
 }
 
 const ZN: &str = "66.577,816.438,1.3573";

@@ -1,4 +1,4 @@
-//! Closed loop on the SoMo finger with the thesis models (tests/control_data, identified on the
+//! Closed loop on the SoMo finger with the thesis models (tests/data/reference/closedloop, identified on the
 //! PyBullet finger): the thesis controller hunts in the hold as on PyBullet, the baseline's
 //! ramp error is slope/(ki·g), the candidate choice qualifies on the plant, sweeps keep their
 //! order, and the hunting detector separates a limit cycle from measurement noise.

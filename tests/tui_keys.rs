@@ -117,7 +117,7 @@ fn every_screen_renders_at_every_size_without_panicking() {
     a.apply(Action::UseModel(Box::new(
         serde_json::from_str(
             &std::fs::read_to_string(
-                PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/control_data/armax2.json"),
+                PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/reference/closedloop/armax2.json"),
             )
             .unwrap(),
         )

@@ -7,6 +7,8 @@
 //! Needs tmux (`.ci/run` installs it); without it the test prints why and passes.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -67,8 +69,11 @@ fn repeat(k: &'static str, n: usize) -> Vec<&'static str> {
 
 #[test]
 fn walks_all_seven_steps_in_the_real_binary_saves_and_restores_the_terminal() {
-    if Command::new("tmux").arg("-V").output().is_err() {
-        eprintln!("SKIPPED: tmux is not installed (CI installs it in .ci/run)");
+    if !common::tool_present_or_skip(
+        Command::new("tmux").arg("-V").output().is_ok(),
+        "tmux",
+        "the end-to-end terminal test did not run (apt-get install tmux)",
+    ) {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
@@ -126,9 +131,27 @@ fn walks_all_seven_steps_in_the_real_binary_saves_and_restores_the_terminal() {
     assert!(s.contains("residual ACF"), "{s}");
     t.keys(&["Enter"]);
 
-    // 5 Tune: Ziegler–Nichols, then kp up by a coarse step.
+    // 5 Tune: it opens on the rule's design (Ziegler–Nichols), not on zero gains.
     let s = t.wait_for("▶5 Tune", 10);
     assert!(s.contains("root locus"), "{s}");
+    assert!(s.contains("closed loop stable"), "{s}");
+    for gain in ["kp", "ki", "kd"] {
+        let line = s
+            .lines()
+            .find(|l| l.contains(&format!("│{gain} ")))
+            .unwrap_or_else(|| panic!("no {gain} field on Tune:\n{s}"));
+        let value: f64 = line
+            .split('│')
+            .nth(3)
+            .and_then(|f| f.split_whitespace().last())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no number in `{line}`"));
+        assert!(
+            value > 0.0,
+            "{gain} is {value} right after identification:\n{s}"
+        );
+    }
+    // Re-apply the rule, then kp up by a coarse step.
     t.keys(&repeat("Down", 6));
     t.keys(&["Enter"]);
     let s = t.wait_for("gains by zn", 10);

@@ -7,7 +7,7 @@
 //! core rejects is never applied: [`App::set_field`] returns the message instead.
 
 use super::{App, Level, Prompt, PromptTarget, Step};
-use crate::control::{Derivative, Gains, LocusGain, TuningRule};
+use crate::control::{AntiWindup, Derivative, Gains, LocusGain, PidConfig, TuningRule};
 use crate::experiment::PrbsKind;
 use crate::plant::{FingerDef, PerJoint};
 
@@ -82,8 +82,23 @@ pub enum FieldId {
     Kd,
     /// Extra integrator Ts/(z−1).
     ExtraIntegrator,
-    /// Derivative discretisation.
+    /// Derivative discretisation (forward / backward / filtered).
     DerivativeForm,
+    /// Filter coefficient N (rad/s) of the filtered derivative; "—" and not editable with
+    /// the other derivatives.
+    FilterN,
+    /// Integrator dead-band on |e|, cm (0 = off).
+    DeadBand,
+    /// Output limits on or off.
+    OutputLimits,
+    /// Lower output limit (actuation units); "—" while the output is unlimited.
+    UMin,
+    /// Upper output limit (actuation units); "—" while the output is unlimited.
+    UMax,
+    /// Anti-windup scheme (none / clamping / back-calculation).
+    AntiWindupMode,
+    /// Tracking time Tt (s) of back-calculation; "—" with the other schemes.
+    TrackingTime,
     /// Tuning rule (Enter applies it).
     Rule,
     /// Ms bound of the optimiser.
@@ -178,6 +193,18 @@ fn toggle(id: FieldId, label: &'static str, on: bool) -> Field {
     }
 }
 
+/// A number field that does not apply in the current configuration: shown as "—", and
+/// [`App::inactive_reason`] says why it cannot be edited.
+fn not_applicable(id: FieldId, label: &'static str) -> Field {
+    Field {
+        id,
+        label,
+        value: "—".into(),
+        raw: String::new(),
+        kind: FieldKind::Number,
+    }
+}
+
 fn button(id: FieldId, label: &'static str) -> Field {
     Field {
         id,
@@ -222,6 +249,74 @@ pub fn derivative_name(d: Derivative) -> String {
         Derivative::Forward => "forward".into(),
         Derivative::Backward => "backward".into(),
         Derivative::Filtered { n } => format!("filtered N={n}"),
+    }
+}
+
+/// Name of a derivative discretisation without its filter coefficient (the Tune step's
+/// choice; N has its own field).
+pub fn derivative_kind_name(d: Derivative) -> &'static str {
+    match d {
+        Derivative::Forward => "forward",
+        Derivative::Backward => "backward",
+        Derivative::Filtered { .. } => "filtered",
+    }
+}
+
+/// Name of an anti-windup scheme (its tracking time has its own field).
+pub fn anti_windup_name(a: AntiWindup) -> &'static str {
+    match a {
+        AntiWindup::None => "none",
+        AntiWindup::Clamping => "clamping",
+        AntiWindup::BackCalculation { .. } => "back-calculation",
+    }
+}
+
+/// Labels of the Tune step's controller-structure fields, as the screen shows them.
+pub mod labels {
+    /// [`super::FieldId::FilterN`].
+    pub const FILTER_N: &str = "filter N (rad/s)";
+    /// [`super::FieldId::DeadBand`].
+    pub const DEAD_BAND: &str = "dead-band (cm)";
+    /// [`super::FieldId::OutputLimits`].
+    pub const OUTPUT_LIMITS: &str = "output limits";
+    /// [`super::FieldId::UMin`].
+    pub const U_MIN: &str = "u min";
+    /// [`super::FieldId::UMax`].
+    pub const U_MAX: &str = "u max";
+    /// [`super::FieldId::AntiWindupMode`].
+    pub const ANTI_WINDUP: &str = "anti-windup";
+    /// [`super::FieldId::TrackingTime`].
+    pub const TRACKING_TIME: &str = "tracking time Tt (s)";
+}
+
+/// Filter coefficient given to a derivative switched to filtered, rad/s.
+pub const DEFAULT_FILTER_N: f64 = 100.0;
+/// Output limits given when they are turned on and the finger defines no input range.
+pub const DEFAULT_LIMITS: (f64, f64) = (0.0, 40.0);
+/// Fine step of the dead-band, cm (the coarse step is 10×).
+pub const DEAD_BAND_STEP: f64 = 0.0005;
+
+/// Tracking time given to back-calculation: Tt = √(Ti·Td) with a derivative, Ti without
+/// (Åström–Hägglund), Ti = kp/ki, Td = kd/kp; 10·Ts when the gains give no Ti; never
+/// below Ts.
+pub fn default_tracking_time(cfg: &PidConfig) -> f64 {
+    let ti = cfg.kp / cfg.ki;
+    let td = cfg.kd / cfg.kp;
+    let tt = if !(ti.is_finite() && ti > 0.0) {
+        10.0 * cfg.ts
+    } else if td.is_finite() && td > 0.0 {
+        (ti * td).sqrt()
+    } else {
+        ti
+    };
+    tt.max(cfg.ts)
+}
+
+fn parse_on_off(label: &str, text: &str) -> Result<bool, String> {
+    match text.trim() {
+        "on" | "true" | "yes" => Ok(true),
+        "off" | "false" | "no" => Ok(false),
+        _ => Err(format!("{label}: expected on or off, found `{text}`")),
     }
 }
 
@@ -317,8 +412,33 @@ impl App {
                     choice(
                         F::DerivativeForm,
                         "derivative",
-                        derivative_name(c.derivative),
+                        derivative_kind_name(c.derivative),
                     ),
+                    match c.derivative {
+                        Derivative::Filtered { n } => num(F::FilterN, labels::FILTER_N, n, 2, ""),
+                        _ => not_applicable(F::FilterN, labels::FILTER_N),
+                    },
+                    num(F::DeadBand, labels::DEAD_BAND, c.dead_band, 4, ""),
+                    toggle(F::OutputLimits, labels::OUTPUT_LIMITS, c.limits.is_some()),
+                    match c.limits {
+                        Some((lo, _)) => num(F::UMin, labels::U_MIN, lo, 2, ""),
+                        None => not_applicable(F::UMin, labels::U_MIN),
+                    },
+                    match c.limits {
+                        Some((_, hi)) => num(F::UMax, labels::U_MAX, hi, 2, ""),
+                        None => not_applicable(F::UMax, labels::U_MAX),
+                    },
+                    choice(
+                        F::AntiWindupMode,
+                        labels::ANTI_WINDUP,
+                        anti_windup_name(c.anti_windup),
+                    ),
+                    match c.anti_windup {
+                        AntiWindup::BackCalculation { tt } => {
+                            num(F::TrackingTime, labels::TRACKING_TIME, tt, 4, "")
+                        }
+                        _ => not_applicable(F::TrackingTime, labels::TRACKING_TIME),
+                    },
                     choice(F::Rule, "rule (Enter)", rule),
                     num(F::MsMax, "Ms bound", self.tune.ms_max, 2, ""),
                     button(F::Optimise, "[ Optimise ]"),
@@ -486,6 +606,43 @@ impl App {
                 let next = names[(cur + dir as i64).rem_euclid(3) as usize];
                 self.set_field(id, next)
             }
+            F::FilterN | F::UMin | F::UMax | F::TrackingTime
+                if self.inactive_reason(id).is_some() =>
+            {
+                Err(self.inactive_reason(id).unwrap_or_default())
+            }
+            F::FilterN => {
+                let v = rel_step(self.field_value(id), dir, coarse, 1.0);
+                self.set_field(id, &format!("{v}"))
+            }
+            F::TrackingTime => {
+                let v = rel_step(self.field_value(id), dir, coarse, self.tune.cfg.ts);
+                self.set_field(id, &format!("{v}"))
+            }
+            F::DeadBand => {
+                let v = self.tune.cfg.dead_band + dir as f64 * DEAD_BAND_STEP * big;
+                // Whole micro-centimetres: repeated steps do not collect rounding noise.
+                let v = ((v * 1e6).round() / 1e6).max(0.0);
+                self.set_field(id, &format!("{v}"))
+            }
+            F::UMin | F::UMax => {
+                let v = self.field_value(id) + dir as f64 * 0.5 * big;
+                self.set_field(id, &format!("{v}"))
+            }
+            F::OutputLimits => {
+                let on = self.tune.cfg.limits.is_none();
+                self.set_field(id, if on { "on" } else { "off" })
+            }
+            F::AntiWindupMode => {
+                let names = ["none", "clamping", "back-calculation"];
+                let cur = match self.tune.cfg.anti_windup {
+                    AntiWindup::None => 0,
+                    AntiWindup::Clamping => 1,
+                    AntiWindup::BackCalculation { .. } => 2,
+                };
+                let next = names[(cur + dir as i64).rem_euclid(3) as usize];
+                self.set_field(id, next)
+            }
             F::Rule => {
                 let n = TuningRule::ALL.len() as i64;
                 self.tune.rule = (self.tune.rule as i64 + dir as i64).rem_euclid(n) as usize;
@@ -585,6 +742,17 @@ impl App {
             F::Kp => self.tune.cfg.kp,
             F::Ki => self.tune.cfg.ki,
             F::Kd => self.tune.cfg.kd,
+            F::DeadBand => self.tune.cfg.dead_band,
+            F::FilterN => match self.tune.cfg.derivative {
+                Derivative::Filtered { n } => n,
+                _ => 0.0,
+            },
+            F::UMin => self.tune.cfg.limits.map_or(0.0, |l| l.0),
+            F::UMax => self.tune.cfg.limits.map_or(0.0, |l| l.1),
+            F::TrackingTime => match self.tune.cfg.anti_windup {
+                AntiWindup::BackCalculation { tt } => tt,
+                _ => 0.0,
+            },
             _ => 0.0,
         }
     }
@@ -787,11 +955,7 @@ impl App {
                 Ok(())
             }
             F::ExtraIntegrator => {
-                let on = match text {
-                    "on" | "true" | "yes" => true,
-                    "off" | "false" | "no" => false,
-                    _ => return Err(format!("{label}: expected on or off, found `{text}`")),
-                };
+                let on = parse_on_off(label, text)?;
                 let mut cfg = self.tune.cfg.clone();
                 cfg.extra_integrator = on;
                 // The forward derivative is proper only with the extra integrator.
@@ -805,7 +969,13 @@ impl App {
                 cfg.derivative = match text {
                     "forward" => Derivative::Forward,
                     "backward" => Derivative::Backward,
-                    "filtered" => Derivative::Filtered { n: 100.0 },
+                    // Already filtered: keep its N.
+                    "filtered" => match cfg.derivative {
+                        Derivative::Filtered { n } => Derivative::Filtered { n },
+                        _ => Derivative::Filtered {
+                            n: DEFAULT_FILTER_N,
+                        },
+                    },
                     _ => {
                         return Err(format!(
                             "{label}: expected forward, backward or filtered, found `{text}`"
@@ -814,6 +984,13 @@ impl App {
                 };
                 self.try_controller(cfg, false)
             }
+            F::FilterN
+            | F::DeadBand
+            | F::OutputLimits
+            | F::UMin
+            | F::UMax
+            | F::AntiWindupMode
+            | F::TrackingTime => self.set_structure(id, label, text),
             F::MsMax => {
                 let v = parse_number(label, text)?;
                 if v < 1.0 {
@@ -889,6 +1066,161 @@ impl App {
             }
             _ => Step::Tune,
         }
+    }
+
+    /// Why the number field `id` cannot be edited now (None: it can): N without the
+    /// filtered derivative, u min / u max without output limits, Tt without back-calculation.
+    pub fn inactive_reason(&self, id: FieldId) -> Option<String> {
+        use FieldId as F;
+        let c = &self.tune.cfg;
+        match id {
+            F::FilterN if !matches!(c.derivative, Derivative::Filtered { .. }) => Some(format!(
+                "{}: only the filtered derivative has a filter, so choose derivative = filtered first",
+                labels::FILTER_N
+            )),
+            F::UMin | F::UMax if c.limits.is_none() => Some(format!(
+                "{}: the output is unlimited, so turn output limits on first",
+                if id == F::UMin {
+                    labels::U_MIN
+                } else {
+                    labels::U_MAX
+                }
+            )),
+            F::TrackingTime if !matches!(c.anti_windup, AntiWindup::BackCalculation { .. }) => {
+                Some(format!(
+                    "{}: only back-calculation has a tracking time, so choose anti-windup = back-calculation first",
+                    labels::TRACKING_TIME
+                ))
+            }
+            _ => None,
+        }
+    }
+
+    /// Set one of the controller-structure fields of the Tune step (filter N, dead-band,
+    /// output limits, anti-windup, tracking time): checked here with a message naming the
+    /// field, then validated, analysed and stored like a gain by [`App::try_controller`].
+    /// The gains' method is kept: these fields do not change the gains (as the extra
+    /// integrator and the derivative form do not).
+    fn set_structure(&mut self, id: FieldId, label: &str, text: &str) -> Result<(), String> {
+        use FieldId as F;
+        if let Some(msg) = self.inactive_reason(id) {
+            return Err(msg);
+        }
+        let mut cfg = self.tune.cfg.clone();
+        match id {
+            F::FilterN => {
+                let v = parse_number(label, text)?;
+                if v <= 0.0 {
+                    return Err(format!("{label}: expected a number > 0, found {text}"));
+                }
+                cfg.derivative = Derivative::Filtered { n: v };
+            }
+            F::DeadBand => {
+                let v = parse_number(label, text)?;
+                if v < 0.0 {
+                    return Err(format!(
+                        "{label}: expected a number ≥ 0 (0 = off), found {text}"
+                    ));
+                }
+                cfg.dead_band = v;
+            }
+            F::OutputLimits => {
+                let on = parse_on_off(label, text)?;
+                cfg.limits = match (on, cfg.limits) {
+                    (false, _) => None,
+                    (true, Some(l)) => Some(l),
+                    (true, None) => Some(
+                        self.session
+                            .finger
+                            .definition
+                            .input_range()
+                            .filter(|(lo, hi)| lo.is_finite() && hi.is_finite() && lo < hi)
+                            .unwrap_or(DEFAULT_LIMITS),
+                    ),
+                };
+            }
+            F::UMin | F::UMax => {
+                let v = parse_number(label, text)?;
+                let (lo, hi) = cfg.limits.unwrap_or(DEFAULT_LIMITS);
+                let (lo, hi) = if id == F::UMin {
+                    if v >= hi {
+                        return Err(format!(
+                            "{label}: expected a number below {} ({hi}), found {text}",
+                            labels::U_MAX
+                        ));
+                    }
+                    (v, hi)
+                } else {
+                    if v <= lo {
+                        return Err(format!(
+                            "{label}: expected a number above {} ({lo}), found {text}",
+                            labels::U_MIN
+                        ));
+                    }
+                    (lo, v)
+                };
+                cfg.limits = Some((lo, hi));
+            }
+            F::AntiWindupMode => {
+                cfg.anti_windup = match text.trim() {
+                    "none" | "off" => AntiWindup::None,
+                    "clamping" => AntiWindup::Clamping,
+                    "back-calculation" | "back-calc" | "backcalculation" | "back_calculation" => {
+                        match cfg.anti_windup {
+                            AntiWindup::BackCalculation { tt } => {
+                                AntiWindup::BackCalculation { tt }
+                            }
+                            _ => AntiWindup::BackCalculation {
+                                tt: default_tracking_time(&cfg),
+                            },
+                        }
+                    }
+                    _ => {
+                        return Err(format!(
+                            "{label}: expected none, clamping or back-calculation, found `{text}`"
+                        ));
+                    }
+                };
+            }
+            F::TrackingTime => {
+                let v = parse_number(label, text)?;
+                if v <= 0.0 {
+                    return Err(format!("{label}: expected a time > 0 s, found {text}"));
+                }
+                cfg.anti_windup = AntiWindup::BackCalculation { tt: v };
+            }
+            _ => return Err(format!("{label} cannot be typed")),
+        }
+        self.try_controller(cfg, false)?;
+        // Limits, anti-windup and the dead-band are the nonlinear parts: the loop analysis
+        // is of C(z), which they leave alone; the Simulate step runs them.
+        if id == F::FilterN {
+            return Ok(());
+        }
+        let c = &self.tune.cfg;
+        if matches!(id, F::AntiWindupMode | F::OutputLimits)
+            && c.anti_windup != AntiWindup::None
+            && c.limits.is_none()
+        {
+            self.say(
+                Level::Warn,
+                "anti-windup acts only while the output is limited: turn output limits on",
+            );
+        } else {
+            let shown = self
+                .fields(Step::Tune)
+                .into_iter()
+                .find(|f| f.id == id)
+                .map(|f| f.value)
+                .unwrap_or_default();
+            self.say(
+                Level::Info,
+                format!(
+                    "{label} = {shown}: acts in the simulation (step 6); the loop analysis is of the linear loop"
+                ),
+            );
+        }
+        Ok(())
     }
 
     fn try_design(&mut self, d: crate::experiment::PrbsDesign, label: &str) -> Result<(), String> {
@@ -1007,6 +1339,10 @@ impl App {
         };
         match f.kind {
             FieldKind::Number => {
+                if let Some(msg) = self.inactive_reason(f.id) {
+                    self.say(Level::Error, msg);
+                    return;
+                }
                 self.prompt = Some(Prompt {
                     target: PromptTarget::Field(f.id),
                     title: format!("{} =", f.label),

@@ -1,4 +1,4 @@
-//! The workflow shared by the front ends (DESIGN.md §2): steps, editable parameters,
+//! The workflow shared by the front ends (docs/architecture.md §2): steps, editable parameters,
 //! [`Action`]s, background jobs and results.
 //!
 //! [`App`] is one state machine over the seven steps of the guided walk (Finger, Experiment,
@@ -8,7 +8,7 @@
 //! simulation, sweeps, exports) runs on a worker thread ([`jobs`]) and reports progress over
 //! a channel that [`Action::Tick`] drains; results are written back into the app's data.
 //!
-//! Units follow DESIGN.md §3: ts in s, u in actuation units, y = ΔR in cm, gains of the
+//! Units follow docs/architecture.md §3: ts in s, u in actuation units, y = ΔR in cm, gains of the
 //! parallel PID C(z) = kp + ki·Ts/(z−1) + kd·(z−1)/Ts. No UI toolkit types appear here.
 
 pub mod fields;
@@ -877,12 +877,23 @@ impl App {
         self.invalidate_from(Step::Identify);
     }
 
-    /// Use `m` as the design model: the Tune step starts from it.
+    /// Use `m` as the design model: the Tune step starts from it, showing the selected
+    /// rule's design (Ziegler–Nichols by default) unless the user typed gains of their own.
     pub fn use_model(&mut self, m: Model) {
         self.tune.cfg.ts = m.ts;
         self.session.identification.model = Some(m);
         self.tune_view = None;
         self.refresh_tune(true);
+        let c = &self.tune.cfg;
+        let untouched = c.kp == 0.0 && c.ki == 0.0 && c.kd == 0.0;
+        let from_rule = crate::control::TuningRule::from_name(&self.tune.method).is_some();
+        if untouched || from_rule {
+            // No ultimate point: the gains stay as they are and Tune says why.
+            let status = self.status.clone();
+            if self.apply_rule().is_err() {
+                self.status = status;
+            }
+        }
         self.invalidate_from(Step::Tune);
     }
 

@@ -7,7 +7,7 @@
 //! finger's joint angles (for the moving drawing). Speed and pause go to the job through its
 //! control word. The scenario is the thesis one (ramp from the rest ΔR at the operating
 //! input u₀ of the session's simulation settings, 10 s hold, 0.25 cm step). The baseline
-//! (DESIGN.md §3) is the session's ARX model (default ARX(2,2)) fitted on the session's
+//! (docs/architecture.md §3) is the session's ARX model (default ARX(2,2)) fitted on the session's
 //! dataset with the Ziegler–Nichols PI rule, type 1 — as `session::pipeline::simulate`
 //! computes it, so the results written into the session are the ones it reproduces.
 

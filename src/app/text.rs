@@ -1,7 +1,7 @@
 //! Display strings both front ends show the same way (one source of truth per table): the
 //! designed-versus-baseline metrics of the Simulate step, the robustness-sweep cells, the
 //! order table's settings line and the Report step's session summary. Values keep the units
-//! of DESIGN.md §3 (ΔR and errors in cm, times in s); a missing or non-finite value is "—".
+//! of docs/architecture.md §3 (ΔR and errors in cm, times in s); a missing or non-finite value is "—".
 
 use super::App;
 use crate::ident::order_table::OrderTable;

@@ -3,7 +3,7 @@
 //!
 //! The loop is L(z) = C(z)·G(z) with C the PID of the step's [`PidConfig`] (parallel form,
 //! kp + ki·Ts/(z−1) + kd·(z−1)/Ts, times Ts/(z−1) with the extra integrator) and G the model
-//! as stored (DESIGN.md §3). The ultimate point is that of the P-only loop kp·G (or
+//! as stored (docs/architecture.md §3). The ultimate point is that of the P-only loop kp·G (or
 //! kp·Ts/(z−1)·G with the extra integrator), the one the tuning rules start from. The root
 //! locus varies the chosen [`LocusGain`] K ≥ 0 from 0 to a few times its current value.
 

@@ -1,5 +1,5 @@
 //! `softpid experiment`: run a PRBS design (or replay a recorded input) on a finger and write
-//! the dataset as CSV or MAT (DESIGN.md §5).
+//! the dataset as CSV or MAT (docs/architecture.md §5).
 //!
 //! Order of work, so that bad input never costs a simulation and never touches the output:
 //! parse and check every flag, load the finger and apply `--set`, build and validate the
@@ -48,7 +48,7 @@ pub struct Args {
     pub flags: Box<Flags>,
 }
 
-/// Flags of `softpid experiment` (DESIGN.md §5). Defaults are the thesis design: 2.5 s at
+/// Flags of `softpid experiment` (docs/architecture.md §5). Defaults are the thesis design: 2.5 s at
 /// 27.5, then a random binary sequence 25/30 with hold 0.1 s for 8 s, seed 1, ts = 0.01 s.
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Examples:\n  \

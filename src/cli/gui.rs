@@ -1,4 +1,4 @@
-//! `softpid gui [SESSION]`: the egui desktop window (DESIGN.md §5), built with
+//! `softpid gui [SESSION]`: the egui desktop window (docs/architecture.md §5), built with
 //! `cargo build --release --features gui`.
 //!
 //! The session is loaded exactly as `softpid tui` loads it ([`super::tui::load_app`]), so a

@@ -1,5 +1,5 @@
 //! `softpid identify DATA.csv…`: the ARX/ARMAX order table (or one model) on measured or
-//! simulated data, with a recommended order, and the model file of DESIGN.md §5.
+//! simulated data, with a recommended order, and the model file of docs/architecture.md §5.
 //!
 //! Each DATA file is one trial (an independent experiment); all trials are cut into the same
 //! estimation rows (`--est-range`, default: the rows after the warm-up) and, when asked,
@@ -25,7 +25,7 @@ use crate::ident::order_table::{self, NcMode, OrderRow, OrderTable, TableSpec};
 use crate::ident::validation::{self, Root};
 use crate::ident::{IdentError, Model, Structure};
 
-/// The design's default warm-up (DESIGN.md §3), used when a file does not state its own.
+/// The design's default warm-up (docs/architecture.md §3), used when a file does not state its own.
 pub const DEFAULT_WARMUP_S: f64 = 2.5;
 
 /// `--structure`.
@@ -54,7 +54,7 @@ pub struct Args {
     pub flags: Box<Flags>,
 }
 
-/// Flags of `softpid identify` (DESIGN.md §5).
+/// Flags of `softpid identify` (docs/architecture.md §5).
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Examples:\n  \
     softpid identify prbs_seed1.csv --held-before --est-range 251..810 --val-range 811..1050\n  \
@@ -124,7 +124,7 @@ pub struct Flags {
     /// Print one JSON document on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
-    /// Write the model file (DESIGN.md §5) of the recommended or --order model.
+    /// Write the model file (docs/architecture.md §5) of the recommended or --order model.
     #[arg(long, alias = "save-model", value_name = "MODEL.json")]
     pub model_out: Option<PathBuf>,
 }

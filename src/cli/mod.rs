@@ -1,4 +1,4 @@
-//! Command-line interface (DESIGN.md §5): `softpid [SUBCOMMAND]`.
+//! Command-line interface (docs/architecture.md §5): `softpid [SUBCOMMAND]`.
 //!
 //! Each subcommand lives in its own file and returns `Result<(), CliError>`; this module maps
 //! the result to the process exit code: 0 success, 2 bad input (one sentence naming the file,
@@ -61,7 +61,14 @@ impl std::error::Error for CliError {}
 /// softpid: soft finger → PRBS experiment → ARX/ARMAX model → tuned discrete PID → verified
 /// ramp tracking on the nonlinear finger.
 #[derive(Debug, Parser)]
-#[command(name = "softpid", version, about, long_about = None)]
+#[command(
+    name = "softpid",
+    version,
+    about = "softpid: a soft robotic finger from simulation or measured data to a tuned, plant-verified discrete PID.\n\
+             Walks the steps: PRBS experiment, ARX/ARMAX identification, root locus and tuning, ramp tracking on the finger.\n\
+             `softpid` alone opens the terminal UI on the default finger; `cargo test` in a checkout runs every test.",
+    long_about = None
+)]
 pub struct Cli {
     /// The step to run; without one, the terminal UI opens on the default finger and the
     /// thesis scenario.
@@ -69,7 +76,7 @@ pub struct Cli {
     pub command: Option<Command>,
 }
 
-/// The subcommands of DESIGN.md §5.
+/// The subcommands of docs/architecture.md §5.
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Terminal UI on a session file.

@@ -1,5 +1,5 @@
 //! `softpid report SESSION.json --out DIR`: render a session to `DIR/report.html`,
-//! `DIR/report.md`, the SVG figures and `DIR/softpid_controller.c` (DESIGN.md §5).
+//! `DIR/report.md`, the SVG figures and `DIR/softpid_controller.c` (docs/architecture.md §5).
 //!
 //! A session that does not load exits 2 with the loader's sentence, which names the file and
 //! the JSON path of the bad field; load warnings (unknown fields) go to stderr.

@@ -1,14 +1,20 @@
-//! `softpid run`: the whole default pipeline, headless (DESIGN.md §5, [`crate::sim::pipeline`]):
-//! PRBS experiment on the finger → ARMAX order table → recommended model and neighbours,
-//! ARX(2,2) → candidate controllers (ZN PID + extra integrator per model, optimised, robust,
-//! the ZN-PI baseline, each with and without integrator dead-band) → each on the finger over
-//! the thesis ramp, a 10 s hold and a 0.25 cm step → a table and the recommendation.
+//! `softpid run`: the whole default pipeline, headless (docs/architecture.md §5), as the
+//! steps of a session ([`crate::session::pipeline`]): PRBS experiment on the finger → ARMAX
+//! order table → recommended model, its neighbours, ARX(2,2) → candidate controllers (ZN and
+//! Tyreus–Luyben PID + extra integrator per model, stiffened, optimised, robust, the ZN-PI
+//! baseline, each with and without integrator dead-band, and the tuned controller) → each on
+//! the finger over the thesis ramp, a 10 s hold and a 0.25 cm step → the table, and the
+//! recommended candidate adopted as the session's controller (none qualifying: the tuned
+//! Ziegler–Nichols design, flagged NOT VERIFIED) → that controller simulated.
 //!
+//! The printed recommendation, `--json`, the saved session (`--session-out`), the report and
+//! its C file (`--report`) are all the same session, so they carry the same controller.
 //! In `--json` the top-level `metrics` are the recommended controller's (`null` when none
 //! qualifies), `baseline` is the plain ARX + ZN-PI controller, `candidates` lists all of them.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
+use std::time::Instant;
 
 use serde_json::{Value, json};
 
@@ -16,8 +22,8 @@ use super::CliError;
 use super::simulate::{
     finger_def, gains_json, measured_ramp_error, metrics_json, num, table_header, table_row,
 };
-use crate::sim::FingerSetup;
-use crate::sim::pipeline::{PipelineOptions, run_pipeline};
+use crate::session::pipeline;
+use crate::session::{AdoptionKind, Session};
 
 /// Flags of `softpid run`.
 #[derive(Debug, clap::Args)]
@@ -42,46 +48,80 @@ pub struct Args {
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<(), CliError> {
     let def = finger_def(args.finger.as_deref(), &args.set)?;
-    let with_session = args.session_out.is_some() || args.report.is_some();
-    let setup = FingerSetup::new(def.clone());
-    let live = !args.json && !with_session && std::io::stderr().is_terminal();
-    // The session (and its report) and the candidate pipeline are independent: run them
-    // side by side on the worker pool.
-    let (saved, res) = rayon::join(
-        || {
-            if with_session {
-                save_session_and_report(&args, &def)
-            } else {
-                Ok(())
-            }
-        },
-        || {
-            run_pipeline(&setup, &PipelineOptions::default(), &|stage, d, n| {
+    let live = !args.json && std::io::stderr().is_terminal();
+    let mut s = Session::default_scenario();
+    s.finger.definition = def;
+    s.finger.source = args
+        .finger
+        .as_ref()
+        .map(|p| p.display().to_string())
+        .or(s.finger.source);
+    let mut timings: Vec<(String, f64)> = Vec::new();
+    let mut lap = |name: &str,
+                   s: &mut Session,
+                   step: &dyn Fn(&mut Session) -> Result<(), pipeline::StepError>|
+     -> Result<(), CliError> {
+        if live {
+            eprint!("\r{name}…                    ");
+        }
+        let t0 = Instant::now();
+        step(s).map_err(CliError::bad)?;
+        timings.push((name.to_string(), t0.elapsed().as_secs_f64()));
+        Ok(())
+    };
+    lap("experiment", &mut s, &pipeline::run_experiment)?;
+    lap("identification", &mut s, &pipeline::identify)?;
+    lap("design", &mut s, &pipeline::tune)?;
+    lap("verification", &mut s, &|s: &mut Session| {
+        let user = s.controller.result.as_ref().map(|r| r.pid.clone());
+        pipeline::verify_with(
+            s,
+            user.as_ref(),
+            &|d, n| {
                 if live {
-                    eprint!("\r{stage} {d}/{n}          ");
+                    eprint!("\rverification {d}/{n}          ");
                 }
-            })
-        },
-    );
-    saved?;
-    let res = res.map_err(CliError::bad)?;
+            },
+            &|| false,
+        )?;
+        pipeline::adopt(s, None)
+    })?;
+    lap("simulation", &mut s, &pipeline::simulate)?;
     if live {
         eprintln!();
     }
-    let rec = res.recommended.map(|i| &res.candidates[i]);
-    let base = res
-        .candidates
-        .iter()
-        .find(|c| c.candidate.baseline && c.candidate.config.dead_band == 0.0);
-    let g = res.static_gain;
+    s.touch();
+    if let Some(p) = &args.session_out {
+        s.save(p).map_err(CliError::bad)?;
+        eprintln!("saved the session to {}", p.display());
+    }
+    if let Some(dir) = &args.report {
+        let w = crate::report::write_report(&s, dir).map_err(CliError::bad)?;
+        eprintln!("wrote the report to {}", w.html.display());
+    }
+    print_result(&s, &timings, args.json)
+}
+
+fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Result<(), CliError> {
+    let v = s
+        .verification
+        .result
+        .as_ref()
+        .ok_or_else(|| CliError::internal("the verification left no table"))?;
+    let adopted = s.verification.adopted.as_ref();
+    let rec = v.recommended();
+    let base = v.baseline();
+    let g = v.static_gain;
     let base_err = base.map(|b| {
         (
             measured_ramp_error(&b.metrics),
             0.1 / (b.candidate.config.ki * g),
         )
     });
-    if args.json {
-        let cand: Vec<Value> = res
+    let table = s.identification.order_table.as_ref();
+    let u0 = s.simulation.settings.u0;
+    if json_out {
+        let cand: Vec<Value> = v
             .candidates
             .iter()
             .map(|c| {
@@ -90,33 +130,50 @@ pub fn run(args: Args) -> Result<(), CliError> {
                     "model": c.candidate.model,
                     "gains": gains_json(&c.candidate.config),
                     "extra_integrator": c.candidate.config.extra_integrator,
+                    "derivative": c.candidate.config.derivative,
+                    "integrator": c.candidate.config.integrator,
                     "dead_band": num(c.candidate.config.dead_band),
                     "baseline": c.candidate.baseline,
                     "metrics": metrics_json(&c.metrics),
                     "model_metrics": c.model_metrics.as_ref().map(metrics_json),
                     "model_loop_stable": c.model_loop_stable,
                     "qualifies": c.qualifies(),
+                    "verdict": c.verdict().text(),
                 })
             })
             .collect();
         let doc = json!({
-            "finger": setup.def.name,
-            "u0": num(setup.u0),
-            "rest_delta_r": num(res.rest_delta_r),
+            "finger": s.finger.definition.name,
+            "u0": num(u0),
+            "rest_delta_r": num(v.rest_delta_r),
             "static_gain": num(g),
             "identification": {
-                "recommended": res.table.recommended.as_ref().map(|r| json!({"n": r.n, "reason": r.reason})),
-                "nk": res.table.nk,
-                "detrend": res.table.detrend,
+                "recommended": table.and_then(|t| t.recommended.as_ref()).map(|r| json!({"n": r.n, "reason": r.reason})),
+                "nk": table.map(|t| t.nk),
+                "detrend": table.map(|t| t.detrend),
                 "models": {
-                    "recommended": &res.models.recommended,
-                    "neighbours": &res.models.neighbours,
-                    "baseline": &res.models.baseline,
+                    "recommended": &v.models.recommended,
+                    "neighbours": &v.models.neighbours,
+                    "baseline": &v.models.baseline,
                 },
             },
             "stable": rec.is_some_and(|r| r.metrics.stable),
             "metrics": rec.map(|r| metrics_json(&r.metrics)),
             "recommended": rec.map(|r| r.candidate.name.clone()),
+            "adopted": adopted.map(|a| json!({
+                "kind": a.kind,
+                "name": a.name,
+                "candidate": a.candidate,
+                "verified": a.verified,
+                "verdict": a.verdict,
+            })),
+            "controller": s.controller.result.as_ref().map(|r| json!({
+                "gains": gains_json(&r.pid),
+                "extra_integrator": r.pid.extra_integrator,
+                "derivative": r.pid.derivative,
+                "integrator": r.pid.integrator,
+                "dead_band": num(r.pid.dead_band),
+            })),
             "baseline": base.map(|b| json!({
                 "name": b.candidate.name,
                 "gains": gains_json(&b.candidate.config),
@@ -125,40 +182,42 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 "ramp_error_predicted": base_err.map(|e| num(e.1)),
             })),
             "candidates": cand,
-            "skipped": res.skipped,
-            "timings": res.timings.iter().map(|(k, v)| json!({"stage": k, "seconds": num(*v)})).collect::<Vec<_>>(),
+            "skipped": v.skipped,
+            "timings": timings.iter().map(|(k, v)| json!({"stage": k, "seconds": num(*v)})).collect::<Vec<_>>(),
         });
-        let s = serde_json::to_string_pretty(&doc).map_err(CliError::internal)?;
-        println!("{s}");
+        let text = serde_json::to_string_pretty(&doc).map_err(CliError::internal)?;
+        println!("{text}");
         return Ok(());
     }
     println!(
-        "finger {}: rest ΔR {:.4} cm at u0 = {}, static gain {:.5} cm/unit",
-        setup.def.name, res.rest_delta_r, setup.u0, g
+        "finger {}: rest ΔR {:.4} cm at u0 = {u0}, static gain {g:.5} cm/unit",
+        s.finger.definition.name, v.rest_delta_r
     );
-    if let Some(r) = &res.table.recommended {
+    if let Some((t, r)) = table.and_then(|t| t.recommended.as_ref().map(|r| (t, r))) {
+        let set = &s.identification.settings;
         println!(
-            "identification: ARMAX order table n = 1..10 (detrended, nk = {}): recommended n = {}",
-            res.table.nk, r.n
+            "identification: ARMAX order table n = {}..{} ({}, nk = {}): recommended n = {}",
+            set.min_order,
+            set.max_order,
+            if t.detrend { "detrended" } else { "raw" },
+            t.nk,
+            r.n
         );
     }
     println!(
         "candidates on the finger: thesis ramp (0.1 cm/s, flips every 5 s, 30 s), 10 s hold, 0.25 cm step\n"
     );
     println!("{}", table_header());
-    for c in &res.candidates {
-        let mark = if rec.is_some_and(|r| std::ptr::eq(r, c)) {
-            "*"
+    for (i, c) in v.candidates.iter().enumerate() {
+        let mark = if v.recommended == Some(i) { "*" } else { " " };
+        let verdict = c.verdict();
+        let why = if verdict.qualifies {
+            String::new()
         } else {
-            " "
-        };
-        let unstable_on_model = if c.model_loop_stable == Some(false) {
-            "  (unstable on its model)"
-        } else {
-            ""
+            format!("  ({})", verdict.text())
         };
         println!(
-            "{}{unstable_on_model}",
+            "{}{why}",
             table_row(&format!("{mark}{}", c.candidate.name), &c.metrics)
         );
     }
@@ -176,47 +235,32 @@ pub fn run(args: Args) -> Result<(), CliError> {
         ),
         None => println!("recommended: none — every candidate hunts, diverges or fails the step"),
     }
+    if let Some(a) = adopted {
+        match a.kind {
+            AdoptionKind::NoneQualified => println!(
+                "session controller: {} — NOT VERIFIED on the plant ({})",
+                a.name, a.verdict
+            ),
+            _ => println!("session controller: {} ({})", a.name, a.verdict),
+        }
+    }
     if let Some((Some(m), p)) = base_err {
         println!(
             "baseline ramp error on the finger {m:.6} cm vs slope/(ki·g) = {p:.6} cm ({:+.2} %)",
             100.0 * (m - p) / p
         );
     }
-    for s in &res.skipped {
-        println!("skipped: {s}");
+    for sk in &v.skipped {
+        println!("skipped: {sk}");
     }
-    let total: f64 = res.timings.iter().map(|t| t.1).sum();
+    let total: f64 = timings.iter().map(|t| t.1).sum();
     println!(
         "time: {} (total {total:.2} s)",
-        res.timings
+        timings
             .iter()
             .map(|(k, v)| format!("{k} {v:.2} s"))
             .collect::<Vec<_>>()
             .join(", ")
     );
-    Ok(())
-}
-
-/// `--session-out` / `--report`: the default thesis scenario on this finger run as a session
-/// (experiment → identification → tuning → simulation, the steps of [`crate::session`]),
-/// saved atomically and/or rendered by [`crate::report::write_report`].
-fn save_session_and_report(args: &Args, def: &crate::plant::FingerDef) -> Result<(), CliError> {
-    let mut s = crate::session::Session::default_scenario();
-    s.finger.definition = def.clone();
-    s.finger.source = args
-        .finger
-        .as_ref()
-        .map(|p| p.display().to_string())
-        .or(s.finger.source);
-    crate::session::pipeline::run_all(&mut s).map_err(CliError::bad)?;
-    s.touch();
-    if let Some(p) = &args.session_out {
-        s.save(p).map_err(CliError::bad)?;
-        eprintln!("saved the session to {}", p.display());
-    }
-    if let Some(dir) = &args.report {
-        let w = crate::report::write_report(&s, dir).map_err(CliError::bad)?;
-        eprintln!("wrote the report to {}", w.html.display());
-    }
     Ok(())
 }

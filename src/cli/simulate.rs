@@ -1,6 +1,6 @@
 //! `softpid simulate`: one controller in closed loop on the finger (or on its model as
 //! plant), scored on a reference, with the hold and step checks, optionally against the
-//! ARX + ZN-PI baseline and over the robustness sweep (DESIGN.md §5).
+//! ARX + ZN-PI baseline and over the robustness sweep (docs/architecture.md §5).
 //!
 //! The loop starts from the finger at rest at `--u0` (default 27.5) with a bumpless controller;
 //! references start from the rest ΔR: `ramp` (the thesis ramp), `step` (0.25 cm at 1 s, 10 s),
@@ -108,7 +108,7 @@ fn opt(x: Option<f64>) -> Value {
     x.map_or(Value::Null, num)
 }
 
-/// The `metrics` object of DESIGN.md §5 (plus the details).
+/// The `metrics` object of docs/architecture.md §5 (plus the details).
 pub fn metrics_json(m: &RunMetrics) -> Value {
     let h = m.hold;
     let s = m.step;
@@ -286,7 +286,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let model = load_model(model_path)?;
     if model.nk == 0 {
         return Err(CliError::bad(format!(
-            "model file {}: nk = 0 (direct feedthrough) cannot close a sampled loop; models of the finger have nk ≥ 1 (DESIGN.md §3)",
+            "model file {}: nk = 0 (direct feedthrough) cannot close a sampled loop; models of the finger have nk ≥ 1 (docs/architecture.md §3)",
             model_path.display()
         )));
     }
@@ -369,10 +369,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
     // on this finger now, with the design model's delay.
     let baseline_model = match (args.baseline, baseline_model) {
         (true, None) => Some(
-            crate::sim::pipeline::baseline_arx(
+            crate::sim::candidates::baseline_from_finger(
                 &setup,
-                &crate::sim::pipeline::PipelineOptions::default(),
+                &crate::experiment::PrbsDesign::default(),
+                (2, 2),
                 Some(model.nk),
+                true,
             )
             .map_err(CliError::bad)?
             .model,

@@ -1,4 +1,4 @@
-//! `softpid` (no subcommand) and `softpid tui [SESSION]`: the terminal UI (DESIGN.md §5).
+//! `softpid` (no subcommand) and `softpid tui [SESSION]`: the terminal UI (docs/architecture.md §5).
 //!
 //! Without a session the UI opens on the built-in default finger and the thesis scenario;
 //! with one, on that session file.

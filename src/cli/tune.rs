@@ -1,5 +1,5 @@
 //! `softpid tune`: ultimate point, tuning rule or optimiser, and loop analysis of a discrete
-//! PID on a model file (DESIGN.md §5).
+//! PID on a model file (docs/architecture.md §5).
 //!
 //! The ultimate point (ku, ωu in rad/s, Pu in s) is that of the P-only loop kp·G, or
 //! kp·Ts/(z−1)·G with `--extra-integrator` (the thesis workflow). The chosen rule turns it

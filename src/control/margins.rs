@@ -1,7 +1,7 @@
 //! Exact stability margins of a loop L(z) = N/D (unity negative feedback), from the real
 //! roots in x = cos θ ∈ [−1, 1] of the crossover polynomials (see [`super::unitcircle`]) —
 //! no frequency grid, so no spurious ω = 0 margins and no missed crossovers (the two
-//! failures of python-control's `margin()` on these loops, shared/reference/README.md).
+//! failures of python-control's `margin()` on these loops, tests/data/reference/README.md).
 //!
 //! * Phase crossovers: L(e^{jθ}) real and negative, Im(D·conj N) = 0 — the same condition
 //!   as the unit-circle crossings of D + K·N ([`super::ultimate::crossings`]) with

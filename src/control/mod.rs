@@ -1,7 +1,7 @@
 //! Controller design: polynomials, discrete transfer functions, the PID controller, root
 //! locus, the exact ultimate point, tuning rules, loop analysis and the optimising tuner.
 //!
-//! Conventions (DESIGN.md §3):
+//! Conventions (docs/architecture.md §3):
 //!
 //! * Models are stored in q⁻¹ (`A y = q⁻ⁿᵏ B u + C e`); everything here works with
 //!   polynomials in z (see [`poly`] for the coefficient ordering and the conversions).
@@ -17,6 +17,7 @@
 //! The numerics never loop without a cap: root finding reports non-convergence as an error.
 
 pub mod analysis;
+pub mod design;
 pub mod margins;
 pub mod optimise;
 pub mod pid;
@@ -95,7 +96,7 @@ pub enum ControlError {
     Model(#[from] crate::ident::ModelError),
     /// A closed-loop simulation with a direct-feedthrough plant would be an algebraic loop.
     #[error(
-        "the plant has direct feedthrough (nk = 0): the loop u_k = C(r_k − y_k), y_k = G u_k is algebraic; models of the finger have nk ≥ 1 (DESIGN.md §3)"
+        "the plant has direct feedthrough (nk = 0): the loop u_k = C(r_k − y_k), y_k = G u_k is algebraic; models of the finger have nk ≥ 1 (docs/architecture.md §3)"
     )]
     AlgebraicLoop,
 }

@@ -1,19 +1,19 @@
 //! The discrete PID controller: one object that yields its transfer function C(z) for
 //! analysis and runs as a difference equation for simulation (one source of truth).
 //!
-//! Parallel form (DESIGN.md §3), error e = r − y, input u:
+//! Parallel form (docs/architecture.md §3), error e = r − y, input u:
 //!
 //! C(z) = kp + ki·I(z) + kd·D(z), optionally times the extra integrator Ts/(z − 1).
 //!
 //! | integrator I(z) | formula | difference equation |
 //! |---|---|---|
-//! | forward Euler (DESIGN.md) | Ts/(z−1) | I_k = I_{k−1} + Ts·x_{k−1} |
+//! | forward Euler (docs/architecture.md §3) | Ts/(z−1) | I_k = I_{k−1} + Ts·x_{k−1} |
 //! | backward Euler | Ts·z/(z−1) | I_k = I_{k−1} + Ts·x_k |
 //! | trapezoidal | (Ts/2)(z+1)/(z−1) | I_k = I_{k−1} + (Ts/2)(x_k + x_{k−1}) |
 //!
 //! | derivative D(z) | formula | difference equation |
 //! |---|---|---|
-//! | forward (DESIGN.md) | (z−1)/Ts | D_k = (x_{k+1} − x_k)/Ts — only with the extra integrator |
+//! | forward (docs/architecture.md §3) | (z−1)/Ts | D_k = (x_{k+1} − x_k)/Ts — only with the extra integrator |
 //! | backward | (z−1)/(Ts·z) | D_k = (x_k − x_{k−1})/Ts |
 //! | filtered, N in rad/s | N(z−1)/((1+N·Ts)z − 1) | D_k = (D_{k−1} + N(x_k − x_{k−1}))/(1 + N·Ts) |
 //!
@@ -24,7 +24,7 @@
 //! of w is then (w_{k+1} − w_k)/Ts = e_k, known at time k — that is why kd·(z−1)/Ts is
 //! proper only together with the extra integrator, and [`PidConfig::validate`] enforces it.
 //!
-//! Timing (DESIGN.md §3): [`Pid::step`] computes u_k from r_k and y_k; u_k is held until
+//! Timing (docs/architecture.md §3): [`Pid::step`] computes u_k from r_k and y_k; u_k is held until
 //! t_{k+1}. Output u_k = u_bias + kp·x_k + ki·I_k + kd·D_k, then limited to
 //! [u_min, u_max] when limits are set.
 //!
@@ -67,7 +67,7 @@ use super::tuning::Gains;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
-    /// Ts/(z−1) (DESIGN.md).
+    /// Ts/(z−1) (docs/architecture.md §3).
     #[default]
     ForwardEuler,
     /// Ts·z/(z−1).
@@ -80,7 +80,7 @@ pub enum Integrator {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Derivative {
-    /// (z−1)/Ts (DESIGN.md); proper only with the extra integrator.
+    /// (z−1)/Ts (docs/architecture.md §3); proper only with the extra integrator.
     Forward,
     /// (z−1)/(Ts·z).
     Backward,
@@ -150,7 +150,7 @@ impl PidConfig {
         }
     }
 
-    /// The thesis controller of DESIGN.md: forward Euler integrator and derivative, with
+    /// The thesis controller of docs/architecture.md §3: forward Euler integrator and derivative, with
     /// the extra integrator: C(z)·Ts/(z−1) = (kp + ki·Ts/(z−1) + kd·(z−1)/Ts)·Ts/(z−1).
     pub fn thesis(kp: f64, ki: f64, kd: f64, ts: f64) -> Self {
         Self {

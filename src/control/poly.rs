@@ -5,7 +5,7 @@
 //! [`Poly::from_descending`] / [`Poly::to_descending`].) Exact trailing zeros are trimmed, so
 //! the last stored coefficient is the leading one; the zero polynomial has no coefficients.
 //!
-//! Models are written in q⁻¹ (DESIGN.md §3): p(q⁻¹) = p₀ + p₁q⁻¹ + … + p_m q⁻ᵐ. With
+//! Models are written in q⁻¹ (docs/architecture.md §3): p(q⁻¹) = p₀ + p₁q⁻¹ + … + p_m q⁻ᵐ. With
 //! q⁻¹ = z⁻¹, zᵈ·p(z⁻¹) = p₀zᵈ + p₁zᵈ⁻¹ + … is a polynomial in z for any d ≥ m:
 //! [`Poly::from_q_inv`] builds it and [`Poly::to_q_inv`] goes back.
 //!

@@ -2,7 +2,7 @@
 //! simulated sample by sample with the [`Pid`] difference equation, the thesis ramp, and
 //! step/tracking metrics.
 //!
-//! Timing (DESIGN.md §3): at sample k the plant output y_k depends only on u_{k−1}, u_{k−2},
+//! Timing (docs/architecture.md §3): at sample k the plant output y_k depends only on u_{k−1}, u_{k−2},
 //! … (models of the finger have nk ≥ 1), the controller computes u_k from r_k and y_k, and
 //! u_k is held until t_{k+1}. [`simulate_loop`] does exactly that with the plant's
 //! difference equation, so it equals the response of T = C·G/(1 + C·G) from rest whenever
@@ -15,7 +15,7 @@ use super::ControlError;
 use super::pid::Pid;
 use super::tf::Tf;
 
-/// The thesis ramp (DESIGN.md §3): triangle from 0 with slope ±`slope` (units/s),
+/// The thesis ramp (docs/architecture.md §3): triangle from 0 with slope ±`slope` (units/s),
 /// direction flipping every `half_period` s, samples t = 0, ts, …, `duration` (inclusive).
 pub fn triangle_ramp(duration: f64, ts: f64, slope: f64, half_period: f64) -> Vec<f64> {
     let n = (duration / ts).round() as usize + 1;

@@ -2,7 +2,7 @@
 //! in s, with a monic denominator (normalised on construction: an unnormalised
 //! denominator such as python-control's `[Ts, −Ts]` is what produced its spurious margins).
 //!
-//! From a model (DESIGN.md §3): G(z) = q⁻ⁿᵏ B(q⁻¹)/A(q⁻¹) with q⁻¹ = z⁻¹; multiplying by zⁿ,
+//! From a model (docs/architecture.md §3): G(z) = q⁻ⁿᵏ B(q⁻¹)/A(q⁻¹) with q⁻¹ = z⁻¹; multiplying by zⁿ,
 //! n = max(na, nk + nb − 1), gives N(z) = Σⱼ bⱼ z^{n−nk−j} and D(z) = Σᵢ aᵢ z^{n−i}.
 //! Simulation ([`Tf::simulate`]) runs the same difference equation back in q⁻¹, so a
 //! model's G and its simulation agree sample for sample (y_k uses u_{k−nk}, …).
@@ -72,7 +72,7 @@ impl Tf {
         Self::new(Poly::constant(k), Poly::constant(1.0), ts)
     }
 
-    /// The forward-Euler integrator Ts/(z − 1) (DESIGN.md's extra integrator).
+    /// The forward-Euler integrator Ts/(z − 1) (the extra integrator of docs/architecture.md §3).
     pub fn integrator(ts: f64) -> Result<Self, ControlError> {
         Self::new(Poly::constant(ts), Poly::new(vec![-1.0, 1.0]), ts)
     }

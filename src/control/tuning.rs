@@ -1,4 +1,4 @@
-//! Tuning rules from the ultimate point (ku, Pu), in the parallel form of DESIGN.md §3:
+//! Tuning rules from the ultimate point (ku, Pu), in the parallel form of docs/architecture.md §3:
 //! C = kp + ki·Ts/(z−1) + kd·(z−1)/Ts, i.e. ki = kp/Ti (1/s) and kd = kp·Td (s) for the
 //! textbook ideal-form parameters (Kc, Ti, Td).
 //!

@@ -133,7 +133,7 @@ pub fn ultimate_of_loop(l: &Tf) -> Result<Option<UltimatePoint>, ControlError> {
     ultimate(l.den(), l.num(), l.ts())
 }
 
-/// The P-only loop kp·G, or kp·Ts/(z−1)·G with the extra integrator (DESIGN.md: the
+/// The P-only loop kp·G, or kp·Ts/(z−1)·G with the extra integrator (docs/architecture.md §3: the
 /// thesis's Ziegler–Nichols experiment on the augmented plant).
 pub fn ultimate_p_only(
     plant: &Tf,

@@ -21,6 +21,12 @@
 //!   `source`, `finger`, `seed`, `design`. Files without them (measured data, other tools) are
 //!   read the same way. Other tools skip them with `pandas.read_csv(f, comment="#")` or
 //!   MATLAB `readtable(f, "CommentStyle", "#")`.
+//! * Reading: this module reads the `#` preamble (the blank and comment lines before the
+//!   header) itself and hands the rest to the [`csv`] crate, so quoted fields (`"t","u","y"`,
+//!   `"0.5"`; a quoted `"1,5"` is one field), a UTF-8 byte-order mark, CRLF (or old Mac CR)
+//!   line endings, blank lines and `#` comment lines between the rows are all read. Each
+//!   field's text is parsed with Rust's `str::parse::<f64>`, so the exact-float guarantee
+//!   below does not depend on the CSV layer.
 //! * Floats are written with Rust's shortest round-trip formatting (`{}`, or `{:e}` for very
 //!   small or large magnitudes), so reading a written file gives back the identical `f64`s.
 //! * Time must be strictly increasing with a constant step `ts` (relative tolerance 1e-6);
@@ -28,19 +34,21 @@
 //!
 //! # Timing and `held_before`
 //!
-//! softpid's convention (DESIGN.md §3, MATLAB `iddata`): row k holds y(t_k) and u_k, the input
-//! applied on [t_k, t_{k+1}). Files logged by PyBullet/SoMo hold in row k the input held during
-//! (t_{k−1}, t_k] instead. With [`ReadOptions::held_before`] the input column is shifted one
-//! row earlier on import: u_k := u_file[k+1]. The input of the file's first row (held before
-//! t_0) is discarded, and the **last row is dropped**, because the input applied after the
-//! last sample is not in the file. A file of N rows gives a dataset of N − 1 rows.
+//! softpid's convention (docs/architecture.md §3, MATLAB `iddata`): row k holds y(t_k) and
+//! u_k, the input applied on [t_k, t_{k+1}). Files logged by PyBullet/SoMo hold in row k the
+//! input held during (t_{k−1}, t_k] instead. With [`ReadOptions::held_before`] the input column
+//! is shifted one row earlier on import: u_k := u_file[k+1]. The input of the file's first row
+//! (held before t_0) is discarded, and the **last row is dropped**, because the input applied
+//! after the last sample is not in the file. A file of N rows gives a dataset of N − 1 rows.
 //!
 //! # Errors
 //!
-//! Every error names the file, and the line (1-based, as an editor shows it) when one line is
-//! at fault: non-numeric, empty, NaN or infinite values, rows with the wrong number of fields,
+//! Every error names the file, and the line (1-based, as an editor shows it, counting the
+//! preamble) when one line is at fault, and the column when one field is: non-numeric, empty,
+//! NaN or infinite values, rows with the wrong number of fields, a quoted field left open,
 //! non-increasing or non-uniform time, missing or duplicate columns, empty files.
 
+use std::borrow::Cow;
 use std::path::Path;
 
 use super::dataset::{Channel, Dataset, DatasetError, DatasetMeta};
@@ -165,7 +173,7 @@ fn short(v: f64) -> String {
 }
 
 fn clean_name(s: &str) -> String {
-    s.trim().trim_matches('"').trim().to_string()
+    unquote(s).to_string()
 }
 
 /// Parse dataset CSV text; `name` is used in error messages (a path, or e.g. `"<stdin>"`).
@@ -187,29 +195,34 @@ fn clean_name(s: &str) -> String {
 /// assert_eq!(err.to_string(), "bad.csv:2: column `y`: `x` is not a number");
 /// ```
 pub fn parse_csv_str(text: &str, name: &str, opts: &ReadOptions) -> Result<Dataset, DatasetError> {
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let text = csv_text(text);
+    let preamble = split_preamble(&text);
     let mut comments = Comments::default();
+    for &(line_no, body) in &preamble.comments {
+        parse_comment(&mut comments, body, name, line_no)?;
+    }
     let mut header: Option<(usize, Vec<String>)> = None;
     // Columns as read; row → line number for error messages.
     let mut cols: Vec<Vec<f64>> = Vec::new();
     let mut lines: Vec<usize> = Vec::new();
 
-    for (i, raw) in text.lines().enumerate() {
-        let line_no = i + 1;
-        let line = raw.trim();
-        if line.is_empty() {
-            continue;
-        }
-        if let Some(body) = line.strip_prefix('#') {
-            if header.is_none() {
-                parse_comment(&mut comments, body, name, line_no)?;
-            }
-            continue;
-        }
+    for record in CsvRecords::new(&preamble) {
+        let record = record.map_err(|e| e.into_dataset_error(name))?;
+        let line_no = record.line;
         match &header {
             None => {
-                let names: Vec<String> = line.split(',').map(clean_name).collect();
-                if names.len() == 1 && (line.contains(';') || line.contains('\t')) {
+                if let Some(j) = record.multiline_field() {
+                    return Err(parse_err(
+                        name,
+                        line_no,
+                        format!(
+                            "header column {}: a quoted name runs over several lines (a `\"` is not closed)",
+                            j + 1
+                        ),
+                    ));
+                }
+                let names: Vec<String> = record.fields.iter().map(clean_name).collect();
+                if names.len() == 1 && (record.text.contains(';') || record.text.contains('\t')) {
                     return Err(parse_err(
                         name,
                         line_no,
@@ -267,21 +280,32 @@ pub fn parse_csv_str(text: &str, name: &str, opts: &ReadOptions) -> Result<Datas
                 header = Some((line_no, names));
             }
             Some((_, names)) => {
-                let fields: Vec<&str> = line.split(',').collect();
-                if fields.len() != names.len() {
+                if let Some(j) = record.multiline_field() {
+                    let what = match names.get(j) {
+                        Some(col) => format!("column `{col}`"),
+                        None => format!("field {}", j + 1),
+                    };
+                    return Err(parse_err(
+                        name,
+                        line_no,
+                        format!(
+                            "{what}: a quoted value runs over several lines (a `\"` is not closed)"
+                        ),
+                    ));
+                }
+                if record.fields.len() != names.len() {
                     return Err(parse_err(
                         name,
                         line_no,
                         format!(
                             "{} fields, but the header names {} columns",
-                            fields.len(),
+                            record.fields.len(),
                             names.len()
                         ),
                     ));
                 }
-                for (j, f) in fields.iter().enumerate() {
-                    let f = f.trim().trim_matches('"').trim();
-                    let col = &names[j];
+                for (j, (f, col)) in record.fields.iter().zip(names).enumerate() {
+                    let f = unquote(f);
                     if f.is_empty() {
                         return Err(parse_err(
                             name,
@@ -600,4 +624,233 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DatasetError> {
         let _ = std::fs::remove_file(&tmp);
         file_err(&name, format!("cannot write the file: {e}"))
     })
+}
+
+// ---------------------------------------------------------------------------------------------
+// CSV reading shared with `sim::reference`: the `#` preamble by hand, the rest by the csv crate.
+
+/// `text` ready for [`split_preamble`]: without a UTF-8 byte-order mark, a lone CR (old Mac
+/// files) made a LF, and a comment line indented by spaces given its `#` first (the csv crate
+/// sees a `#` only at the start of a line). Each change keeps the number of bytes, so byte
+/// offsets and line numbers are the file's; the text is copied only when something changes.
+pub(crate) fn csv_text(text: &str) -> Cow<'_, str> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let bytes = text.as_bytes();
+    let lone_cr = |i: usize| bytes[i] == b'\r' && bytes.get(i + 1) != Some(&b'\n');
+    if !(0..bytes.len()).any(lone_cr) && !text.split('\n').any(|l| comment_indent(l).is_some()) {
+        return Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len());
+    for piece in text.split_inclusive('\n') {
+        let (body, end) = match piece.strip_suffix("\r\n") {
+            Some(body) => (body, "\r\n"),
+            None => match piece.strip_suffix('\n') {
+                Some(body) => (body, "\n"),
+                None => (piece, ""),
+            },
+        };
+        for (k, line) in body.split('\r').enumerate() {
+            if k > 0 {
+                out.push('\n');
+            }
+            match comment_indent(line) {
+                Some(k) => {
+                    out.push('#');
+                    out.push_str(&line[..k]);
+                    out.push_str(&line[k + 1..]);
+                }
+                None => out.push_str(line),
+            }
+        }
+        out.push_str(end);
+    }
+    Cow::Owned(out)
+}
+
+/// The indent of a comment line that starts with spaces before its `#`.
+fn comment_indent(line: &str) -> Option<usize> {
+    let rest = line.trim_start_matches([' ', '\t', '\x0b', '\x0c']);
+    let k = line.len() - rest.len();
+    (k > 0 && rest.starts_with('#')).then_some(k)
+}
+
+/// The start of a CSV text: the blank and `#` comment lines before the first record.
+pub(crate) struct Preamble<'a> {
+    /// The comment lines: 1-based line number and the text after the `#`, trimmed.
+    pub(crate) comments: Vec<(usize, &'a str)>,
+    /// The text from the first record on.
+    pub(crate) rest: &'a str,
+    /// The number of lines before `rest`: its first line is line `lines + 1` of the file.
+    pub(crate) lines: usize,
+}
+
+/// Split off the preamble of a [`csv_text`]: every line that is blank or starts with `#`, up to
+/// the first other line.
+pub(crate) fn split_preamble(text: &str) -> Preamble<'_> {
+    let mut comments = Vec::new();
+    let (mut offset, mut lines) = (0, 0);
+    for raw in text.split_inclusive('\n') {
+        let line = raw.trim();
+        if !line.is_empty() && !line.starts_with('#') {
+            break;
+        }
+        if let Some(body) = line.strip_prefix('#') {
+            comments.push((lines + 1, body.trim()));
+        }
+        offset += raw.len();
+        lines += 1;
+    }
+    let (_, rest) = text.split_at(offset);
+    Preamble {
+        comments,
+        rest,
+        lines,
+    }
+}
+
+/// Fields as written by spreadsheet tools: surrounding spaces and stray quotes removed (the csv
+/// crate removes the quotes of a field that starts with one; `  "0.5"` keeps them).
+pub(crate) fn unquote(s: &str) -> &str {
+    s.trim().trim_matches('"').trim()
+}
+
+/// One CSV record after the preamble.
+pub(crate) struct CsvRecord<'a> {
+    /// The 1-based line of the file (preamble included) on which the record starts.
+    pub(crate) line: usize,
+    /// The fields: unquoted by the csv crate and trimmed.
+    pub(crate) fields: csv::StringRecord,
+    /// The record's first line as written in the file, trimmed (for messages).
+    pub(crate) text: &'a str,
+}
+
+impl CsvRecord<'_> {
+    /// The first field holding a line break: a quoted field that runs over several lines, in
+    /// numeric CSV almost always a `"` that is not closed.
+    pub(crate) fn multiline_field(&self) -> Option<usize> {
+        self.fields.iter().position(|f| f.contains(['\n', '\r']))
+    }
+}
+
+/// An error of the csv crate itself, with the 1-based line where it was found (0: unknown).
+pub(crate) struct CsvReadError {
+    pub(crate) line: usize,
+    pub(crate) msg: String,
+}
+
+impl CsvReadError {
+    fn into_dataset_error(self, file: &str) -> DatasetError {
+        if self.line == 0 {
+            file_err(file, self.msg)
+        } else {
+            parse_err(file, self.line, self.msg)
+        }
+    }
+}
+
+/// The records after a [`Preamble`], read by the csv crate: fields trimmed, quotes removed,
+/// CRLF or LF line ends, blank (also all-space) lines and `#` comment lines skipped. Rows may
+/// have any number of fields; the caller checks the count and names the line.
+pub(crate) struct CsvRecords<'a> {
+    reader: csv::Reader<&'a [u8]>,
+    rest: &'a str,
+    lines_before: usize,
+    done: bool,
+}
+
+impl<'a> CsvRecords<'a> {
+    /// Read the records of `preamble.rest`.
+    pub(crate) fn new(preamble: &Preamble<'a>) -> Self {
+        let reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .comment(Some(b'#'))
+            .from_reader(preamble.rest.as_bytes());
+        Self {
+            reader,
+            rest: preamble.rest,
+            lines_before: preamble.lines,
+            done: false,
+        }
+    }
+}
+
+impl<'a> Iterator for CsvRecords<'a> {
+    type Item = Result<CsvRecord<'a>, CsvReadError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let to_usize = |v: u64| usize::try_from(v).unwrap_or(usize::MAX);
+        while !self.done {
+            let mut fields = csv::StringRecord::new();
+            match self.reader.read_record(&mut fields) {
+                Ok(true) => {}
+                Ok(false) => {
+                    self.done = true;
+                    break;
+                }
+                Err(e) => {
+                    self.done = true;
+                    let line = e
+                        .position()
+                        .map_or(0, |p| to_usize(p.line()).saturating_add(self.lines_before));
+                    let msg = match e.kind() {
+                        csv::ErrorKind::Utf8 { err, .. } => {
+                            format!("field {} is not UTF-8 text", err.field() + 1)
+                        }
+                        _ => "the CSV text cannot be read".to_string(),
+                    };
+                    return Some(Err(CsvReadError { line, msg }));
+                }
+            }
+            // A blank line of spaces is a record of one empty field (the csv crate skips only
+            // empty lines).
+            if fields.len() == 1 && fields.get(0) == Some("") {
+                continue;
+            }
+            // The record's position is where the reader stopped after the previous record:
+            // before the blank and comment lines the csv crate skipped, and before the `\n` of a
+            // CRLF. Skip them the same way to find the line the record starts on.
+            let (byte, line) = fields
+                .position()
+                .map_or((0, 1), |p| (to_usize(p.byte()), to_usize(p.line())));
+            let (start, newlines) = record_start(self.rest.as_bytes(), byte);
+            let text = self
+                .rest
+                .get(start..)
+                .and_then(|s| s.lines().next())
+                .unwrap_or("")
+                .trim();
+            return Some(Ok(CsvRecord {
+                line: line + newlines + self.lines_before,
+                fields,
+                text,
+            }));
+        }
+        None
+    }
+}
+
+/// From byte `i`, skip what the csv crate skips before a record (line ends, `#` comment
+/// lines): the record's first byte and the number of `\n` skipped.
+fn record_start(bytes: &[u8], mut i: usize) -> (usize, usize) {
+    let mut newlines = 0;
+    while let Some(&b) = bytes.get(i) {
+        match b {
+            b'\n' => {
+                newlines += 1;
+                i += 1;
+            }
+            b'\r' => i += 1,
+            b'#' => match bytes[i..].iter().position(|&c| c == b'\n') {
+                Some(k) => {
+                    newlines += 1;
+                    i += k + 1;
+                }
+                None => return (bytes.len(), newlines),
+            },
+            _ => break,
+        }
+    }
+    (i, newlines)
 }

@@ -1,6 +1,6 @@
 //! The [`Dataset`] type: uniformly sampled `t, u, y` plus extra channels and metadata.
 //!
-//! Timing (DESIGN.md §3): `t[k] = t0 + k·ts`; `y[k]` measured at `t[k]`; `u[k]` applied on
+//! Timing (docs/architecture.md §3): `t[k] = t0 + k·ts`; `y[k]` measured at `t[k]`; `u[k]` applied on
 //! `[t[k], t[k+1])`. The first `warmup` rows are logged but excluded from identification.
 
 use serde::{Deserialize, Serialize};

@@ -1,7 +1,7 @@
 //! PRBS excitation designs: a random binary sequence and a maximum-length LFSR sequence, each
 //! after a constant warm-up, sampled onto the `ts` grid.
 //!
-//! A design produces one input value per sample (zero-order hold, DESIGN.md §3): sample k
+//! A design produces one input value per sample (zero-order hold, docs/architecture.md §3): sample k
 //! (t_k = k·ts, s) is applied on [t_k, t_{k+1}). The first `warmup/ts` samples sit at
 //! `warmup_level` (logged, excluded from identification through [`Dataset::warmup`]); the next
 //! `duration/ts` samples switch between `low` and `high`:
@@ -156,7 +156,7 @@ pub struct PrbsDesign {
 }
 
 impl Default for PrbsDesign {
-    /// The thesis design (DESIGN.md §3): warm-up 2.5 s at 27.5, then a random binary sequence
+    /// The thesis design (docs/architecture.md §3): warm-up 2.5 s at 27.5, then a random binary sequence
     /// 25/30 with hold 0.1 s for 8 s, seed 1, logged every 0.01 s.
     fn default() -> Self {
         Self {

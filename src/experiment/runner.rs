@@ -1,6 +1,6 @@
 //! The experiment runner: plays an input sequence into a [`Plant`] and logs a [`Dataset`].
 //!
-//! Timing (DESIGN.md §3, zero-order hold): for k = 0 … N−1 the runner measures
+//! Timing (docs/architecture.md §3, zero-order hold): for k = 0 … N−1 the runner measures
 //! y_k = y(t_k) (and the plant's extra channels), takes the design's u_k, logs the row
 //! (t_k, u_k, y_k, channels), then holds u_k for one sample (`advance(u_k, ts)`), so that y_k
 //! never depends on u_k. Times are t_k = t_0 + k·ts with t_0 the plant's time at the start

@@ -1,4 +1,7 @@
-//! Step 5, Tune: the controller's fields with sliders for kp, ki and kd; the root locus in
+//! Step 5, Tune: the controller's fields (gains, extra integrator, derivative with its filter
+//! N, integrator dead-band, output limits, anti-windup with its tracking time Tt: the app's
+//! field list, each row sending the `SetField` / `Adjust` the terminal's keys send) with
+//! sliders for kp, ki and kd; the root locus in
 //! the z-plane, where dragging a closed-loop pole (■) along its branch sets the varied gain
 //! K ([`Action::SetLocusGain`], as MATLAB's Control System Designer does); the loop analysis
 //! (ultimate point, margins, ramp error) and the model's step and ramp responses.
@@ -14,6 +17,12 @@ use egui_plot::{Legend, MarkerShape, Plot, PlotBounds, PlotPoint, Points};
 use super::identify::unit_circle;
 use super::widgets::{self, StepUi, color};
 use crate::app::{Action, FieldId, TuneView};
+
+/// What the controller-structure fields do (the terminal shows the same in its status line
+/// when a field that does not apply is edited).
+const STRUCTURE_HELP: &str = "filter N: the filtered derivative only (— otherwise). \
+Tt: back-calculation only. Output limits (default: the finger's input range), anti-windup \
+and the dead-band act in the simulation; the loop analysis is of the linear loop.";
 
 /// Pointer distance (points) within which a press grabs a closed-loop pole.
 pub const GRAB_RADIUS: f32 = 14.0;
@@ -32,10 +41,16 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
         .resizable(false)
         .exact_size(300.0)
         .show(ui, |ui| {
-            widgets::field_list(ui, s);
-            ui.separator();
-            ui.strong("gain sliders");
-            sliders(ui, s, v);
+            // The list is long (17 rows): scroll in a short window rather than clip.
+            egui::ScrollArea::vertical()
+                .id_salt("softpid-tune-fields-scroll")
+                .show(ui, |ui| {
+                    widgets::field_list(ui, s);
+                    ui.label(RichText::new(STRUCTURE_HELP).weak().small());
+                    ui.separator();
+                    ui.strong("gain sliders");
+                    sliders(ui, s, v);
+                });
         });
     let h = ui.available_height();
     let side = (0.62 * h).min(0.5 * ui.available_width()).max(200.0);

@@ -1,5 +1,5 @@
 //! Fit criteria of a model on a window of data: one-step prediction errors, simulation, and
-//! the scores of DESIGN.md §3.
+//! the scores of docs/architecture.md §3.
 //!
 //! One-step predictor (ARMAX, ARX with C = 1): ε(t) = (A y − B q⁻ⁿᵏ u)(t) / C for
 //! t = n₀ … L−1, n₀ = max(na, nk+nb−1) (no regressor before the window); the nc initial

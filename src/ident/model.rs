@@ -1,7 +1,7 @@
 //! The identified [`Model`]: polynomial coefficients in q⁻¹ plus the statistics of the fit.
 //!
 //! `a = [1, a₁, …, a_na]`, `b = [b₀, …, b_{nb−1}]` (the delay `nk` is separate),
-//! `c = [1, c₁, …, c_nc]`. The model file format of DESIGN.md §5 is this struct's JSON:
+//! `c = [1, c₁, …, c_nc]`. The model file format of docs/architecture.md §5 is this struct's JSON:
 //! `{"structure":"armax","ts":0.01,"nk":0,"a":[1,…],"b":[…],"c":[1,…]}`; the statistics of
 //! an estimated model (`std`, `covariance`, `loss`, `estimation`) are optional keys, so that
 //! minimal file still reads. The parameter vector θ is ordered `[a₁…a_na, b₀…b_{nb−1},
@@ -108,7 +108,9 @@ pub struct Model {
     pub a: Vec<f64>,
     /// `[b₀, …, b_{nb−1}]`, applied from q⁻ⁿᵏ.
     pub b: Vec<f64>,
-    /// `[1, c₁, …, c_nc]` (`[1]` for ARX).
+    /// `[1, c₁, …, c_nc]` (`[1]` for ARX). A model file may omit it: C = 1, as MATLAB's
+    /// `idpoly(A, B)` assumes.
+    #[serde(default = "unit_c")]
     pub c: Vec<f64>,
     /// Innovation variance λ = E e².
     #[serde(default)]
@@ -125,6 +127,11 @@ pub struct Model {
     /// How the model was estimated, when it was.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estimation: Option<EstimationInfo>,
+}
+
+/// C = 1: the noise polynomial of a model file that gives none.
+fn unit_c() -> Vec<f64> {
+    vec![1.0]
 }
 
 impl Model {

@@ -405,7 +405,7 @@ impl Chain {
         }
     }
 
-    /// ΔR in cm of joint angles `q` (thesis formula, DESIGN.md §3).
+    /// ΔR in cm of joint angles `q` (thesis formula, docs/architecture.md §3).
     pub fn delta_r(&self, q: &[f64]) -> f64 {
         q.iter()
             .map(|&th| segment_bend(th, self.bend_l, self.bend_d))

@@ -4,7 +4,7 @@
 //! gravity × X, torques and stiffnesses × X², masses in kg unscaled, angles in rad, time in s.
 //! ΔR and tip positions are reported in real cm (`sim length · 100 / X`).
 //!
-//! Geometry (as SoMo builds a planar actuator on PyBullet, `../shared/reference/README.md`):
+//! Geometry (as SoMo builds a planar actuator on PyBullet, `tests/data/reference/README.md`):
 //! joint i (i = 1..N) sits at (i − ½)·h from the base face; links 1..N−1 are full boxes of
 //! height h with their centre of mass midway between joints; the last link is a half-height
 //! box (`last_link = "half"`) that still carries the full link mass, its centre of mass h/4

@@ -1,7 +1,7 @@
 //! Plants: anything that takes a zero-order-held input and produces a measured output.
 //!
-//! The soft finger (pseudo-rigid-body chain, DESIGN.md §3) implements [`Plant`]; so will
-//! identified models used as plants. Timing (DESIGN.md §3): [`Plant::measure`] returns y(t_k)
+//! The soft finger (pseudo-rigid-body chain, docs/architecture.md §3) implements [`Plant`]; so will
+//! identified models used as plants. Timing (docs/architecture.md §3): [`Plant::measure`] returns y(t_k)
 //! at the current time, then [`Plant::advance`] holds u_k for one sample of `ts` seconds.
 
 /// Errors of a plant while simulating.

@@ -8,7 +8,7 @@
 //! δy_k = Σ_{j=0}^{nb−1} b_j δu_{k−nk−j} − Σ_{i=1}^{na} a_i δy_{k−i} + e_k + Σ_{i=1}^{nc} c_i e_{k−i},
 //!
 //! with e_k ~ N(0, σ²) from a seeded ChaCha8 generator when innovations are enabled (σ = 0:
-//! the deterministic part only). Timing is that of the finger (DESIGN.md §3): [`Plant::measure`]
+//! the deterministic part only). Timing is that of the finger (docs/architecture.md §3): [`Plant::measure`]
 //! returns y_k = y₀ + δy_k, then [`Plant::advance`] takes u_k, held until t_{k+1}, and computes
 //! y_{k+1}. The model must therefore be strictly proper (nk ≥ 1), and `advance` must be called
 //! with the model's own sample time. The plant starts at rest: δu, δy and e are zero before
@@ -26,7 +26,7 @@ use crate::ident::Model;
 pub enum ModelPlantError {
     /// The model has direct feedthrough (nk = 0): y_k would depend on u_k.
     #[error(
-        "the model has nk = 0 (direct feedthrough): as a plant under zero-order hold it needs nk ≥ 1 (DESIGN.md §3)"
+        "the model has nk = 0 (direct feedthrough): as a plant under zero-order hold it needs nk ≥ 1 (docs/architecture.md §3)"
     )]
     DirectFeedthrough,
     /// The model itself is invalid.

@@ -5,7 +5,7 @@
 //! output equals the simulated controller's to rounding (a test compiles it with the system
 //! C compiler and compares on a test signal).
 //!
-//! Timing (DESIGN.md §3): call `softpid_pid_step(&s, r_k, y_k)` once every `SOFTPID_TS`
+//! Timing (docs/architecture.md §3): call `softpid_pid_step(&s, r_k, y_k)` once every `SOFTPID_TS`
 //! seconds with the reference and the measured ΔR (cm) at t_k; hold the returned u_k until
 //! t_{k+1}. Compile without FMA contraction (`-ffp-contract=off`) for bit-identical results.
 

@@ -31,6 +31,72 @@ impl ser::Error for NonFinite {
     }
 }
 
+/// Largest magnitude a figure of a diverged run is stored with (cm or actuation units).
+pub const DIVERGED_FIGURE: f64 = 1e300;
+
+/// Make every figure of a candidate's run metrics a finite number: a run that blew up before
+/// the divergence bound caught it can leave ±∞ or NaN in its error integrals; such a figure
+/// is stored as ±[`DIVERGED_FIGURE`] (NaN as +), and the run's verdict (`stable`,
+/// `diverged_at`, the step check) already says it diverged.
+pub fn sanitise_metrics(m: &mut crate::sim::RunMetrics) {
+    let fix = |v: &mut f64| {
+        if v.is_nan() {
+            *v = DIVERGED_FIGURE;
+        } else if v.is_infinite() {
+            *v = DIVERGED_FIGURE.copysign(*v);
+        }
+    };
+    for w in [&mut m.main, &mut m.after_first_flip] {
+        for v in [
+            &mut w.rmse,
+            &mut w.iae,
+            &mut w.ise,
+            &mut w.max_abs_error,
+            &mut w.control_effort,
+            &mut w.saturated_s,
+        ] {
+            fix(v);
+        }
+    }
+    for seg in &mut m.segments {
+        fix(&mut seg.start);
+        fix(&mut seg.end);
+        fix(&mut seg.mean_error);
+    }
+    if let Some(t) = &mut m.diverged_at {
+        fix(t);
+    }
+    if let Some((o, st)) = &mut m.main_step {
+        fix(o);
+        if let Some(v) = st {
+            fix(v);
+        }
+    }
+    if let Some(h) = &mut m.hold {
+        for v in [
+            &mut h.ptp_y,
+            &mut h.ptp_u,
+            &mut h.freq_y_hz,
+            &mut h.amp_y,
+            &mut h.freq_u_hz,
+        ] {
+            fix(v);
+        }
+    }
+    if let Some(st) = &mut m.step {
+        for v in [
+            &mut st.overshoot_pct,
+            &mut st.saturated_fraction,
+            &mut st.max_abs_error_end,
+        ] {
+            fix(v);
+        }
+        if let Some(v) = &mut st.settling_time {
+            fix(v);
+        }
+    }
+}
+
 /// Check every float of `v`; `Err` names the first non-finite one.
 pub fn check<T: Serialize + ?Sized>(v: &T) -> Result<(), NonFinite> {
     let mut c = Checker { path: Vec::new() };

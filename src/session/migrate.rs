@@ -6,11 +6,17 @@
 //! * **0** — the prototype layout (softpid before sessions had steps): a flat object with
 //!   `finger_file`, `finger` (the definition), `design`, `dataset`, `model`, `gains`
 //!   (`[kp, ki, kd]` or null), `extra_integrator` and `notes`.
-//! * **1** — the current layout of [`super::Session`]: one section per step.
+//! * **1** — one section per step (finger, experiment, identification, controller,
+//!   simulation).
+//! * **2** — the current layout of [`super::Session`]: adds `verification` (the candidate
+//!   table on the plant and which controller was adopted), between `controller` and
+//!   `simulation`.
 //!
 //! v0 → v1 moves each field into its step; the v0 gains become manual gains
 //! ([`super::TuningMethod::Manual`]) since v0 did not record how they were obtained; the
-//! finger simulation settings (absent in v0) are the defaults.
+//! finger simulation settings (absent in v0) are the defaults. v1 → v2 inserts an empty
+//! `verification` section: the controller of a v1 file was never verified on the plant, and
+//! a [`Warning`] says so (run the verification step to get the candidate table).
 
 use serde_json::{Map, Value, json};
 
@@ -29,6 +35,7 @@ pub fn migrate(
     while v < u64::from(SCHEMA_VERSION) {
         doc = match v {
             0 => v0_to_v1(doc, file, warnings)?,
+            1 => v1_to_v2(doc, file, warnings)?,
             _ => {
                 return Err(SessionError::Field {
                     file: file.into(),
@@ -53,6 +60,39 @@ fn to_value<T: serde::Serialize>(t: &T, file: &str) -> Result<Value, SessionErro
         file: file.into(),
         msg: e.to_string(),
     })
+}
+
+fn v1_to_v2(doc: Value, file: &str, warnings: &mut Vec<Warning>) -> Result<Value, SessionError> {
+    let Value::Object(old) = doc else {
+        return Err(SessionError::NotASession {
+            file: file.into(),
+            found: "not an object".into(),
+        });
+    };
+    // Rebuild in declaration order, `verification` right after `controller`.
+    let mut out = Map::new();
+    let mut inserted = false;
+    for (k, v) in old {
+        let after_controller = k == "controller";
+        if k == "simulation" && !inserted {
+            out.insert("verification".into(), json!({"result": null, "adopted": null}));
+            inserted = true;
+        }
+        out.insert(k, v);
+        if after_controller && !inserted {
+            out.insert("verification".into(), json!({"result": null, "adopted": null}));
+            inserted = true;
+        }
+    }
+    if !inserted {
+        out.insert("verification".into(), json!({"result": null, "adopted": null}));
+    }
+    out.insert("schema_version".into(), json!(2));
+    warnings.push(Warning {
+        path: "verification".into(),
+        message: "schema version 1 had no plant verification: the controller is not verified on the plant; run the verification step".into(),
+    });
+    Ok(Value::Object(out))
 }
 
 fn v0_to_v1(doc: Value, file: &str, warnings: &mut Vec<Warning>) -> Result<Value, SessionError> {

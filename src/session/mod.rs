@@ -1,16 +1,17 @@
 //! Sessions: the user's whole work in one serde struct, saved as one JSON file.
 //!
-//! A [`Session`] holds every step's inputs and results (DESIGN.md §2): the finger definition
+//! A [`Session`] holds every step's inputs and results (docs/architecture.md §2): the finger definition
 //! (an inline copy plus the path it came from) and its simulation settings, the experiment
 //! design and seed with the dataset (generated or imported, inline), the identification
 //! settings with the order table and the chosen model, the controller settings with the
-//! tuning method, the gains and the loop analysis, the closed-loop simulation on the finger
+//! tuning method, the gains and the loop analysis, the plant verification (the candidate
+//! table on the finger and which controller was adopted, and why), the closed-loop simulation on the finger
 //! (settings, the controller's and the baseline's traces and metrics, the robustness sweep),
 //! notes, timestamps and the softpid version that wrote the file.
 //!
 //! File format (schema version [`SCHEMA_VERSION`]):
 //!
-//! * JSON, `"format": "softpid-session"`, `"schema_version": 1`, keys in the declaration
+//! * JSON, `"format": "softpid-session"`, `"schema_version": 2`, keys in the declaration
 //!   order of the structs (no hash maps), so files diff cleanly and a second save of a
 //!   loaded file is byte-identical;
 //! * floats round-trip exactly (shortest representation on write, a correctly rounded
@@ -31,13 +32,14 @@
 //!   (`experiment.design.hold: expected a positive number, found -1`).
 //! * [`finite`] — the generic check that no number anywhere in a session is NaN or ±∞.
 //! * [`json`] — the exact JSON reader (floats parsed correctly rounded).
-//! * [`migrate`] — schema migrations (v0 → v1).
+//! * [`migrate`] — schema migrations (v0 → v1 → v2).
 //! * [`pipeline`] — re-run a session's steps from its settings and seeds (reproducibility,
 //!   the example session).
 
 use serde::{Deserialize, Serialize};
 
-use crate::control::{AntiWindup, Derivative, Gains, Integrator, PidConfig, TuningRule};
+use crate::control::PidConfig;
+use crate::control::design::Design;
 use crate::experiment::{Dataset, PrbsDesign};
 use crate::ident::order_table::{NcMode, OrderTable};
 use crate::ident::{Model, Structure};
@@ -59,7 +61,7 @@ pub use store::{Autosave, DEFAULT_DIR, MAX_FILE_BYTES};
 pub const FORMAT: &str = "softpid-session";
 
 /// The schema version this softpid writes (and the newest it reads).
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// The softpid version compiled into this binary (written to `softpid_version`).
 pub const SOFTPID_VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -91,6 +93,10 @@ pub struct Session {
     /// Controller settings and the tuned controller.
     #[serde(default)]
     pub controller: ControllerStep,
+    /// The plant verification: the candidate table and which controller was adopted
+    /// (schema version 2).
+    #[serde(default)]
+    pub verification: VerificationStep,
     /// The closed loop on the nonlinear finger: settings and results.
     #[serde(default)]
     pub simulation: SimulationStep,
@@ -207,81 +213,7 @@ pub struct IdentStep {
     pub model: Option<Model>,
 }
 
-/// How the controller gains were obtained.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum TuningMethod {
-    /// A rule on the ultimate point (ku, Pu).
-    Rule {
-        /// The rule.
-        rule: TuningRule,
-    },
-    /// The optimiser (ramp RMSE subject to an Ms bound).
-    Optimise {
-        /// Ms bound; `None`: the Ms of the Ziegler–Nichols gains.
-        ms_max: Option<f64>,
-    },
-    /// Gains entered by the user.
-    Manual {
-        /// The gains.
-        gains: Gains,
-    },
-}
-
-/// Controller settings: everything but the gains (which the tuning produces).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ControllerSettings {
-    /// How the gains are obtained.
-    pub method: TuningMethod,
-    /// Extra integrator Ts/(z−1) (zero ramp error).
-    pub extra_integrator: bool,
-    /// Integrator discretisation.
-    pub integrator: Integrator,
-    /// Derivative discretisation.
-    pub derivative: Derivative,
-    /// Output limits (u_min, u_max) in actuation units.
-    pub limits: Option<(f64, f64)>,
-    /// Anti-windup scheme.
-    pub anti_windup: AntiWindup,
-    /// Integrator dead-band on |e| in cm (0 = off).
-    pub dead_band: f64,
-}
-
-impl Default for ControllerSettings {
-    /// The thesis controller: Ziegler–Nichols PID on the loop with the extra integrator,
-    /// forward Euler integrator and derivative, no limits.
-    fn default() -> Self {
-        Self {
-            method: TuningMethod::Rule {
-                rule: TuningRule::ZnPid,
-            },
-            extra_integrator: true,
-            integrator: Integrator::ForwardEuler,
-            derivative: Derivative::Forward,
-            limits: None,
-            anti_windup: AntiWindup::None,
-            dead_band: 0.0,
-        }
-    }
-}
-
-impl ControllerSettings {
-    /// The full PID configuration with gains `g` at sample time `ts`.
-    pub fn pid_config(&self, g: Gains, ts: f64) -> PidConfig {
-        PidConfig {
-            kp: g.kp,
-            ki: g.ki,
-            kd: g.kd,
-            ts,
-            integrator: self.integrator,
-            derivative: self.derivative,
-            extra_integrator: self.extra_integrator,
-            limits: self.limits,
-            anti_windup: self.anti_windup,
-            dead_band: self.dead_band,
-        }
-    }
-}
+pub use crate::control::design::{ControllerSettings, TuningMethod};
 
 /// The ultimate point of the P-only loop (kp·G, or kp·Ts/(z−1)·G with the extra integrator).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -328,6 +260,39 @@ pub struct ControllerResult {
     pub closed_loop_poles: Vec<[f64; 2]>,
 }
 
+impl ControllerResult {
+    /// The record of a design ([`crate::control::design::design`]): the controller as
+    /// designed and its loop analysis; values that are not finite numbers become `None`.
+    pub fn of_design(d: &Design) -> Self {
+        let an = &d.loop_design.analysis;
+        let fin = |v: Option<f64>| v.filter(|x| x.is_finite());
+        Self {
+            ultimate: d.ultimate.map(|u| Ultimate {
+                ku: u.ku,
+                wu: u.wu,
+                pu: u.pu,
+            }),
+            pid: d.config.clone(),
+            stable: an.stable,
+            loop_type: an.constants.loop_type,
+            ramp_ess: fin(d.loop_design.ramp_ess),
+            margins: MarginsRecord {
+                gm: fin(an.margins.gm),
+                wpc: fin(an.margins.wpc),
+                pm: fin(an.margins.pm),
+                wgc: fin(an.margins.wgc),
+                ms: fin(an.margins.ms),
+            },
+            closed_loop_poles: an
+                .poles
+                .iter()
+                .filter(|p| p.re.is_finite() && p.im.is_finite())
+                .map(|p| [p.re, p.im])
+                .collect(),
+        }
+    }
+}
+
 /// The controller step.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ControllerStep {
@@ -335,6 +300,44 @@ pub struct ControllerStep {
     pub settings: ControllerSettings,
     /// The tuned controller, once tuned.
     pub result: Option<ControllerResult>,
+}
+
+/// How the session's controller was chosen from the verification table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AdoptionKind {
+    /// The recommended candidate (qualified, lowest ramp RMSE after the first flip).
+    Recommended,
+    /// A row the user chose (it may not qualify: its verdict says why).
+    ChosenByUser,
+    /// No candidate qualified: the controller is the tuned design, NOT VERIFIED on the plant.
+    NoneQualified,
+}
+
+/// Which controller of the verification table the session carries, and why.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Adoption {
+    /// How it was chosen.
+    pub kind: AdoptionKind,
+    /// Index into the table's candidates (`None` with [`AdoptionKind::NoneQualified`]).
+    pub candidate: Option<usize>,
+    /// The candidate's name (or the tuned design's method when none qualified).
+    pub name: String,
+    /// The adopted row qualifies on the plant (stable on its model and on the finger, no
+    /// hunting, survives the step).
+    pub verified: bool,
+    /// The verdict in words ("qualifies" or why not).
+    pub verdict: String,
+}
+
+/// The plant-verification step: the candidate tournament on the finger and the adoption.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct VerificationStep {
+    /// The candidate table, once run.
+    pub result: Option<crate::sim::Verification>,
+    /// The controller the session carries from it (`None`: not adopted yet; the controller
+    /// is then the Tune step's own).
+    pub adopted: Option<Adoption>,
 }
 
 /// Settings of the closed-loop check on the finger (the thesis scenario: ramp 0.1 cm/s
@@ -434,6 +437,7 @@ impl Session {
             },
             identification: IdentStep::default(),
             controller: ControllerStep::default(),
+            verification: VerificationStep::default(),
             simulation: SimulationStep::default(),
         }
     }

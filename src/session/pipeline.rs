@@ -12,24 +12,21 @@ use rayon::prelude::*;
 use thiserror::Error;
 
 use super::{
-    BaselineResult, ControllerResult, DataSource, MarginsRecord, RobustnessRow, Session,
-    SimulationResult, TuningMethod, Ultimate, finite,
+    Adoption, AdoptionKind, BaselineResult, ControllerResult, ControllerSettings, DataSource,
+    RobustnessRow, Session, SimulationResult, finite,
 };
-use crate::control::analysis::LoopAnalysis;
-use crate::control::optimise::{OptimiseOptions, optimise};
-use crate::control::ultimate::ultimate_p_only;
-use crate::control::{Gains, Pid, Tf, TuningRule};
+use crate::control::design::design;
+use crate::control::{Pid, PidConfig, Tf};
 use crate::experiment::{Dataset, PrbsDesign, PrbsKind, run_design};
-use crate::ident::Model;
 use crate::ident::order_table::{Stat, TableSpec, order_table};
-use crate::ident::{ArxSpec, FitOptions};
+use crate::ident::{FitOptions, Model, Structure};
 use crate::plant::Finger;
-use crate::sim::candidates::baseline_config;
+use crate::sim::candidates::{CandidateModels, NamedModel, baseline_config, fit_baseline};
 use crate::sim::sweep::{default_variations, sweep};
 use crate::sim::{Evaluation, FingerSetup, Scenario};
 
-/// The thesis ramp slope for the stored ramp error, cm/s (DESIGN.md §3).
-pub const RAMP_SLOPE: f64 = 0.1;
+/// The thesis ramp slope for the stored ramp error, cm/s (docs/architecture.md §3).
+pub const RAMP_SLOPE: f64 = crate::control::design::RAMP_SLOPE;
 
 /// Why a step could not run.
 #[derive(Debug, Error)]
@@ -157,15 +154,12 @@ pub fn sanitise_model(m: &mut Model) {
     }
 }
 
-/// Identify: the order table over the settings' orders and trials, then the chosen order
-/// (the user's, else the recommended one) refit on trial 0 by the exact likelihood. Stores
-/// the table and the model.
-pub fn identify(s: &mut Session) -> Result<(), StepError> {
-    let f = failed("identification");
-    let trials = trial_datasets(s)?;
+/// The order table's specification of the session's identification settings on `data`
+/// (its estimation and validation rows).
+pub fn table_spec(s: &Session, data: &Dataset) -> TableSpec {
     let set = &s.identification.settings;
-    let (est, val) = split_rows(trials[0].len(), trials[0].warmup, set.estimation_fraction);
-    let spec = TableSpec {
+    let (est, val) = split_rows(data.len(), data.warmup, set.estimation_fraction);
+    TableSpec {
         structure: set.structure,
         orders: (set.min_order..=set.max_order).collect(),
         nc_mode: set.nc_mode,
@@ -174,7 +168,39 @@ pub fn identify(s: &mut Session) -> Result<(), StepError> {
         validation: val,
         detrend: set.detrend,
         ..TableSpec::default()
+    }
+}
+
+/// The one exact refit of a table order: order `n` of `spec` with delay `nk` on `data`, by
+/// the exact likelihood at the default tolerance, statistics that are not finite dropped.
+/// Identification, the app's order choice and the verification's neighbour models call it.
+pub fn refit(spec: &TableSpec, n: usize, nk: usize, data: &Dataset) -> Result<Model, String> {
+    let exact = TableSpec {
+        exact: true,
+        tolerance: FitOptions::default().tolerance,
+        ..spec.clone()
     };
+    let mut m = exact.fit(n, nk, data).map_err(|e| e.to_string())?;
+    sanitise_model(&mut m);
+    Ok(m)
+}
+
+/// The name a model has in the candidate table: `ARMAX(n)` (na = n) or `ARX(na,nb)`.
+pub fn model_name(m: &Model) -> String {
+    match m.structure {
+        Structure::Armax => format!("ARMAX({})", m.na()),
+        Structure::Arx => format!("ARX({},{})", m.na(), m.nb()),
+    }
+}
+
+/// Identify: the order table over the settings' orders and trials, then the chosen order
+/// (the user's, else the recommended one) refit on trial 0 by the exact likelihood. Stores
+/// the table and the model.
+pub fn identify(s: &mut Session) -> Result<(), StepError> {
+    let f = failed("identification");
+    let trials = trial_datasets(s)?;
+    let set = &s.identification.settings;
+    let spec = table_spec(s, &trials[0]);
     let mut table = order_table(&spec, &trials, &|_| {}).map_err(|e| f(e.to_string()))?;
     let chosen = match set.order {
         Some(n) => n,
@@ -184,15 +210,7 @@ pub fn identify(s: &mut Session) -> Result<(), StepError> {
             .map(|r| r.n)
             .ok_or_else(|| f("no order could be fitted".into()))?,
     };
-    let exact = TableSpec {
-        exact: true,
-        tolerance: FitOptions::default().tolerance,
-        ..spec.clone()
-    };
-    let mut model = exact
-        .fit(chosen, table.nk, &trials[0])
-        .map_err(|e| f(e.to_string()))?;
-    sanitise_model(&mut model);
+    let model = refit(&spec, chosen, table.nk, &trials[0]).map_err(f)?;
     for r in &mut table.rows {
         for st in [
             &mut r.aic,
@@ -212,7 +230,8 @@ pub fn identify(s: &mut Session) -> Result<(), StepError> {
     Ok(())
 }
 
-/// Tune the controller on the session's model with its settings; stores the result.
+/// Tune the controller on the session's model with its settings
+/// ([`crate::control::design::design`]); stores the result.
 pub fn tune(s: &mut Session) -> Result<(), StepError> {
     let f = failed("tuning");
     let model = s.identification.model.as_ref().ok_or(StepError::Missing {
@@ -220,88 +239,8 @@ pub fn tune(s: &mut Session) -> Result<(), StepError> {
         missing: "an identified model",
     })?;
     let plant = Tf::from_model(model).map_err(|e| f(e.to_string()))?;
-    let ts = plant.ts();
-    let set = &s.controller.settings;
-    let up = ultimate_p_only(&plant, set.extra_integrator).map_err(|e| f(e.to_string()))?;
-    let ultimate = up.map(|u| Ultimate {
-        ku: u.ku,
-        wu: u.wu,
-        pu: u.pu,
-    });
-    let rule_gains = |r: TuningRule| -> Result<Gains, StepError> {
-        let u = ultimate.ok_or_else(|| {
-            f("the P-only loop has no finite ultimate gain; enter gains by hand".into())
-        })?;
-        let pu = u.pu.ok_or_else(|| {
-            f("the ultimate point is at z = 1 (no period); enter gains by hand".into())
-        })?;
-        r.gains(u.ku, pu).map_err(|e| f(e.to_string()))
-    };
-    let template = Pid::new(set.pid_config(
-        Gains {
-            kp: 0.0,
-            ki: 0.0,
-            kd: 0.0,
-        },
-        ts,
-    ))
-    .map_err(|e| f(e.to_string()))?;
-    let gains = match &set.method {
-        TuningMethod::Manual { gains } => *gains,
-        TuningMethod::Rule { rule } => rule_gains(*rule)?,
-        TuningMethod::Optimise { ms_max } => {
-            let zn = rule_gains(TuningRule::ZnPid)?;
-            let ms = match ms_max {
-                Some(m) => *m,
-                None => {
-                    let zl = template
-                        .with_gains(zn)
-                        .and_then(|p| p.tf())
-                        .and_then(|c| c.series(&plant))
-                        .map_err(|e| f(e.to_string()))?;
-                    let an = LoopAnalysis::new(&zl).map_err(|e| f(e.to_string()))?;
-                    match (an.stable, an.margins.ms) {
-                        (true, Some(m)) => m,
-                        _ => return Err(f("the Ziegler–Nichols loop is unstable, so it gives no Ms bound; set ms_max".into())),
-                    }
-                }
-            };
-            optimise(&template, &plant, zn, &OptimiseOptions::new(ms))
-                .map_err(|e| f(e.to_string()))?
-                .gains
-        }
-    };
-    let pid = template.with_gains(gains).map_err(|e| f(e.to_string()))?;
-    let l = pid
-        .tf()
-        .and_then(|c| c.series(&plant))
-        .map_err(|e| f(e.to_string()))?;
-    let an = LoopAnalysis::new(&l).map_err(|e| f(e.to_string()))?;
-    let fin = |v: Option<f64>| v.filter(|x| x.is_finite());
-    s.controller.result = Some(ControllerResult {
-        ultimate,
-        pid: pid.config().clone(),
-        stable: an.stable,
-        loop_type: an.constants.loop_type,
-        ramp_ess: if an.stable {
-            fin(an.constants.ramp_error(RAMP_SLOPE))
-        } else {
-            None
-        },
-        margins: MarginsRecord {
-            gm: fin(an.margins.gm),
-            wpc: fin(an.margins.wpc),
-            pm: fin(an.margins.pm),
-            wgc: fin(an.margins.wgc),
-            ms: fin(an.margins.ms),
-        },
-        closed_loop_poles: an
-            .poles
-            .iter()
-            .filter(|p| p.re.is_finite() && p.im.is_finite())
-            .map(|p| [p.re, p.im])
-            .collect(),
-    });
+    let d = design(&plant, &s.controller.settings, &[]).map_err(|e| f(e.to_string()))?;
+    s.controller.result = Some(ControllerResult::of_design(&d));
     Ok(())
 }
 
@@ -314,35 +253,197 @@ pub fn finger_setup(s: &Session) -> FingerSetup {
     }
 }
 
-/// The baseline ARX model of the session: ARX(na, nb) by least squares on the rows after the
-/// warm-up of the session's dataset, detrended per the identification settings, with the
-/// order table's delay (or the delay estimated from the data).
+/// The baseline ARX model of the session: [`fit_baseline`] of ARX(na, nb) on the session's
+/// dataset, detrended per the identification settings, with the order table's delay (or the
+/// delay estimated from the data).
 pub fn baseline_model(s: &Session, na: usize, nb: usize) -> Result<Model, StepError> {
     let f = failed("simulation");
     let ds = s.experiment.dataset.as_ref().ok_or(StepError::Missing {
         step: "simulation",
         missing: "a dataset (run the experiment)",
     })?;
-    let nk = match (&s.identification.order_table, s.identification.settings.nk) {
-        (_, Some(nk)) => nk,
-        (Some(t), None) => t.nk,
-        (None, None) => {
-            crate::ident::delay::estimate_delay(ds, &crate::ident::delay::DelayOptions::default())
-                .map_err(|e| f(e.to_string()))?
-                .nk
-        }
-    };
-    let mut m = ArxSpec { na, nb, nk }
-        .fit_with(
-            ds,
-            &FitOptions {
-                detrend: s.identification.settings.detrend,
-                ..FitOptions::default()
-            },
-        )
-        .map_err(|e| f(e.to_string()))?;
+    let nk = s
+        .identification
+        .settings
+        .nk
+        .or(s.identification.order_table.as_ref().map(|t| t.nk));
+    let mut m = fit_baseline(ds, (na, nb), nk, s.identification.settings.detrend)
+        .map_err(|e| f(e.to_string()))?
+        .model;
     sanitise_model(&mut m);
     Ok(m)
+}
+
+/// The baseline of the session's simulation settings run on `setup`'s finger in `scenario`
+/// (`None` when the settings ask for no baseline). The Simulate step and [`simulate`] call it.
+pub fn baseline_result(
+    s: &Session,
+    setup: &FingerSetup,
+    scenario: &Scenario,
+) -> Result<Option<BaselineResult>, StepError> {
+    let f = failed("simulation");
+    let Some((na, nb)) = s.simulation.settings.baseline_arx else {
+        return Ok(None);
+    };
+    let model = baseline_model(s, na, nb)?;
+    let cfg =
+        baseline_config(&model, &format!("ARX({na},{nb})")).map_err(|e| f(e.to_string()))?;
+    let bpid = Pid::new(cfg.clone()).map_err(|e| f(e.to_string()))?;
+    let evaluation = setup
+        .simulate(&bpid, scenario)
+        .map_err(|e| f(e.to_string()))?;
+    Ok(Some(BaselineResult {
+        model,
+        pid: cfg,
+        evaluation,
+    }))
+}
+
+/// The models the candidates are designed on: the session's model (the recommended or
+/// chosen order), its order-table neighbours n ± 1 refit exactly ([`refit`], ARMAX tables
+/// only), and the baseline ARX model.
+pub fn candidate_models(s: &Session) -> Result<CandidateModels, StepError> {
+    let f = failed("verification");
+    let model = s.identification.model.as_ref().ok_or(StepError::Missing {
+        step: "verification",
+        missing: "an identified model",
+    })?;
+    let ds = s.experiment.dataset.as_ref().ok_or(StepError::Missing {
+        step: "verification",
+        missing: "a dataset (run the experiment)",
+    })?;
+    let mut neighbours = Vec::new();
+    if let Some(t) = &s.identification.order_table {
+        let spec = table_spec(s, ds);
+        let n = model.na();
+        let in_table = |k: usize| t.rows.iter().any(|r| r.n == k);
+        let ks: Vec<usize> = [n.checked_sub(1), Some(n + 1)]
+            .into_iter()
+            .flatten()
+            .filter(|&k| k >= 1 && in_table(k))
+            .collect();
+        let fits: Vec<Result<Model, String>> =
+            ks.par_iter().map(|&k| refit(&spec, k, t.nk, ds)).collect();
+        for m in fits {
+            let m = m.map_err(&f)?;
+            neighbours.push(NamedModel {
+                name: model_name(&m),
+                model: m,
+            });
+        }
+    }
+    let (na, nb) = s.simulation.settings.baseline_arx.unwrap_or((2, 2));
+    let baseline = baseline_model(s, na, nb)?;
+    Ok(CandidateModels {
+        recommended: NamedModel {
+            name: model_name(model),
+            model: model.clone(),
+        },
+        neighbours,
+        baseline: Some(NamedModel {
+            name: format!("ARX({na},{nb})"),
+            model: baseline,
+        }),
+    })
+}
+
+/// The plant verification ([`crate::sim::verify`]): every candidate designed on
+/// [`candidate_models`], plus `user` (the user's own controller, usually the Tune step's),
+/// on the session's finger in the thesis scenario; stores the table and clears any
+/// adoption. `progress(done, total)` per candidate; `cancelled` stops it early.
+pub fn verify_with(
+    s: &mut Session,
+    user: Option<&PidConfig>,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<(), StepError> {
+    let f = failed("verification");
+    let models = candidate_models(s)?;
+    let setup = finger_setup(s);
+    let mut v = crate::sim::verify(&setup, &models, user, progress, cancelled)
+        .map_err(|e| f(e.to_string()))?;
+    for m in std::iter::once(&mut v.models.recommended)
+        .chain(v.models.neighbours.iter_mut())
+        .chain(v.models.baseline.iter_mut())
+    {
+        sanitise_model(&mut m.model);
+    }
+    for c in &mut v.candidates {
+        finite::sanitise_metrics(&mut c.metrics);
+        if let Some(m) = &mut c.model_metrics {
+            finite::sanitise_metrics(m);
+        }
+    }
+    s.verification.result = Some(v);
+    s.verification.adopted = None;
+    Ok(())
+}
+
+/// [`verify_with`] with the session's tuned controller as the user's row.
+pub fn verify(s: &mut Session) -> Result<(), StepError> {
+    let user = s.controller.result.as_ref().map(|r| r.pid.clone());
+    verify_with(s, user.as_ref(), &|_, _| {}, &|| false)
+}
+
+/// Adopt a row of the verification table as the session's controller: `Some(i)` the user's
+/// choice, `None` the recommended one. The controller settings become the candidate's
+/// structure and gains ([`ControllerSettings::of_config`]) and the tuning is re-run on the
+/// session's model, so Tune analyses it, Simulate runs it and the report and the C export
+/// carry it. With `None` and no qualifying candidate the tuned controller stays, recorded as
+/// NOT VERIFIED.
+pub fn adopt(s: &mut Session, choice: Option<usize>) -> Result<(), StepError> {
+    let f = failed("verification");
+    let v = s.verification.result.as_ref().ok_or(StepError::Missing {
+        step: "verification",
+        missing: "the candidate table (run the verification)",
+    })?;
+    let pick = choice.or(v.recommended);
+    let Some(i) = pick else {
+        let name = s
+            .controller
+            .result
+            .as_ref()
+            .map(|_| describe_method(&s.controller.settings))
+            .unwrap_or_else(|| "no controller".into());
+        s.verification.adopted = Some(Adoption {
+            kind: AdoptionKind::NoneQualified,
+            candidate: None,
+            name,
+            verified: false,
+            verdict: "no candidate qualifies: every one hunts, diverges, fails the step or is unstable on its model".into(),
+        });
+        return Ok(());
+    };
+    let c = v
+        .candidates
+        .get(i)
+        .ok_or_else(|| f(format!("there is no candidate {i} (the table has {})", v.candidates.len())))?;
+    let kind = if Some(i) == v.recommended {
+        AdoptionKind::Recommended
+    } else {
+        AdoptionKind::ChosenByUser
+    };
+    let verdict = c.verdict();
+    let adoption = Adoption {
+        kind,
+        candidate: Some(i),
+        name: c.candidate.name.clone(),
+        verified: verdict.qualifies,
+        verdict: verdict.text(),
+    };
+    s.controller.settings = ControllerSettings::of_config(&c.candidate.config);
+    tune(s)?;
+    s.verification.adopted = Some(adoption);
+    Ok(())
+}
+
+/// The tuning method in words ("zn-pid rule", "optimiser", "manual gains").
+pub fn describe_method(set: &ControllerSettings) -> String {
+    match &set.method {
+        crate::control::design::TuningMethod::Rule { rule } => format!("{} rule", rule.name()),
+        crate::control::design::TuningMethod::Optimise { .. } => "optimiser".into(),
+        crate::control::design::TuningMethod::Manual { .. } => "manual gains".into(),
+    }
 }
 
 fn finite_or(step: &'static str, what: &str, e: &Evaluation) -> Result<(), StepError> {
@@ -372,24 +473,10 @@ pub fn simulate(s: &mut Session) -> Result<(), StepError> {
         .simulate(&pid, &scenario)
         .map_err(|e| f(e.to_string()))?;
     finite_or("simulation", "controller", &controller)?;
-    let baseline = match s.simulation.settings.baseline_arx {
-        None => None,
-        Some((na, nb)) => {
-            let model = baseline_model(s, na, nb)?;
-            let cfg = baseline_config(&model, &format!("ARX({na},{nb})"))
-                .map_err(|e| f(e.to_string()))?;
-            let bpid = Pid::new(cfg.clone()).map_err(|e| f(e.to_string()))?;
-            let evaluation = setup
-                .simulate(&bpid, &scenario)
-                .map_err(|e| f(e.to_string()))?;
-            finite_or("simulation", "baseline", &evaluation)?;
-            Some(BaselineResult {
-                model,
-                pid: cfg,
-                evaluation,
-            })
-        }
-    };
+    let baseline = baseline_result(s, &setup, &scenario)?;
+    if let Some(b) = &baseline {
+        finite_or("simulation", "baseline", &b.evaluation)?;
+    }
     let robustness = if s.simulation.settings.robustness {
         let vars = default_variations(&setup);
         sweep(&setup, &pid, &scenario, &vars, &|_, _| {})
@@ -429,11 +516,15 @@ pub fn simulate(s: &mut Session) -> Result<(), StepError> {
     Ok(())
 }
 
-/// Run every step in order: experiment, identification, tuning, simulation.
+/// Run every step in order: experiment, identification, tuning, the plant verification
+/// with the recommended candidate adopted (the tuned design, flagged NOT VERIFIED, when none
+/// qualifies), simulation of the adopted controller.
 pub fn run_all(s: &mut Session) -> Result<(), StepError> {
     run_experiment(s)?;
     identify(s)?;
     tune(s)?;
+    verify(s)?;
+    adopt(s, None)?;
     simulate(s)?;
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! Candidate controllers, run on the plant, and the choice among them.
 //!
-//! Designs (all in the parallel form of DESIGN.md §3, ts of the model):
+//! Designs (all in the parallel form of docs/architecture.md §3, ts of the model):
 //! * **ZN PID + extra integrator** (the thesis workflow) on each model: ultimate point (ku, Pu)
 //!   of the P-only loop kp·Ts/(z−1)·G, then kp = 0.6ku, ki = 1.2ku/Pu, kd = 0.075ku·Pu, forward
 //!   Euler integrator and derivative, C(z)·Ts/(z−1) (type-2 loop).
@@ -20,6 +20,11 @@
 //!   while |e| < dead-band: once the finger sticks close enough to the reference, nothing
 //!   winds up against the friction, which is what breaks the stick–slip limit cycle).
 //!
+//! Verification ([`verify`]): every candidate (plus, when given, the user's own controller
+//! from Tune, judged by the same rules) on the finger and on its design model, with a
+//! [`Verdict`] in words per candidate, and the recommendation — one value the session
+//! stores and every face (CLI, TUI, GUI, report) shows.
+//!
 //! Choice ([`recommend`]): among the candidates whose loop on their design model is stable
 //! (the analysis) and that ran stably on the plant, do not hunt in the hold and survive the
 //! step, the lowest RMSE after the first flip of the ramp on the plant (ties: the earlier
@@ -35,9 +40,11 @@ use super::metrics::RunMetrics;
 use super::reference::Scenario;
 use crate::control::margins::max_sensitivity;
 use crate::control::optimise::{OptimiseOptions, optimise};
-use crate::control::ultimate::ultimate_p_only;
+use crate::control::design::rule_design;
 use crate::control::{Gains, Pid, PidConfig, Tf, TuningRule};
-use crate::ident::Model;
+use crate::experiment::{Dataset, PrbsDesign, run_design};
+use crate::ident::{ArxSpec, FitOptions, Model};
+use crate::plant::Finger;
 
 /// Integrator dead-bands of the dead-band variants, cm. Whether a dead-band ends the
 /// stick–slip limit cycle is a matter of where the slipping finger next sticks (inside the
@@ -66,6 +73,17 @@ pub struct CandidateModels {
     pub neighbours: Vec<NamedModel>,
     /// The ARX model for the baseline.
     pub baseline: Option<NamedModel>,
+}
+
+impl CandidateModels {
+    /// The model called `name` (recommended, a neighbour or the baseline).
+    pub fn find(&self, name: &str) -> Option<&Model> {
+        std::iter::once(&self.recommended)
+            .chain(self.neighbours.iter())
+            .chain(self.baseline.iter())
+            .find(|m| m.name == name)
+            .map(|m| &m.model)
+    }
 }
 
 /// A controller to try.
@@ -110,24 +128,12 @@ fn design_err(model: &str, what: &str) -> SimError {
 
 /// The ZN PID gains of the thesis workflow (P-only loop with the extra integrator).
 pub fn zn_pid_extra(model: &Model, name: &str) -> Result<Gains, SimError> {
-    let g = Tf::from_model(model)?;
-    let up = ultimate_p_only(&g, true)?
-        .ok_or_else(|| design_err(name, "the P-only loop never reaches the unit circle"))?;
-    let pu = up
-        .pu
-        .ok_or_else(|| design_err(name, "the ultimate crossing is at z = 1 (no period)"))?;
-    Ok(TuningRule::ZnPid.gains(up.ku, pu)?)
+    rule_extra(model, name, TuningRule::ZnPid)
 }
 
 /// Gains of `rule` on the augmented plant (P-only loop kp·Ts/(z−1)·G), as the thesis tunes.
 pub fn rule_extra(model: &Model, name: &str, rule: TuningRule) -> Result<Gains, SimError> {
-    let g = Tf::from_model(model)?;
-    let up = ultimate_p_only(&g, true)?
-        .ok_or_else(|| design_err(name, "the P-only loop never reaches the unit circle"))?;
-    let pu = up
-        .pu
-        .ok_or_else(|| design_err(name, "the ultimate crossing is at z = 1 (no period)"))?;
-    Ok(rule.gains(up.ku, pu)?)
+    rule_design(&Tf::from_model(model)?, rule, true).map_err(|e| design_err(name, &e.to_string()))
 }
 
 /// Whether the loop of `cfg` on `model` is stable (Schur–Cohn on 1 + C·G).
@@ -158,19 +164,65 @@ pub fn stiffening_factor(cfg: &PidConfig, model: &Model) -> Result<Option<f64>, 
 
 /// The ZN PI gains of the baseline (P-only loop kp·G).
 pub fn zn_pi(model: &Model, name: &str) -> Result<Gains, SimError> {
-    let g = Tf::from_model(model)?;
-    let up = ultimate_p_only(&g, false)?
-        .ok_or_else(|| design_err(name, "the P-only loop never reaches the unit circle"))?;
-    let pu = up
-        .pu
-        .ok_or_else(|| design_err(name, "the ultimate crossing is at z = 1 (no period)"))?;
-    Ok(TuningRule::ZnPi.gains(up.ku, pu)?)
+    rule_design(&Tf::from_model(model)?, TuningRule::ZnPi, false)
+        .map_err(|e| design_err(name, &e.to_string()))
 }
 
 /// The baseline controller: ZN PI on the ARX model, forward-Euler integrator, type 1.
 pub fn baseline_config(arx: &Model, name: &str) -> Result<PidConfig, SimError> {
     let g = zn_pi(arx, name)?;
     Ok(PidConfig::new(g.kp, g.ki, 0.0, arx.ts))
+}
+
+/// The baseline's ARX(na, nb) model (`arx`) of `data`: least squares on the rows after the
+/// warm-up, detrended when `detrend`, with delay `nk` or the delay estimated from the data
+/// when `None`. The one baseline fit of softpid: `run`, sessions and `simulate` call it.
+pub fn fit_baseline(
+    data: &Dataset,
+    arx: (usize, usize),
+    nk: Option<usize>,
+    detrend: bool,
+) -> Result<NamedModel, SimError> {
+    let ident = |e: crate::ident::IdentError| SimError::Design(format!("identification: {e}"));
+    let nk = match nk {
+        Some(nk) => nk,
+        None => {
+            crate::ident::delay::estimate_delay(data, &crate::ident::delay::DelayOptions::default())
+                .map_err(ident)?
+                .nk
+        }
+    };
+    let model = ArxSpec {
+        na: arx.0,
+        nb: arx.1,
+        nk,
+    }
+    .fit_with(
+        data,
+        &FitOptions {
+            detrend,
+            ..FitOptions::default()
+        },
+    )
+    .map_err(ident)?;
+    Ok(NamedModel {
+        name: format!("ARX({},{})", arx.0, arx.1),
+        model,
+    })
+}
+
+/// [`fit_baseline`] on a fresh run of `design` on `setup`'s finger.
+pub fn baseline_from_finger(
+    setup: &FingerSetup,
+    design: &PrbsDesign,
+    arx: (usize, usize),
+    nk: Option<usize>,
+    detrend: bool,
+) -> Result<NamedModel, SimError> {
+    let mut finger = Finger::new(&setup.def, &setup.settings)?;
+    let data = run_design(&mut finger, design, Some(&setup.def.name))
+        .map_err(|e| SimError::Design(format!("the experiment failed: {e}")))?;
+    fit_baseline(&data, arx, nk, detrend)
 }
 
 /// Ms of the thesis loop with `gains` on `model` (`None`: unstable or marginal).
@@ -305,19 +357,29 @@ pub fn evaluate_candidates(
     scenario: &Scenario,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Vec<CandidateResult>, SimError> {
+    evaluate_cancellable(setup, models, candidates, scenario, progress, &|| false)
+}
+
+/// [`evaluate_candidates`] that stops early (with [`SimError::Cancelled`]) once `cancelled`
+/// returns true; candidates not yet started are not run.
+pub fn evaluate_cancellable(
+    setup: &FingerSetup,
+    models: &CandidateModels,
+    candidates: &[Candidate],
+    scenario: &Scenario,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<Vec<CandidateResult>, SimError> {
     let y0 = setup.rest_delta_r()?;
     let done = std::sync::atomic::AtomicUsize::new(0);
     let total = candidates.len();
-    let find = |name: &str| -> Option<&Model> {
-        std::iter::once(&models.recommended)
-            .chain(models.neighbours.iter())
-            .chain(models.baseline.iter())
-            .find(|m| m.name == name)
-            .map(|m| &m.model)
-    };
+    let find = |name: &str| -> Option<&Model> { models.find(name) };
     candidates
         .par_iter()
         .map(|c| {
+            if cancelled() {
+                return Err(SimError::Cancelled);
+            }
             let pid = Pid::new(c.config.clone())?;
             let on_finger: Evaluation = setup.simulate(&pid, scenario)?;
             let model_metrics = find(&c.model).and_then(|m| {
@@ -337,6 +399,146 @@ pub fn evaluate_candidates(
             })
         })
         .collect()
+}
+
+/// Name of the user's own controller in the verification table.
+pub const USER_CANDIDATE: &str = "your Tune controller";
+
+/// The candidate tournament on the plant: the models, every candidate with its results,
+/// the recommendation, and the designs that could not be made.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Verification {
+    /// The models the candidates were designed on.
+    pub models: CandidateModels,
+    /// Every candidate with its results on the finger (and on its design model), in the
+    /// order they were generated; the user's controller, when given, is the last row.
+    pub candidates: Vec<CandidateResult>,
+    /// Index into `candidates` of the recommended one (`None`: none qualifies).
+    pub recommended: Option<usize>,
+    /// Designs that could not be made, one sentence each.
+    pub skipped: Vec<String>,
+    /// Rest ΔR at the operating input, cm.
+    pub rest_delta_r: f64,
+    /// The finger's static gain there, cm per input unit.
+    pub static_gain: f64,
+}
+
+impl Verification {
+    /// The recommended candidate, if one qualifies.
+    pub fn recommended(&self) -> Option<&CandidateResult> {
+        self.recommended.and_then(|i| self.candidates.get(i))
+    }
+
+    /// The thesis workflow's design (Ziegler–Nichols PID + extra integrator on the
+    /// recommended model, no dead-band), the one a user compares against.
+    pub fn thesis_zn(&self) -> Option<&CandidateResult> {
+        let name = format!("ZN PID+I {}", self.models.recommended.name);
+        self.candidates.iter().find(|c| c.candidate.name == name)
+    }
+
+    /// The plain ARX + ZN-PI baseline (no dead-band).
+    pub fn baseline(&self) -> Option<&CandidateResult> {
+        self.candidates
+            .iter()
+            .find(|c| c.candidate.baseline && c.candidate.config.dead_band == 0.0)
+    }
+}
+
+/// Run the tournament: [`default_candidates`] on `models` plus `user` (the user's own
+/// controller, designed on `models.recommended`) as the last row, each on the finger and on
+/// its design model in `setup`'s thesis scenario, then [`recommend`].
+pub fn verify(
+    setup: &FingerSetup,
+    models: &CandidateModels,
+    user: Option<&PidConfig>,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<Verification, SimError> {
+    let (mut cands, skipped) = default_candidates(models);
+    if let Some(cfg) = user {
+        cands.push(Candidate {
+            name: USER_CANDIDATE.to_string(),
+            model: models.recommended.name.clone(),
+            config: cfg.clone(),
+            baseline: false,
+        });
+    }
+    let scenario = setup.thesis_scenario()?;
+    let candidates =
+        evaluate_cancellable(setup, models, &cands, &scenario, progress, cancelled)?;
+    let recommended = recommend(&candidates);
+    Ok(Verification {
+        models: models.clone(),
+        candidates,
+        recommended,
+        skipped,
+        rest_delta_r: setup.rest_delta_r()?,
+        static_gain: setup.static_gain()?,
+    })
+}
+
+/// A candidate's verdict in words: whether it qualifies and every reason it does not.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Verdict {
+    /// It qualifies (see [`CandidateResult::qualifies`]).
+    pub qualifies: bool,
+    /// One short clause per failed check ("hunts at 0.95 Hz, 0.088 cm peak-to-peak"),
+    /// empty when it qualifies.
+    pub reasons: Vec<String>,
+}
+
+impl Verdict {
+    /// The verdict as one sentence fragment: "qualifies" or the reasons joined by "; ".
+    pub fn text(&self) -> String {
+        if self.qualifies {
+            "qualifies".to_string()
+        } else {
+            self.reasons.join("; ")
+        }
+    }
+}
+
+impl CandidateResult {
+    /// The verdict in words (the checks of [`CandidateResult::qualifies`], in that order).
+    pub fn verdict(&self) -> Verdict {
+        let m = &self.metrics;
+        let mut reasons = Vec::new();
+        if self.model_loop_stable == Some(false) {
+            reasons.push(format!(
+                "unstable on its design model {}",
+                self.candidate.model
+            ));
+        }
+        if !m.stable {
+            reasons.push(match m.diverged_at {
+                Some(t) => format!("diverged at t = {t:.1} s"),
+                None => "diverged".to_string(),
+            });
+        }
+        if m.hunting()
+            && let Some(h) = m.hold
+        {
+            reasons.push(format!(
+                "hunts at {:.2} Hz, {:.4} cm peak-to-peak in the hold",
+                h.freq_y_hz, h.ptp_y
+            ));
+        }
+        if m.stable && !m.step_ok() {
+            reasons.push(match m.step {
+                Some(st) if st.diverged => "diverges after the 0.25 cm step".to_string(),
+                Some(st) => format!(
+                    "fails the 0.25 cm step (max |e| {:.4} cm over its last 5 s)",
+                    st.max_abs_error_end
+                ),
+                None => "fails the step".to_string(),
+            });
+        }
+        let qualifies = self.qualifies();
+        if !qualifies && reasons.is_empty() {
+            reasons.push("does not qualify".to_string());
+        }
+        Verdict { qualifies, reasons }
+    }
 }
 
 /// The index of the recommended candidate (see the module header).

@@ -2,7 +2,7 @@
 //! identified model as plant), streamed sample by sample, scored, and checked for what only
 //! the plant can show (hunting under dry friction, divergence after a step).
 //!
-//! * [`runner`] — the loop in the timing convention of DESIGN.md §3 (u_k from r_k and y_k,
+//! * [`runner`] — the loop in the timing convention of docs/architecture.md §3 (u_k from r_k and y_k,
 //!   held until t_{k+1}), bumpless start at the operating input, streaming, divergence bound.
 //! * [`reference`] — step, thesis ramp (0.1 cm/s, flips every 5 s, 30 s, from the rest ΔR),
 //!   sine, CSV table; the [`Scenario`] adds the hold and step checks.
@@ -12,20 +12,21 @@
 //! * [`candidates`] — the controllers the pipeline designs (Ziegler–Nichols on the
 //!   recommended model and its neighbours, optimised and robust designs, the ARX + ZN-PI
 //!   baseline, with and without integrator dead-band), run on the finger, and the choice.
+//!   [`candidates::verify`] is the plant verification every face calls.
 //! * [`sweep`] — one controller over finger variations, in parallel, in a fixed order.
-//! * [`pipeline`] — experiment → order table → models → candidates on the finger (`softpid run`).
 //!
 //! Units: t and ts in s, y and r = ΔR in cm, u in actuation units (SoMo's `action1`).
 
 pub mod candidates;
 pub mod evaluate;
 pub mod metrics;
-pub mod pipeline;
 pub mod reference;
 pub mod runner;
 pub mod sweep;
 
-pub use candidates::{Candidate, CandidateModels, CandidateResult, recommend};
+pub use candidates::{
+    Candidate, CandidateModels, CandidateResult, Verdict, Verification, recommend, verify,
+};
 pub use evaluate::{Evaluation, FingerSetup, simulate_model};
 pub use metrics::{HUNT_PTP, HoldCheck, RunMetrics, StepCheck, WindowMetrics, run_metrics};
 pub use reference::{Reference, Scenario, Windows};
@@ -67,4 +68,7 @@ pub enum SimError {
     /// A design could not be made from a model (e.g. no ultimate point).
     #[error("{0}")]
     Design(String),
+    /// The run was cancelled before it finished.
+    #[error("cancelled")]
+    Cancelled,
 }

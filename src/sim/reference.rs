@@ -1,12 +1,19 @@
 //! Reference signals r(t) (ΔR in cm, t in s) and the scenario a closed loop runs.
 //!
 //! * Step: r = r₀ for t < t_s, r₀ + h after.
-//! * Ramp (the thesis's, DESIGN.md §3): a triangle from r₀ with slope ±v (cm/s), the direction
-//!   flipping every T/2 s: with φ = t mod T, r = r₀ + v·φ for φ < T/2, r₀ + v·(T − φ) after.
+//! * Ramp (the thesis's, docs/architecture.md §3): a triangle from r₀ with slope ±v (cm/s),
+//!   the direction flipping every T/2 s: with φ = t mod T, r = r₀ + v·φ for φ < T/2,
+//!   r₀ + v·(T − φ) after.
 //!   Thesis default v = 0.1 cm/s, T/2 = 5 s, 30 s, r₀ = the rest ΔR at the operating input.
 //! * Sine: r = r₀ + A·sin(2π f t).
 //! * Table: samples (tᵢ, rᵢ) from a CSV file `t,r`, linearly interpolated, strictly increasing
-//!   times starting at 0; the last value is held up to the last time.
+//!   times starting at 0; the last value is held up to the last time. [`Reference::parse_csv`]
+//!   reads the `#` preamble (blank and comment lines before the first row) itself and hands
+//!   the rest to the [`csv`] crate: quoted fields, a UTF-8 byte-order mark, CRLF (or CR) line
+//!   endings, blank lines and `#` comment lines are read; each value is parsed with
+//!   `str::parse::<f64>`, so the times and values are the file's exact floats. Errors name the
+//!   file and the line (1-based, as an editor shows it) and the column when one value is at
+//!   fault.
 //!
 //! Sampled at t_k = k·ts for k = 0 … round(duration/ts) (both ends included).
 //!
@@ -325,35 +332,65 @@ impl Reference {
         }
     }
 
-    /// Parse a CSV reference `t,r` (a header row is optional; `#` starts a comment line).
-    /// Errors name `name` and the 1-based line.
+    /// Parse a CSV reference `t,r` (a header row `t,r` is optional; lines starting with `#`
+    /// are comments; fields may be quoted). Errors name `name` and the 1-based line, and the
+    /// column when one value is at fault.
+    ///
+    /// ```
+    /// use softpid::sim::Reference;
+    /// let text = "\u{feff}\"t\",\"r\"\r\n0,1\r\n\"2\",\"3\"\r\n";
+    /// let r = Reference::parse_csv(text, "r.csv").unwrap();
+    /// assert_eq!(r.value(1.0), 2.0);
+    /// let err = Reference::parse_csv("t,r\n0,1\n1,inf\n", "r.csv").unwrap_err();
+    /// assert_eq!(
+    ///     err.to_string(),
+    ///     "r.csv, line 3: column `r`: `inf` is not a finite number"
+    /// );
+    /// ```
     pub fn parse_csv(text: &str, name: &str) -> Result<Self, SimError> {
+        use crate::experiment::csv_io::{CsvRecords, csv_text, split_preamble, unquote};
         let mut t = Vec::new();
         let mut r = Vec::new();
-        let mut seen_data = false;
-        for (i, raw) in text.lines().enumerate() {
-            let line = raw.trim();
-            let lineno = i + 1;
-            if line.is_empty() || line.starts_with('#') {
-                continue;
-            }
-            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        let csv = csv_text(text);
+        let preamble = split_preamble(&csv);
+        for (i, record) in CsvRecords::new(&preamble).enumerate() {
+            let record = record.map_err(|e| SimError::Csv {
+                file: name.to_string(),
+                line: e.line,
+                msg: e.msg,
+            })?;
             let err = |msg: String| SimError::Csv {
                 file: name.to_string(),
-                line: lineno,
+                line: record.line,
                 msg,
             };
+            let column = |j: usize| match j {
+                0 => "column `t`".to_string(),
+                1 => "column `r`".to_string(),
+                _ => format!("field {}", j + 1),
+            };
+            if let Some(j) = record.multiline_field() {
+                return Err(err(format!(
+                    "{}: a quoted value runs over several lines (a `\"` is not closed)",
+                    column(j)
+                )));
+            }
+            let fields: Vec<&str> = record.fields.iter().map(unquote).collect();
             if fields.len() != 2 {
                 return Err(err(format!(
                     "expected two columns `t,r`, found {}",
                     fields.len()
                 )));
             }
-            let (a, b) = (fields[0].parse::<f64>(), fields[1].parse::<f64>());
-            match (a, b) {
+            let line = record.text;
+            match (fields[0].parse::<f64>(), fields[1].parse::<f64>()) {
                 (Ok(tv), Ok(rv)) => {
-                    if !(tv.is_finite() && rv.is_finite()) {
-                        return Err(err("a value is not a finite number".into()));
+                    if let Some(j) = [tv, rv].iter().position(|v| !v.is_finite()) {
+                        return Err(err(format!(
+                            "{}: `{}` is not a finite number",
+                            column(j),
+                            fields[j]
+                        )));
                     }
                     if t.is_empty() && tv != 0.0 {
                         return Err(err(format!("the first time must be 0, found {tv}")));
@@ -367,17 +404,15 @@ impl Reference {
                     }
                     t.push(tv);
                     r.push(rv);
-                    seen_data = true;
                 }
-                _ if !seen_data && t.is_empty() => {
-                    // A header row: accept `t,r` (any case).
+                // Only the first row may be the header `t,r` (any case).
+                _ if i == 0 => {
                     if !(fields[0].eq_ignore_ascii_case("t") && fields[1].eq_ignore_ascii_case("r"))
                     {
                         return Err(err(format!(
                             "expected the header `t,r` or two numbers, found `{line}`"
                         )));
                     }
-                    seen_data = true;
                 }
                 _ => return Err(err(format!("expected two numbers, found `{line}`"))),
             }
@@ -397,10 +432,18 @@ impl Reference {
     /// Read a CSV reference file (see [`Reference::parse_csv`]).
     pub fn load_csv(path: &Path) -> Result<Self, SimError> {
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| SimError::Csv {
+        let file_err = |msg: String| SimError::Csv {
             file: shown.clone(),
             line: 0,
-            msg: format!("cannot read the file: {e}"),
+            msg,
+        };
+        let bytes =
+            std::fs::read(path).map_err(|e| file_err(format!("cannot read the file: {e}")))?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            file_err(format!(
+                "not a UTF-8 text file (invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ))
         })?;
         Self::parse_csv(&text, &shown)
     }

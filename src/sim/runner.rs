@@ -1,7 +1,7 @@
 //! The closed-loop runner: reference → [`Pid`] (with its limits and anti-windup) → plant under
 //! zero-order hold → measurement → controller, one sample at a time, streamed.
 //!
-//! Timing (DESIGN.md §3), for k = 0, 1, …: measure y_k = y(t_k) (with the plant's noise),
+//! Timing (docs/architecture.md §3), for k = 0, 1, …: measure y_k = y(t_k) (with the plant's noise),
 //! compute u_k = PID(r_k, y_k), log the sample (t_k, r_k, y_k, u_k, e_k = r_k − y_k), then hold
 //! u_k for one sample (`advance(u_k, ts)`). The loop simulated is therefore exactly the loop
 //! C(z)·G(z) that the control layer analyses (tests prove it on a model as plant).

@@ -51,7 +51,8 @@ pub fn layout(area: Rect, app: &App) -> Option<Areas> {
         return None;
     }
     let [body, status] = Layout::vertical([Constraint::Fill(1), Constraint::Length(1)]).areas(area);
-    let side_w = if area.width >= 70 { 15 } else { 6 };
+    // "▶2 Experiment ✓" is 15 characters: 17 with the border, so every ✓ shows.
+    let side_w = if area.width >= 70 { 17 } else { 6 };
     let [sidebar, main] =
         Layout::horizontal([Constraint::Length(side_w), Constraint::Fill(1)]).areas(body);
     let n_fields = app.fields(app.step).len() as u16;
@@ -625,11 +626,8 @@ impl App {
                 f(m.and_then(|m| m.pm), 1),
                 f(m.and_then(|m| m.ms), 3)
             )),
-            Line::from(format!(
-                "ramp e_ss {} cm   model ramp RMSE {} cm",
-                f(v.ramp_ess, 5),
-                f(v.ramp_rmse, 5)
-            )),
+            Line::from(format!("ramp e_ss {} cm", f(v.ramp_ess, 5))),
+            Line::from(format!("model ramp RMSE {} cm", f(v.ramp_rmse, 5))),
             Line::from(format!("gains by {}", self.tune.method)),
         ];
         if let Some(e) = &v.error {

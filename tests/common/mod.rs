@@ -1,14 +1,16 @@
-//! Helpers shared by the integration tests: the reference files of `../shared/reference`
-//! and the fit criterion used to compare signals.
+//! Helpers shared by the integration tests: the reference files of `tests/data/reference`
+//! (provenance in its README) and the fit criterion used to compare signals.
 #![allow(dead_code, clippy::unwrap_used)]
 
 use std::path::PathBuf;
 
-/// Path of a file under `../shared/reference/`.
+/// Path of a file under `tests/data/reference/`; panics naming it when it is missing.
 pub fn reference(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/reference")
-        .join(rel)
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/reference")
+        .join(rel);
+    assert!(p.is_file(), "reference file {} is missing", p.display());
+    p
 }
 
 /// A numeric CSV file with a header: (column names, rows).
@@ -41,4 +43,21 @@ pub fn fit_percent(y: &[f64], yhat: &[f64]) -> f64 {
     let e: f64 = y.iter().zip(yhat).map(|(a, b)| (a - b).powi(2)).sum();
     let d: f64 = y.iter().map(|a| (a - m).powi(2)).sum();
     100.0 * (1.0 - (e / d).sqrt())
+}
+
+/// Whether a test may go on without `tool` (tmux, chromium, cc): outside CI it prints
+/// `SKIPPED: <why>` and returns `false`, so the test returns early and says why; under CI
+/// (`CI` set and not "false"/"0") a missing tool is a failure — CI installs every tool in
+/// `.ci/run`, so a test never passes there without running.
+pub fn tool_present_or_skip(present: bool, tool: &str, why: &str) -> bool {
+    if present {
+        return true;
+    }
+    let ci = std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false" && v != "0");
+    assert!(
+        !ci,
+        "{tool} is required under CI ({why}); .ci/run installs it — install it and rerun"
+    );
+    println!("SKIPPED: {tool} is not installed; {why}");
+    false
 }

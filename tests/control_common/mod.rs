@@ -1,7 +1,6 @@
-//! Shared helpers of the control tests: the reference models (copies of
-//! `shared/reference/closedloop/*.json` in `tests/control_data/`: model-file shape plus a
-//! `note` key, which the loader ignores) and the python-control anchor plant of
-//! `shared/reference/README.md`.
+//! Shared helpers of the control tests: the reference models
+//! (`tests/data/reference/closedloop/*.json`: model-file shape plus a `note` key, which the
+//! loader ignores) and the python-control anchor plant of `tests/data/reference/README.md`.
 #![allow(dead_code, clippy::unwrap_used)]
 
 use softpid::control::{Poly, Tf};
@@ -10,7 +9,7 @@ use softpid::ident::Model;
 /// Path of a reference closed-loop model.
 pub fn closedloop_path(name: &str) -> String {
     format!(
-        "{}/../shared/reference/closedloop/{name}.json",
+        "{}/tests/data/reference/closedloop/{name}.json",
         env!("CARGO_MANIFEST_DIR")
     )
 }

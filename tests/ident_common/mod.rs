@@ -23,22 +23,13 @@ pub const CRB_KNOWN: [f64; 5] = [0.0138207, 0.0114258, 0.000167207, 0.00018603, 
 pub const CRB_UNKNOWN: [f64; 5] = [0.0142864, 0.012033, 0.000191264, 0.00020886, 0.0140819];
 pub const PNAMES: [&str; 5] = ["a1", "a2", "b0", "b1", "c1"];
 
-/// A reference file: the copy in `tests/ident_data/`, else the shared folder next to the
-/// repository, else `/work/shared/reference`.
-pub fn reference_opt(rel: &str) -> Option<PathBuf> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    [
-        root.join("tests/ident_data").join(rel),
-        root.join("../shared/reference").join(rel),
-        Path::new("/work/shared/reference").join(rel),
-    ]
-    .into_iter()
-    .find(|p| p.is_file())
-}
-
-/// [`reference_opt`], panicking with the file name when it is nowhere.
+/// A reference file under `tests/data/reference/` (provenance in its README).
 pub fn reference(rel: &str) -> PathBuf {
-    reference_opt(rel).unwrap_or_else(|| panic!("reference file {rel} not found"))
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/reference")
+        .join(rel);
+    assert!(p.is_file(), "reference file {} is missing", p.display());
+    p
 }
 
 /// Read a `t,u,y[,…]` CSV (header line first) into a dataset; `held_before` shifts u one row

@@ -4,11 +4,11 @@
 
 use softpid::session::{Session, pipeline};
 
-/// The reference ARMAX(3) model of the thesis workflow (tests/control_data).
+/// The reference ARMAX(3) model of the thesis workflow (tests/data/reference/closedloop).
 pub fn reference_model() -> softpid::ident::Model {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/tests/control_data/armax3.json"
+        "/tests/data/reference/closedloop/armax3.json"
     );
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }

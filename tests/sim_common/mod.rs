@@ -1,15 +1,15 @@
 //! Helpers of the closed-loop tests: the thesis reference models (copies in
-//! `tests/control_data/`, loaded with the `tune` subcommand's loader) and the candidate
+//! `tests/data/reference/closedloop/`, loaded with the `tune` subcommand's loader) and the candidate
 //! set built from them.
 #![allow(dead_code, clippy::unwrap_used)]
 
 use softpid::ident::Model;
 use softpid::sim::candidates::{CandidateModels, NamedModel};
 
-/// A reference model from `tests/control_data/NAME.json`.
+/// A reference model from `tests/data/reference/closedloop/NAME.json`.
 pub fn model(name: &str) -> Model {
     let p = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/control_data")
+        .join("tests/data/reference/closedloop")
         .join(format!("{name}.json"));
     softpid::cli::tune::load_model(&p).unwrap()
 }
