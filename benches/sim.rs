@@ -80,16 +80,12 @@ fn benches(c: &mut Criterion) {
             black_box(evaluate_candidates(&setup, &models, &cands, &sc, &|_, _| {}).expect("eval"))
         })
     });
-    grp.bench_function("run_pipeline_default", |b| {
+    // The whole `softpid run` (the session's steps with the plant verification): target ≤ 5 s.
+    grp.bench_function("run_session_default", |b| {
         b.iter(|| {
-            black_box(
-                softpid::sim::pipeline::run_pipeline(
-                    &setup,
-                    &softpid::sim::pipeline::PipelineOptions::default(),
-                    &|_, _, _| {},
-                )
-                .expect("pipeline"),
-            )
+            let mut s = softpid::session::Session::default_scenario();
+            softpid::session::pipeline::run_all(&mut s).expect("pipeline");
+            black_box(s)
         })
     });
     grp.finish();

@@ -163,7 +163,10 @@ fn the_tune_panel_shows_the_dead_band_field_and_typing_into_it_sets_the_dead_ban
     let mut h = tuned(tmp.path());
     assert_eq!(h.state().app.tune.cfg.dead_band, 0.0);
     // Shown: the field's label and its text box, with the app's value.
-    h.get_by_label("dead-band (cm)");
+    h.get(
+        by().role(egui::accesskit::Role::Label)
+            .label("dead-band (cm)"),
+    );
     let value = h
         .get(
             by().role(egui::accesskit::Role::TextInput)

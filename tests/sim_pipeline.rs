@@ -1,13 +1,13 @@
-//! The default pipeline on somo-finger.toml (the acceptance): experiment → order table →
-//! models → candidates on the finger. The recommended controller is stable, tracks the thesis
+//! The default pipeline on somo-finger.toml, as the session's steps (`softpid run` runs
+//! exactly these): experiment → order table → models → tuning → candidates on the finger →
+//! the recommended one adopted → simulated. The recommended controller is stable, tracks the thesis
 //! ramp with RMSE after the first flip below 0.025 cm, does not hunt in the hold (residual
 //! peak-to-peak below 0.01 cm) and survives the 0.25 cm step; hunting and the baseline's
 //! failure after the step are flagged; the baseline's ramp error is slope/(ki·g) within 2 %.
 #![allow(clippy::unwrap_used, missing_docs)]
 
 use softpid::plant::FingerDef;
-use softpid::sim::FingerSetup;
-use softpid::sim::pipeline::{PipelineOptions, run_pipeline};
+use softpid::session::{AdoptionKind, Session, pipeline};
 
 #[test]
 fn default_pipeline_on_the_somo_finger_meets_the_acceptance() {
@@ -16,8 +16,10 @@ fn default_pipeline_on_the_somo_finger_meets_the_acceptance() {
         "/assets/fingers/somo-finger.toml"
     )))
     .unwrap();
-    let setup = FingerSetup::new(def);
-    let res = run_pipeline(&setup, &PipelineOptions::default(), &|_, _, _| {}).unwrap();
+    let mut session = Session::default_scenario();
+    session.finger.definition = def;
+    pipeline::run_all(&mut session).unwrap();
+    let res = session.verification.result.clone().unwrap();
     for c in &res.candidates {
         let m = &c.metrics;
         println!(
@@ -36,6 +38,18 @@ fn default_pipeline_on_the_somo_finger_meets_the_acceptance() {
     assert!(res.skipped.is_empty(), "{:?}", res.skipped);
     let best = &res.candidates[res.recommended.expect("a recommendation")];
     println!("recommended {}", best.candidate.name);
+    // The session carries it: adopted as recommended, tuned on the session's model, simulated.
+    let a = session.verification.adopted.as_ref().unwrap();
+    assert_eq!(a.kind, AdoptionKind::Recommended);
+    assert!(a.verified);
+    assert_eq!(a.name, best.candidate.name);
+    let r = session.controller.result.as_ref().unwrap();
+    assert_eq!(r.pid, best.candidate.config);
+    let sim = session.simulation.result.as_ref().unwrap();
+    assert_eq!(
+        sim.controller.metrics, best.metrics,
+        "the Simulate step runs the adopted controller exactly as the table did"
+    );
     let m = &best.metrics;
     assert!(m.stable && best.model_loop_stable == Some(true));
     assert!(

@@ -11,7 +11,7 @@ use std::ops::Range;
 
 use super::{App, JobKind, JobOutput, Level, Step};
 use crate::experiment::Dataset;
-use crate::ident::order_table::{self, NcMode, OrderTable, TableSpec};
+use crate::ident::order_table::{self, NcMode, TableSpec};
 use crate::ident::validation::{self, Report};
 use crate::ident::{Model, Structure};
 
@@ -89,18 +89,7 @@ impl ValidateView {
 
 impl App {
     fn table_spec(&self, ds: &Dataset) -> TableSpec {
-        let st = &self.session.identification.settings;
-        let (est, val) = split_rows(ds, st.estimation_fraction);
-        TableSpec {
-            structure: st.structure,
-            orders: (st.min_order..=st.max_order).collect(),
-            nc_mode: st.nc_mode,
-            nk: st.nk,
-            estimation: Some(est),
-            validation: val,
-            detrend: st.detrend,
-            ..TableSpec::default()
-        }
+        crate::session::pipeline::table_spec(&self.session, ds)
     }
 
     /// Start the order-table job (then the exact refit of the recommended order).
@@ -211,35 +200,4 @@ impl App {
     }
 }
 
-fn refit(spec: &TableSpec, n: usize, nk: usize, ds: &Dataset) -> Result<Model, String> {
-    let exact = TableSpec {
-        exact: true,
-        tolerance: crate::ident::FitOptions::default().tolerance,
-        ..spec.clone()
-    };
-    let mut m = exact.fit(n, nk, ds).map_err(|e| e.to_string())?;
-    // A session file holds only finite numbers: the session's own sanitiser.
-    crate::session::pipeline::sanitise_model(&mut m);
-    Ok(m)
-}
-
-/// As the session pipeline stores a table: per-trial cells dropped, non-finite statistics
-/// removed.
-fn sanitise_table(t: &mut OrderTable) {
-    for r in &mut t.rows {
-        for st in [
-            &mut r.aic,
-            &mut r.bic,
-            &mut r.fpe,
-            &mut r.rmse,
-            &mut r.fit,
-            &mut r.val_rmse,
-            &mut r.val_fit,
-        ] {
-            if st.is_some_and(|v| !(v.mean.is_finite() && v.std.is_finite())) {
-                *st = None;
-            }
-        }
-    }
-    t.cells.clear();
-}
+use crate::session::pipeline::{refit, sanitise_table};

@@ -1229,9 +1229,7 @@ impl App {
             ctx.progress(0.05, "optimising");
             let opt = OptimiseOptions::new(ms_max);
             let res = optimise(&template, &plant, start, &opt).map_err(|e| e.to_string())?;
-            let bounds: Vec<f64> = (0..5)
-                .map(|i| 1.3 + (ms_max - 1.3).max(0.0) * i as f64 / 4.0)
-                .collect();
+            let bounds = crate::control::design::tradeoff_bounds(ms_max);
             let mut curve = Vec::new();
             for (i, b) in bounds.iter().enumerate() {
                 if ctx.cancelled() {

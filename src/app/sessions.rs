@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use super::{App, Dialog, JobKind, JobOutput, Level, Prompt, PromptTarget, Step};
 use crate::control::{Gains, TuningRule};
-use crate::session::{ControllerResult, MarginsRecord, Session, TuningMethod, Ultimate};
+use crate::session::{ControllerResult, Session, TuningMethod};
 
 impl App {
     /// Save now: to the session's file, or ask for a path when it has none.
@@ -227,34 +227,15 @@ impl App {
                 },
             },
         };
-        let fin = |x: Option<f64>| x.filter(|v| v.is_finite());
+        // The record of the one design (`ControllerResult::of_design`), as the pipeline makes it.
         c.result = self.tune_view.as_ref().and_then(|v| {
-            let an = v.analysis.as_ref()?;
-            let m = &an.margins;
-            Some(ControllerResult {
-                ultimate: v.ultimate.map(|u| Ultimate {
-                    ku: u.ku,
-                    wu: u.wu,
-                    pu: u.pu,
-                }),
-                pid: cfg.clone(),
-                stable: an.stable,
-                loop_type: an.constants.loop_type,
-                ramp_ess: fin(v.ramp_ess),
-                margins: MarginsRecord {
-                    gm: fin(m.gm),
-                    wpc: fin(m.wpc),
-                    pm: fin(m.pm),
-                    wgc: fin(m.wgc),
-                    ms: fin(m.ms),
-                },
-                closed_loop_poles: an
-                    .poles
-                    .iter()
-                    .filter(|p| p.re.is_finite() && p.im.is_finite())
-                    .map(|p| [p.re, p.im])
-                    .collect(),
-            })
+            let d = crate::control::design::Design {
+                ultimate: v.ultimate,
+                config: cfg.clone(),
+                loop_design: v.design.clone()?,
+                optimiser: None,
+            };
+            Some(ControllerResult::of_design(&d))
         });
         let _ = Step::Tune;
     }

@@ -16,7 +16,7 @@ use std::time::Duration;
 
 use super::{App, JobKind, JobOutput, Level, Step};
 use crate::control::Pid;
-use crate::session::pipeline::{baseline_model, finger_setup};
+use crate::session::pipeline::{baseline_result, finger_setup};
 use crate::session::{BaselineResult, RobustnessRow, SimulationResult};
 use crate::sim::metrics::RunMetrics;
 use crate::sim::sweep::{SweepRow, default_variations, sweep};
@@ -167,21 +167,9 @@ impl App {
             let scenario = Scenario::thesis(rest);
             let ts = pid.config().ts;
             // The baseline first (a full run, ~50 ms), then the live run.
-            let baseline = snapshot.simulation.settings.baseline_arx.map(|(na, nb)| {
-                (|| -> Result<BaselineResult, String> {
-                    let model = baseline_model(&snapshot, na, nb).map_err(|e| e.to_string())?;
-                    let cfg =
-                        crate::sim::candidates::baseline_config(&model, &format!("ARX({na},{nb})"))
-                            .map_err(err)?;
-                    let bpid = Pid::new(cfg.clone()).map_err(|e| e.to_string())?;
-                    let evaluation = setup.simulate(&bpid, &scenario).map_err(err)?;
-                    Ok(BaselineResult {
-                        model,
-                        pid: cfg,
-                        evaluation,
-                    })
-                })()
-            });
+            let baseline = baseline_result(&snapshot, &setup, &scenario)
+                .map_err(|e| e.to_string())
+                .transpose();
             if let Some(b) = &baseline {
                 ctx.partial(JobOutput::Sim(SimOutput::Baseline(b.clone().map(Box::new))));
             }

@@ -8,12 +8,12 @@
 //! locus varies the chosen [`LocusGain`] K ≥ 0 from 0 to a few times its current value.
 
 use crate::control::analysis::LoopAnalysis;
-use crate::control::response::{closed_loop_response, thesis_ramp, tracking_metrics};
+use crate::control::design::{LoopDesign, analyse};
 use crate::control::ultimate::ultimate_p_only;
 use crate::control::{C64, LocusGain, LocusProblem, Pid, PidConfig, Tf, UltimatePoint};
 
 /// Length of the model step response shown, in s.
-pub const STEP_SECONDS: f64 = 5.0;
+pub const STEP_SECONDS: f64 = crate::control::design::STEP_SECONDS;
 /// Number of gains on the root-locus grid.
 pub const LOCUS_POINTS: usize = 160;
 
@@ -46,6 +46,8 @@ pub struct TuneView {
     pub ramp_rmse: Option<f64>,
     /// Steady-state ramp error for slope 0.1 cm/s (None: unbounded or unstable).
     pub ramp_ess: Option<f64>,
+    /// The loop design the figures above come from ([`analyse`]).
+    pub design: Option<LoopDesign>,
     /// Why something could not be computed.
     pub error: Option<String>,
 }
@@ -102,22 +104,16 @@ impl TuneView {
                 return v;
             }
         };
-        let l = match pid.tf().and_then(|c| c.series(plant)) {
-            Ok(l) => l,
+        // The one analysis of softpid (`softpid tune`, the session and the report use it).
+        let design = match analyse(plant, cfg) {
+            Ok(d) => d,
             Err(e) => {
-                v.error = Some(e.to_string());
+                v.error = Some(format!("loop analysis: {e}"));
                 return v;
             }
         };
-        match LoopAnalysis::new(&l) {
-            Ok(an) => {
-                if an.stable {
-                    v.ramp_ess = an.constants.ramp_error(0.1);
-                }
-                v.analysis = Some(an);
-            }
-            Err(e) => v.error = Some(format!("loop analysis: {e}")),
-        }
+        v.ramp_ess = design.ramp_ess;
+        v.analysis = Some(design.analysis.clone());
         // Root locus of the chosen gain.
         v.locus_k = match gain {
             LocusGain::Overall => 1.0,
@@ -162,18 +158,13 @@ impl TuneView {
             Err(e) => v.error = Some(format!("root locus: {e}")),
         }
         // Model responses, only for a stable loop (an unstable one just blows up).
-        if v.analysis.as_ref().is_some_and(|a| a.stable) {
-            let n_step = (STEP_SECONDS / ts).round() as usize + 1;
-            if let Ok(y) = closed_loop_response(&l, &vec![1.0; n_step]) {
-                v.step = series(ts, &y);
-            }
-            let r = thesis_ramp(ts);
-            if let Ok(y) = closed_loop_response(&l, &r) {
-                v.ramp_rmse = Some(tracking_metrics(&r, &y).rmse);
-                v.ramp_y = series(ts, &y);
-            }
-            v.ramp_r = series(ts, &r);
+        if let Some(r) = &design.responses {
+            v.step = series(ts, &r.step);
+            v.ramp_rmse = Some(r.ramp_rmse);
+            v.ramp_y = series(ts, &r.ramp_y);
+            v.ramp_r = series(ts, &r.ramp_r);
         }
+        v.design = Some(design);
         v
     }
 

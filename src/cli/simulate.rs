@@ -593,8 +593,15 @@ fn run_session(args: &Args, path: &Path) -> Result<(), CliError> {
         .as_ref()
         .ok_or_else(|| CliError::internal("the simulation step stored no result"))?;
     if args.json {
+        let pid = s.controller.result.as_ref().map(|c| &c.pid);
+        let adopted = s.verification.adopted.as_ref();
         let doc = json!({
             "session": path.display().to_string(),
+            "controller": adopted.map_or("the Tune step's controller (not verified on the plant)".to_string(), |a| a.name.clone()),
+            "verified": adopted.is_some_and(|a| a.verified),
+            "gains": pid.map(gains_json),
+            "extra_integrator": pid.map(|p| p.extra_integrator),
+            "dead_band": pid.map(|p| num(p.dead_band)),
             "stable": r.controller.metrics.stable,
             "metrics": metrics_json(&r.controller.metrics),
             "baseline": r.baseline.as_ref().map(|b| metrics_json(&b.evaluation.metrics)),
@@ -612,6 +619,22 @@ fn run_session(args: &Args, path: &Path) -> Result<(), CliError> {
             r.rest_delta_r,
             r.static_gain
         );
+        if let Some(c) = &s.controller.result {
+            let a = s.verification.adopted.as_ref();
+            println!(
+                "controller: {} (kp = {}, ki = {}, kd = {}, dead-band {} cm){}",
+                a.map_or("the Tune step's", |a| a.name.as_str()),
+                c.pid.kp,
+                c.pid.ki,
+                c.pid.kd,
+                c.pid.dead_band,
+                if a.is_some_and(|a| a.verified) {
+                    ""
+                } else {
+                    " — NOT VERIFIED on the plant"
+                }
+            );
+        }
         println!("{}", table_header());
         println!("{}", table_row("session controller", &r.controller.metrics));
         if let Some(b) = &r.baseline {

@@ -16,12 +16,14 @@ use std::path::PathBuf;
 use serde_json::{Value, json};
 
 use super::CliError;
-use crate::control::analysis::LoopAnalysis;
-use crate::control::optimise::{OptimiseOptions, optimise, tradeoff};
-use crate::control::response::{closed_loop_response, step_metrics, thesis_ramp, tracking_metrics};
+use crate::control::design::{
+    ControllerSettings, DesignError, RAMP_SLOPE, STEP_SECONDS, TuningMethod, analyse, design,
+    p_only_loop, tradeoff_bounds,
+};
+use crate::control::optimise::{OptimiseOptions, tradeoff};
+use crate::control::response::step_metrics;
 use crate::control::robust::robust_check;
-use crate::control::ultimate::ultimate_p_only;
-use crate::control::{Derivative, Gains, Integrator, LocusProblem, Pid, PidConfig, Tf, TuningRule};
+use crate::control::{Derivative, Gains, Integrator, LocusProblem, Pid, Tf, TuningRule};
 use crate::ident::Model;
 
 /// Flags of `softpid tune`.
@@ -172,13 +174,44 @@ pub fn run(args: Args) -> Result<(), CliError> {
         )));
     }
 
-    let up = ultimate_p_only(&plant, args.extra_integrator).map_err(CliError::internal)?;
-    let mut notes: Vec<String> = Vec::new();
-    let p_loop = if args.extra_integrator {
-        "kp·Ts/(z−1)·G"
-    } else {
-        "kp·G"
+    let settings = ControllerSettings {
+        method: match (&args.gains, rule) {
+            (Some(g), _) => TuningMethod::Manual {
+                gains: parse_gains(g)?,
+            },
+            (None, Some(rule)) => TuningMethod::Rule { rule },
+            (None, None) => TuningMethod::Optimise {
+                ms_max: args.ms_max,
+            },
+        },
+        extra_integrator: args.extra_integrator,
+        integrator,
+        derivative,
+        ..ControllerSettings::default()
     };
+    // An invalid controller structure is the user's input (exit 2), checked before the design.
+    Pid::new(settings.pid_config(
+        Gains {
+            kp: 0.0,
+            ki: 0.0,
+            kd: 0.0,
+        },
+        ts,
+    ))
+    .map_err(CliError::bad)?;
+    // The one design of softpid (the session pipeline and the app's Tune call it too).
+    let d = design(&plant, &settings, &robust_set).map_err(|e| match e {
+        DesignError::Control(c) => CliError::internal(c),
+        e @ (DesignError::NoUltimatePoint { .. } | DesignError::NoUltimatePeriod { .. }) => {
+            CliError::bad(format!("model file {shown}: {e} (pass --gains kp,ki,kd)"))
+        }
+        e @ DesignError::NoMsBound => {
+            CliError::bad(format!("model file {shown}: {e} (pass --ms-max)"))
+        }
+    })?;
+    let up = d.ultimate;
+    let mut notes: Vec<String> = Vec::new();
+    let p_loop = p_only_loop(args.extra_integrator);
     match &up {
         None => notes.push(format!(
             "ku, wu, pu are null: the P-only loop {p_loop} never reaches the unit circle (no finite ultimate gain)"
@@ -191,70 +224,35 @@ pub fn run(args: Args) -> Result<(), CliError> {
         )),
         _ => {}
     }
-
-    let cfg = PidConfig {
-        integrator,
-        derivative,
-        extra_integrator: args.extra_integrator,
-        ..PidConfig::new(0.0, 0.0, 0.0, ts)
-    };
-    let template = Pid::new(cfg.clone()).map_err(CliError::bad)?;
-    let rule_gains = |r: TuningRule| -> Result<Gains, CliError> {
-        let u = up.ok_or_else(|| {
-            CliError::bad(format!(
-                "model file {shown}: the P-only loop never reaches the unit circle, so there is no ultimate point to tune from; pass --gains kp,ki,kd"
-            ))
-        })?;
-        let pu = u.pu.ok_or_else(|| {
-            CliError::bad(format!(
-                "model file {shown}: the P-only loop crosses the unit circle at z = 1 (no ultimate period); pass --gains kp,ki,kd"
-            ))
-        })?;
-        r.gains(u.ku, pu).map_err(CliError::bad)
-    };
+    let template = Pid::new(settings.pid_config(
+        Gains {
+            kp: 0.0,
+            ki: 0.0,
+            kd: 0.0,
+        },
+        ts,
+    ))
+    .map_err(CliError::bad)?;
     let mut optimiser_report = Value::Null;
-    let gains = if let Some(g) = &args.gains {
-        parse_gains(g)?
-    } else if let Some(r) = rule {
-        rule_gains(r)?
-    } else {
-        let zn = rule_gains(TuningRule::ZnPid)?;
-        let zn_pid = template.with_gains(zn).map_err(CliError::bad)?;
-        let zn_loop = zn_pid
-            .tf()
-            .and_then(|c| c.series(&plant))
-            .map_err(CliError::internal)?;
-        let zn_an = LoopAnalysis::new(&zn_loop).map_err(CliError::internal)?;
-        let ms_max = match (args.ms_max, zn_an.margins.ms, zn_an.stable) {
-            (Some(m), _, _) => m,
-            (None, Some(m), true) => m,
-            _ => {
-                return Err(CliError::bad(format!(
-                    "model file {shown}: the Ziegler–Nichols loop is unstable, so it gives no Ms bound; pass --ms-max"
-                )));
-            }
-        };
-        let opt = OptimiseOptions {
+    if let Some(o) = &d.optimiser {
+        let zn_rmse = analyse(
+            &plant,
+            &settings.pid_config(o.start, ts),
+        )
+        .map_err(CliError::internal)?
+        .responses
+        .map(|r| r.ramp_rmse);
+        let opt_opts = OptimiseOptions {
             robust_set: robust_set.clone(),
-            ..OptimiseOptions::new(ms_max)
+            max_iter: 120,
+            ..OptimiseOptions::new(o.ms_max)
         };
-        let res = optimise(&template, &plant, zn, &opt).map_err(CliError::bad)?;
-        let zn_rmse = closed_loop_response(&zn_loop, &thesis_ramp(ts))
-            .map(|y| tracking_metrics(&thesis_ramp(ts), &y).rmse)
-            .map_err(CliError::internal)?;
-        // Pareto view: best ramp RMSE for Ms bounds from 1.3 up to the bound used.
-        let bounds: Vec<f64> = (0..5)
-            .map(|i| 1.3 + (ms_max - 1.3).max(0.0) * i as f64 / 4.0)
-            .collect();
         let curve: Vec<Value> = tradeoff(
             &template,
             &plant,
-            zn,
-            &bounds,
-            &OptimiseOptions {
-                max_iter: 120,
-                ..opt.clone()
-            },
+            o.start,
+            &tradeoff_bounds(o.ms_max),
+            &opt_opts,
         )
         .into_iter()
         .map(|(b, r)| match r {
@@ -269,26 +267,25 @@ pub fn run(args: Args) -> Result<(), CliError> {
         optimiser_report = json!({
             "tradeoff": curve,
             "objective": "ramp_rmse",
-            "ms_max": num(ms_max),
-            "start": {"kp": num(zn.kp), "ki": num(zn.ki), "kd": num(zn.kd)},
-            "start_ramp_rmse": num(zn_rmse),
-            "ramp_rmse": num(res.rmse),
-            "ms": num(res.ms),
-            "evaluations": res.evaluations,
+            "ms_max": num(o.ms_max),
+            "start": {"kp": num(o.start.kp), "ki": num(o.start.ki), "kd": num(o.start.kd)},
+            "start_ramp_rmse": opt(zn_rmse),
+            "ramp_rmse": num(o.result.rmse),
+            "ms": num(o.result.ms),
+            "evaluations": o.result.evaluations,
         });
-        res.gains
+    }
+    let gains = Gains {
+        kp: d.config.kp,
+        ki: d.config.ki,
+        kd: d.config.kd,
     };
-    let pid = template.with_gains(gains).map_err(CliError::bad)?;
-    let c = pid.tf().map_err(CliError::internal)?;
-    let l = c.series(&plant).map_err(CliError::internal)?;
-    let an = LoopAnalysis::new(&l).map_err(CliError::internal)?;
+    let pid = Pid::new(d.config.clone()).map_err(CliError::bad)?;
+    let l = d.loop_design.open_loop.clone();
+    let an = &d.loop_design.analysis;
     let k = an.constants;
-    let ramp_slope = 0.1;
-    let ramp_ess = if an.stable {
-        k.ramp_error(ramp_slope)
-    } else {
-        None
-    };
+    let ramp_slope = RAMP_SLOPE;
+    let ramp_ess = d.loop_design.ramp_ess;
     if an.margins.gm.is_none() {
         notes.push(
             "margins.gm is null: infinite gain margin (no phase crossover with K > 1)".into(),
@@ -313,22 +310,18 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if k.kv.is_none() {
         notes.push("a null error constant is infinite".into());
     }
-    let (step_json, ramp_json) = if an.stable {
-        let n_step = (5.0 / ts).round() as usize + 1;
-        let y = closed_loop_response(&l, &vec![1.0; n_step]).map_err(CliError::internal)?;
-        let sm = step_metrics(&y, 1.0, ts);
-        let r = thesis_ramp(ts);
-        let yr = closed_loop_response(&l, &r).map_err(CliError::internal)?;
-        let tm = tracking_metrics(&r, &yr);
-        (
-            json!({"overshoot_pct": num(sm.overshoot_pct), "peak_time": num(sm.peak_time),
-                   "rise_time": opt(sm.rise_time), "settling_time": opt(sm.settling_time),
-                   "duration": 5.0}),
-            json!({"rmse": num(tm.rmse), "max_abs_error": num(tm.max_abs_error),
-                   "slope": ramp_slope, "half_period": 5.0, "duration": 30.0}),
-        )
-    } else {
-        (Value::Null, Value::Null)
+    let (step_json, ramp_json) = match &d.loop_design.responses {
+        Some(r) => {
+            let sm = step_metrics(&r.step, 1.0, ts);
+            (
+                json!({"overshoot_pct": num(sm.overshoot_pct), "peak_time": num(sm.peak_time),
+                       "rise_time": opt(sm.rise_time), "settling_time": opt(sm.settling_time),
+                       "duration": STEP_SECONDS}),
+                json!({"rmse": num(r.ramp_rmse), "max_abs_error": num(r.ramp_max_abs_error),
+                       "slope": ramp_slope, "half_period": 5.0, "duration": 30.0}),
+            )
+        }
+        None => (Value::Null, Value::Null),
     };
     // Every factor K on the whole loop (K = 1: the design) that keeps the loop stable.
     let intervals: Vec<Value> = LocusProblem::of_loop(&l)

@@ -718,7 +718,8 @@ pub(crate) fn unquote(s: &str) -> &str {
 pub(crate) struct CsvRecord<'a> {
     /// The 1-based line of the file (preamble included) on which the record starts.
     pub(crate) line: usize,
-    /// The fields: unquoted by the csv crate and trimmed.
+    /// The fields, unquoted by the csv crate; [`unquote`] trims them (trimming here as well,
+    /// with the csv crate's `Trim::All`, would double the time to read a file).
     pub(crate) fields: csv::StringRecord,
     /// The record's first line as written in the file, trimmed (for messages).
     pub(crate) text: &'a str,
@@ -748,8 +749,8 @@ impl CsvReadError {
     }
 }
 
-/// The records after a [`Preamble`], read by the csv crate: fields trimmed, quotes removed,
-/// CRLF or LF line ends, blank (also all-space) lines and `#` comment lines skipped. Rows may
+/// The records after a [`Preamble`], read by the csv crate: quotes removed, CRLF or LF line
+/// ends, blank (also all-space) lines and `#` comment lines skipped. Rows may
 /// have any number of fields; the caller checks the count and names the line.
 pub(crate) struct CsvRecords<'a> {
     reader: csv::Reader<&'a [u8]>,
@@ -764,7 +765,6 @@ impl<'a> CsvRecords<'a> {
         let reader = csv::ReaderBuilder::new()
             .has_headers(false)
             .flexible(true)
-            .trim(csv::Trim::All)
             .comment(Some(b'#'))
             .from_reader(preamble.rest.as_bytes());
         Self {
@@ -805,7 +805,7 @@ impl<'a> Iterator for CsvRecords<'a> {
             }
             // A blank line of spaces is a record of one empty field (the csv crate skips only
             // empty lines).
-            if fields.len() == 1 && fields.get(0) == Some("") {
+            if fields.len() == 1 && fields.get(0).is_some_and(|f| f.trim().is_empty()) {
                 continue;
             }
             // The record's position is where the reader stopped after the previous record:

@@ -20,15 +20,14 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
-use crate::control::analysis::LoopAnalysis;
-use crate::control::response::{closed_loop_response, thesis_ramp};
+use crate::control::design::analyse;
 use crate::control::rlocus::{AdaptiveOptions, LocusProblem};
 use crate::control::{C64, Pid, Tf};
 use crate::experiment::welch;
 use crate::ident::order_table::{NcMode, OrderTable, Stat};
 use crate::ident::validation;
-use crate::session::{DataSource, Session, TuningMethod};
-use crate::sim::RunMetrics;
+use crate::session::{AdoptionKind, DataSource, Session, TuningMethod};
+use crate::sim::{CandidateResult, RunMetrics};
 
 pub mod ccode;
 pub mod figures;
@@ -280,6 +279,7 @@ pub fn render(s: &Session) -> Result<Report, ReportError> {
     finger_section(s, &mut b);
     experiment_section(s, &mut b)?;
     ident_section(s, &mut b)?;
+    selection_section(s, &mut b);
     let c_source = controller_section(s, &mut b)?;
     simulation_section(s, &mut b)?;
     Ok(Report {
@@ -704,6 +704,148 @@ fn order_table_section(t: &OrderTable, b: &mut Vec<Block>) -> Result<(), ReportE
     Ok(())
 }
 
+/// The verdict of a candidate's plant run in words, with its figures.
+fn plant_verdict(c: &CandidateResult) -> String {
+    let m = &c.metrics;
+    let v = c.verdict();
+    let hold = m.hold.map_or("no hold result".to_string(), |h| {
+        if h.hunting {
+            format!(
+                "hunts at {:.2} Hz, {} cm peak-to-peak",
+                h.freq_y_hz,
+                fmt_num(h.ptp_y)
+            )
+        } else {
+            format!("no hunting (hold peak-to-peak {} cm)", fmt_num(h.ptp_y))
+        }
+    });
+    let step = if m.step_ok() {
+        "survives the 0.25 cm step"
+    } else {
+        "fails the 0.25 cm step"
+    };
+    format!(
+        "tracks the ramp at {} cm RMSE after the first flip; {hold}; {step}: {}",
+        fmt_num(m.after_first_flip.rmse),
+        if v.qualifies {
+            "qualifies".to_string()
+        } else {
+            format!("not recommended ({})", v.text())
+        }
+    )
+}
+
+/// "Controller selection": the candidate table on the plant, the verdicts in words, which
+/// controller the session carries and how it was chosen, the thesis ZN design beside it.
+fn selection_section(s: &Session, b: &mut Vec<Block>) {
+    h(b, "Controller selection");
+    let Some(v) = &s.verification.result else {
+        p(
+            b,
+            "The controller has not been verified on the plant in this session (no candidate table): the controller below is NOT VERIFIED.",
+        );
+        return;
+    };
+    let adopted = s.verification.adopted.as_ref();
+    let chosen = adopted.and_then(|a| a.candidate).and_then(|i| v.candidates.get(i));
+    let how = match adopted.map(|a| a.kind) {
+        Some(AdoptionKind::Recommended) => "the recommended candidate (qualified on the plant, lowest ramp RMSE after the first flip)",
+        Some(AdoptionKind::ChosenByUser) => "chosen by the user from the table",
+        Some(AdoptionKind::NoneQualified) => "none qualified: the tuned design is kept, NOT VERIFIED",
+        None => "not adopted yet: the controller is the Tune step's own",
+    };
+    let mut verdict = match (chosen, adopted) {
+        (Some(c), _) => format!(
+            "Chosen controller: {} ({how}); {}.",
+            c.candidate.name,
+            plant_verdict(c)
+        ),
+        (None, Some(a)) => format!("Chosen controller: {} ({how}): {}.", a.name, a.verdict),
+        (None, None) => format!("Chosen controller: {how}."),
+    };
+    if let Some(c) = chosen {
+        let g = &c.candidate.config;
+        verdict.push_str(&format!(
+            " Gains kp = {}, ki = {}, kd = {} (exact), dead-band {} cm, {}.",
+            g.kp,
+            g.ki,
+            g.kd,
+            g.dead_band,
+            if g.extra_integrator {
+                "with the extra integrator"
+            } else {
+                "without the extra integrator"
+            }
+        ));
+    }
+    p(b, verdict);
+    if let Some(zn) = v.thesis_zn() {
+        p(
+            b,
+            format!(
+                "The thesis design, {}: {}.",
+                zn.candidate.name,
+                plant_verdict(zn)
+            ),
+        );
+    }
+    p(
+        b,
+        format!(
+            "Each candidate ran on the nonlinear finger (rest ΔR {} cm at u₀ = {}, static gain {} cm per unit): the thesis ramp (0.1 cm/s, flips every 5 s, 30 s), a 10 s hold and a 0.25 cm step. A candidate qualifies when its loop is stable on its design model and on the finger, it does not hunt in the hold, and it survives the step; the recommended one has the lowest ramp RMSE after the first flip.",
+            fmt_num(v.rest_delta_r),
+            fmt_num(s.simulation.settings.u0),
+            fmt_num(v.static_gain)
+        ),
+    );
+    let rows: Vec<Vec<String>> = v
+        .candidates
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let m = &c.metrics;
+            let mut mark = String::new();
+            if v.recommended == Some(i) {
+                mark.push('★');
+            }
+            if adopted.and_then(|a| a.candidate) == Some(i) {
+                mark.push('✔');
+            }
+            vec![
+                mark,
+                c.candidate.name.clone(),
+                c.candidate.model.clone(),
+                fmt_num(m.after_first_flip.rmse),
+                fmt_opt(m.hold_ptp()),
+                m.hold
+                    .filter(|h| h.hunting)
+                    .map_or("—".into(), |h| format!("{:.2}", h.freq_y_hz)),
+                if m.step_ok() { "ok".into() } else { "fails".into() },
+                c.verdict().text(),
+            ]
+        })
+        .collect();
+    table(
+        b,
+        "Candidates on the plant (★ recommended, ✔ adopted)",
+        &[
+            "",
+            "candidate",
+            "design model",
+            "ramp RMSE after 1st flip (cm)",
+            "hold p-p (cm)",
+            "hunting (Hz)",
+            "step",
+            "verdict",
+        ],
+        rows,
+        None,
+    );
+    if !v.skipped.is_empty() {
+        p(b, format!("Designs not made: {}.", v.skipped.join("; ")));
+    }
+}
+
 fn controller_section(s: &Session, b: &mut Vec<Block>) -> Result<Option<String>, ReportError> {
     h(b, "Controller");
     let set = &s.controller.settings;
@@ -734,11 +876,15 @@ fn controller_section(s: &Session, b: &mut Vec<Block>) -> Result<Option<String>,
     let pid = Pid::new(cfg.clone()).map_err(render_err)?;
     let c = pid.tf().map_err(render_err)?;
     let g = Tf::from_model(m).map_err(render_err)?;
-    let l = c.series(&g).map_err(render_err)?;
+    // The one analysis of the controller on its model (what Tune and `softpid tune` show).
+    let ld = analyse(&g, cfg).map_err(render_err)?;
+    let l = ld.open_loop.clone();
     let mut rows = vec![
-        vec!["kp".into(), fmt_num(cfg.kp)],
-        vec!["ki (1/s)".into(), fmt_num(cfg.ki)],
-        vec!["kd (s)".into(), fmt_num(cfg.kd)],
+        // Exact (shortest round-trip) gains: the numbers the C file and the session hold.
+        vec!["kp".into(), format!("{}", cfg.kp)],
+        vec!["ki (1/s)".into(), format!("{}", cfg.ki)],
+        vec!["kd (s)".into(), format!("{}", cfg.kd)],
+        vec!["integrator dead-band (cm)".into(), format!("{}", cfg.dead_band)],
         vec!["ts (s)".into(), fmt_num(cfg.ts)],
     ];
     if let Some(u) = &r.ultimate {
@@ -794,7 +940,7 @@ fn controller_section(s: &Session, b: &mut Vec<Block>) -> Result<Option<String>,
         ),
     });
     h3(b, "Loop analysis");
-    let an = LoopAnalysis::new(&l).map_err(render_err)?;
+    let an = &ld.analysis;
     let mg = &r.margins;
     table(
         b,
@@ -920,10 +1066,9 @@ fn controller_section(s: &Session, b: &mut Vec<Block>) -> Result<Option<String>,
             panel_height: 260,
         },
     )?;
-    if r.stable {
+    if let Some(resp) = &ld.responses {
         let ts = m.ts;
-        let n_step = (5.0 / ts).round() as usize + 1;
-        let ystep = closed_loop_response(&l, &vec![1.0; n_step]).map_err(render_err)?;
+        let ystep = &resp.step;
         let t = |k: usize| k as f64 * ts;
         let mut ps =
             Panel::new("time t (s)", "output y (cm per cm of reference)").with(Series::line(
@@ -943,8 +1088,8 @@ fn controller_section(s: &Session, b: &mut Vec<Block>) -> Result<Option<String>,
                 panel_height: 300,
             },
         )?;
-        let rr = thesis_ramp(ts);
-        let yr = closed_loop_response(&l, &rr).map_err(render_err)?;
+        let rr = &resp.ramp_r;
+        let yr = &resp.ramp_y;
         let pr = Panel::new("time t (s)", "ΔR relative to the start (cm)")
             .with(
                 Series::line(
@@ -962,7 +1107,7 @@ fn controller_section(s: &Session, b: &mut Vec<Block>) -> Result<Option<String>,
         let pe = Panel::new("time t (s)", "error r − y (cm)").with(Series::line(
             "e",
             rr.iter()
-                .zip(&yr)
+                .zip(yr)
                 .enumerate()
                 .map(|(k, (a, y))| (t(k), a - y))
                 .collect(),
@@ -990,7 +1135,15 @@ fn controller_section(s: &Session, b: &mut Vec<Block>) -> Result<Option<String>,
         b,
         "Ready to paste: the same difference equation, saturation and anti-windup as the simulated controller (softpid_controller.c next to this report). Call softpid_pid_step every SOFTPID_TS seconds.",
     );
-    let src = ccode::c_source(cfg, &s.name);
+    let mut src = ccode::c_source(cfg, &s.name);
+    if let Some(a) = &s.verification.adopted
+        && a.kind == AdoptionKind::NoneQualified
+    {
+        src = format!(
+            "/* NOT VERIFIED on the plant: {}. This is the tuned design ({}), not a qualified controller. */\n{src}",
+            a.verdict, a.name
+        );
+    }
     b.push(Block::Code {
         lang: "c".into(),
         text: src.clone(),

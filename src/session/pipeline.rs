@@ -18,7 +18,7 @@ use super::{
 use crate::control::design::design;
 use crate::control::{Pid, PidConfig, Tf};
 use crate::experiment::{Dataset, PrbsDesign, PrbsKind, run_design};
-use crate::ident::order_table::{Stat, TableSpec, order_table};
+use crate::ident::order_table::{OrderTable, Stat, TableSpec, order_table};
 use crate::ident::{FitOptions, Model, Structure};
 use crate::plant::Finger;
 use crate::sim::candidates::{CandidateModels, NamedModel, baseline_config, fit_baseline};
@@ -136,6 +136,25 @@ fn finite_stat(s: &mut Option<Stat>) {
     }
 }
 
+/// A table as a session stores it: per-trial cells dropped, statistics that are not finite
+/// numbers removed.
+pub fn sanitise_table(t: &mut OrderTable) {
+    for r in &mut t.rows {
+        for st in [
+            &mut r.aic,
+            &mut r.bic,
+            &mut r.fpe,
+            &mut r.rmse,
+            &mut r.fit,
+            &mut r.val_rmse,
+            &mut r.val_fit,
+        ] {
+            finite_stat(st);
+        }
+    }
+    t.cells.clear();
+}
+
 /// Drop statistics that are not finite numbers (a session file holds none).
 pub fn sanitise_model(m: &mut Model) {
     if m.std.as_ref().is_some_and(|sd| {
@@ -211,20 +230,7 @@ pub fn identify(s: &mut Session) -> Result<(), StepError> {
             .ok_or_else(|| f("no order could be fitted".into()))?,
     };
     let model = refit(&spec, chosen, table.nk, &trials[0]).map_err(f)?;
-    for r in &mut table.rows {
-        for st in [
-            &mut r.aic,
-            &mut r.bic,
-            &mut r.fpe,
-            &mut r.rmse,
-            &mut r.fit,
-            &mut r.val_rmse,
-            &mut r.val_fit,
-        ] {
-            finite_stat(st);
-        }
-    }
-    table.cells.clear();
+    sanitise_table(&mut table);
     s.identification.order_table = Some(table);
     s.identification.model = Some(model);
     Ok(())
