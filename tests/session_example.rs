@@ -38,10 +38,13 @@ fn committed_example_loads_and_reproduces_bit_for_bit() {
     let table = s.identification.order_table.as_ref().unwrap();
     assert!(table.recommended.is_some());
     assert!(s.controller.result.is_some());
+    assert!(s.verification.result.is_some() && s.verification.adopted.is_some());
     pipeline::check_reproducible(&s).unwrap();
-    // Bit for bit: the re-run session serialises to exactly the same bytes.
-    let mut again = s.clone();
-    pipeline::run_all(&mut again).unwrap();
+    // Bit for bit: every step re-run from the default scenario serialises to exactly the
+    // file's bytes. (`run_all` on the loaded file would verify the adopted controller as the
+    // user's row — the Tune settings hold it after the adoption — so it starts from the
+    // scenario, as the file was made.)
+    let again = pipeline::example_session().unwrap();
     assert_eq!(
         again.to_json_string().unwrap(),
         std::fs::read_to_string(EXAMPLE).unwrap()

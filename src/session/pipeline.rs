@@ -569,6 +569,37 @@ pub fn check_reproducible(s: &Session) -> Result<(), String> {
             return Err("controller.result differs when the tuning is run again".into());
         }
     }
+    if let Some(v) = &s.verification.result {
+        // The table is re-run with the user's row as stored (after an adoption the Tune
+        // settings hold the adopted controller, not the one that was verified as the user's).
+        let user = v
+            .candidates
+            .last()
+            .filter(|c| c.candidate.name == crate::sim::candidates::USER_CANDIDATE)
+            .map(|c| c.candidate.config.clone());
+        let adopted = s.verification.adopted.clone();
+        let controller = r.controller.clone();
+        verify_with(&mut r, user.as_ref(), &|_, _| {}, &|| false).map_err(|e| e.to_string())?;
+        if r.verification.result != s.verification.result {
+            return Err("verification.result differs when the candidates are run again".into());
+        }
+        if let Some(a) = adopted {
+            let choice = match a.kind {
+                AdoptionKind::ChosenByUser => a.candidate,
+                _ => None,
+            };
+            if a.kind == AdoptionKind::NoneQualified {
+                r.controller = controller;
+            }
+            adopt(&mut r, choice).map_err(|e| e.to_string())?;
+            if r.verification.adopted != s.verification.adopted || r.controller != s.controller {
+                return Err(
+                    "verification.adopted or the adopted controller differs when adopted again"
+                        .into(),
+                );
+            }
+        }
+    }
     if s.simulation.result.is_some() {
         simulate(&mut r).map_err(|e| e.to_string())?;
         if r.simulation.result != s.simulation.result {
