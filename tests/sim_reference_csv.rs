@@ -218,3 +218,15 @@ proptest! {
         prop_assert_eq!(bits(&r2), bits(&r));
     }
 }
+
+#[test]
+fn too_few_rows_is_reported_at_the_last_line_whatever_the_line_ends() {
+    for end in ["\n", "\r\n", "\r"] {
+        let text = ["# one row only", "t,r", "0,1", ""].join(end);
+        assert_eq!(
+            err(&text),
+            "ref.csv, line 3: a reference file needs at least two data rows",
+            "{end:?}"
+        );
+    }
+}

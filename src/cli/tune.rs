@@ -190,7 +190,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         ..ControllerSettings::default()
     };
     // An invalid controller structure is the user's input (exit 2), checked before the design.
-    Pid::new(settings.pid_config(
+    let template = Pid::new(settings.pid_config(
         Gains {
             kp: 0.0,
             ki: 0.0,
@@ -224,15 +224,6 @@ pub fn run(args: Args) -> Result<(), CliError> {
         )),
         _ => {}
     }
-    let template = Pid::new(settings.pid_config(
-        Gains {
-            kp: 0.0,
-            ki: 0.0,
-            kd: 0.0,
-        },
-        ts,
-    ))
-    .map_err(CliError::bad)?;
     let mut optimiser_report = Value::Null;
     if let Some(o) = &d.optimiser {
         let zn_rmse = analyse(

@@ -420,7 +420,7 @@ impl Reference {
         if t.len() < 2 {
             return Err(SimError::Csv {
                 file: name.to_string(),
-                line: text.lines().count(),
+                line: csv.lines().count(),
                 msg: "a reference file needs at least two data rows".into(),
             });
         }
