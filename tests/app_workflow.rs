@@ -122,9 +122,11 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
     select(&mut a, FieldId::AcceptController);
     a.apply(Action::Activate);
     assert!(a.done[Step::Tune.index()]);
-    assert_eq!(a.step, Step::Simulate);
+    assert_eq!(a.step, Step::Verify, "accepting goes on to Verify");
 
-    // 6 Simulate: live at 1×, paused (no samples arrive), resumed at max speed.
+    // 7 Simulate (the walk's controller is the Tune one: Verify is tested below): live at
+    // 1×, paused (no samples arrive), resumed at max speed.
+    a.apply(Action::GoTo(Step::Simulate));
     select(&mut a, FieldId::SimRun);
     a.apply(Action::Activate);
     std::thread::sleep(Duration::from_millis(300));
@@ -179,7 +181,7 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
         a.sim.sweep.len()
     );
 
-    // 7 Report: save as, export the report and the C controller.
+    // 8 Report: save as, export the report and the C controller.
     a.apply(Action::GoTo(Step::Report));
     let file = tmp.path().join("sessions/walk.json");
     select(&mut a, FieldId::SaveAs);
@@ -623,4 +625,272 @@ fn the_new_tune_fields_step_with_the_arrow_keys_and_cycle_their_choices() {
         a.session.controller.result.as_ref().unwrap().pid.derivative,
         Derivative::Filtered { n }
     );
+}
+
+/// The default scenario with a short experiment (4 s), ARMAX orders 1–3 on one trial and the
+/// Ziegler–Nichols design the Tune step opens on: what the Verify step needs, made once.
+fn identified_session() -> Session {
+    static S: std::sync::OnceLock<Session> = std::sync::OnceLock::new();
+    S.get_or_init(|| {
+        let tmp = tempfile::tempdir().unwrap();
+        let mut a = app_in(tmp.path());
+        a.autosave_enabled = false;
+        a.apply(Action::GoTo(Step::Experiment));
+        a.apply(Action::SetField(FieldId::Duration, "4".into()));
+        select(&mut a, FieldId::RunExperiment);
+        a.apply(Action::Activate);
+        assert!(a.wait_for_jobs(Duration::from_secs(60)));
+        a.apply(Action::GoTo(Step::Identify));
+        a.apply(Action::SetField(FieldId::MaxOrder, "3".into()));
+        a.apply(Action::SetField(FieldId::Trials, "1".into()));
+        select(&mut a, FieldId::RunIdentify);
+        a.apply(Action::Activate);
+        assert!(a.wait_for_jobs(Duration::from_secs(120)));
+        assert!(a.session.identification.model.is_some(), "{:?}", a.status);
+        let r = a.session.controller.result.as_ref().unwrap();
+        assert!(r.stable, "the ZN design Tune opens on is stable");
+        a.session.clone()
+    })
+    .clone()
+}
+
+/// The app on [`identified_session`] at the Verify step (no autosave).
+fn verify_app(dir: &Path) -> App {
+    let mut a = App::with_session(
+        identified_session(),
+        None,
+        root().join("assets/fingers"),
+        dir.join("sessions"),
+    );
+    a.autosave_enabled = false;
+    a.apply(Action::GoTo(Step::Verify));
+    a
+}
+
+/// Enter on [Run verification on the finger].
+fn start_verification(a: &mut App) {
+    select(a, FieldId::RunVerification);
+    a.apply(Action::Activate);
+}
+
+#[test]
+fn the_verification_runs_in_the_background_and_the_adopted_row_becomes_the_controller_everywhere() {
+    use softpid::session::AdoptionKind;
+    use softpid::sim::candidates::USER_CANDIDATE;
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = verify_app(tmp.path());
+    assert_eq!(Step::ALL.len(), 8);
+    assert_eq!(Step::Verify.index(), 5);
+    assert_eq!(Step::Verify.title(), "Verify");
+    let labels: Vec<&str> = a.fields(Step::Verify).iter().map(|f| f.label).collect();
+    assert_eq!(
+        labels,
+        [
+            "[ Run verification on the finger ]",
+            "[ Adopt recommended ]"
+        ]
+    );
+    assert!(!a.done[Step::Verify.index()]);
+    let tune_pid = a.session.controller.result.as_ref().unwrap().pid.clone();
+
+    start_verification(&mut a);
+    assert!(a.job(softpid::app::JobKind::Verify).is_some(), "a job");
+    assert!(a.wait_for_jobs(Duration::from_secs(300)), "{:?}", a.status);
+    let v = a.session.verification.result.clone().expect("the table");
+    assert!(v.candidates.len() > 10, "{} candidates", v.candidates.len());
+    // The Tune controller is the last row, judged by the same rules.
+    let user = v.candidates.last().unwrap();
+    assert_eq!(user.candidate.name, USER_CANDIDATE);
+    assert_eq!(user.candidate.config, tune_pid);
+    assert!(a.session.verification.adopted.is_none());
+    assert!(!a.done[Step::Verify.index()], "not done before adopting");
+    assert_eq!(a.list_len(Step::Verify), 2 + v.candidates.len());
+    let rec = v.recommended.expect("a candidate qualifies on the finger");
+    let c = v.candidates[rec].clone();
+    assert!(c.qualifies());
+    // The recommended row is selected and named in the status line.
+    assert_eq!(a.selected_candidate(), Some(rec));
+    assert_eq!(
+        a.selected[Step::Verify.index()],
+        a.verify_rows_start() + rec
+    );
+    assert!(
+        a.status
+            .text
+            .contains(&format!("recommended {}", c.candidate.name)),
+        "{}",
+        a.status.text
+    );
+
+    // [Adopt recommended]: the candidate's configuration is the session's controller and
+    // the Tune working copy, as manual gains.
+    select(&mut a, FieldId::AdoptRecommended);
+    a.apply(Action::Activate);
+    let ad = a.session.verification.adopted.clone().unwrap();
+    assert_eq!(ad.kind, AdoptionKind::Recommended);
+    assert_eq!(ad.candidate, Some(rec));
+    assert!(ad.verified);
+    assert_eq!(
+        a.session.controller.result.as_ref().unwrap().pid,
+        c.candidate.config
+    );
+    assert_eq!(a.tune.cfg, c.candidate.config);
+    assert_eq!(a.tune.method, "manual");
+    assert!(matches!(
+        a.session.controller.settings.method,
+        softpid::session::TuningMethod::Manual { .. }
+    ));
+    assert_eq!(
+        a.status.text,
+        format!("adopted {}: qualifies", c.candidate.name)
+    );
+    assert!(a.done[Step::Verify.index()]);
+    assert!(!a.done[Step::Simulate.index()]);
+    assert!(!a.done[Step::Report.index()]);
+    // Tune shows it: its fields carry the adopted gains and dead-band.
+    let shown = |a: &App, id: FieldId| {
+        a.fields(Step::Tune)
+            .into_iter()
+            .find(|f| f.id == id)
+            .unwrap()
+            .raw
+    };
+    assert_eq!(shown(&a, FieldId::Kp), format!("{}", c.candidate.config.kp));
+    assert_eq!(
+        shown(&a, FieldId::DeadBand),
+        format!("{}", c.candidate.config.dead_band)
+    );
+    assert!(a.tune_adoption_note().unwrap().contains(&c.candidate.name));
+    // What the app adopted is what the session pipeline reproduces (table, adoption,
+    // controller settings and result).
+    softpid::session::pipeline::check_reproducible(&a.session).unwrap();
+
+    // Simulate runs the adopted controller: the live run is the verification's run.
+    a.apply(Action::GoTo(Step::Simulate));
+    a.apply(Action::CycleSpeed);
+    a.apply(Action::CycleSpeed);
+    select(&mut a, FieldId::SimRun);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(180)));
+    let m = a.sim.metrics.as_ref().unwrap();
+    assert!(
+        (m.after_first_flip.rmse - c.metrics.after_first_flip.rmse).abs() < 1e-9,
+        "live {} vs verified {}",
+        m.after_first_flip.rmse,
+        c.metrics.after_first_flip.rmse
+    );
+    assert!(a.done[Step::Verify.index()], "simulating keeps Verify done");
+
+    // Enter on another row adopts the user's choice, whatever its verdict.
+    a.apply(Action::GoTo(Step::Verify));
+    let other = (0..v.candidates.len()).find(|i| *i != rec).unwrap();
+    a.apply(Action::Select(a.verify_rows_start() + other));
+    a.apply(Action::Activate);
+    let ad = a.session.verification.adopted.clone().unwrap();
+    assert_eq!(ad.kind, AdoptionKind::ChosenByUser);
+    assert_eq!(ad.candidate, Some(other));
+    assert_eq!(a.tune.cfg, v.candidates[other].candidate.config);
+    assert_eq!(
+        a.session.controller.result.as_ref().unwrap().pid,
+        v.candidates[other].candidate.config
+    );
+    assert!(!a.done[Step::Simulate.index()], "the controller changed");
+    assert!(
+        a.adoption_line()
+            .contains(&v.candidates[other].candidate.name)
+    );
+
+    // A saved and reopened session restores the step as done, on the adopted row.
+    let file = tmp.path().join("verified.json");
+    a.session.save(&file).unwrap();
+    let (s, _) = Session::load(&file).unwrap();
+    let b = App::with_session(
+        s,
+        Some(file),
+        root().join("assets/fingers"),
+        tmp.path().join("sessions"),
+    );
+    assert!(b.done[Step::Verify.index()]);
+    assert_eq!(b.tune.cfg, v.candidates[other].candidate.config);
+    assert_eq!(b.selected_candidate(), Some(other));
+    assert_eq!(
+        b.session.verification.adopted,
+        a.session.verification.adopted
+    );
+
+    // Changing the controller in Tune ends the adoption: Verify is stale again.
+    a.apply(Action::GoTo(Step::Tune));
+    a.apply(Action::SetField(
+        FieldId::Kp,
+        format!("{}", 0.9 * a.tune.cfg.kp),
+    ));
+    assert!(a.session.verification.adopted.is_none());
+    assert!(!a.done[Step::Verify.index()]);
+    assert!(
+        a.session.verification.result.is_some(),
+        "the table stays to adopt from again"
+    );
+    assert!(a.adoption_line().contains("NOT VERIFIED"));
+}
+
+#[test]
+fn the_verification_shows_its_progress_within_300_ms() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = verify_app(tmp.path());
+    start_verification(&mut a);
+    let t0 = std::time::Instant::now();
+    let j = a.job(softpid::app::JobKind::Verify).expect("a job at once");
+    assert!(!j.label.is_empty(), "a label at once");
+    loop {
+        a.apply(Action::Tick);
+        let j = a.job(softpid::app::JobKind::Verify).unwrap();
+        if j.label != "starting" {
+            assert_eq!(j.label, "designing candidates");
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_millis(300),
+            "no progress after {:?}",
+            t0.elapsed()
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    a.apply(Action::Cancel);
+    assert!(!a.busy());
+}
+
+#[test]
+fn esc_cancels_the_verification_and_keeps_the_previous_table() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = verify_app(tmp.path());
+    start_verification(&mut a);
+    assert!(a.wait_for_jobs(Duration::from_secs(300)), "{:?}", a.status);
+    select(&mut a, FieldId::AdoptRecommended);
+    a.apply(Action::Activate);
+    let table = a.session.verification.result.clone().unwrap();
+    let adopted = a.session.verification.adopted.clone();
+    let controller = a.session.controller.clone();
+    assert!(a.done[Step::Verify.index()]);
+
+    // Again, cancelled once the candidates run on the finger.
+    start_verification(&mut a);
+    let end = std::time::Instant::now() + Duration::from_secs(120);
+    while a
+        .job(softpid::app::JobKind::Verify)
+        .is_some_and(|j| !j.label.ends_with("candidates"))
+    {
+        assert!(std::time::Instant::now() < end, "no candidate progress");
+        a.apply(Action::Tick);
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(a.busy(), "still running: {:?}", a.status);
+    a.apply(Action::Cancel);
+    assert!(!a.busy());
+    assert_eq!(a.status.text, "verification cancelled");
+    std::thread::sleep(Duration::from_millis(200));
+    a.apply(Action::Tick);
+    assert_eq!(a.session.verification.result.as_ref(), Some(&table));
+    assert_eq!(a.session.verification.adopted, adopted);
+    assert_eq!(a.session.controller, controller);
+    assert!(a.done[Step::Verify.index()], "the adoption still holds");
 }

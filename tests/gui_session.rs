@@ -32,7 +32,8 @@ fn quitting_with_unsaved_changes_asks_first() {
 fn a_saved_session_opens_through_the_path_bar() {
     let tmp = tempfile::tempdir().unwrap();
     // A session with a model and a tuned controller, saved by the app core.
-    let text = std::fs::read_to_string(root().join("tests/data/reference/closedloop/armax2.json")).unwrap();
+    let text = std::fs::read_to_string(root().join("tests/data/reference/closedloop/armax2.json"))
+        .unwrap();
     let m: Model = serde_json::from_str(&text).unwrap();
     let file = tmp.path().join("other.json");
     let mut a = app_in(tmp.path());
@@ -54,7 +55,7 @@ fn a_saved_session_opens_through_the_path_bar() {
 
     // A fresh window on the default scenario opens it.
     let mut h = harness(app_in(tmp.path()));
-    click(&mut h, "7 Report");
+    click(&mut h, "8 Report");
     click(&mut h, "Open…");
     assert!(h.state().app.prompt.is_some());
     type_into(&mut h, "prompt text", &file.display().to_string());

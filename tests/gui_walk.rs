@@ -1,7 +1,8 @@
-//! The desktop window driven headlessly by egui_kittest (no GPU): a click-through of all
-//! seven steps on the default scenario — the experiment, the identification, the model
-//! choice in the order table, Ziegler–Nichols then a typed kp, the live simulation to its
-//! end — and a session saved through the Save-as prompt, checked against the app's state.
+//! The desktop window driven headlessly by egui_kittest (no GPU): a click-through of the
+//! steps on the default scenario — the experiment, the identification, the model choice in
+//! the order table, Ziegler–Nichols then a typed kp, the live simulation to its end — and a
+//! session saved through the Save-as prompt, checked against the app's state; and the Verify
+//! step: the candidate table on the finger, a row adopted by a click and by Adopt recommended.
 #![cfg(feature = "gui")]
 #![allow(clippy::unwrap_used)]
 
@@ -9,6 +10,7 @@ mod gui_common;
 
 use std::time::Duration;
 
+use egui_kittest::kittest::Queryable;
 use gui_common::{app_in, click, click_containing, frames, harness, settle, type_into};
 use softpid::app::{Speed, Step};
 use softpid::session::Session;
@@ -108,9 +110,15 @@ fn clicks_through_every_step_runs_the_simulation_to_the_end_and_saves_the_sessio
         "kp = ku/2 keeps the loop stable"
     );
     click(&mut h, "Accept controller");
-    assert_eq!(h.state().app.step, Step::Simulate);
+    assert_eq!(
+        h.state().app.step,
+        Step::Verify,
+        "accepting goes on to Verify"
+    );
 
-    // 6 Simulate: speed to max (click the speed twice), run to the end.
+    // 7 Simulate (the Tune controller; Verify has its own test below): speed to max (click
+    // the speed twice), run to the end.
+    click(&mut h, "7 Simulate");
     click(&mut h, "1×");
     click(&mut h, "10×");
     assert_eq!(h.state().app.sim.speed, Speed::Max);
@@ -130,8 +138,8 @@ fn clicks_through_every_step_runs_the_simulation_to_the_end_and_saves_the_sessio
     );
     assert!(h.state().app.done[Step::Simulate.index()]);
 
-    // 7 Report: Save as… with a typed path.
-    click(&mut h, "7 Report");
+    // 8 Report: Save as… with a typed path.
+    click(&mut h, "8 Report");
     click(&mut h, "Save as…");
     assert!(h.state().app.prompt.is_some());
     let file = tmp.path().join("walk.json");
@@ -158,4 +166,103 @@ fn clicks_through_every_step_runs_the_simulation_to_the_end_and_saves_the_sessio
     let r = s.simulation.result.as_ref().unwrap();
     let m = app.sim.metrics.as_ref().unwrap();
     assert_eq!(r.controller.metrics.main.rmse, m.main.rmse);
+}
+
+/// The default scenario with a short experiment and ARMAX orders 1–3 on one trial, run
+/// headlessly: the Tune step holds the Ziegler–Nichols design.
+fn identified(dir: &std::path::Path) -> softpid::app::App {
+    use softpid::app::{Action, FieldId};
+    let mut a = app_in(dir);
+    a.autosave_enabled = false;
+    let press = |a: &mut softpid::app::App, id: FieldId| {
+        let i = a.fields(a.step).iter().position(|f| f.id == id).unwrap();
+        a.apply(Action::Select(i));
+        a.apply(Action::Activate);
+    };
+    a.apply(Action::GoTo(Step::Experiment));
+    a.apply(Action::SetField(FieldId::Duration, "4".into()));
+    press(&mut a, FieldId::RunExperiment);
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    a.apply(Action::GoTo(Step::Identify));
+    a.apply(Action::SetField(FieldId::MaxOrder, "3".into()));
+    a.apply(Action::SetField(FieldId::Trials, "1".into()));
+    press(&mut a, FieldId::RunIdentify);
+    assert!(a.wait_for_jobs(Duration::from_secs(120)));
+    assert!(a.session.controller.result.is_some(), "{:?}", a.status);
+    a.apply(Action::GoTo(Step::Tune));
+    a
+}
+
+#[test]
+fn verify_runs_every_candidate_and_a_click_on_a_row_or_adopt_recommended_sets_the_controller() {
+    use softpid::session::AdoptionKind;
+    let tmp = tempfile::tempdir().unwrap();
+    let mut h = harness(identified(tmp.path()));
+    // Accepting the controller goes on to Verify.
+    click(&mut h, "Accept controller");
+    assert_eq!(h.state().app.step, Step::Verify);
+    click(&mut h, "Run verification on the finger");
+    assert!(
+        h.state().app.busy(),
+        "the verification runs off the UI thread"
+    );
+    frames(&mut h, 2);
+    assert!(
+        h.query_by_label_contains("verifying on the finger")
+            .is_some(),
+        "a progress bar while it runs"
+    );
+    assert!(settle(&mut h, Duration::from_secs(300)));
+    let v = h.state().app.session.verification.result.clone().unwrap();
+    let rec = v.recommended.expect("a candidate qualifies");
+    assert_eq!(h.state().app.selected_candidate(), Some(rec));
+
+    // A click on a neighbouring row adopts the user's choice.
+    let other = if rec > 0 { rec - 1 } else { rec + 1 };
+    let name = &v.candidates[other].candidate.name;
+    click(&mut h, name);
+    let app = &h.state().app;
+    let ad = app.session.verification.adopted.as_ref().unwrap();
+    assert_eq!(ad.kind, AdoptionKind::ChosenByUser);
+    assert_eq!(ad.candidate, Some(other));
+    assert_eq!(app.tune.cfg, v.candidates[other].candidate.config);
+    assert_eq!(
+        app.session.controller.result.as_ref().unwrap().pid,
+        v.candidates[other].candidate.config
+    );
+
+    // [Adopt recommended], then a click on the recommended (*) row: the same controller.
+    let c = &v.candidates[rec];
+    click(&mut h, "Adopt recommended");
+    let app = &h.state().app;
+    let ad = app.session.verification.adopted.as_ref().unwrap();
+    assert_eq!(ad.kind, AdoptionKind::Recommended);
+    assert!(ad.verified);
+    assert_eq!(app.tune.cfg, c.candidate.config);
+    assert_eq!(
+        app.session.controller.result.as_ref().unwrap().pid,
+        c.candidate.config
+    );
+    assert!(app.done[Step::Verify.index()]);
+    click(&mut h, &format!("*√ {}", c.candidate.name));
+    let app = &h.state().app;
+    assert_eq!(
+        app.session.verification.adopted.as_ref().unwrap().candidate,
+        Some(rec)
+    );
+    assert_eq!(app.tune.cfg, c.candidate.config);
+    assert!(
+        app.status
+            .text
+            .starts_with(&format!("adopted {}", c.candidate.name)),
+        "{}",
+        app.status.text
+    );
+
+    // Tune shows the adopted controller.
+    click(&mut h, "5 Tune");
+    assert!(
+        h.query_by_label_contains(&format!("adopted in Verify: {}", c.candidate.name))
+            .is_some()
+    );
 }

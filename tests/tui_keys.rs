@@ -117,7 +117,8 @@ fn every_screen_renders_at_every_size_without_panicking() {
     a.apply(Action::UseModel(Box::new(
         serde_json::from_str(
             &std::fs::read_to_string(
-                PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/reference/closedloop/armax2.json"),
+                PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+                    .join("tests/data/reference/closedloop/armax2.json"),
             )
             .unwrap(),
         )
@@ -146,5 +147,81 @@ fn every_screen_renders_at_every_size_without_panicking() {
                 assert!(text.contains(step.title()), "{step:?} at {w}×{h}:\n{text}");
             }
         }
+    }
+}
+
+#[test]
+fn digits_go_to_all_eight_steps_and_a_click_on_a_candidate_row_selects_it() {
+    let a = app();
+    assert_eq!(
+        map_key(&a, key(KeyCode::Char('6'))),
+        Some(Action::GoTo(Step::Verify))
+    );
+    assert_eq!(
+        map_key(&a, key(KeyCode::Char('8'))),
+        Some(Action::GoTo(Step::Report))
+    );
+    assert_eq!(map_key(&a, key(KeyCode::Char('9'))), None);
+
+    // The example session carries a candidate table (and its adoption).
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let (s, _) = softpid::session::Session::load(root.join("sessions/example.json")).unwrap();
+    let mut a = App::with_session(
+        s,
+        None,
+        root.join("assets/fingers"),
+        PathBuf::from("no-such-dir"),
+    );
+    a.autosave_enabled = false;
+    a.apply(Action::GoTo(Step::Verify));
+    let n = a
+        .session
+        .verification
+        .result
+        .as_ref()
+        .unwrap()
+        .candidates
+        .len();
+    assert_eq!(a.list_len(Step::Verify), a.verify_rows_start() + n);
+    let click = |col, row| MouseEvent {
+        kind: MouseEventKind::Down(MouseButton::Left),
+        column: col,
+        row,
+        modifiers: KeyModifiers::NONE,
+    };
+    let l = softpid::tui::ui::layout(ratatui::layout::Rect::new(0, 0, 100, 30), &a).unwrap();
+    let (rows, first) = softpid::tui::ui::verify_table_rows(&l, &a).unwrap();
+    assert!(rows.height >= 5, "{rows:?}");
+    let start = a.verify_rows_start();
+    assert_eq!(
+        map_mouse(&a, click(rows.x + 3, rows.y + 2), 100, 30),
+        Some(Action::Select(start + first + 2))
+    );
+    // The selected row stays on screen as the selection walks the whole table.
+    a.apply(Action::Select(start));
+    for _ in 0..n + 2 {
+        a.apply(Action::Down);
+        let (rows, first) = softpid::tui::ui::verify_table_rows(&l, &a).unwrap();
+        if let Some(i) = a.selected_candidate() {
+            assert!(
+                i >= first && i < first + rows.height as usize,
+                "row {i} not in {first}..+{}",
+                rows.height
+            );
+            let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
+            t.draw(|f| f.render_widget(&a, f.area())).unwrap();
+            let text = format!("{}", t.backend());
+            assert!(
+                text.contains(&format!("{} of {n} candidates", i + 1)),
+                "{text}"
+            );
+        }
+    }
+    assert_eq!(a.selected_candidate(), Some(n - 1));
+    // Every size renders the table without panicking.
+    for (w, h) in [(40, 12), (60, 16), (80, 24), (160, 50), (250, 70)] {
+        let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
+        t.draw(|f| f.render_widget(&a, f.area())).unwrap();
+        assert!(format!("{}", t.backend()).contains("Verify"), "{w}×{h}");
     }
 }

@@ -24,8 +24,8 @@ fn select(a: &mut App, id: FieldId) {
     a.apply(Action::Select(i));
 }
 
-/// The default scenario walked through Experiment, Identify (orders 1–4, 2 trials) and Tune
-/// (Ziegler–Nichols), with a snapshot of every screen on the way.
+/// The default scenario walked through Experiment, Identify (orders 1–4, 2 trials), Tune
+/// (Ziegler–Nichols) and, last, Verify, with a snapshot of every screen on the way.
 #[test]
 fn every_screen_at_100x30_and_40x12() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
@@ -85,4 +85,16 @@ fn every_screen_at_100x30_and_40x12() {
     a.apply(Action::Quit);
     insta::assert_snapshot!("quit_dialog", render(&a, 40, 12));
     insta::assert_snapshot!("too_small", render(&a, 39, 11));
+
+    // Verify last (the screens above keep the Tune step's controller): the candidate table
+    // on the finger, the recommended row adopted with Enter.
+    a.apply(Action::Confirm(false));
+    a.apply(Action::GoTo(Step::Verify));
+    select(&mut a, FieldId::RunVerification);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(300)));
+    assert!(a.selected_candidate().is_some(), "{:?}", a.status);
+    a.apply(Action::Activate);
+    assert!(a.session.verification.adopted.is_some(), "{:?}", a.status);
+    insta::assert_snapshot!("verify", both(&a));
 }

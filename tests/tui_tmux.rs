@@ -1,8 +1,10 @@
-//! End to end: the real `softpid` binary in a tmux pane (100×30). Starts it, walks the seven
+//! End to end: the real `softpid` binary in a tmux pane (100×30). Starts it, walks the eight
 //! steps with `send-keys` (running the experiment and the identification, applying
-//! Ziegler–Nichols and changing a gain, running the live simulation), saves, quits; asserts on `capture-pane` text at
-//! each step, on the saved session file, and that the terminal is back to normal after
-//! quitting (alternate screen off, the shell's output visible).
+//! Ziegler–Nichols and changing a gain, running the plant verification and adopting the
+//! recommended candidate, running the live simulation), saves, exports the report, quits;
+//! asserts on `capture-pane` text at each step, on the saved session file and the exported C
+//! controller, and that the terminal is back to normal after quitting (alternate screen off,
+//! the shell's output visible).
 //!
 //! Needs tmux (`.ci/run` installs it); without it the test prints why and passes.
 #![allow(clippy::unwrap_used)]
@@ -68,7 +70,7 @@ fn repeat(k: &'static str, n: usize) -> Vec<&'static str> {
 }
 
 #[test]
-fn walks_all_seven_steps_in_the_real_binary_saves_and_restores_the_terminal() {
+fn walks_all_eight_steps_in_the_real_binary_saves_and_restores_the_terminal() {
     if !common::tool_present_or_skip(
         Command::new("tmux").arg("-V").output().is_ok(),
         "tmux",
@@ -161,9 +163,27 @@ fn walks_all_seven_steps_in_the_real_binary_saves_and_restores_the_terminal() {
     let s = t.wait_for("gains by manual", 10);
     assert!(s.contains("loop type 2"), "{s}");
 
-    // 6 Simulate: live at 1×, pause, then max speed to the end, baseline on.
+    // 6 Verify: every candidate and the Tune controller on the finger; the recommended row
+    // is selected when the table arrives, and Enter on it adopts it.
     t.keys(&["Tab"]);
-    t.wait_for("▶6 Simulate", 10);
+    let s = t.wait_for("▶6 Verify", 10);
+    assert!(s.contains("[ Run verification on the finger ]"), "{s}");
+    t.keys(&["Enter"]);
+    let s = t.wait_for("verified ", 180);
+    assert!(s.contains("candidates ("), "the table: {s}");
+    assert!(s.contains("★"), "a recommended row: {s}");
+    assert!(s.contains("NOT VERIFIED"), "nothing adopted yet: {s}");
+    t.keys(&["Enter"]);
+    let s = t.wait_for("adopted ", 10);
+    assert!(
+        s.contains("★✔"),
+        "the recommended row is the adopted one: {s}"
+    );
+    assert!(s.contains("(recommended), verified"), "{s}");
+
+    // 7 Simulate: live at 1×, pause, then max speed to the end, baseline on.
+    t.keys(&["Tab"]);
+    t.wait_for("▶7 Simulate", 10);
     t.keys(&["Down", "Enter"]);
     t.wait_for("[ Pause ]", 10);
     t.keys(&["Space"]);
@@ -175,15 +195,22 @@ fn walks_all_seven_steps_in_the_real_binary_saves_and_restores_the_terminal() {
     assert!(s.contains("baseline"), "{s}");
     assert!(s.contains("RMSE"), "{s}");
 
-    // 7 Report: save (the prompt offers sessions/NAME.json).
+    // 8 Report: save (the prompt offers sessions/NAME.json), then export the report into
+    // the folder the prompt offers (report/).
     t.keys(&["Tab"]);
-    let s = t.wait_for("▶7 Report", 10);
+    let s = t.wait_for("▶8 Report", 10);
     assert!(s.contains("not saved yet"), "{s}");
     t.keys(&["s"]);
     t.wait_for("save session as", 10);
     t.keys(&["Enter"]);
     let s = t.wait_for("session saved to", 20);
     assert!(s.contains("sessions/thesis.json"), "{s}");
+    t.keys(&repeat("Down", 3));
+    t.keys(&["Enter"]);
+    t.wait_for("export the report into folder", 10);
+    t.keys(&["Enter"]);
+    let s = t.wait_for("written ", 60);
+    assert!(s.contains("report.html"), "{s}");
 
     // Quit: nothing unsaved, so no question; the shell gets the terminal back.
     t.keys(&["q"]);
@@ -205,15 +232,40 @@ fn walks_all_seven_steps_in_the_real_binary_saves_and_restores_the_terminal() {
         3
     );
     assert!(sess.identification.model.is_some());
-    let r = sess.controller.result.unwrap();
+    // The verification's table and the adoption: the controller is the recommended row's.
+    let v = sess.verification.result.as_ref().unwrap();
+    let a = sess.verification.adopted.as_ref().unwrap();
+    assert_eq!(a.kind, softpid::session::AdoptionKind::Recommended);
+    assert_eq!(a.candidate, v.recommended);
+    assert!(a.verified);
+    let cand = &v.candidates[a.candidate.unwrap()];
+    // The last row is the Tune controller as it was: ZN with kp up by the coarse step.
+    let user = v.candidates.last().unwrap();
+    assert_eq!(
+        user.candidate.name,
+        softpid::sim::candidates::USER_CANDIDATE
+    );
+    let r = sess.controller.result.clone().unwrap();
     let zn = softpid::control::TuningRule::ZnPid
         .gains(r.ultimate.unwrap().ku, r.ultimate.unwrap().pu.unwrap())
         .unwrap();
     assert!(
-        (r.pid.kp - 1.1 * zn.kp).abs() < 1e-9 * zn.kp,
-        "kp changed by the coarse step"
+        (user.candidate.config.kp - 1.1 * zn.kp).abs() < 1e-9 * zn.kp,
+        "the Tune row has kp changed by the coarse step"
     );
-    assert!(r.stable);
+    assert_eq!(r.pid, cand.candidate.config, "the adopted controller");
+    // Stable on its design model (which may be a neighbour of the session's model).
+    assert_eq!(cand.model_loop_stable, Some(true));
+    // The exported C controller carries the adopted gains, exactly.
+    let c = std::fs::read_to_string(tmp.path().join("report/softpid_controller.c")).unwrap();
+    let kp: f64 = c
+        .lines()
+        .find_map(|l| l.strip_prefix("#define SOFTPID_KP "))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no SOFTPID_KP in\n{c}"));
+    assert_eq!(kp, cand.candidate.config.kp);
+    assert_eq!(kp, r.pid.kp);
     assert!(
         !Path::new(&tmp.path().join("sessions/.autosave.json")).exists(),
         "clean quit removes the autosave"

@@ -107,6 +107,10 @@ pub enum FieldId {
     Optimise,
     /// Button: accept the controller.
     AcceptController,
+    /// Button: run the plant verification (every candidate on the finger).
+    RunVerification,
+    /// Button: adopt the recommended candidate.
+    AdoptRecommended,
     /// Live simulation speed.
     SimSpeed,
     /// Button: run / pause / resume the live simulation.
@@ -287,6 +291,10 @@ pub mod labels {
     pub const ANTI_WINDUP: &str = "anti-windup";
     /// [`super::FieldId::TrackingTime`].
     pub const TRACKING_TIME: &str = "tracking time Tt (s)";
+    /// [`super::FieldId::RunVerification`].
+    pub const RUN_VERIFICATION: &str = "[ Run verification on the finger ]";
+    /// [`super::FieldId::AdoptRecommended`].
+    pub const ADOPT_RECOMMENDED: &str = "[ Adopt recommended ]";
 }
 
 /// Filter coefficient given to a derivative switched to filtered, rad/s.
@@ -445,6 +453,10 @@ impl App {
                     button(F::AcceptController, "[ Accept controller ]"),
                 ]
             }
+            Step::Verify => vec![
+                button(F::RunVerification, labels::RUN_VERIFICATION),
+                button(F::AdoptRecommended, labels::ADOPT_RECOMMENDED),
+            ],
             Step::Report => vec![
                 button(F::Save, "[ Save ]"),
                 button(F::SaveAs, "[ Save as… ]"),
@@ -502,8 +514,19 @@ impl App {
 
     /// Length of the selectable list of `step` (fields plus table rows).
     pub fn list_len(&self, step: Step) -> usize {
-        let rows = match (step, &self.session.identification.order_table) {
-            (Step::Identify, Some(t)) => t.rows.len(),
+        let rows = match step {
+            Step::Identify => self
+                .session
+                .identification
+                .order_table
+                .as_ref()
+                .map_or(0, |t| t.rows.len()),
+            Step::Verify => self
+                .session
+                .verification
+                .result
+                .as_ref()
+                .map_or(0, |v| v.candidates.len()),
             _ => 0,
         };
         self.fields(step).len() + rows
@@ -708,6 +731,8 @@ impl App {
             | F::ImportCsv
             | F::Optimise
             | F::AcceptController
+            | F::RunVerification
+            | F::AdoptRecommended
             | F::Save
             | F::SaveAs
             | F::Open
@@ -1052,6 +1077,7 @@ impl App {
             | F::RunExperiment
             | F::ImportCsv => Step::Experiment,
             F::Save | F::SaveAs | F::Open | F::ExportReport | F::ExportC => Step::Report,
+            F::RunVerification | F::AdoptRecommended => Step::Verify,
             F::Structure
             | F::MinOrder
             | F::MaxOrder
@@ -1216,7 +1242,7 @@ impl App {
             self.say(
                 Level::Info,
                 format!(
-                    "{label} = {shown}: acts in the simulation (step 6); the loop analysis is of the linear loop"
+                    "{label} = {shown}: acts in the simulation (step 7); the loop analysis is of the linear loop"
                 ),
             );
         }
@@ -1334,6 +1360,14 @@ impl App {
                 return;
             }
         }
+        if self.step == Step::Verify
+            && self.selected[Step::Verify.index()] >= self.verify_rows_start()
+        {
+            if let Some(i) = self.selected_candidate() {
+                self.adopt_candidate(Some(i));
+            }
+            return;
+        }
         let Some(f) = self.selected_field() else {
             return;
         };
@@ -1420,12 +1454,27 @@ impl App {
                 self.run_optimiser();
                 Ok(())
             }
+            F::RunVerification => {
+                self.run_verification();
+                Ok(())
+            }
+            F::AdoptRecommended => {
+                if self.session.verification.result.is_none() {
+                    Err("no candidate table yet: Run verification first".into())
+                } else {
+                    self.adopt_candidate(None);
+                    Ok(())
+                }
+            }
             F::AcceptController => match &self.tune_view {
                 Some(v) if v.analysis.as_ref().is_some_and(|a| a.stable) => {
                     self.done[Step::Tune.index()] = true;
                     self.dirty = true;
-                    self.step = Step::Simulate;
-                    self.say(Level::Info, "controller accepted");
+                    self.step = Step::Verify;
+                    self.say(
+                        Level::Info,
+                        "controller accepted: now verify it and the candidate designs on the finger",
+                    );
                     Ok(())
                 }
                 _ => Err("the closed loop is not stable: change the gains first".into()),

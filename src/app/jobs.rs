@@ -25,6 +25,8 @@ pub enum JobKind {
     Identify,
     /// Optimising the PID gains.
     Optimise,
+    /// The plant verification: every candidate controller on the finger.
+    Verify,
     /// The live closed-loop simulation.
     Simulate,
     /// The robustness sweep.
@@ -40,6 +42,7 @@ impl JobKind {
             Self::Experiment => "experiment",
             Self::Identify => "identification",
             Self::Optimise => "optimiser",
+            Self::Verify => "verification",
             Self::Simulate => "simulation",
             Self::Sweep => "robustness sweep",
             Self::Export => "export",

@@ -1,12 +1,13 @@
 //! The workflow shared by the front ends (docs/architecture.md §2): steps, editable parameters,
 //! [`Action`]s, background jobs and results.
 //!
-//! [`App`] is one state machine over the seven steps of the guided walk (Finger, Experiment,
-//! Identify, Validate, Tune, Simulate, Report). A front end renders `&App` and turns keys or
-//! clicks into [`Action`]s fed to [`App::apply`], the only way state changes. Anything that
-//! may take longer than ~50 ms (the experiment, identification, the optimiser, the live
-//! simulation, sweeps, exports) runs on a worker thread ([`jobs`]) and reports progress over
-//! a channel that [`Action::Tick`] drains; results are written back into the app's data.
+//! [`App`] is one state machine over the eight steps of the guided walk (Finger, Experiment,
+//! Identify, Validate, Tune, Verify, Simulate, Report). A front end renders `&App` and turns
+//! keys or clicks into [`Action`]s fed to [`App::apply`], the only way state changes.
+//! Anything that may take longer than ~50 ms (the experiment, identification, the optimiser,
+//! the plant verification, the live simulation, sweeps, exports) runs on a worker thread
+//! ([`jobs`]) and reports progress over a channel that [`Action::Tick`] drains; results are
+//! written back into the app's data.
 //!
 //! Units follow docs/architecture.md §3: ts in s, u in actuation units, y = ΔR in cm, gains of the
 //! parallel PID C(z) = kp + ki·Ts/(z−1) + kd·(z−1)/Ts. No UI toolkit types appear here.
@@ -19,6 +20,7 @@ mod sessions;
 pub mod simulate;
 pub mod text;
 pub mod tune;
+pub mod verify;
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -39,7 +41,7 @@ pub use jobs::{JobCtx, JobEvent, JobKind, RunningJob, Waker};
 pub use simulate::{SimOutput, SimView, Speed};
 pub use tune::{LocusPoint, TuneView};
 
-/// The seven steps of the guided walk, in order.
+/// The eight steps of the guided walk, in order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Step {
     /// Pick or edit the finger definition.
@@ -52,6 +54,8 @@ pub enum Step {
     Validate,
     /// Design the discrete PID.
     Tune,
+    /// Run the candidate controllers (and the Tune one) on the finger; adopt one.
+    Verify,
     /// Live ramp tracking on the nonlinear finger.
     Simulate,
     /// Save the session, export the report and the C controller.
@@ -59,13 +63,17 @@ pub enum Step {
 }
 
 impl Step {
+    /// Number of steps.
+    pub const COUNT: usize = 8;
+
     /// All steps in order.
-    pub const ALL: [Step; 7] = [
+    pub const ALL: [Step; Step::COUNT] = [
         Step::Finger,
         Step::Experiment,
         Step::Identify,
         Step::Validate,
         Step::Tune,
+        Step::Verify,
         Step::Simulate,
         Step::Report,
     ];
@@ -88,6 +96,7 @@ impl Step {
             Step::Identify => "Identify",
             Step::Validate => "Validate",
             Step::Tune => "Tune",
+            Step::Verify => "Verify",
             Step::Simulate => "Simulate",
             Step::Report => "Report",
         }
@@ -240,6 +249,8 @@ pub enum JobOutput {
     Model(usize, Box<Model>),
     /// Live simulation or sweep output.
     Sim(SimOutput),
+    /// The plant verification's candidate table.
+    Verification(Box<crate::sim::Verification>),
     /// Files were written (report, C source).
     Written(Vec<PathBuf>),
     /// The session was saved to this file; the number is the edit generation saved.
@@ -376,13 +387,13 @@ pub struct App {
     /// Current step.
     pub step: Step,
     /// Steps completed (and not invalidated by a later edit upstream).
-    pub done: [bool; 7],
+    pub done: [bool; Step::COUNT],
     /// Unsaved changes.
     pub dirty: bool,
     /// Status line.
     pub status: Status,
     /// Selected row of each step's list (fields, then table rows).
-    pub selected: [usize; 7],
+    pub selected: [usize; Step::COUNT],
     /// Open text prompt.
     pub prompt: Option<Prompt>,
     /// Open yes/no dialog.
@@ -480,13 +491,13 @@ impl App {
             autosave_enabled: true,
             session_files: Vec::new(),
             step: Step::Finger,
-            done: [false; 7],
+            done: [false; Step::COUNT],
             dirty: false,
             status: Status {
                 text: "Welcome: walk the steps with Tab, change values with ←/→, Enter to run, ? for help".into(),
                 level: Level::Info,
             },
-            selected: [0; 7],
+            selected: [0; Step::COUNT],
             prompt: None,
             dialog: None,
             help: false,
@@ -564,7 +575,7 @@ impl App {
         if let TuningMethod::Optimise { ms_max: Some(m) } = ctl.settings.method {
             self.tune.ms_max = m;
         }
-        self.done = [false; 7];
+        self.done = [false; Step::COUNT];
         self.done[Step::Finger.index()] = self.session_path.is_some();
         self.done[Step::Experiment.index()] = s.experiment.dataset.is_some();
         self.done[Step::Identify.index()] = s.identification.model.is_some();
@@ -596,6 +607,11 @@ impl App {
                 .and_then(|t| t.recommended.as_ref())
                 .map(|r| r.n)),
         );
+        // After the Tune refresh: Verify is done while the session carries the adopted row.
+        self.done[Step::Verify.index()] = self.verification_adopted();
+        let vi = Step::Verify.index();
+        self.selected[vi] = self.selected[vi].min(self.list_len(Step::Verify).saturating_sub(1));
+        self.select_verification_row();
         self.dirty = false;
     }
 
@@ -656,6 +672,10 @@ impl App {
     pub(crate) fn invalidate_from(&mut self, step: Step) {
         for d in self.done.iter_mut().skip(step.index()) {
             *d = false;
+        }
+        if step == Step::Finger {
+            // The adoption's verdict was about the finger the table ran on.
+            self.session.verification.adopted = None;
         }
         self.dirty = true;
         self.generation += 1;
@@ -726,8 +746,10 @@ impl App {
     fn dispatch(&mut self, action: Action) {
         match action {
             Action::GoTo(s) => self.step = s,
-            Action::NextStep => self.step = Step::from_index((self.step.index() + 1) % 7),
-            Action::PrevStep => self.step = Step::from_index((self.step.index() + 6) % 7),
+            Action::NextStep => self.step = Step::from_index((self.step.index() + 1) % Step::COUNT),
+            Action::PrevStep => {
+                self.step = Step::from_index((self.step.index() + Step::COUNT - 1) % Step::COUNT)
+            }
             Action::Up => {
                 let i = self.step.index();
                 self.selected[i] = self.selected[i].saturating_sub(1);
@@ -997,6 +1019,7 @@ impl App {
                 self.say(Level::Info, format!("recommended order {n}: {why}"));
             }
             (JobKind::Identify, JobOutput::Model(n, m)) => self.model_chosen(n, *m),
+            (JobKind::Verify, JobOutput::Verification(v)) => self.verification_done(*v),
             (JobKind::Simulate | JobKind::Sweep, JobOutput::Sim(o)) => self.sim_output(o),
             (_, JobOutput::Written(files)) => {
                 let shown: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();

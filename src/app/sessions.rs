@@ -205,6 +205,11 @@ impl App {
     /// session.
     pub(crate) fn store_controller(&mut self) {
         let cfg = self.tune.cfg.clone();
+        // The adoption names the controller the session carries: once the working copy is
+        // another one, the session no longer carries a verified (or adopted) controller.
+        if !self.adoption_holds(&cfg) {
+            self.session.verification.adopted = None;
+        }
         let c = &mut self.session.controller;
         c.settings.extra_integrator = cfg.extra_integrator;
         c.settings.integrator = cfg.integrator;

@@ -1,9 +1,9 @@
 //! The egui desktop window (`softpid gui`, cargo feature `gui`): a second face on the same
 //! [`App`] core as the terminal UI — the same state, the same [`Action`]s, the same jobs.
 //!
-//! Layout: a top bar (session, save, help, quit), the seven steps in a left panel, one
+//! Layout: a top bar (session, save, help, quit), the eight steps in a left panel, one
 //! central panel per step (`finger`, `experiment`, `identify` for Identify and Validate,
-//! `tune`, `simulate`, `report`), and the status line with the running jobs at the bottom.
+//! `tune`, `verify`, `simulate`, `report`), and the status line with the running jobs at the bottom.
 //! Each frame first drains the jobs ([`Action::Tick`]), then renders from `&App` while
 //! collecting the actions the user's clicks and edits ask for, and applies them after the
 //! frame's drawing: state never changes while drawing. Jobs run on worker threads and wake
@@ -20,6 +20,7 @@ mod identify;
 mod report;
 mod simulate;
 mod tune;
+mod verify;
 mod widgets;
 
 use std::collections::HashMap;
@@ -101,6 +102,9 @@ pub struct ViewState {
     locus_transform: Option<egui_plot::PlotTransform>,
     /// A file dialog running on its own thread: its answer arrives here.
     file_dialog: Option<Receiver<Option<PathBuf>>>,
+    /// The candidate row the Verify table last scrolled to (it scrolls when the selection
+    /// moves, not on every frame).
+    verify_scrolled: Option<usize>,
 }
 
 struct ScreenshotPlan {
@@ -204,6 +208,7 @@ impl GuiApp {
                     Step::Identify => identify::show_identify(ui, &mut s),
                     Step::Validate => identify::show_validate(ui, &mut s),
                     Step::Tune => tune::show(ui, &mut s),
+                    Step::Verify => verify::show(ui, &mut s),
                     Step::Simulate => simulate::show(ui, &mut s),
                     Step::Report => report::show(ui, &mut s),
                 }
@@ -580,6 +585,10 @@ pub const HELP: &[(&str, &str)] = &[
     (
         "gain sliders",
         "drag kp, ki, kd; the field beside shows the exact value",
+    ),
+    (
+        "Verify",
+        "Run verification on the finger; click a candidate row (or Adopt recommended) to make it the session's controller",
     ),
     (
         "Simulate",

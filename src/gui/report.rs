@@ -1,4 +1,4 @@
-//! Step 7, Report: save / save as / open the session, export the report and the C
+//! Step 8, Report: save / save as / open the session, export the report and the C
 //! controller (each asks for a path in a prompt with a Browse… button for the desktop file
 //! dialog), and a summary of the session and of what was exported.
 

@@ -1,4 +1,4 @@
-//! Step 6, Simulate: the live ramp tracking on the nonlinear finger (reference, ΔR and the
+//! Step 7, Simulate: the live ramp tracking on the nonlinear finger (reference, ΔR and the
 //! baseline; the error; the control input), a drawing of the finger moving as the samples
 //! stream in, the metrics of the designed controller against the baseline, and the
 //! robustness sweep's table.

@@ -160,6 +160,9 @@ fn analysis(ui: &mut egui::Ui, s: &StepUi<'_>, v: &TuneView) {
         }
     ));
     ui.label(format!("gains by {}", s.app.tune.method));
+    if let Some(note) = s.app.tune_adoption_note() {
+        ui.label(RichText::new(note).color(color::OUTPUT));
+    }
     if let Some(e) = &v.error {
         widgets::error_label(ui, e);
     }

@@ -25,8 +25,9 @@
 //! [`Verdict`] in words per candidate, and the recommendation — one value the session
 //! stores and every face (CLI, TUI, GUI, report) shows.
 //!
-//! Choice ([`recommend`]): among the candidates whose loop on their design model is stable
-//! (the analysis) and that ran stably on the plant, do not hunt in the hold and survive the
+//! Choice ([`recommend`]): among the candidates whose loop on their design model and on the
+//! recommended model (the one the session's Tune step analyses once a candidate is adopted) is
+//! stable (the analysis) and that ran stably on the plant, do not hunt in the hold and survive the
 //! step, the lowest RMSE after the first flip of the ramp on the plant (ties: the earlier
 //! candidate). None qualifies → no recommendation (the table still shows all). A loop that is
 //! unstable on its model but held together by the finger's friction is flagged, not chosen.
@@ -110,12 +111,18 @@ pub struct CandidateResult {
     pub model_metrics: Option<RunMetrics>,
     /// The closed loop C·G on the design model is stable (Schur–Cohn); `None` if unknown.
     pub model_loop_stable: Option<bool>,
+    /// The closed loop on the recommended (session's) model is stable — the loop the Tune
+    /// step analyses once the candidate is adopted; `None` if unknown.
+    #[serde(default)]
+    pub session_model_stable: Option<bool>,
 }
 
 impl CandidateResult {
-    /// Stable on its model, ran stably on the plant, does not hunt and survives the step.
+    /// Stable on its design model and on the recommended model, ran stably on the plant,
+    /// does not hunt and survives the step.
     pub fn qualifies(&self) -> bool {
         self.model_loop_stable != Some(false)
+            && self.session_model_stable != Some(false)
             && self.metrics.stable
             && !self.metrics.hunting()
             && self.metrics.step_ok()
@@ -389,6 +396,11 @@ pub fn evaluate_cancellable(
             });
             let model_loop_stable =
                 find(&c.model).and_then(|m| model_loop_stable(&c.config, m).ok());
+            let session_model_stable = if c.model == models.recommended.name {
+                model_loop_stable
+            } else {
+                self::model_loop_stable(&c.config, &models.recommended.model).ok()
+            };
             let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             progress(d, total);
             Ok(CandidateResult {
@@ -396,6 +408,7 @@ pub fn evaluate_cancellable(
                 metrics: on_finger.metrics,
                 model_metrics,
                 model_loop_stable,
+                session_model_stable,
             })
         })
         .collect()
@@ -508,6 +521,9 @@ impl CandidateResult {
                 "unstable on its design model {}",
                 self.candidate.model
             ));
+        }
+        if self.session_model_stable == Some(false) && self.model_loop_stable != Some(false) {
+            reasons.push("unstable on the recommended model (the loop Tune analyses)".to_string());
         }
         if !m.stable {
             reasons.push(match m.diverged_at {

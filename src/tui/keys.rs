@@ -44,7 +44,7 @@ pub fn map_key(app: &App, k: KeyEvent) -> Option<Action> {
         KeyCode::Char('s') => Action::Save,
         KeyCode::Tab => Action::NextStep,
         KeyCode::BackTab => Action::PrevStep,
-        KeyCode::Char(c @ '1'..='7') => Action::GoTo(Step::from_index(c as usize - '1' as usize)),
+        KeyCode::Char(c @ '1'..='8') => Action::GoTo(Step::from_index(c as usize - '1' as usize)),
         KeyCode::Up | KeyCode::Char('k') => Action::Up,
         KeyCode::Down | KeyCode::Char('j') => Action::Down,
         KeyCode::Left | KeyCode::Char('h') => Action::Adjust {
@@ -75,7 +75,8 @@ pub fn map_key(app: &App, k: KeyEvent) -> Option<Action> {
 }
 
 /// The action of a mouse event on a `width`×`height` terminal: a left click on a step of the
-/// sidebar goes there; a click on a row of the field list selects it.
+/// sidebar goes there; a click on a row of the field list, the order table or the candidate
+/// table selects it.
 pub fn map_mouse(app: &App, m: MouseEvent, width: u16, height: u16) -> Option<Action> {
     if m.kind != MouseEventKind::Down(MouseButton::Left)
         || app.prompt.is_some()
@@ -89,7 +90,7 @@ pub fn map_mouse(app: &App, m: MouseEvent, width: u16, height: u16) -> Option<Ac
     };
     if inside(l.sidebar) {
         let i = m.row.checked_sub(l.sidebar.y + 1)? as usize;
-        return (i < 7).then(|| Action::GoTo(Step::from_index(i)));
+        return (i < Step::COUNT).then(|| Action::GoTo(Step::from_index(i)));
     }
     if inside(l.fields) {
         let i = m.row.checked_sub(l.fields.y + 1)? as usize;
@@ -101,6 +102,16 @@ pub fn map_mouse(app: &App, m: MouseEvent, width: u16, height: u16) -> Option<Ac
         let start = app.identify_rows_start();
         return (start + i < app.list_len(Step::Identify)).then_some(Action::Select(start + i));
     }
+    // Rows of the candidate table (scrolled as drawn).
+    if app.step == Step::Verify {
+        let (rows, first) = ui::verify_table_rows(&l, app)?;
+        if !inside(rows) {
+            return None;
+        }
+        let i = first + (m.row - rows.y) as usize;
+        let start = app.verify_rows_start();
+        return (start + i < app.list_len(Step::Verify)).then_some(Action::Select(start + i));
+    }
     None
 }
 
@@ -108,7 +119,7 @@ pub fn map_mouse(app: &App, m: MouseEvent, width: u16, height: u16) -> Option<Ac
 pub fn help_lines(step: Step) -> Vec<(&'static str, &'static str)> {
     let mut v = vec![
         ("Tab / Shift-Tab", "next / previous step"),
-        ("1 … 7", "go to step"),
+        ("1 … 8", "go to step"),
         ("↑ ↓  k j", "select a field or table row"),
         ("← →  h l", "change the value (fine step)"),
         (
@@ -146,7 +157,23 @@ pub fn help_lines(step: Step) -> Vec<(&'static str, &'static str)> {
                 "Enter on [Optimise]",
                 "optimise the gains under the Ms bound",
             ));
-            v.push(("Enter on [Accept controller]", "go on to Simulate"));
+            v.push(("Enter on [Accept controller]", "go on to Verify"));
+        }
+        Step::Verify => {
+            v.push((
+                "Enter on [Run verification…]",
+                "run every candidate and your controller on the finger",
+            ));
+            v.push(("Esc", "cancel the verification (the last table stays)"));
+            v.push(("↑ ↓ on the table", "select a candidate (its verdict below)"));
+            v.push((
+                "Enter on a table row",
+                "adopt it as the session's controller",
+            ));
+            v.push((
+                "Enter on [Adopt recommended]",
+                "adopt the ★ row (none qualifies: keep Tune's, NOT VERIFIED)",
+            ));
         }
         Step::Simulate => {
             v.push(("Enter on [Run]", "start the live simulation"));

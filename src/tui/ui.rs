@@ -43,6 +43,11 @@ pub struct Areas {
 
 /// Width of the field list on wide terminals.
 const FIELDS_WIDTH: u16 = 34;
+/// Width of the Verify step's field list ("[ Run verification on the finger ]" in full).
+const VERIFY_FIELDS_WIDTH: u16 = 38;
+/// Height of the Verify step's box of the selected candidate (its gains, verdict and the
+/// session controller's line).
+const VERIFY_DETAILS_HEIGHT: u16 = 6;
 
 /// The layout of a terminal of size `area` for the app's current step; None when it is too
 /// small.
@@ -56,7 +61,13 @@ pub fn layout(area: Rect, app: &App) -> Option<Areas> {
     let [sidebar, main] =
         Layout::horizontal([Constraint::Length(side_w), Constraint::Fill(1)]).areas(body);
     let n_fields = app.fields(app.step).len() as u16;
-    let top = matches!(app.step, Step::Identify | Step::Validate);
+    let top = matches!(app.step, Step::Identify | Step::Validate | Step::Verify);
+    // The Verify buttons are long; its table gets the full width below them.
+    let fields_w = if app.step == Step::Verify {
+        VERIFY_FIELDS_WIDTH
+    } else {
+        FIELDS_WIDTH
+    };
     if app.step == Step::Simulate && main.width >= 66 {
         let [col, c] =
             Layout::horizontal([Constraint::Length(FIELDS_WIDTH), Constraint::Fill(1)]).areas(main);
@@ -83,7 +94,7 @@ pub fn layout(area: Rect, app: &App) -> Option<Areas> {
         let h = (n_fields + 2).max(5).min(main.height / 2);
         let [t, c] = Layout::vertical([Constraint::Length(h), Constraint::Fill(1)]).areas(main);
         let [f, a] =
-            Layout::horizontal([Constraint::Length(FIELDS_WIDTH), Constraint::Fill(1)]).areas(t);
+            Layout::horizontal([Constraint::Length(fields_w), Constraint::Fill(1)]).areas(t);
         return Some(Areas {
             sidebar,
             fields: f,
@@ -92,7 +103,12 @@ pub fn layout(area: Rect, app: &App) -> Option<Areas> {
             status,
         });
     }
-    let (fields, content) = if main.width >= 66 {
+    let (fields, content) = if app.step == Step::Verify {
+        // Two buttons: the candidate table gets the rest.
+        let [f, c] =
+            Layout::vertical([Constraint::Length(n_fields + 2), Constraint::Fill(1)]).areas(main);
+        (f, c)
+    } else if main.width >= 66 {
         let [f, c] =
             Layout::horizontal([Constraint::Length(FIELDS_WIDTH), Constraint::Fill(1)]).areas(main);
         (f, c)
@@ -108,6 +124,86 @@ pub fn layout(area: Rect, app: &App) -> Option<Areas> {
         aside: Rect::default(),
         status,
     })
+}
+
+/// Where the Verify step's parts go inside its content area (`aside` empty on narrow
+/// terminals: the summary then goes above the table).
+#[derive(Debug, Clone, Copy)]
+struct VerifyAreas {
+    /// Progress gauge while the job runs (empty otherwise).
+    gauge: Rect,
+    /// The summary, when it is not beside the fields.
+    info: Rect,
+    /// The candidate table with its border.
+    table: Rect,
+    /// The selected candidate's gains and verdict, and the session controller.
+    details: Rect,
+}
+
+fn verify_areas(content: Rect, aside: Rect, app: &App) -> VerifyAreas {
+    let gauge_h = if app.job(JobKind::Verify).is_some() && content.height >= 9 {
+        3
+    } else {
+        0
+    };
+    // Narrow terminals: the summary above the table only where there is room for both.
+    let info_h = if aside.width == 0 && content.height >= 16 {
+        5
+    } else {
+        0
+    };
+    let details_h = if content.height.saturating_sub(gauge_h + info_h) >= 12 {
+        VERIFY_DETAILS_HEIGHT
+    } else {
+        0
+    };
+    let [gauge, info, table, details] = Layout::vertical([
+        Constraint::Length(gauge_h),
+        Constraint::Length(info_h),
+        Constraint::Fill(1),
+        Constraint::Length(details_h),
+    ])
+    .areas(content);
+    VerifyAreas {
+        gauge,
+        info,
+        table,
+        details,
+    }
+}
+
+/// First candidate shown when `visible` rows fit: the selected row (or, with a field
+/// selected, the recommended one) stays on screen, centred once the table scrolls.
+fn verify_offset(app: &App, n: usize, visible: usize) -> usize {
+    if visible == 0 || n <= visible {
+        return 0;
+    }
+    let target = app.selected_candidate().or_else(|| {
+        app.session
+            .verification
+            .result
+            .as_ref()
+            .and_then(|v| v.recommended)
+    });
+    target
+        .unwrap_or(0)
+        .saturating_sub(visible / 2)
+        .min(n - visible)
+}
+
+/// The rows of the Verify step's candidate table on screen (inside its border, below the
+/// header) and the index of the first candidate shown; None without a table or room.
+pub fn verify_table_rows(l: &Areas, app: &App) -> Option<(Rect, usize)> {
+    let v = app.session.verification.result.as_ref()?;
+    let t = verify_areas(l.content, l.aside, app).table;
+    if t.height < 4 || t.width < 3 {
+        return None;
+    }
+    let rows = Rect::new(t.x + 1, t.y + 2, t.width - 2, t.height - 3);
+    Some((
+        rows,
+        verify_offset(app, v.candidates.len(), rows.height as usize),
+    ))
 }
 
 fn centered(area: Rect, w: u16, h: u16) -> Rect {
@@ -257,6 +353,7 @@ impl Widget for &App {
             Step::Identify => self.render_identify(content, l.aside, buf),
             Step::Validate => self.render_validate(content, l.aside, buf),
             Step::Tune => self.render_tune(content, buf),
+            Step::Verify => self.render_verify(content, l.aside, buf),
             Step::Simulate => self.render_simulate(content, l.aside, buf),
             Step::Report => self.render_report(content, buf),
         }
@@ -630,6 +727,9 @@ impl App {
             Line::from(format!("model ramp RMSE {} cm", f(v.ramp_rmse, 5))),
             Line::from(format!("gains by {}", self.tune.method)),
         ];
+        if let Some(note) = self.tune_adoption_note() {
+            lines.push(Line::styled(note, Style::new().fg(Color::Green)));
+        }
         if let Some(e) = &v.error {
             lines.push(Line::styled(e.clone(), Style::new().fg(Color::Red)));
         }
@@ -685,6 +785,273 @@ impl App {
             )
             .render(r_a, buf);
         }
+    }
+
+    fn render_verify(&self, area: Rect, aside: Rect, buf: &mut Buffer) {
+        let s = &self.session;
+        if s.identification.model.is_none() || s.experiment.dataset.is_none() {
+            not_available(
+                area.union(aside),
+                buf,
+                Step::Verify,
+                "No model yet: run the experiment (step 2), identify a model (step 3) and tune (step 5); then every candidate runs on the finger here.",
+            );
+            return;
+        }
+        let a = verify_areas(area, aside, self);
+        let ver = s.verification.result.as_ref();
+        // The summary: what the step does, or the recommendation.
+        let mut info: Vec<Line> = Vec::new();
+        match ver {
+            None => info.push(Line::from(
+                "no candidate table yet: Enter on [Run verification on the finger]",
+            )),
+            Some(v) => {
+                match v.recommended() {
+                    Some(c) => {
+                        info.push(
+                            Line::from(format!("★ {}", c.candidate.name))
+                                .fg(Color::Green)
+                                .bold(),
+                        );
+                        info.push(Line::from(format!(
+                            "RMSE* {} cm after the 1st flip",
+                            f(Some(c.metrics.after_first_flip.rmse), 4)
+                        )));
+                    }
+                    None => info.push(
+                        Line::from("no candidate qualifies on the finger")
+                            .fg(Color::Red)
+                            .bold(),
+                    ),
+                }
+                let q = v.candidates.iter().filter(|c| c.qualifies()).count();
+                info.push(Line::from(format!(
+                    "{q} of {} qualify on the finger{}",
+                    v.candidates.len(),
+                    if v.skipped.is_empty() {
+                        String::new()
+                    } else {
+                        format!("; {} designs not made", v.skipped.len())
+                    }
+                )));
+            }
+        }
+        let info_area = if aside.width > 0 { aside } else { a.info };
+        Paragraph::new(info)
+            .wrap(Wrap { trim: true })
+            .block(
+                Block::bordered().title(if ver.is_some_and(|v| v.recommended.is_some()) {
+                    "plant verification: recommended"
+                } else {
+                    "plant verification"
+                }),
+            )
+            .render(info_area, buf);
+        if let Some(j) = self.job(JobKind::Verify)
+            && a.gauge.height > 0
+        {
+            Gauge::default()
+                .block(
+                    Block::bordered().title("running every candidate on the finger (Esc cancels)"),
+                )
+                .gauge_style(Style::new().fg(Color::Cyan))
+                .ratio(j.progress.clamp(0.0, 1.0))
+                .label(format!("{:.0}% {}", 100.0 * j.progress, j.label))
+                .render(a.gauge, buf);
+        }
+        let Some(v) = ver else {
+            if self.job(JobKind::Verify).is_none() {
+                let text = vec![
+                    Line::from(""),
+                    Line::from("The plant verification").bold(),
+                    Line::from(""),
+                    Line::from(
+                        "Every candidate design (Ziegler–Nichols and Tyreus–Luyben PID + extra integrator on the model and its order-table neighbours, stiffened copies, the optimised and robust designs, the ARX baseline, each also with integrator dead-bands) and your Tune controller run on the nonlinear finger: the thesis ramp (0.1 cm/s, flips every 5 s), a 10 s hold and a 0.25 cm step.",
+                    ),
+                    Line::from(""),
+                    Line::from(
+                        "A candidate qualifies when it is stable on its design model and on the finger, does not hunt in the hold and survives the step; the recommended one (★) has the lowest ramp RMSE after the first flip. Enter on a row adopts it as the session's controller.",
+                    ),
+                    Line::from(""),
+                    Line::styled(self.adoption_line(), Style::new().fg(Color::Yellow)),
+                ];
+                Paragraph::new(text)
+                    .wrap(Wrap { trim: true })
+                    .block(Block::bordered().title("candidates"))
+                    .render(a.table.union(a.details), buf);
+            }
+            return;
+        };
+        let adopted = s.verification.adopted.as_ref().and_then(|x| x.candidate);
+        let sel = self.selected_candidate();
+        let n = v.candidates.len();
+        let visible = a.table.height.saturating_sub(3) as usize;
+        // Below ~70 columns: name, RMSE* and verdict only (the full row is in the box below).
+        let narrow = a.table.width < 70;
+        let first = verify_offset(self, n, visible);
+        let name_w = v
+            .candidates
+            .iter()
+            .map(|c| c.candidate.name.chars().count())
+            .max()
+            .unwrap_or(9)
+            .clamp(9, 34) as u16;
+        let model_w = v
+            .candidates
+            .iter()
+            .map(|c| c.candidate.model.chars().count())
+            .max()
+            .unwrap_or(5)
+            .clamp(5, 12) as u16;
+        let rows: Vec<Row> = v
+            .candidates
+            .iter()
+            .enumerate()
+            .skip(first)
+            .take(visible)
+            .map(|(i, c)| {
+                let m = &c.metrics;
+                let mut mark = String::new();
+                mark.push(if v.recommended == Some(i) { '★' } else { ' ' });
+                mark.push(if adopted == Some(i) { '✔' } else { ' ' });
+                let verdict = c.verdict();
+                let verdict_style = if verdict.qualifies {
+                    Style::new().fg(Color::Green)
+                } else {
+                    Style::new().fg(Color::Red)
+                };
+                let verdict_cell = Cell::from(verdict.text()).style(verdict_style);
+                let rmse = Cell::from(f(Some(m.after_first_flip.rmse), 4));
+                let cells = if narrow {
+                    vec![
+                        Cell::from(mark),
+                        Cell::from(c.candidate.name.clone()),
+                        rmse,
+                        verdict_cell,
+                    ]
+                } else {
+                    vec![
+                        Cell::from(mark),
+                        Cell::from(c.candidate.name.clone()),
+                        Cell::from(c.candidate.model.clone()),
+                        rmse,
+                        Cell::from(f(m.hold_ptp(), 4)),
+                        Cell::from(
+                            m.hold
+                                .filter(|_| m.hunting())
+                                .map_or("—".to_string(), |h| format!("{:.2}", h.freq_y_hz)),
+                        ),
+                        Cell::from(if m.step_ok() { "ok" } else { "fails" }),
+                        verdict_cell,
+                    ]
+                };
+                let mut style = Style::new();
+                if v.recommended == Some(i) {
+                    style = style.fg(Color::Green).add_modifier(Modifier::BOLD);
+                }
+                if sel == Some(i) {
+                    style = Style::new().fg(Color::Black).bg(Color::Yellow);
+                }
+                Row::new(cells).style(style)
+            })
+            .collect();
+        let header = Row::new(if narrow {
+            vec!["", "candidate", "RMSE*", "verdict"]
+        } else {
+            vec![
+                "",
+                "candidate",
+                "model",
+                "RMSE*",
+                "hold pp",
+                "hunt",
+                "step",
+                "verdict",
+            ]
+        })
+        .style(Style::new().fg(Color::Cyan).add_modifier(Modifier::BOLD));
+        let widths = if narrow {
+            vec![
+                Constraint::Length(2),
+                Constraint::Fill(2),
+                Constraint::Length(6),
+                Constraint::Fill(1),
+            ]
+        } else {
+            vec![
+                Constraint::Length(2),
+                Constraint::Length(name_w),
+                Constraint::Length(model_w),
+                Constraint::Length(6),
+                Constraint::Length(7),
+                Constraint::Length(4),
+                Constraint::Length(5),
+                Constraint::Fill(1),
+            ]
+        };
+        let pos = match sel {
+            Some(i) => format!("{} of {n} candidates", i + 1),
+            None => format!("{n} candidates"),
+        };
+        Table::new(rows, widths)
+            .header(header)
+            .column_spacing(1)
+            .block(Block::bordered().title(format!(
+                "{pos} (★ recommended, ✔ adopted; RMSE*: ramp after 1st flip, cm)"
+            )))
+            .render(a.table, buf);
+        if a.details.height < 3 {
+            return;
+        }
+        // The selected (else the recommended) row in full, and the session's controller.
+        let shown = sel.or(v.recommended).and_then(|i| v.candidates.get(i));
+        let mut lines: Vec<Line> = Vec::new();
+        let title = match shown {
+            Some(c) => {
+                let g = &c.candidate.config;
+                lines.push(Line::from(format!(
+                    "kp {:.4}  ki {:.4}  kd {:.5}  dead-band {} cm  {}  derivative {}  ramp RMSE {} cm",
+                    g.kp,
+                    g.ki,
+                    g.kd,
+                    g.dead_band,
+                    if g.extra_integrator {
+                        "+ extra integrator"
+                    } else {
+                        "no extra integrator"
+                    },
+                    crate::app::fields::derivative_name(g.derivative),
+                    f(Some(c.metrics.main.rmse), 4)
+                )));
+                let verdict = c.verdict();
+                lines.push(Line::styled(
+                    format!("verdict: {}", verdict.text()),
+                    Style::new().fg(if verdict.qualifies {
+                        Color::Green
+                    } else {
+                        Color::Red
+                    }),
+                ));
+                c.candidate.name.clone()
+            }
+            None => "candidate".to_string(),
+        };
+        let verified = s.verification.adopted.as_ref().is_some_and(|x| x.verified);
+        lines.push(Line::styled(
+            self.adoption_line(),
+            Style::new()
+                .fg(if verified {
+                    Color::Green
+                } else {
+                    Color::Yellow
+                })
+                .add_modifier(Modifier::BOLD),
+        ));
+        Paragraph::new(lines)
+            .wrap(Wrap { trim: true })
+            .block(Block::bordered().title(title))
+            .render(a.details, buf);
     }
 
     fn render_locus(&self, v: &crate::app::TuneView, area: Rect, buf: &mut Buffer) {
