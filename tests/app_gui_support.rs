@@ -17,7 +17,8 @@ fn root() -> PathBuf {
 
 /// The app on the Tune step with the ARMAX(2) test model and Ziegler–Nichols gains.
 fn tuned(dir: &std::path::Path) -> App {
-    let text = std::fs::read_to_string(root().join("tests/data/reference/closedloop/armax2.json")).unwrap();
+    let text = std::fs::read_to_string(root().join("tests/data/reference/closedloop/armax2.json"))
+        .unwrap();
     let m: Model = serde_json::from_str(&text).unwrap();
     let mut a = App::with_assets(root().join("assets/fingers"), dir.join("sessions"));
     a.autosave_enabled = false;

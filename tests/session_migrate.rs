@@ -47,7 +47,10 @@ fn schema_0_file_migrates_to_the_current_schema() {
     let p = dir.path().join("migrated.json");
     s.save(&p).unwrap();
     let text = std::fs::read_to_string(&p).unwrap();
-    assert!(text.contains("\"schema_version\": 2"), "saved as the current schema");
+    assert!(
+        text.contains("\"schema_version\": 2"),
+        "saved as the current schema"
+    );
     assert!(
         paths.contains(&"verification"),
         "v1 → v2 says the controller is not verified: {warnings:?}"

@@ -9,7 +9,10 @@ fn bin() -> Command {
 }
 
 fn data(name: &str) -> String {
-    format!("{}/tests/data/reference/closedloop/{name}", env!("CARGO_MANIFEST_DIR"))
+    format!(
+        "{}/tests/data/reference/closedloop/{name}",
+        env!("CARGO_MANIFEST_DIR")
+    )
 }
 
 const ZN: &str = "66.577,816.438,1.3573";

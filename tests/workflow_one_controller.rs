@@ -89,7 +89,11 @@ fn c_matches_rust(c_file: &Path, cfg: &PidConfig) -> bool {
         .arg("-lm")
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let mut y = 0.0;
     let sig: Vec<(f64, f64)> = (0..2000)
         .map(|k| {
@@ -151,21 +155,43 @@ fn run_session_report_and_c_carry_the_recommended_candidate() {
     assert_eq!(r.json["adopted"]["name"], name);
 
     // The session.
-    let (s, _) = Session::load(&r.dir.join("s.json")).unwrap();
+    let (s, _) = Session::load(r.dir.join("s.json")).unwrap();
     let pid = s.controller.result.as_ref().unwrap().pid.clone();
-    assert_eq!((pid.kp, pid.ki, pid.kd, pid.dead_band), (kp, ki, kd, dead_band));
-    assert_eq!(serde_json::to_value(pid.derivative).unwrap(), cand["derivative"]);
-    assert_eq!(pid.extra_integrator, cand["extra_integrator"].as_bool().unwrap());
+    assert_eq!(
+        (pid.kp, pid.ki, pid.kd, pid.dead_band),
+        (kp, ki, kd, dead_band)
+    );
+    assert_eq!(
+        serde_json::to_value(pid.derivative).unwrap(),
+        cand["derivative"]
+    );
+    assert_eq!(
+        pid.extra_integrator,
+        cand["extra_integrator"].as_bool().unwrap()
+    );
     let a = s.verification.adopted.as_ref().unwrap();
-    assert_eq!((a.kind, a.name.as_str(), a.verified), (AdoptionKind::Recommended, name, true));
+    assert_eq!(
+        (a.kind, a.name.as_str(), a.verified),
+        (AdoptionKind::Recommended, name, true)
+    );
 
     // The report: the selection names it with its exact gains; the closed-loop table of the
     // controller it simulated shows no hunting and the step survived.
     let md = std::fs::read_to_string(r.dir.join("r/report.md")).unwrap();
-    assert!(md.contains("## Controller selection"), "no selection section");
-    assert!(md.contains(&format!("Chosen controller: {name} (the recommended candidate")));
-    assert!(md.contains(&format!("Gains kp = {kp}, ki = {ki}, kd = {kd} (exact), dead-band {dead_band} cm")));
-    assert!(md.contains(&format!("| kp | {kp} |")), "the controller table's kp");
+    assert!(
+        md.contains("## Controller selection"),
+        "no selection section"
+    );
+    assert!(md.contains(&format!(
+        "Chosen controller: {name} (the recommended candidate"
+    )));
+    assert!(md.contains(&format!(
+        "Gains kp = {kp}, ki = {ki}, kd = {kd} (exact), dead-band {dead_band} cm"
+    )));
+    assert!(
+        md.contains(&format!("| kp | {kp} |")),
+        "the controller table's kp"
+    );
     let row = md
         .lines()
         .find(|l| l.starts_with("| controller |"))
@@ -199,7 +225,7 @@ fn simulate_session_runs_the_adopted_controller() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let d = softpid::session::json::parse(&String::from_utf8(o.stdout).unwrap()).unwrap();
-    let (s, _) = Session::load(&r.dir.join("s.json")).unwrap();
+    let (s, _) = Session::load(r.dir.join("s.json")).unwrap();
     let pid = s.controller.result.unwrap().pid;
     assert_eq!(f(&d["gains"]["kp"]), pid.kp);
     assert_eq!(f(&d["gains"]["ki"]), pid.ki);
@@ -211,7 +237,7 @@ fn simulate_session_runs_the_adopted_controller() {
 #[test]
 fn the_users_tune_controller_is_judged_by_the_same_rules_as_the_candidates() {
     let r = run_out();
-    let (s, _) = Session::load(&r.dir.join("s.json")).unwrap();
+    let (s, _) = Session::load(r.dir.join("s.json")).unwrap();
     let v = s.verification.result.unwrap();
     let user = v.candidates.last().unwrap();
     assert_eq!(user.candidate.name, USER_CANDIDATE);
@@ -225,13 +251,17 @@ fn the_users_tune_controller_is_judged_by_the_same_rules_as_the_candidates() {
     assert_eq!(user.verdict(), zn.verdict());
     // The thesis design hunts on the finger (it is the row a user compares against).
     assert!(zn.metrics.hunting() && !zn.qualifies());
-    assert!(zn.verdict().text().starts_with("hunts at "), "{}", zn.verdict().text());
+    assert!(
+        zn.verdict().text().starts_with("hunts at "),
+        "{}",
+        zn.verdict().text()
+    );
 }
 
 #[test]
 fn when_no_candidate_qualifies_session_report_and_c_say_not_verified() {
     let r = run_out();
-    let (mut s, _) = Session::load(&r.dir.join("s.json")).unwrap();
+    let (mut s, _) = Session::load(r.dir.join("s.json")).unwrap();
     // Every candidate hunts: none qualifies.
     let v = s.verification.result.as_mut().unwrap();
     for c in &mut v.candidates {
@@ -249,16 +279,26 @@ fn when_no_candidate_qualifies_session_report_and_c_say_not_verified() {
     let a = s.verification.adopted.clone().unwrap();
     assert_eq!(a.kind, AdoptionKind::NoneQualified);
     assert!(!a.verified && a.candidate.is_none());
-    assert!(a.verdict.contains("no candidate qualifies"), "{}", a.verdict);
+    assert!(
+        a.verdict.contains("no candidate qualifies"),
+        "{}",
+        a.verdict
+    );
     let dir = tempfile::tempdir().unwrap();
     s.save(dir.path().join("nq.json")).unwrap();
-    let (back, _) = Session::load(&dir.path().join("nq.json")).unwrap();
+    let (back, _) = Session::load(dir.path().join("nq.json")).unwrap();
     assert_eq!(back.verification.adopted, Some(a));
     let w = softpid::report::write_report(&back, &dir.path().join("rep")).unwrap();
     let md = std::fs::read_to_string(&w.markdown).unwrap();
-    assert!(md.contains("none qualified: the tuned design is kept, NOT VERIFIED"), "report");
+    assert!(
+        md.contains("none qualified: the tuned design is kept, NOT VERIFIED"),
+        "report"
+    );
     let c = std::fs::read_to_string(dir.path().join("rep/softpid_controller.c")).unwrap();
-    assert!(c.starts_with("/* NOT VERIFIED on the plant: no candidate qualifies"), "C header");
+    assert!(
+        c.starts_with("/* NOT VERIFIED on the plant: no candidate qualifies"),
+        "C header"
+    );
 }
 
 #[test]
@@ -286,7 +326,11 @@ fn a_schema_1_session_migrates_to_2_and_reopens() {
     let (back, w2) = Session::load(&p).unwrap();
     assert!(w2.is_empty(), "{w2:?}");
     assert_eq!(back.controller, s.controller);
-    assert!(std::fs::read_to_string(&p).unwrap().contains("\"schema_version\": 2"));
+    assert!(
+        std::fs::read_to_string(&p)
+            .unwrap()
+            .contains("\"schema_version\": 2")
+    );
 }
 
 #[test]
@@ -299,7 +343,13 @@ fn one_model_and_settings_give_bit_identical_gains_and_margins_through_every_fac
         serde_json::from_str(&std::fs::read_to_string(model_path).unwrap()).unwrap();
     // 1. softpid tune --json (ZN PID + extra integrator: the default controller settings).
     let o = Command::new(bin())
-        .args(["tune", "--model", model_path, "--extra-integrator", "--json"])
+        .args([
+            "tune",
+            "--model",
+            model_path,
+            "--extra-integrator",
+            "--json",
+        ])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -342,7 +392,11 @@ fn one_model_and_settings_give_bit_identical_gains_and_margins_through_every_fac
         r.margins.ms.unwrap(),
     ];
     assert_eq!(session, cli, "session vs softpid tune");
-    assert_eq!(app.session.controller.result, Some(r.clone()), "app's session");
+    assert_eq!(
+        app.session.controller.result,
+        Some(r.clone()),
+        "app's session"
+    );
     // 4. The report and 5. the C file.
     let w = softpid::report::write_report(&s, &tmp.path().join("rep")).unwrap();
     let md = std::fs::read_to_string(&w.markdown).unwrap();

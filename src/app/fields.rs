@@ -1310,12 +1310,16 @@ impl App {
             .get(self.tune.rule)
             .copied()
             .unwrap_or(TuningRule::ZnPid);
-        let u = self.tune_view.as_ref().and_then(|v| v.ultimate).ok_or(
-            "no ultimate point: the P-only loop never reaches the unit circle; type gains instead",
-        )?;
-        let pu =
-            u.pu.ok_or("the P-only loop crosses the unit circle at z = 1: no ultimate period")?;
-        let g: Gains = rule.gains(u.ku, pu).map_err(|e| e.to_string())?;
+        let up = self.tune_view.as_ref().and_then(|v| v.ultimate);
+        // The one rule step of softpid (`softpid tune` and the session pipeline use it too).
+        let g: Gains = crate::control::design::rule_gains(
+            up.as_ref(),
+            rule,
+            self.tune.cfg.extra_integrator,
+        )
+        .map_err(|e| e.to_string())?;
+        // rule_gains succeeded, so the ultimate point and its period exist.
+        let (ku, pu) = up.map_or((0.0, 0.0), |u| (u.ku, u.pu.unwrap_or_default()));
         let mut cfg = self.tune.cfg.clone();
         cfg.kp = g.kp;
         cfg.ki = g.ki;
@@ -1333,7 +1337,7 @@ impl App {
                 g.kp,
                 g.ki,
                 g.kd,
-                u.ku,
+                ku,
                 pu
             ),
         );

@@ -211,12 +211,9 @@ impl App {
             self.session.verification.adopted = None;
         }
         let c = &mut self.session.controller;
-        c.settings.extra_integrator = cfg.extra_integrator;
-        c.settings.integrator = cfg.integrator;
-        c.settings.derivative = cfg.derivative;
-        c.settings.limits = cfg.limits;
-        c.settings.anti_windup = cfg.anti_windup;
-        c.settings.dead_band = cfg.dead_band;
+        // The structure from the working copy, in one place (`ControllerSettings::of_config`),
+        // then how its gains were obtained.
+        c.settings = crate::session::ControllerSettings::of_config(&cfg);
         c.settings.method = match self.tune.method.as_str() {
             "optimise" => TuningMethod::Optimise {
                 ms_max: Some(self.tune.ms_max),

@@ -17,7 +17,7 @@ pub struct Args {
     /// Session file to open.
     #[arg(value_name = "SESSION")]
     pub session: Option<PathBuf>,
-    /// Open on this step (finger, experiment, identify, validate, tune, simulate, report).
+    /// Open on this step (finger, experiment, identify, validate, tune, verify, simulate, report).
     #[arg(long, value_name = "STEP", hide = true)]
     pub step: Option<String>,
     /// Start the live simulation at once (with `--step simulate`).
@@ -43,7 +43,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 .find(|s| s.title().eq_ignore_ascii_case(name))
                 .ok_or_else(|| {
                     CliError::bad(format!(
-                        "--step: expected one of finger, experiment, identify, validate, tune, simulate, report; found `{name}`"
+                        "--step: expected one of finger, experiment, identify, validate, tune, verify, simulate, report; found `{name}`"
                     ))
                 })?,
         ),

@@ -226,13 +226,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     let mut optimiser_report = Value::Null;
     if let Some(o) = &d.optimiser {
-        let zn_rmse = analyse(
-            &plant,
-            &settings.pid_config(o.start, ts),
-        )
-        .map_err(CliError::internal)?
-        .responses
-        .map(|r| r.ramp_rmse);
+        let zn_rmse = analyse(&plant, &settings.pid_config(o.start, ts))
+            .map_err(CliError::internal)?
+            .responses
+            .map(|r| r.ramp_rmse);
         let opt_opts = OptimiseOptions {
             robust_set: robust_set.clone(),
             max_iter: 120,

@@ -747,11 +747,17 @@ fn selection_section(s: &Session, b: &mut Vec<Block>) {
         return;
     };
     let adopted = s.verification.adopted.as_ref();
-    let chosen = adopted.and_then(|a| a.candidate).and_then(|i| v.candidates.get(i));
+    let chosen = adopted
+        .and_then(|a| a.candidate)
+        .and_then(|i| v.candidates.get(i));
     let how = match adopted.map(|a| a.kind) {
-        Some(AdoptionKind::Recommended) => "the recommended candidate (qualified on the plant, lowest ramp RMSE after the first flip)",
+        Some(AdoptionKind::Recommended) => {
+            "the recommended candidate (qualified on the plant, lowest ramp RMSE after the first flip)"
+        }
         Some(AdoptionKind::ChosenByUser) => "chosen by the user from the table",
-        Some(AdoptionKind::NoneQualified) => "none qualified: the tuned design is kept, NOT VERIFIED",
+        Some(AdoptionKind::NoneQualified) => {
+            "none qualified: the tuned design is kept, NOT VERIFIED"
+        }
         None => "not adopted yet: the controller is the Tune step's own",
     };
     let mut verdict = match (chosen, adopted) {
@@ -820,7 +826,11 @@ fn selection_section(s: &Session, b: &mut Vec<Block>) {
                 m.hold
                     .filter(|h| h.hunting)
                     .map_or("—".into(), |h| format!("{:.2}", h.freq_y_hz)),
-                if m.step_ok() { "ok".into() } else { "fails".into() },
+                if m.step_ok() {
+                    "ok".into()
+                } else {
+                    "fails".into()
+                },
                 c.verdict().text(),
             ]
         })
@@ -884,7 +894,10 @@ fn controller_section(s: &Session, b: &mut Vec<Block>) -> Result<Option<String>,
         vec!["kp".into(), format!("{}", cfg.kp)],
         vec!["ki (1/s)".into(), format!("{}", cfg.ki)],
         vec!["kd (s)".into(), format!("{}", cfg.kd)],
-        vec!["integrator dead-band (cm)".into(), format!("{}", cfg.dead_band)],
+        vec![
+            "integrator dead-band (cm)".into(),
+            format!("{}", cfg.dead_band),
+        ],
         vec!["ts (s)".into(), fmt_num(cfg.ts)],
     ];
     if let Some(u) = &r.ultimate {

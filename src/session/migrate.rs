@@ -75,17 +75,26 @@ fn v1_to_v2(doc: Value, file: &str, warnings: &mut Vec<Warning>) -> Result<Value
     for (k, v) in old {
         let after_controller = k == "controller";
         if k == "simulation" && !inserted {
-            out.insert("verification".into(), json!({"result": null, "adopted": null}));
+            out.insert(
+                "verification".into(),
+                json!({"result": null, "adopted": null}),
+            );
             inserted = true;
         }
         out.insert(k, v);
         if after_controller && !inserted {
-            out.insert("verification".into(), json!({"result": null, "adopted": null}));
+            out.insert(
+                "verification".into(),
+                json!({"result": null, "adopted": null}),
+            );
             inserted = true;
         }
     }
     if !inserted {
-        out.insert("verification".into(), json!({"result": null, "adopted": null}));
+        out.insert(
+            "verification".into(),
+            json!({"result": null, "adopted": null}),
+        );
     }
     out.insert("schema_version".into(), json!(2));
     warnings.push(Warning {

@@ -292,8 +292,7 @@ pub fn baseline_result(
         return Ok(None);
     };
     let model = baseline_model(s, na, nb)?;
-    let cfg =
-        baseline_config(&model, &format!("ARX({na},{nb})")).map_err(|e| f(e.to_string()))?;
+    let cfg = baseline_config(&model, &format!("ARX({na},{nb})")).map_err(|e| f(e.to_string()))?;
     let bpid = Pid::new(cfg.clone()).map_err(|e| f(e.to_string()))?;
     let evaluation = setup
         .simulate(&bpid, scenario)
@@ -420,10 +419,12 @@ pub fn adopt(s: &mut Session, choice: Option<usize>) -> Result<(), StepError> {
         });
         return Ok(());
     };
-    let c = v
-        .candidates
-        .get(i)
-        .ok_or_else(|| f(format!("there is no candidate {i} (the table has {})", v.candidates.len())))?;
+    let c = v.candidates.get(i).ok_or_else(|| {
+        f(format!(
+            "there is no candidate {i} (the table has {})",
+            v.candidates.len()
+        ))
+    })?;
     let kind = if Some(i) == v.recommended {
         AdoptionKind::Recommended
     } else {

@@ -39,9 +39,9 @@ use super::SimError;
 use super::evaluate::{Evaluation, FingerSetup};
 use super::metrics::RunMetrics;
 use super::reference::Scenario;
+use crate::control::design::rule_design;
 use crate::control::margins::max_sensitivity;
 use crate::control::optimise::{OptimiseOptions, optimise};
-use crate::control::design::rule_design;
 use crate::control::{Gains, Pid, PidConfig, Tf, TuningRule};
 use crate::experiment::{Dataset, PrbsDesign, run_design};
 use crate::ident::{ArxSpec, FitOptions, Model};
@@ -477,8 +477,7 @@ pub fn verify(
         });
     }
     let scenario = setup.thesis_scenario()?;
-    let candidates =
-        evaluate_cancellable(setup, models, &cands, &scenario, progress, cancelled)?;
+    let candidates = evaluate_cancellable(setup, models, &cands, &scenario, progress, cancelled)?;
     let recommended = recommend(&candidates);
     Ok(Verification {
         models: models.clone(),
