@@ -265,4 +265,31 @@ fn verify_runs_every_candidate_and_a_click_on_a_row_or_adopt_recommended_sets_th
         h.query_by_label_contains(&format!("adopted in Verify: {}", c.candidate.name))
             .is_some()
     );
+
+    // 8 Report: export the report; its C file carries the adopted gains.
+    click(&mut h, "8 Report");
+    click(&mut h, "Export report…");
+    assert!(h.state().app.prompt.is_some());
+    let dir = tmp.path().join("report");
+    type_into(&mut h, "prompt text", &dir.display().to_string());
+    click(&mut h, "OK");
+    assert!(settle(&mut h, Duration::from_secs(60)));
+    let src = std::fs::read_to_string(dir.join("softpid_controller.c")).unwrap();
+    let define = |name: &str| -> f64 {
+        src.lines()
+            .find(|l| l.starts_with(&format!("#define {name} ")))
+            .and_then(|l| l.split_whitespace().nth(2))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no {name} in the exported C"))
+    };
+    let g = &c.candidate.config;
+    assert_eq!(
+        [
+            define("SOFTPID_KP"),
+            define("SOFTPID_KI"),
+            define("SOFTPID_KD")
+        ],
+        [g.kp, g.ki, g.kd],
+        "the exported C is the adopted controller"
+    );
 }

@@ -1312,12 +1312,9 @@ impl App {
             .unwrap_or(TuningRule::ZnPid);
         let up = self.tune_view.as_ref().and_then(|v| v.ultimate);
         // The one rule step of softpid (`softpid tune` and the session pipeline use it too).
-        let g: Gains = crate::control::design::rule_gains(
-            up.as_ref(),
-            rule,
-            self.tune.cfg.extra_integrator,
-        )
-        .map_err(|e| e.to_string())?;
+        let g: Gains =
+            crate::control::design::rule_gains(up.as_ref(), rule, self.tune.cfg.extra_integrator)
+                .map_err(|e| e.to_string())?;
         // rule_gains succeeded, so the ultimate point and its period exist.
         let (ku, pu) = up.map_or((0.0, 0.0), |u| (u.ku, u.pu.unwrap_or_default()));
         let mut cfg = self.tune.cfg.clone();
