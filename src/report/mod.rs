@@ -752,7 +752,7 @@ fn selection_section(s: &Session, b: &mut Vec<Block>) {
         .and_then(|i| v.candidates.get(i));
     let how = match adopted.map(|a| a.kind) {
         Some(AdoptionKind::Recommended) => {
-            "the recommended candidate (qualified on the plant, lowest ramp RMSE after the first flip)"
+            "the recommended candidate: qualified on the plant, the lowest ramp RMSE after the first flip"
         }
         Some(AdoptionKind::ChosenByUser) => "chosen by the user from the table",
         Some(AdoptionKind::NoneQualified) => {
