@@ -7,6 +7,24 @@ use super::App;
 use crate::ident::order_table::OrderTable;
 use crate::sim::metrics::RunMetrics;
 
+/// A controller's structure in one line (the Verify step's detail of a candidate): gains,
+/// dead-band in cm, the extra integrator and the derivative form.
+pub fn controller_summary(g: &crate::control::PidConfig) -> String {
+    format!(
+        "kp {:.4}  ki {:.4}  kd {:.5}  dead-band {} cm  {}  derivative {}",
+        g.kp,
+        g.ki,
+        g.kd,
+        g.dead_band,
+        if g.extra_integrator {
+            "+ extra integrator"
+        } else {
+            "no extra integrator"
+        },
+        crate::app::fields::derivative_name(g.derivative)
+    )
+}
+
 /// `v` with `prec` decimals, or "—" when absent or not finite.
 pub fn fmt_opt(v: Option<f64>, prec: usize) -> String {
     match v {

@@ -92,18 +92,9 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
         let g = &c.candidate.config;
         let verdict = c.verdict();
         ui.label(format!(
-            "{}: kp {:.4}, ki {:.4}, kd {:.5}, dead-band {} cm, {}, derivative {}",
+            "{}: {}",
             c.candidate.name,
-            g.kp,
-            g.ki,
-            g.kd,
-            g.dead_band,
-            if g.extra_integrator {
-                "+ extra integrator"
-            } else {
-                "no extra integrator"
-            },
-            crate::app::fields::derivative_name(g.derivative)
+            crate::app::text::controller_summary(g)
         ));
         ui.label(RichText::new(format!("verdict: {}", verdict.text())).color(
             if verdict.qualifies {

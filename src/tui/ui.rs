@@ -1011,17 +1011,8 @@ impl App {
             Some(c) => {
                 let g = &c.candidate.config;
                 lines.push(Line::from(format!(
-                    "kp {:.4}  ki {:.4}  kd {:.5}  dead-band {} cm  {}  derivative {}  ramp RMSE {} cm",
-                    g.kp,
-                    g.ki,
-                    g.kd,
-                    g.dead_band,
-                    if g.extra_integrator {
-                        "+ extra integrator"
-                    } else {
-                        "no extra integrator"
-                    },
-                    crate::app::fields::derivative_name(g.derivative),
+                    "{}  ramp RMSE {} cm",
+                    crate::app::text::controller_summary(g),
                     f(Some(c.metrics.main.rmse), 4)
                 )));
                 let verdict = c.verdict();
