@@ -32,6 +32,24 @@ fn select(a: &mut App, id: FieldId) {
     a.apply(Action::Select(i));
 }
 
+/// Run the experiment (of `duration` s after the warm-up, or the design's) and the order
+/// table of ARMAX orders 1..=`max_order` on one trial, waiting for both jobs.
+fn experiment_and_identify(a: &mut App, duration: Option<&str>, max_order: &str) {
+    a.apply(Action::GoTo(Step::Experiment));
+    if let Some(d) = duration {
+        a.apply(Action::SetField(FieldId::Duration, d.into()));
+    }
+    select(a, FieldId::RunExperiment);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    a.apply(Action::GoTo(Step::Identify));
+    a.apply(Action::SetField(FieldId::MaxOrder, max_order.into()));
+    a.apply(Action::SetField(FieldId::Trials, "1".into()));
+    select(a, FieldId::RunIdentify);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(120)));
+}
+
 fn type_into(a: &mut App, text: &str) {
     let p = a.prompt.as_mut().unwrap();
     p.buffer.clear();
@@ -366,20 +384,11 @@ fn the_optimiser_runs_in_the_background_and_reports_its_trade_off() {
 
 #[test]
 fn the_autosave_after_a_step_takes_milliseconds() {
-    // It runs inline on the UI thread (DESIGN: jobs over ~50 ms go to a worker); this keeps
+    // It runs inline on the UI thread (docs/architecture.md §8: jobs over ~50 ms go to a worker); this keeps
     // it honest on a session with a dataset and an order table.
     let tmp = tempfile::tempdir().unwrap();
     let mut a = app_in(tmp.path());
-    a.apply(Action::GoTo(Step::Experiment));
-    select(&mut a, FieldId::RunExperiment);
-    a.apply(Action::Activate);
-    assert!(a.wait_for_jobs(Duration::from_secs(60)));
-    a.apply(Action::GoTo(Step::Identify));
-    a.apply(Action::SetField(FieldId::MaxOrder, "2".into()));
-    a.apply(Action::SetField(FieldId::Trials, "1".into()));
-    select(&mut a, FieldId::RunIdentify);
-    a.apply(Action::Activate);
-    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    experiment_and_identify(&mut a, None, "2");
     let mut s = a.session.clone();
     s.notes = "changed".into();
     let t = std::time::Instant::now();
@@ -635,17 +644,7 @@ fn identified_session() -> Session {
         let tmp = tempfile::tempdir().unwrap();
         let mut a = app_in(tmp.path());
         a.autosave_enabled = false;
-        a.apply(Action::GoTo(Step::Experiment));
-        a.apply(Action::SetField(FieldId::Duration, "4".into()));
-        select(&mut a, FieldId::RunExperiment);
-        a.apply(Action::Activate);
-        assert!(a.wait_for_jobs(Duration::from_secs(60)));
-        a.apply(Action::GoTo(Step::Identify));
-        a.apply(Action::SetField(FieldId::MaxOrder, "3".into()));
-        a.apply(Action::SetField(FieldId::Trials, "1".into()));
-        select(&mut a, FieldId::RunIdentify);
-        a.apply(Action::Activate);
-        assert!(a.wait_for_jobs(Duration::from_secs(120)));
+        experiment_and_identify(&mut a, Some("4"), "3");
         assert!(a.session.identification.model.is_some(), "{:?}", a.status);
         let r = a.session.controller.result.as_ref().unwrap();
         assert!(r.stable, "the ZN design Tune opens on is stable");

@@ -1,8 +1,8 @@
 //! The report in a real browser: headless Chromium (Debian package `chromium`, installed by
 //! `.ci/run`) opens `report.html` from disk with the network disabled and takes a
 //! screenshot, which must show the report: mostly white page with a substantial amount of
-//! drawn (non-white) pixels in several colours. Skipped with a printed message only when no
-//! Chromium is installed.
+//! drawn (non-white) pixels in several colours. Without Chromium it fails under `CI` and,
+//! elsewhere, returns early after printing why (`tests/common::tool_present_or_skip`).
 #![allow(clippy::unwrap_used)]
 
 use std::process::Command;

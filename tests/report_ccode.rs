@@ -7,26 +7,10 @@
 
 mod common;
 
-use std::io::Write;
 use std::process::Command;
 
 use softpid::control::{AntiWindup, Derivative, Integrator, Pid, PidConfig};
 use softpid::report::ccode::c_source;
-
-const HARNESS: &str = r#"
-#include <stdio.h>
-int main(int argc, char **argv)
-{
-    softpid_pid_state s;
-    double r, y, u0, e0;
-    int bumpless;
-    if (scanf("%d %lf %lf", &bumpless, &u0, &e0) != 3) return 3;
-    if (bumpless) softpid_pid_bumpless(&s, u0, e0); else softpid_pid_init(&s);
-    while (scanf("%lf %lf", &r, &y) == 2) printf("%.17g\n", softpid_pid_step(&s, r, y));
-    (void)argc; (void)argv;
-    return 0;
-}
-"#;
 
 fn cc_available() -> bool {
     Command::new("cc")
@@ -50,54 +34,9 @@ fn signal(n: usize) -> Vec<(f64, f64)> {
 
 fn check(cfg: PidConfig, bumpless: Option<(f64, f64)>) {
     let dir = tempfile::tempdir().unwrap();
-    let src = dir.path().join("pid.c");
-    let exe = dir.path().join("pid");
-    std::fs::write(&src, format!("{}\n{HARNESS}", c_source(&cfg, "test"))).unwrap();
-    let out = Command::new("cc")
-        .args([
-            "-std=c99",
-            "-O2",
-            "-Wall",
-            "-Wextra",
-            "-Werror",
-            "-ffp-contract=off",
-            "-o",
-        ])
-        .arg(&exe)
-        .arg(&src)
-        .arg("-lm")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "cc failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let exe = common::compile_controller(dir.path(), &c_source(&cfg, "test"));
     let sig = signal(3000);
-    let mut input = String::new();
-    let (b, u0, e0) = bumpless.map_or((0, 0.0, 0.0), |(u, e)| (1, u, e));
-    input.push_str(&format!("{b} {u0:?} {e0:?}\n"));
-    for (r, y) in &sig {
-        input.push_str(&format!("{r:?} {y:?}\n"));
-    }
-    let mut child = Command::new(&exe)
-        .stdin(std::process::Stdio::piped())
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(input.as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    assert!(out.status.success());
-    let c_u: Vec<f64> = String::from_utf8(out.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| l.parse().unwrap())
-        .collect();
+    let c_u = common::run_controller(&exe, bumpless, &sig);
     let mut pid = Pid::new(cfg.clone()).unwrap();
     if let Some((u0, e0)) = bumpless {
         pid.reset_bumpless(u0, e0);

@@ -9,9 +9,8 @@
 
 mod common;
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::sync::OnceLock;
 
 use serde_json::Value;
@@ -58,18 +57,6 @@ fn c_define(c: &str, name: &str) -> f64 {
     line.split_whitespace().nth(2).unwrap().parse().unwrap()
 }
 
-const HARNESS: &str = r#"
-#include <stdio.h>
-int main(void)
-{
-    softpid_pid_state s;
-    double r, y;
-    softpid_pid_init(&s);
-    while (scanf("%lf %lf", &r, &y) == 2) printf("%.17g\n", softpid_pid_step(&s, r, y));
-    return 0;
-}
-"#;
-
 /// Compile `c_file` with a harness and check its output against the Rust `Pid` of `cfg` on a
 /// ramp-like test signal (relative 1e-12); false when no compiler (outside CI).
 fn c_matches_rust(c_file: &Path, cfg: &PidConfig) -> bool {
@@ -78,22 +65,7 @@ fn c_matches_rust(c_file: &Path, cfg: &PidConfig) -> bool {
         return false;
     }
     let dir = tempfile::tempdir().unwrap();
-    let src = dir.path().join("pid.c");
-    let exe = dir.path().join("pid");
-    let text = std::fs::read_to_string(c_file).unwrap();
-    std::fs::write(&src, format!("{text}\n{HARNESS}")).unwrap();
-    let out = Command::new("cc")
-        .args(["-std=c99", "-O2", "-ffp-contract=off", "-o"])
-        .arg(&exe)
-        .arg(&src)
-        .arg("-lm")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let exe = common::compile_controller(dir.path(), &std::fs::read_to_string(c_file).unwrap());
     let mut y = 0.0;
     let sig: Vec<(f64, f64)> = (0..2000)
         .map(|k| {
@@ -103,24 +75,7 @@ fn c_matches_rust(c_file: &Path, cfg: &PidConfig) -> bool {
             (r, y)
         })
         .collect();
-    let input: String = sig.iter().map(|(r, y)| format!("{r:?} {y:?}\n")).collect();
-    let mut child = Command::new(&exe)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(input.as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    let c_u: Vec<f64> = String::from_utf8(out.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| l.parse().unwrap())
-        .collect();
+    let c_u = common::run_controller(&exe, None, &sig);
     assert_eq!(c_u.len(), sig.len());
     let mut pid = Pid::new(cfg.clone()).unwrap();
     for (k, ((r, y), cu)) in sig.iter().zip(&c_u).enumerate() {
@@ -412,4 +367,29 @@ fn one_model_and_settings_give_bit_identical_gains_and_margins_through_every_fac
         ],
         [cli[0], cli[1], cli[2]]
     );
+}
+
+#[test]
+fn a_diverged_candidates_non_finite_figures_are_stored_as_finite_numbers() {
+    // A run that blew up can leave ±∞ or NaN in its integrals; the session stores only finite
+    // numbers, so the verification's sanitiser maps them to ±DIVERGED_FIGURE and the file
+    // saves and loads again.
+    use softpid::session::finite::{DIVERGED_FIGURE, check, sanitise_metrics};
+    let r = run_out();
+    let (s, _) = Session::load(r.dir.join("s.json")).unwrap();
+    let mut m = s.verification.result.unwrap().candidates[0].metrics.clone();
+    m.main.rmse = f64::INFINITY;
+    m.main.iae = f64::NEG_INFINITY;
+    m.after_first_flip.ise = f64::NAN;
+    m.diverged_at = Some(f64::NAN);
+    if let Some(h) = &mut m.hold {
+        h.ptp_y = f64::INFINITY;
+    }
+    assert!(check(&m).is_err());
+    sanitise_metrics(&mut m);
+    check(&m).unwrap();
+    assert_eq!(m.main.rmse, DIVERGED_FIGURE);
+    assert_eq!(m.main.iae, -DIVERGED_FIGURE);
+    assert_eq!(m.after_first_flip.ise, DIVERGED_FIGURE);
+    assert_eq!(m.diverged_at, Some(DIVERGED_FIGURE));
 }

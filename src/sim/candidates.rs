@@ -380,7 +380,6 @@ pub fn evaluate_cancellable(
     let y0 = setup.rest_delta_r()?;
     let done = std::sync::atomic::AtomicUsize::new(0);
     let total = candidates.len();
-    let find = |name: &str| -> Option<&Model> { models.find(name) };
     candidates
         .par_iter()
         .map(|c| {
@@ -389,13 +388,13 @@ pub fn evaluate_cancellable(
             }
             let pid = Pid::new(c.config.clone())?;
             let on_finger: Evaluation = setup.simulate(&pid, scenario)?;
-            let model_metrics = find(&c.model).and_then(|m| {
+            let design_model = models.find(&c.model);
+            let model_metrics = design_model.and_then(|m| {
                 super::evaluate::simulate_model(m, setup.u0, y0, &pid, scenario)
                     .ok()
                     .map(|e| e.metrics)
             });
-            let model_loop_stable =
-                find(&c.model).and_then(|m| model_loop_stable(&c.config, m).ok());
+            let model_loop_stable = design_model.and_then(|m| model_loop_stable(&c.config, m).ok());
             let session_model_stable = if c.model == models.recommended.name {
                 model_loop_stable
             } else {

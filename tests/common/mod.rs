@@ -2,7 +2,9 @@
 //! (provenance in its README) and the fit criterion used to compare signals.
 #![allow(dead_code, clippy::unwrap_used)]
 
-use std::path::PathBuf;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
 
 /// Path of a file under `tests/data/reference/`; panics naming it when it is missing.
 pub fn reference(rel: &str) -> PathBuf {
@@ -60,4 +62,78 @@ pub fn tool_present_or_skip(present: bool, tool: &str, why: &str) -> bool {
     );
     println!("SKIPPED: {tool} is not installed; {why}");
     false
+}
+
+/// A `main` for a generated `softpid_controller.c`: reads `bumpless u0 e0`, then `r y` pairs
+/// on stdin, and prints each `softpid_pid_step` output with 17 significant digits.
+pub const C_HARNESS: &str = r#"
+#include <stdio.h>
+int main(int argc, char **argv)
+{
+    softpid_pid_state s;
+    double r, y, u0, e0;
+    int bumpless;
+    if (scanf("%d %lf %lf", &bumpless, &u0, &e0) != 3) return 3;
+    if (bumpless) softpid_pid_bumpless(&s, u0, e0); else softpid_pid_init(&s);
+    while (scanf("%lf %lf", &r, &y) == 2) printf("%.17g\n", softpid_pid_step(&s, r, y));
+    (void)argc; (void)argv;
+    return 0;
+}
+"#;
+
+/// Compile the controller source `c` with [`C_HARNESS`] in `dir` (`cc -std=c99 -O2 -Wall
+/// -Wextra -Werror -ffp-contract=off … -lm`); panics with the compiler's message on failure.
+pub fn compile_controller(dir: &Path, c: &str) -> PathBuf {
+    let src = dir.join("pid.c");
+    let exe = dir.join("pid");
+    std::fs::write(&src, format!("{c}\n{C_HARNESS}")).unwrap();
+    let out = Command::new("cc")
+        .args([
+            "-std=c99",
+            "-O2",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-ffp-contract=off",
+            "-o",
+        ])
+        .arg(&exe)
+        .arg(&src)
+        .arg("-lm")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "cc failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    exe
+}
+
+/// Run a [`compile_controller`] executable on `signal` ((r, y) pairs), bumpless from
+/// `(u0, e0)` when given; the controller outputs u_k.
+pub fn run_controller(exe: &Path, bumpless: Option<(f64, f64)>, signal: &[(f64, f64)]) -> Vec<f64> {
+    let (b, u0, e0) = bumpless.map_or((0, 0.0, 0.0), |(u, e)| (1, u, e));
+    let mut input = format!("{b} {u0:?} {e0:?}\n");
+    for (r, y) in signal {
+        input.push_str(&format!("{r:?} {y:?}\n"));
+    }
+    let mut child = Command::new(exe)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| l.parse().unwrap())
+        .collect()
 }
