@@ -32,23 +32,23 @@ fn walked() -> App {
     let mut a = App::with_assets(root.join("assets/fingers"), PathBuf::from("no-such-dir"));
     a.autosave_enabled = false;
     a.apply(Action::GoTo(Step::Experiment));
-    select(&mut a, FieldId::RunExperiment);
+    select(&mut a, FieldId::RUN_EXPERIMENT);
     a.apply(Action::Activate);
     assert!(a.wait_for_jobs(Duration::from_secs(120)));
     a.apply(Action::GoTo(Step::Identify));
-    a.apply(Action::SetField(FieldId::MaxOrder, "4".into()));
-    a.apply(Action::SetField(FieldId::Trials, "2".into()));
-    select(&mut a, FieldId::RunIdentify);
+    a.apply(Action::SetField(FieldId::MAX_ORDER, "4".into()));
+    a.apply(Action::SetField(FieldId::TRIALS, "2".into()));
+    select(&mut a, FieldId::RUN_IDENTIFY);
     a.apply(Action::Activate);
     assert!(a.wait_for_jobs(Duration::from_secs(300)));
     a.apply(Action::GoTo(Step::Tune));
-    select(&mut a, FieldId::Rule);
+    select(&mut a, FieldId::RULE);
     a.apply(Action::Activate);
     // A finished live run with the baseline shown.
     a.apply(Action::GoTo(Step::Simulate));
     a.apply(Action::CycleSpeed);
     a.apply(Action::CycleSpeed);
-    select(&mut a, FieldId::SimRun);
+    select(&mut a, FieldId::SIM_RUN);
     a.apply(Action::Activate);
     assert!(a.wait_for_jobs(Duration::from_secs(120)));
     a.apply(Action::ToggleBaseline);
@@ -69,7 +69,7 @@ fn benches(c: &mut Criterion) {
         });
     }
     a.apply(Action::GoTo(Step::Tune));
-    select(&mut a, FieldId::Kp);
+    select(&mut a, FieldId::KP);
     let mut dir = 1;
     c.bench_function("key_gain_change_tune", |b| {
         b.iter(|| {

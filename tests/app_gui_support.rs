@@ -27,7 +27,7 @@ fn tuned(dir: &std::path::Path) -> App {
     let i = a
         .fields(Step::Tune)
         .iter()
-        .position(|f| f.id == FieldId::Rule)
+        .position(|f| f.id == FieldId::RULE)
         .unwrap();
     a.apply(Action::Select(i));
     a.apply(Action::Activate);
@@ -44,7 +44,7 @@ fn overall_locus_gain_scales_every_pid_gain() {
     assert!((a.tune.cfg.kp - 0.5 * kp).abs() < 1e-12 * kp);
     assert!((a.tune.cfg.ki - 0.5 * ki).abs() < 1e-12 * ki.abs().max(1.0));
     assert!((a.tune.cfg.kd - 0.5 * kd).abs() < 1e-12 * kd.abs().max(1.0));
-    assert_eq!(a.tune.method, "manual");
+    assert_eq!(a.tune.method.to_string(), "manual");
     assert!(
         !a.done[Step::Tune.index()],
         "a gain change invalidates the Tune step"
@@ -58,7 +58,7 @@ fn overall_locus_gain_scales_every_pid_gain() {
 fn kp_locus_gain_sets_kp_only() {
     let tmp = tempfile::tempdir().unwrap();
     let mut a = tuned(tmp.path());
-    a.apply(Action::SetField(FieldId::LocusGain, "kp".into()));
+    a.apply(Action::SetField(FieldId::LOCUS_GAIN, "kp".into()));
     assert_eq!(a.tune.locus_gain, LocusGain::Kp);
     let (ki, kd) = (a.tune.cfg.ki, a.tune.cfg.kd);
     a.apply(Action::SetLocusGain(0.123));
@@ -125,7 +125,7 @@ fn prompt_text_replaces_the_open_prompt_buffer_and_the_save_job_wakes_the_front_
     let i = a
         .fields(Step::Report)
         .iter()
-        .position(|f| f.id == FieldId::SaveAs)
+        .position(|f| f.id == FieldId::SAVE_AS)
         .unwrap();
     a.apply(Action::Select(i));
     a.apply(Action::Activate);

@@ -37,15 +37,15 @@ fn select(a: &mut App, id: FieldId) {
 fn experiment_and_identify(a: &mut App, duration: Option<&str>, max_order: &str) {
     a.apply(Action::GoTo(Step::Experiment));
     if let Some(d) = duration {
-        a.apply(Action::SetField(FieldId::Duration, d.into()));
+        a.apply(Action::SetField(FieldId::DURATION, d.into()));
     }
-    select(a, FieldId::RunExperiment);
+    select(a, FieldId::RUN_EXPERIMENT);
     a.apply(Action::Activate);
     assert!(a.wait_for_jobs(Duration::from_secs(60)));
     a.apply(Action::GoTo(Step::Identify));
-    a.apply(Action::SetField(FieldId::MaxOrder, max_order.into()));
-    a.apply(Action::SetField(FieldId::Trials, "1".into()));
-    select(a, FieldId::RunIdentify);
+    a.apply(Action::SetField(FieldId::MAX_ORDER, max_order.into()));
+    a.apply(Action::SetField(FieldId::TRIALS, "1".into()));
+    select(a, FieldId::RUN_IDENTIFY);
     a.apply(Action::Activate);
     assert!(a.wait_for_jobs(Duration::from_secs(120)));
 }
@@ -66,14 +66,14 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
     assert_eq!(a.step, Step::Finger);
 
     // 1 Finger: accept the default finger.
-    select(&mut a, FieldId::UseFinger);
+    select(&mut a, FieldId::USE_FINGER);
     a.apply(Action::Activate);
     assert!(a.done[Step::Finger.index()]);
     assert_eq!(a.step, Step::Experiment);
 
     // 2 Experiment: a shorter design, run in the background.
-    a.apply(Action::SetField(FieldId::Duration, "4".into()));
-    select(&mut a, FieldId::RunExperiment);
+    a.apply(Action::SetField(FieldId::DURATION, "4".into()));
+    select(&mut a, FieldId::RUN_EXPERIMENT);
     a.apply(Action::Activate);
     assert!(a.busy(), "the experiment runs off the UI thread");
     assert!(a.wait_for_jobs(Duration::from_secs(60)));
@@ -87,9 +87,9 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
     // 3 Identify: ARMAX orders 1–3, one trial, in the background; the recommended row's
     // model is chosen; then another row is picked by hand.
     a.apply(Action::GoTo(Step::Identify));
-    a.apply(Action::SetField(FieldId::MaxOrder, "3".into()));
-    a.apply(Action::SetField(FieldId::Trials, "1".into()));
-    select(&mut a, FieldId::RunIdentify);
+    a.apply(Action::SetField(FieldId::MAX_ORDER, "3".into()));
+    a.apply(Action::SetField(FieldId::TRIALS, "1".into()));
+    select(&mut a, FieldId::RUN_IDENTIFY);
     a.apply(Action::Activate);
     assert!(a.busy());
     assert!(a.wait_for_jobs(Duration::from_secs(120)));
@@ -116,28 +116,28 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
     let v = a.validate_view.as_ref().unwrap();
     assert!(v.fresh);
     assert!(v.report.as_ref().unwrap().scores.fit.unwrap() > 30.0);
-    select(&mut a, FieldId::AcceptModel);
+    select(&mut a, FieldId::ACCEPT_MODEL);
     a.apply(Action::Activate);
     assert!(a.done[Step::Validate.index()]);
     assert_eq!(a.step, Step::Tune);
 
     // 5 Tune: Ziegler–Nichols on the ultimate point, then a gain change, then accept.
     a.apply(Action::GoTo(Step::Tune));
-    select(&mut a, FieldId::Rule);
+    select(&mut a, FieldId::RULE);
     a.apply(Action::Activate);
     let v = a.tune_view.as_ref().unwrap();
     let u = v.ultimate.unwrap();
     assert!((a.tune.cfg.kp - 0.6 * u.ku).abs() < 1e-9 * u.ku);
     assert!(v.analysis.as_ref().unwrap().stable);
-    select(&mut a, FieldId::Kp);
+    select(&mut a, FieldId::KP);
     let kp0 = a.tune.cfg.kp;
     a.apply(Action::Adjust {
         dir: -1,
         coarse: true,
     });
     assert!((a.tune.cfg.kp - 0.9 * kp0).abs() < 1e-9 * kp0);
-    assert_eq!(a.tune.method, "manual");
-    select(&mut a, FieldId::AcceptController);
+    assert_eq!(a.tune.method.to_string(), "manual");
+    select(&mut a, FieldId::ACCEPT_CONTROLLER);
     a.apply(Action::Activate);
     assert!(a.done[Step::Tune.index()]);
     assert_eq!(a.step, Step::Verify, "accepting goes on to Verify");
@@ -145,7 +145,7 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
     // 7 Simulate (the walk's controller is the Tune one: Verify is tested below): live at
     // 1×, paused (no samples arrive), resumed at max speed.
     a.apply(Action::GoTo(Step::Simulate));
-    select(&mut a, FieldId::SimRun);
+    select(&mut a, FieldId::SIM_RUN);
     a.apply(Action::Activate);
     std::thread::sleep(Duration::from_millis(300));
     a.apply(Action::Tick);
@@ -184,7 +184,7 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
     );
     assert!(r.baseline.is_some());
     // The robustness sweep, in the background, into the session too.
-    select(&mut a, FieldId::SimSweep);
+    select(&mut a, FieldId::SIM_SWEEP);
     a.apply(Action::Activate);
     assert!(a.wait_for_jobs(Duration::from_secs(300)));
     assert!(!a.sim.sweep.is_empty());
@@ -202,21 +202,21 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
     // 8 Report: save as, export the report and the C controller.
     a.apply(Action::GoTo(Step::Report));
     let file = tmp.path().join("sessions/walk.json");
-    select(&mut a, FieldId::SaveAs);
+    select(&mut a, FieldId::SAVE_AS);
     a.apply(Action::Activate);
     type_into(&mut a, file.to_str().unwrap());
     assert!(a.wait_for_jobs(Duration::from_secs(30)));
     assert!(!a.dirty, "saved: {:?}", a.status);
     assert_eq!(a.session_path.as_deref(), Some(file.as_path()));
     let out = tmp.path().join("report");
-    select(&mut a, FieldId::ExportReport);
+    select(&mut a, FieldId::EXPORT_REPORT);
     a.apply(Action::Activate);
     type_into(&mut a, out.to_str().unwrap());
     assert!(a.wait_for_jobs(Duration::from_secs(60)));
     assert!(out.join("report.html").is_file(), "{:?}", a.status);
     assert!(out.join("report.md").is_file());
     let c_file = tmp.path().join("pid.c");
-    select(&mut a, FieldId::ExportC);
+    select(&mut a, FieldId::EXPORT_C);
     a.apply(Action::Activate);
     type_into(&mut a, c_file.to_str().unwrap());
     assert!(a.wait_for_jobs(Duration::from_secs(30)));
@@ -248,7 +248,7 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
     // Reopening it restores the working state.
     let mut b = app_in(tmp.path());
     b.apply(Action::GoTo(Step::Report));
-    select(&mut b, FieldId::Open);
+    select(&mut b, FieldId::OPEN);
     b.apply(Action::Activate);
     type_into(&mut b, file.to_str().unwrap());
     assert_eq!(b.tune.cfg.kp, a.tune.cfg.kp);
@@ -265,25 +265,25 @@ fn bad_typed_values_are_rejected_with_a_message_and_never_applied() {
     let mut a = app_in(tmp.path());
     a.apply(Action::GoTo(Step::Experiment));
     let hold = a.session.experiment.design.hold;
-    select(&mut a, FieldId::Hold);
+    select(&mut a, FieldId::HOLD);
     a.apply(Action::Activate); // Enter on a number opens the prompt
     type_into(&mut a, "abc");
     assert_eq!(a.session.experiment.design.hold, hold);
     assert!(a.status.text.contains("not a number"), "{}", a.status.text);
-    a.apply(Action::SetField(FieldId::Hold, "0.015".into()));
+    a.apply(Action::SetField(FieldId::HOLD, "0.015".into()));
     assert_eq!(a.session.experiment.design.hold, hold);
     assert!(a.status.text.contains("multiple"), "{}", a.status.text);
-    a.apply(Action::SetField(FieldId::Links, "-3".into()));
+    a.apply(Action::SetField(FieldId::LINKS, "-3".into()));
     assert_eq!(a.session.finger.definition.links.count, 10);
-    a.apply(Action::SetField(FieldId::Mass, "-1".into()));
+    a.apply(Action::SetField(FieldId::MASS, "-1".into()));
     assert!(a.session.finger.definition.links.mass > 0.0);
-    a.apply(Action::SetField(FieldId::Low, "inf".into()));
+    a.apply(Action::SetField(FieldId::LOW, "inf".into()));
     assert_eq!(a.session.experiment.design.low, 25.0);
 
     // A forward derivative without the extra integrator is improper: rejected.
     a.apply(Action::UseModel(Box::new(model())));
-    a.apply(Action::SetField(FieldId::ExtraIntegrator, "off".into()));
-    a.apply(Action::SetField(FieldId::DerivativeForm, "forward".into()));
+    a.apply(Action::SetField(FieldId::EXTRA_INTEGRATOR, "off".into()));
+    a.apply(Action::SetField(FieldId::DERIVATIVE_FORM, "forward".into()));
     assert!(a.status.text.contains("improper"), "{}", a.status.text);
     assert_ne!(a.tune.cfg.derivative, softpid::control::Derivative::Forward);
 }
@@ -296,7 +296,7 @@ fn quitting_with_unsaved_changes_asks_first() {
     assert!(a.should_quit, "nothing to save: quits at once");
 
     let mut a = app_in(tmp.path());
-    a.apply(Action::SetField(FieldId::Stiffness, "150".into()));
+    a.apply(Action::SetField(FieldId::STIFFNESS, "150".into()));
     assert!(a.dirty);
     a.apply(Action::Quit);
     assert_eq!(a.dialog, Some(Dialog::ConfirmQuit));
@@ -311,7 +311,7 @@ fn quitting_with_unsaved_changes_asks_first() {
 fn an_autosave_from_a_crashed_run_is_offered_and_recovered() {
     let tmp = tempfile::tempdir().unwrap();
     let mut a = app_in(tmp.path());
-    a.apply(Action::SetField(FieldId::Stiffness, "150".into()));
+    a.apply(Action::SetField(FieldId::STIFFNESS, "150".into()));
     let p = a.write_recovery().unwrap();
     assert!(p.is_file());
 
@@ -336,7 +336,7 @@ fn the_help_overlay_and_prompts_take_keys_first() {
     assert_eq!(a.step, Step::Finger, "keys go to the overlay");
     a.apply(Action::Cancel);
     assert!(!a.help);
-    select(&mut a, FieldId::Gravity);
+    select(&mut a, FieldId::GRAVITY);
     a.apply(Action::Edit);
     a.apply(Action::Input('9'));
     a.apply(Action::Cancel);
@@ -351,9 +351,9 @@ fn the_optimiser_runs_in_the_background_and_reports_its_trade_off() {
     a.apply(Action::UseModel(Box::new(model())));
     a.apply(Action::GoTo(Step::Tune));
     // Tune opens on the rule's design as soon as a model exists (never on zero gains).
-    assert_eq!(a.tune.method, "zn");
+    assert_eq!(a.tune.method.to_string(), "zn");
     assert!(a.tune.cfg.kp > 0.0 && a.tune.cfg.ki > 0.0 && a.tune.cfg.kd > 0.0);
-    select(&mut a, FieldId::Rule);
+    select(&mut a, FieldId::RULE);
     a.apply(Action::Activate);
     let zn_rmse = a.tune_view.as_ref().unwrap().ramp_rmse.unwrap();
     let ms = a
@@ -366,12 +366,12 @@ fn the_optimiser_runs_in_the_background_and_reports_its_trade_off() {
         .margins
         .ms
         .unwrap();
-    a.apply(Action::SetField(FieldId::MsMax, format!("{ms}")));
-    select(&mut a, FieldId::Optimise);
+    a.apply(Action::SetField(FieldId::MS_MAX, format!("{ms}")));
+    select(&mut a, FieldId::OPTIMISE);
     a.apply(Action::Activate);
     assert!(a.busy());
     assert!(a.wait_for_jobs(Duration::from_secs(120)));
-    assert_eq!(a.tune.method, "optimise", "{:?}", a.status);
+    assert_eq!(a.tune.method.to_string(), "optimise", "{:?}", a.status);
     let v = a.tune_view.as_ref().unwrap();
     assert!(v.ramp_rmse.unwrap() <= zn_rmse * (1.0 + 1e-9));
     assert!(v.analysis.as_ref().unwrap().margins.ms.unwrap() <= ms * (1.0 + 1e-6));
@@ -427,9 +427,9 @@ fn dead_band_limits_anti_windup_and_filter_n_set_by_field_reach_tune_and_session
     a.autosave_enabled = false;
     a.apply(Action::UseModel(Box::new(model())));
     a.apply(Action::GoTo(Step::Tune));
-    select(&mut a, FieldId::Rule);
+    select(&mut a, FieldId::RULE);
     a.apply(Action::Activate);
-    assert_eq!(a.tune.method, "zn");
+    assert_eq!(a.tune.method.to_string(), "zn");
     let set = |a: &mut App, id: FieldId, text: &str| {
         a.apply(Action::SetField(id, text.into()));
         assert_ne!(
@@ -440,8 +440,8 @@ fn dead_band_limits_anti_windup_and_filter_n_set_by_field_reach_tune_and_session
         );
     };
 
-    set(&mut a, FieldId::DeadBand, "0.002");
-    set(&mut a, FieldId::OutputLimits, "on");
+    set(&mut a, FieldId::DEAD_BAND, "0.002");
+    set(&mut a, FieldId::OUTPUT_LIMITS, "on");
     // Turned on, the limits start at the finger's input range (0–40 actuation units).
     let range = a
         .session
@@ -450,12 +450,12 @@ fn dead_band_limits_anti_windup_and_filter_n_set_by_field_reach_tune_and_session
         .input_range()
         .unwrap_or((0.0, 40.0));
     assert_eq!(a.tune.cfg.limits, Some(range));
-    set(&mut a, FieldId::UMin, "5");
-    set(&mut a, FieldId::UMax, "35.5");
-    set(&mut a, FieldId::AntiWindupMode, "back-calculation");
-    set(&mut a, FieldId::TrackingTime, "0.05");
-    set(&mut a, FieldId::DerivativeForm, "filtered");
-    set(&mut a, FieldId::FilterN, "250");
+    set(&mut a, FieldId::U_MIN, "5");
+    set(&mut a, FieldId::U_MAX, "35.5");
+    set(&mut a, FieldId::ANTI_WINDUP_MODE, "back-calculation");
+    set(&mut a, FieldId::TRACKING_TIME, "0.05");
+    set(&mut a, FieldId::DERIVATIVE_FORM, "filtered");
+    set(&mut a, FieldId::FILTER_N, "250");
 
     let want_db = 0.002;
     let want_limits = Some((5.0, 35.5));
@@ -474,7 +474,7 @@ fn dead_band_limits_anti_windup_and_filter_n_set_by_field_reach_tune_and_session
     assert_eq!(settings.anti_windup, want_aw);
     assert_eq!(settings.derivative, want_d);
     // Not gain edits: the gains are still the rule's.
-    assert_eq!(a.tune.method, "zn");
+    assert_eq!(a.tune.method.to_string(), "zn");
     // The screen shows what was set.
     let shown = |a: &App, id: FieldId| {
         a.fields(Step::Tune)
@@ -483,27 +483,27 @@ fn dead_band_limits_anti_windup_and_filter_n_set_by_field_reach_tune_and_session
             .unwrap()
             .value
     };
-    assert_eq!(shown(&a, FieldId::DeadBand), "0.0020");
-    assert_eq!(shown(&a, FieldId::UMax), "35.50");
-    assert_eq!(shown(&a, FieldId::AntiWindupMode), "back-calculation");
-    assert_eq!(shown(&a, FieldId::TrackingTime), "0.0500");
-    assert_eq!(shown(&a, FieldId::FilterN), "250.00");
+    assert_eq!(shown(&a, FieldId::DEAD_BAND), "0.0020");
+    assert_eq!(shown(&a, FieldId::U_MAX), "35.50");
+    assert_eq!(shown(&a, FieldId::ANTI_WINDUP_MODE), "back-calculation");
+    assert_eq!(shown(&a, FieldId::TRACKING_TIME), "0.0500");
+    assert_eq!(shown(&a, FieldId::FILTER_N), "250.00");
 
     // Invalid values: rejected with a message naming the field as shown, nothing changes.
     let before = controller_everywhere(&a);
     for (id, text, label) in [
-        (FieldId::DeadBand, "-0.001", "dead-band (cm)"),
-        (FieldId::DeadBand, "abc", "dead-band (cm)"),
-        (FieldId::UMin, "35.5", "u min"),
-        (FieldId::UMin, "40", "u min"),
-        (FieldId::UMax, "5", "u max"),
-        (FieldId::UMax, "inf", "u max"),
-        (FieldId::TrackingTime, "0", "tracking time Tt (s)"),
-        (FieldId::TrackingTime, "-1", "tracking time Tt (s)"),
-        (FieldId::FilterN, "0", "filter N (rad/s)"),
-        (FieldId::FilterN, "-10", "filter N (rad/s)"),
-        (FieldId::AntiWindupMode, "sometimes", "anti-windup"),
-        (FieldId::OutputLimits, "maybe", "output limits"),
+        (FieldId::DEAD_BAND, "-0.001", "dead-band (cm)"),
+        (FieldId::DEAD_BAND, "abc", "dead-band (cm)"),
+        (FieldId::U_MIN, "35.5", "u min"),
+        (FieldId::U_MIN, "40", "u min"),
+        (FieldId::U_MAX, "5", "u max"),
+        (FieldId::U_MAX, "inf", "u max"),
+        (FieldId::TRACKING_TIME, "0", "tracking time Tt (s)"),
+        (FieldId::TRACKING_TIME, "-1", "tracking time Tt (s)"),
+        (FieldId::FILTER_N, "0", "filter N (rad/s)"),
+        (FieldId::FILTER_N, "-10", "filter N (rad/s)"),
+        (FieldId::ANTI_WINDUP_MODE, "sometimes", "anti-windup"),
+        (FieldId::OUTPUT_LIMITS, "maybe", "output limits"),
     ] {
         a.say(softpid::app::Level::Info, "");
         a.apply(Action::SetField(id, text.into()));
@@ -524,12 +524,12 @@ fn dead_band_limits_anti_windup_and_filter_n_set_by_field_reach_tune_and_session
         );
     }
     // The typed-number prompt takes the same text.
-    select(&mut a, FieldId::DeadBand);
+    select(&mut a, FieldId::DEAD_BAND);
     a.apply(Action::Activate);
     type_into(&mut a, "-1");
     assert!(a.status.text.contains("≥ 0"), "{}", a.status.text);
     assert_eq!(controller_everywhere(&a), before);
-    select(&mut a, FieldId::DeadBand);
+    select(&mut a, FieldId::DEAD_BAND);
     a.apply(Action::Activate);
     type_into(&mut a, "1e-3");
     assert_eq!(a.tune.cfg.dead_band, 0.001);
@@ -537,9 +537,9 @@ fn dead_band_limits_anti_windup_and_filter_n_set_by_field_reach_tune_and_session
 
     // Fields that do not apply show "—" and refuse edits: N without the filtered
     // derivative, u min/u max without limits, Tt without back-calculation.
-    set(&mut a, FieldId::DerivativeForm, "forward");
-    set(&mut a, FieldId::OutputLimits, "off");
-    set(&mut a, FieldId::AntiWindupMode, "clamping");
+    set(&mut a, FieldId::DERIVATIVE_FORM, "forward");
+    set(&mut a, FieldId::OUTPUT_LIMITS, "off");
+    set(&mut a, FieldId::ANTI_WINDUP_MODE, "clamping");
     assert_eq!(a.session.controller.settings.limits, None);
     assert_eq!(
         a.session.controller.settings.anti_windup,
@@ -547,10 +547,10 @@ fn dead_band_limits_anti_windup_and_filter_n_set_by_field_reach_tune_and_session
     );
     let before = controller_everywhere(&a);
     for (id, label) in [
-        (FieldId::FilterN, "filter N (rad/s)"),
-        (FieldId::UMin, "u min"),
-        (FieldId::UMax, "u max"),
-        (FieldId::TrackingTime, "tracking time Tt (s)"),
+        (FieldId::FILTER_N, "filter N (rad/s)"),
+        (FieldId::U_MIN, "u min"),
+        (FieldId::U_MAX, "u max"),
+        (FieldId::TRACKING_TIME, "tracking time Tt (s)"),
     ] {
         assert_eq!(shown(&a, id), "—");
         a.apply(Action::SetField(id, "1".into()));
@@ -582,52 +582,58 @@ fn the_new_tune_fields_step_with_the_arrow_keys_and_cycle_their_choices() {
     a.autosave_enabled = false;
     a.apply(Action::UseModel(Box::new(model())));
     a.apply(Action::GoTo(Step::Tune));
-    select(&mut a, FieldId::Rule);
+    select(&mut a, FieldId::RULE);
     a.apply(Action::Activate);
     let step = |a: &mut App, id: FieldId, dir: i32, coarse: bool| {
         select(a, id);
         a.apply(Action::Adjust { dir, coarse });
     };
     // Dead-band: 0.0005 cm fine, 0.005 cm coarse, never below 0.
-    step(&mut a, FieldId::DeadBand, 1, false);
+    step(&mut a, FieldId::DEAD_BAND, 1, false);
     assert_eq!(a.tune.cfg.dead_band, 0.0005);
-    step(&mut a, FieldId::DeadBand, 1, true);
+    step(&mut a, FieldId::DEAD_BAND, 1, true);
     assert_eq!(a.tune.cfg.dead_band, 0.0055);
-    step(&mut a, FieldId::DeadBand, -1, true);
-    step(&mut a, FieldId::DeadBand, -1, true);
+    step(&mut a, FieldId::DEAD_BAND, -1, true);
+    step(&mut a, FieldId::DEAD_BAND, -1, true);
     assert_eq!(a.tune.cfg.dead_band, 0.0);
     // Enter flips the limits on; the bounds then step by 0.5.
-    select(&mut a, FieldId::OutputLimits);
+    select(&mut a, FieldId::OUTPUT_LIMITS);
     a.apply(Action::Activate);
     let (lo, hi) = a.tune.cfg.limits.unwrap();
-    step(&mut a, FieldId::UMax, -1, false);
+    step(&mut a, FieldId::U_MAX, -1, false);
     assert_eq!(a.tune.cfg.limits, Some((lo, hi - 0.5)));
     // Anti-windup cycles none → clamping → back-calculation (with a positive Tt) → none.
     assert_eq!(a.tune.cfg.anti_windup, AntiWindup::None);
-    step(&mut a, FieldId::AntiWindupMode, 1, false);
+    step(&mut a, FieldId::ANTI_WINDUP_MODE, 1, false);
     assert_eq!(a.tune.cfg.anti_windup, AntiWindup::Clamping);
-    step(&mut a, FieldId::AntiWindupMode, 1, false);
+    step(&mut a, FieldId::ANTI_WINDUP_MODE, 1, false);
     let AntiWindup::BackCalculation { tt } = a.tune.cfg.anti_windup else {
         panic!("{:?}", a.tune.cfg.anti_windup)
     };
     assert!(tt >= a.tune.cfg.ts, "{tt}");
-    step(&mut a, FieldId::TrackingTime, 1, true);
+    step(&mut a, FieldId::TRACKING_TIME, 1, true);
     let AntiWindup::BackCalculation { tt: tt2 } = a.tune.cfg.anti_windup else {
         panic!("{:?}", a.tune.cfg.anti_windup)
     };
     assert!((tt2 - 1.1 * tt).abs() < 1e-12, "{tt} → {tt2}");
-    step(&mut a, FieldId::AntiWindupMode, 1, false);
+    step(&mut a, FieldId::ANTI_WINDUP_MODE, 1, false);
     assert_eq!(a.tune.cfg.anti_windup, AntiWindup::None);
     // The filtered derivative starts at N = 100 rad/s; N steps by 1 % / 10 % and is kept
     // when "filtered" is chosen again.
-    a.apply(Action::SetField(FieldId::DerivativeForm, "filtered".into()));
+    a.apply(Action::SetField(
+        FieldId::DERIVATIVE_FORM,
+        "filtered".into(),
+    ));
     assert_eq!(a.tune.cfg.derivative, Derivative::Filtered { n: 100.0 });
-    step(&mut a, FieldId::FilterN, 1, true);
+    step(&mut a, FieldId::FILTER_N, 1, true);
     let Derivative::Filtered { n } = a.tune.cfg.derivative else {
         panic!()
     };
     assert!((n - 110.0).abs() < 1e-9, "{n}");
-    a.apply(Action::SetField(FieldId::DerivativeForm, "filtered".into()));
+    a.apply(Action::SetField(
+        FieldId::DERIVATIVE_FORM,
+        "filtered".into(),
+    ));
     assert_eq!(a.tune.cfg.derivative, Derivative::Filtered { n });
     // The analysis follows N like a gain: C(z) changed, so did the stored result.
     assert_eq!(
@@ -668,7 +674,7 @@ fn verify_app(dir: &Path) -> App {
 
 /// Enter on [Run verification on the finger].
 fn start_verification(a: &mut App) {
-    select(a, FieldId::RunVerification);
+    select(a, FieldId::RUN_VERIFICATION);
     a.apply(Action::Activate);
 }
 
@@ -723,7 +729,7 @@ fn the_verification_runs_in_the_background_and_the_adopted_row_becomes_the_contr
 
     // [Adopt recommended]: the candidate's configuration is the session's controller and
     // the Tune working copy, as manual gains.
-    select(&mut a, FieldId::AdoptRecommended);
+    select(&mut a, FieldId::ADOPT_RECOMMENDED);
     a.apply(Action::Activate);
     let ad = a.session.verification.adopted.clone().unwrap();
     assert_eq!(ad.kind, AdoptionKind::Recommended);
@@ -734,7 +740,7 @@ fn the_verification_runs_in_the_background_and_the_adopted_row_becomes_the_contr
         c.candidate.config
     );
     assert_eq!(a.tune.cfg, c.candidate.config);
-    assert_eq!(a.tune.method, "manual");
+    assert_eq!(a.tune.method.to_string(), "manual");
     assert!(matches!(
         a.session.controller.settings.method,
         softpid::session::TuningMethod::Manual { .. }
@@ -754,9 +760,9 @@ fn the_verification_runs_in_the_background_and_the_adopted_row_becomes_the_contr
             .unwrap()
             .raw
     };
-    assert_eq!(shown(&a, FieldId::Kp), format!("{}", c.candidate.config.kp));
+    assert_eq!(shown(&a, FieldId::KP), format!("{}", c.candidate.config.kp));
     assert_eq!(
-        shown(&a, FieldId::DeadBand),
+        shown(&a, FieldId::DEAD_BAND),
         format!("{}", c.candidate.config.dead_band)
     );
     assert!(a.tune_adoption_note().unwrap().contains(&c.candidate.name));
@@ -768,7 +774,7 @@ fn the_verification_runs_in_the_background_and_the_adopted_row_becomes_the_contr
     a.apply(Action::GoTo(Step::Simulate));
     a.apply(Action::CycleSpeed);
     a.apply(Action::CycleSpeed);
-    select(&mut a, FieldId::SimRun);
+    select(&mut a, FieldId::SIM_RUN);
     a.apply(Action::Activate);
     assert!(a.wait_for_jobs(Duration::from_secs(180)));
     let m = a.sim.metrics.as_ref().unwrap();
@@ -820,7 +826,7 @@ fn the_verification_runs_in_the_background_and_the_adopted_row_becomes_the_contr
     // Changing the controller in Tune ends the adoption: Verify is stale again.
     a.apply(Action::GoTo(Step::Tune));
     a.apply(Action::SetField(
-        FieldId::Kp,
+        FieldId::KP,
         format!("{}", 0.9 * a.tune.cfg.kp),
     ));
     assert!(a.session.verification.adopted.is_none());
@@ -864,7 +870,7 @@ fn esc_cancels_the_verification_and_keeps_the_previous_table() {
     let mut a = verify_app(tmp.path());
     start_verification(&mut a);
     assert!(a.wait_for_jobs(Duration::from_secs(300)), "{:?}", a.status);
-    select(&mut a, FieldId::AdoptRecommended);
+    select(&mut a, FieldId::ADOPT_RECOMMENDED);
     a.apply(Action::Activate);
     let table = a.session.verification.result.clone().unwrap();
     let adopted = a.session.verification.adopted.clone();

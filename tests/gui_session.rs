@@ -38,13 +38,13 @@ fn a_saved_session_opens_through_the_path_bar() {
     let file = tmp.path().join("other.json");
     let mut a = app_in(tmp.path());
     a.apply(Action::UseModel(Box::new(m)));
-    a.apply(Action::SetField(softpid::app::FieldId::Kp, "0.3".into()));
+    a.apply(Action::SetField(softpid::app::FieldId::KP, "0.3".into()));
     a.session.name = "other".into();
     a.apply(Action::GoTo(Step::Report));
     let i = a
         .fields(Step::Report)
         .iter()
-        .position(|f| f.id == softpid::app::FieldId::SaveAs)
+        .position(|f| f.id == softpid::app::FieldId::SAVE_AS)
         .unwrap();
     a.apply(Action::Select(i));
     a.apply(Action::Activate);

@@ -180,13 +180,13 @@ fn identified(dir: &std::path::Path) -> softpid::app::App {
         a.apply(Action::Activate);
     };
     a.apply(Action::GoTo(Step::Experiment));
-    a.apply(Action::SetField(FieldId::Duration, "4".into()));
-    press(&mut a, FieldId::RunExperiment);
+    a.apply(Action::SetField(FieldId::DURATION, "4".into()));
+    press(&mut a, FieldId::RUN_EXPERIMENT);
     assert!(a.wait_for_jobs(Duration::from_secs(60)));
     a.apply(Action::GoTo(Step::Identify));
-    a.apply(Action::SetField(FieldId::MaxOrder, "3".into()));
-    a.apply(Action::SetField(FieldId::Trials, "1".into()));
-    press(&mut a, FieldId::RunIdentify);
+    a.apply(Action::SetField(FieldId::MAX_ORDER, "3".into()));
+    a.apply(Action::SetField(FieldId::TRIALS, "1".into()));
+    press(&mut a, FieldId::RUN_IDENTIFY);
     assert!(a.wait_for_jobs(Duration::from_secs(120)));
     assert!(a.session.controller.result.is_some(), "{:?}", a.status);
     a.apply(Action::GoTo(Step::Tune));

@@ -14,7 +14,45 @@ use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::thread;
 
-use super::JobOutput;
+use std::path::PathBuf;
+
+use super::{AppError, SimOutput};
+use crate::experiment::Dataset;
+use crate::ident::Model;
+
+/// Outputs of background jobs.
+#[derive(Debug)]
+pub enum JobOutput {
+    /// The experiment's dataset.
+    Dataset(Dataset),
+    /// Optimised gains with the trade-off curve (Ms bound, ramp RMSE or None).
+    Optimised {
+        /// Gains found.
+        gains: crate::control::Gains,
+        /// Model ramp RMSE of the result, cm.
+        rmse: f64,
+        /// Ms of the result.
+        ms: f64,
+        /// (Ms bound, best RMSE) points; None where infeasible.
+        tradeoff: Vec<(f64, Option<f64>)>,
+    },
+    /// The order table, the recommended order and its exact refit.
+    Table(
+        Box<crate::ident::order_table::OrderTable>,
+        usize,
+        Box<Model>,
+    ),
+    /// The model of the chosen order.
+    Model(usize, Box<Model>),
+    /// Live simulation or sweep output.
+    Sim(SimOutput),
+    /// The plant verification's candidate table.
+    Verification(Box<crate::sim::Verification>),
+    /// Files were written (report, C source).
+    Written(Vec<PathBuf>),
+    /// The session was saved to this file; the number is the edit generation saved.
+    Saved(PathBuf, u64),
+}
 
 /// What a job is doing, for the status line and for the app to route its result.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -148,7 +186,7 @@ impl RunningJob {
     /// Start `work` on a worker thread.
     pub fn spawn<F>(id: u64, kind: JobKind, control: u32, work: F) -> Self
     where
-        F: FnOnce(&JobCtx) -> Result<JobOutput, String> + Send + 'static,
+        F: FnOnce(&JobCtx) -> Result<JobOutput, AppError> + Send + 'static,
     {
         Self::spawn_with_waker(id, kind, control, Waker::default(), work)
     }
@@ -156,7 +194,7 @@ impl RunningJob {
     /// As [`RunningJob::spawn`], calling `waker` after every message the job sends.
     pub fn spawn_with_waker<F>(id: u64, kind: JobKind, control: u32, waker: Waker, work: F) -> Self
     where
-        F: FnOnce(&JobCtx) -> Result<JobOutput, String> + Send + 'static,
+        F: FnOnce(&JobCtx) -> Result<JobOutput, AppError> + Send + 'static,
     {
         let (tx, rx) = mpsc::channel();
         let cancel = Arc::new(AtomicBool::new(false));
@@ -174,7 +212,7 @@ impl RunningJob {
                 let res = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| work(&ctx)));
                 let ev = match res {
                     Ok(Ok(out)) => JobEvent::Done(out),
-                    Ok(Err(msg)) => JobEvent::Failed(msg),
+                    Ok(Err(e)) => JobEvent::Failed(e.to_string()),
                     Err(_) => JobEvent::Failed(format!("the {} job panicked", kind.name())),
                 };
                 let _ = tx.send(ev);

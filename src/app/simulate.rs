@@ -14,7 +14,8 @@
 use std::sync::atomic::Ordering;
 use std::time::Duration;
 
-use super::{App, JobKind, JobOutput, Level, Step};
+use super::fields::{Choice, FieldDef, FieldId};
+use super::{App, AppError, JobKind, JobOutput, Level, Step};
 use crate::control::Pid;
 use crate::session::pipeline::{baseline_result, finger_setup};
 use crate::session::{BaselineResult, RobustnessRow, SimulationResult};
@@ -35,6 +36,9 @@ pub enum Speed {
 }
 
 impl Speed {
+    /// Every speed, in cycling order.
+    pub const ALL: [Speed; 3] = [Speed::X1, Speed::X10, Speed::Max];
+
     /// Display name.
     pub fn name(self) -> &'static str {
         match self {
@@ -61,6 +65,75 @@ impl Speed {
         }
     }
 }
+
+impl FieldId {
+    /// Live simulation speed.
+    pub const SIM_SPEED: FieldId = FieldId::new("simulate.speed");
+    /// Button: run / pause / resume the live simulation.
+    pub const SIM_RUN: FieldId = FieldId::new("simulate.run");
+    /// Button: restart the live simulation.
+    pub const SIM_RESTART: FieldId = FieldId::new("simulate.restart");
+    /// Baseline overlay.
+    pub const SIM_BASELINE: FieldId = FieldId::new("simulate.baseline");
+    /// Button: run the robustness sweep.
+    pub const SIM_SWEEP: FieldId = FieldId::new("simulate.sweep");
+}
+
+/// The Simulate step's fields.
+pub(super) static FIELDS: &[FieldDef] = &[
+    FieldDef::choice(
+        FieldId::SIM_SPEED,
+        "speed",
+        Choice::new(
+            |_| Speed::ALL.iter().map(|s| s.name().to_string()).collect(),
+            |a| {
+                Speed::ALL
+                    .iter()
+                    .position(|s| *s == a.sim.speed)
+                    .unwrap_or(0)
+            },
+            |a, i| {
+                a.sim.speed = Speed::ALL[i % Speed::ALL.len()];
+                a.sim_control();
+                Ok(())
+            },
+        ),
+    ),
+    FieldDef::button(FieldId::SIM_RUN, "[ Run ▶ ]", |a| {
+        if a.job(JobKind::Simulate).is_some() {
+            a.sim.paused = !a.sim.paused;
+            a.sim_control();
+        } else {
+            a.start_simulation();
+        }
+        Ok(())
+    })
+    .label_of(
+        |a| match (a.job(JobKind::Simulate).is_some(), a.sim.paused) {
+            (true, false) => "[ Pause ]",
+            (true, true) => "[ Resume ]",
+            (false, _) => "[ Run ▶ ]",
+        },
+    ),
+    FieldDef::button(FieldId::SIM_RESTART, "[ Restart ]", |a| {
+        a.sim.paused = false;
+        a.start_simulation();
+        Ok(())
+    }),
+    FieldDef::toggle(
+        FieldId::SIM_BASELINE,
+        "baseline overlay",
+        |a| a.sim.baseline_on,
+        |a, on| {
+            a.sim.baseline_on = on;
+            Ok(())
+        },
+    ),
+    FieldDef::button(FieldId::SIM_SWEEP, "[ Robustness sweep ]", |a| {
+        a.start_sweep();
+        Ok(())
+    }),
+];
 
 /// Control word bit: paused.
 const PAUSED: u32 = 1 << 8;
@@ -125,8 +198,10 @@ pub enum SimOutput {
     Start(usize),
     /// New samples and the joint angles after them.
     Samples(Vec<Sample>, Vec<f64>),
-    /// The baseline run (or why it failed).
-    Baseline(Result<Box<BaselineResult>, String>),
+    /// The baseline run.
+    Baseline(Box<BaselineResult>),
+    /// Why the baseline run failed (shown instead of it).
+    BaselineFailed(String),
     /// The run ended: its status and the step's result for the session.
     End(Box<SimulationResult>, Status),
     /// Sweep rows.
@@ -161,9 +236,8 @@ impl App {
             ..SimView::default()
         };
         self.spawn(JobKind::Simulate, keep_speed.code(), move |ctx| {
-            let err = |e: crate::sim::SimError| e.to_string();
-            let rest = setup.rest_delta_r().map_err(err)?;
-            let static_gain = setup.static_gain().map_err(err)?;
+            let rest = setup.rest_delta_r()?;
+            let static_gain = setup.static_gain()?;
             let scenario = Scenario::thesis(rest);
             let ts = pid.config().ts;
             // The baseline first (a full run, ~50 ms), then the live run.
@@ -171,16 +245,19 @@ impl App {
                 .map_err(|e| e.to_string())
                 .transpose();
             if let Some(b) = &baseline {
-                ctx.partial(JobOutput::Sim(SimOutput::Baseline(b.clone().map(Box::new))));
+                ctx.partial(JobOutput::Sim(match b {
+                    Ok(b) => SimOutput::Baseline(Box::new(b.clone())),
+                    Err(e) => SimOutput::BaselineFailed(e.clone()),
+                }));
             }
-            let finger = setup.at_rest().map_err(err)?;
+            let finger = setup.at_rest()?;
             let opts = setup.loop_options(&pid);
-            let mut cl = ClosedLoop::new(finger, pid, scenario.samples(ts), opts).map_err(err)?;
+            let mut cl = ClosedLoop::new(finger, pid, scenario.samples(ts), opts)?;
             let total = cl.progress().1;
             ctx.partial(JobOutput::Sim(SimOutput::Start(total)));
             while !cl.is_finished() {
                 if ctx.cancelled() {
-                    return Err("stopped".into());
+                    return Err(AppError::Cancelled);
                 }
                 let t0 = std::time::Instant::now();
                 let word = ctx.control.load(Ordering::Relaxed);
@@ -194,7 +271,7 @@ impl App {
                         format!("t = {:.2} s", done as f64 * ts),
                     );
                     if !ctx.partial(JobOutput::Sim(SimOutput::Samples(new, q))) {
-                        return Err("the app is gone".into());
+                        return Err(AppError::Cancelled);
                     }
                 }
                 if word & 0xff != 2 || word & PAUSED != 0 {
@@ -229,15 +306,14 @@ impl App {
         };
         let setup = self.finger_setup();
         self.spawn(JobKind::Sweep, 0, move |ctx| {
-            let scenario = Scenario::thesis(setup.rest_delta_r().map_err(|e| e.to_string())?);
+            let scenario = Scenario::thesis(setup.rest_delta_r()?);
             let vars = default_variations(&setup);
             let rows = sweep(&setup, &pid, &scenario, &vars, &|done, total| {
                 ctx.progress(
                     done as f64 / total.max(1) as f64,
                     format!("{done}/{total} variations"),
                 );
-            })
-            .map_err(|e| e.to_string())?;
+            })?;
             Ok(JobOutput::Sim(SimOutput::Sweep(rows)))
         });
     }
@@ -267,13 +343,13 @@ impl App {
                 }
                 self.sim.q = q;
             }
-            SimOutput::Baseline(Ok(b)) => {
+            SimOutput::Baseline(b) => {
                 let ev = b.evaluation;
                 self.sim.baseline_y = ev.trace.samples.iter().map(|x| (x.t, x.y)).collect();
                 self.sim.baseline_e = ev.trace.samples.iter().map(|x| (x.t, x.e)).collect();
                 self.sim.baseline = Some(ev);
             }
-            SimOutput::Baseline(Err(e)) => self.sim.baseline_error = Some(e),
+            SimOutput::BaselineFailed(e) => self.sim.baseline_error = Some(e),
             SimOutput::End(mut r, status) => {
                 let stable = r.controller.metrics.stable;
                 self.sim.metrics = Some(r.controller.metrics.clone());

@@ -21,7 +21,7 @@ pub fn controller_summary(g: &crate::control::PidConfig) -> String {
         } else {
             "no extra integrator"
         },
-        crate::app::fields::derivative_name(g.derivative)
+        g.derivative.describe()
     )
 }
 

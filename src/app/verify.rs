@@ -15,12 +15,51 @@
 //!
 //! List of the step: the fields ([`App::fields`]), then one row per candidate.
 
-use super::{App, JobKind, JobOutput, Level, Step};
+use super::fields::{FieldDef, FieldId};
+use super::tune::{GainSource, labels};
+use super::{App, AppError, JobKind, JobOutput, Level, Step};
 use crate::control::PidConfig;
 use crate::session::AdoptionKind;
 use crate::sim::Verification;
 
+impl FieldId {
+    /// Button: run the plant verification (every candidate on the finger).
+    pub const RUN_VERIFICATION: FieldId = FieldId::new("verify.run");
+    /// Button: adopt the recommended candidate.
+    pub const ADOPT_RECOMMENDED: FieldId = FieldId::new("verify.adopt_recommended");
+}
+
+/// The Verify step's fields (the candidate rows follow them in the list).
+pub(super) static FIELDS: &[FieldDef] = &[
+    FieldDef::button(FieldId::RUN_VERIFICATION, labels::RUN_VERIFICATION, |a| {
+        a.run_verification();
+        Ok(())
+    }),
+    FieldDef::button(FieldId::ADOPT_RECOMMENDED, labels::ADOPT_RECOMMENDED, |a| {
+        if a.session.verification.result.is_none() {
+            return Err(AppError::NotReady(
+                "no candidate table yet: Run verification first",
+            ));
+        }
+        a.adopt_candidate(None);
+        Ok(())
+    }),
+];
+
 impl App {
+    /// Enter on candidate row `i`: adopt it.
+    pub(crate) fn activate_candidate_row(&mut self, i: usize) {
+        let n = self
+            .session
+            .verification
+            .result
+            .as_ref()
+            .map_or(0, |v| v.candidates.len());
+        if i < n {
+            self.adopt_candidate(Some(i));
+        }
+    }
+
     /// Start the verification job on the session's finger, dataset and model, with the Tune
     /// controller as the last row.
     pub(crate) fn run_verification(&mut self) {
@@ -59,13 +98,12 @@ impl App {
                 user.as_ref(),
                 &progress,
                 &cancelled,
-            )
-            .map_err(|e| e.to_string())?;
+            )?;
             let v = snapshot
                 .verification
                 .result
                 .take()
-                .ok_or("the verification stored no table")?;
+                .ok_or(AppError::rejected("the verification stored no table"))?;
             Ok(JobOutput::Verification(Box::new(v)))
         });
     }
@@ -126,7 +164,7 @@ impl App {
             // The working copy Tune edits is the adopted configuration, kept as manual
             // gains (so a model change does not re-tune it away).
             self.tune.cfg = r.pid.clone();
-            self.tune.method = "manual".into();
+            self.tune.method = GainSource::Manual;
             self.tradeoff.clear();
             self.refresh_tune(true);
             self.done[Step::Tune.index()] = self
@@ -179,7 +217,7 @@ impl App {
 
     /// Index of the first candidate row in the Verify list.
     pub fn verify_rows_start(&self) -> usize {
-        self.fields(Step::Verify).len()
+        self.field_count(Step::Verify)
     }
 
     /// The candidate row selected in the Verify list (None: a field is selected, or no table).

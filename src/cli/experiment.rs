@@ -193,7 +193,7 @@ pub fn design_from_args(a: &Flags) -> Result<PrbsDesign, CliError> {
 /// Load the finger and apply the `--set` overrides; returns it with a name for the metadata.
 fn finger_from_args(a: &Flags) -> Result<(FingerDef, String), CliError> {
     let mut def = match &a.finger {
-        Some(p) => FingerDef::load(p).map_err(CliError::bad)?,
+        Some(p) => FingerDef::load(p)?,
         None => FingerDef::default_finger(),
     };
     let mut name = match &a.finger {
@@ -206,7 +206,7 @@ fn finger_from_args(a: &Flags) -> Result<(FingerDef, String), CliError> {
                 "--set {kv}: expected KEY=VALUE, e.g. joints.stiffness=200"
             ))
         })?;
-        def.set(k.trim(), v.trim()).map_err(CliError::bad)?;
+        def.set(k.trim(), v.trim())?;
     }
     if !a.set.is_empty() {
         name.push_str(&format!(" with --set {}", a.set.join(", ")));
@@ -261,7 +261,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     } else {
         SimSettings::default()
     };
-    let mut finger = Finger::new(&def, &settings).map_err(CliError::bad)?;
+    let mut finger = Finger::new(&def, &settings)?;
 
     let data: Dataset = if let Some(path) = &a.input_from {
         let opts = ReadOptions {
@@ -269,7 +269,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             ts: a.ts,
             warmup_s: a.warmup,
         };
-        let mut recorded = experiment::read_csv(path, &opts).map_err(CliError::bad)?;
+        let mut recorded = experiment::read_csv(path, &opts)?;
         recorded.meta.source = path.display().to_string();
         if let (Some((lo, hi)), Some(s)) =
             (def.input_range(), input_stats(&recorded.u, recorded.ts))
@@ -308,8 +308,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     match format {
         Format::Csv => experiment::write_csv(&data, &a.out),
         Format::Mat => experiment::write_mat(&data, &a.out),
-    }
-    .map_err(CliError::bad)?;
+    }?;
     let names: Vec<&str> = data.channels.iter().map(|c| c.name.as_str()).collect();
     println!(
         "wrote {}: {} rows ({} warm-up), ts = {} s, columns t,u,y{}{}",

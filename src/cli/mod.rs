@@ -1,8 +1,9 @@
 //! Command-line interface (docs/architecture.md §5): `softpid [SUBCOMMAND]`.
 //!
-//! Each subcommand lives in its own file and returns `Result<(), CliError>`; this module maps
-//! the result to the process exit code: 0 success, 2 bad input (one sentence naming the file,
-//! line or field), 1 internal failure.
+//! Each subcommand lives in its own file (parse flags, call the core, print) and returns
+//! `Result<(), CliError>`; core errors convert with one `From` each, and one rule
+//! ([`CliError::exit_code`]) maps the result to the process exit code: 0 success, 2 bad input
+//! (one sentence naming the file, line or field), 1 internal failure.
 
 use std::ffi::OsString;
 use std::fmt;
@@ -18,19 +19,64 @@ pub mod simulate;
 pub mod tui;
 pub mod tune;
 
-/// What went wrong in a subcommand, split by who can fix it.
-#[derive(Debug)]
+/// What went wrong in a subcommand: a sentence of the CLI's own about a flag, or the core's
+/// typed error (one `From` each). [`CliError::exit_code`] is the one exit-code rule.
+#[derive(Debug, thiserror::Error)]
 pub enum CliError {
-    /// The user's input (a file, flag, field or number) is wrong: exit code 2.
-    BadInput(String),
-    /// Something failed inside softpid: exit code 1.
+    /// A flag or its value is wrong (the sentence names the flag).
+    #[error("{0}")]
+    Usage(String),
+    /// Something failed inside softpid that no input can fix.
+    #[error("{0}")]
     Internal(String),
+    /// A session file.
+    #[error(transparent)]
+    Session(#[from] crate::session::SessionError),
+    /// A finger definition.
+    #[error(transparent)]
+    Finger(#[from] crate::plant::FingerError),
+    /// The finger simulation.
+    #[error(transparent)]
+    Plant(#[from] crate::plant::PlantError),
+    /// A PRBS design.
+    #[error(transparent)]
+    Prbs(#[from] crate::experiment::DesignError),
+    /// Running or replaying an experiment.
+    #[error(transparent)]
+    Experiment(#[from] crate::experiment::RunError),
+    /// A dataset file.
+    #[error(transparent)]
+    Dataset(#[from] crate::experiment::DatasetError),
+    /// Identification.
+    #[error(transparent)]
+    Ident(#[from] crate::ident::IdentError),
+    /// A model file or model.
+    #[error(transparent)]
+    Model(#[from] crate::ident::ModelError),
+    /// Control analysis or a controller.
+    #[error(transparent)]
+    Control(#[from] crate::control::ControlError),
+    /// The design workflow (ultimate point, rule, optimiser).
+    #[error(transparent)]
+    Design(#[from] crate::control::design::DesignError),
+    /// Closed-loop simulation.
+    #[error(transparent)]
+    Sim(#[from] crate::sim::SimError),
+    /// A step of the session pipeline.
+    #[error(transparent)]
+    Step(#[from] crate::session::pipeline::StepError),
+    /// Writing the report.
+    #[error(transparent)]
+    Report(#[from] crate::report::ReportError),
+    /// The guided walk (the terminal UI or the window on a session).
+    #[error(transparent)]
+    App(#[from] crate::app::AppError),
 }
 
 impl CliError {
-    /// A bad-input error from anything printable.
+    /// A usage error from anything printable (one sentence naming the flag).
     pub fn bad(msg: impl fmt::Display) -> Self {
-        Self::BadInput(msg.to_string())
+        Self::Usage(msg.to_string())
     }
 
     /// An internal error from anything printable.
@@ -38,25 +84,26 @@ impl CliError {
         Self::Internal(msg.to_string())
     }
 
-    /// The process exit code for this error.
+    /// The error is softpid's own, not the input's: serialising our own data failed, a
+    /// numerical routine broke down, a figure could not be rendered.
+    pub fn is_internal(&self) -> bool {
+        use crate::ident::IdentError;
+        use crate::report::ReportError;
+        match self {
+            Self::Internal(_) => true,
+            Self::Session(e) | Self::Report(ReportError::Session(e)) => !e.is_bad_input(),
+            Self::Report(ReportError::Render(_)) => true,
+            Self::Ident(IdentError::Numerical(_)) => true,
+            _ => false,
+        }
+    }
+
+    /// The process exit code, the one rule of every subcommand: 1 for an internal failure,
+    /// 2 for everything the input can fix (a file, flag, field or number).
     pub fn exit_code(&self) -> i32 {
-        match self {
-            Self::BadInput(_) => 2,
-            Self::Internal(_) => 1,
-        }
+        if self.is_internal() { 1 } else { 2 }
     }
 }
-
-impl fmt::Display for CliError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::BadInput(m) => write!(f, "error: {m}"),
-            Self::Internal(m) => write!(f, "internal error: {m}"),
-        }
-    }
-}
-
-impl std::error::Error for CliError {}
 
 /// softpid: soft finger → PRBS experiment → ARX/ARMAX model → tuned discrete PID → verified
 /// ramp tracking on the nonlinear finger.
@@ -115,10 +162,26 @@ where
     match run(cli) {
         Ok(()) => 0,
         Err(e) => {
-            eprintln!("{e}");
+            let kind = if e.is_internal() {
+                "internal error"
+            } else {
+                "error"
+            };
+            eprintln!("{kind}: {e}");
             e.exit_code()
         }
     }
+}
+
+/// Load the session at `path` for a subcommand: the one loader of `simulate --session`,
+/// `report`, `tui` and `gui`, so a bad file gets the same sentence and exit code from each
+/// ([`CliError::exit_code`]); load warnings (fields this version ignores) go to stderr.
+pub fn load_session(path: &std::path::Path) -> Result<crate::session::Session, CliError> {
+    let (s, warnings) = crate::session::Session::load(path)?;
+    for w in &warnings {
+        eprintln!("warning: {}: {w}", path.display());
+    }
+    Ok(s)
 }
 
 /// Dispatch a parsed command line.

@@ -8,8 +8,7 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use super::CliError;
-use crate::report::{ReportError, write_report};
-use crate::session::Session;
+use crate::report::write_report;
 
 /// Flags of `softpid report`.
 #[derive(Debug, clap::Args)]
@@ -24,21 +23,8 @@ pub struct Args {
 
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<(), CliError> {
-    let (session, warnings) = Session::load(&args.session).map_err(|e| {
-        if e.is_bad_input() {
-            CliError::bad(e)
-        } else {
-            CliError::internal(e)
-        }
-    })?;
-    for w in &warnings {
-        eprintln!("warning: {}: {w}", args.session.display());
-    }
-    let written = write_report(&session, &args.out).map_err(|e| match e {
-        ReportError::Session(e) => CliError::bad(e),
-        ReportError::Io { .. } => CliError::bad(e),
-        ReportError::Render(_) => CliError::internal(e),
-    })?;
+    let session = super::load_session(&args.session)?;
+    let written = write_report(&session, &args.out)?;
     // A closed pipe (`| head`) is not an error of the report.
     let mut out = std::io::stdout().lock();
     let mut files = vec![written.html, written.markdown];

@@ -65,7 +65,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             eprint!("\r{name}…                    ");
         }
         let t0 = Instant::now();
-        step(s).map_err(CliError::bad)?;
+        step(s)?;
         timings.push((name.to_string(), t0.elapsed().as_secs_f64()));
         Ok(())
     };
@@ -92,11 +92,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     s.touch();
     if let Some(p) = &args.session_out {
-        s.save(p).map_err(CliError::bad)?;
+        s.save(p)?;
         eprintln!("saved the session to {}", p.display());
     }
     if let Some(dir) = &args.report {
-        let w = crate::report::write_report(&s, dir).map_err(CliError::bad)?;
+        let w = crate::report::write_report(&s, dir)?;
         eprintln!("wrote the report to {}", w.html.display());
     }
     print_result(&s, &timings, args.json)

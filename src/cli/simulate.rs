@@ -175,7 +175,7 @@ pub fn parse_gains(s: &str) -> Result<Gains, CliError> {
 /// The finger of `--finger` and `--set` (default: the built-in SoMo finger).
 pub fn finger_def(path: Option<&Path>, set: &[String]) -> Result<FingerDef, CliError> {
     let mut def = match path {
-        Some(p) => FingerDef::load(p).map_err(CliError::bad)?,
+        Some(p) => FingerDef::load(p)?,
         None => FingerDef::default_finger(),
     };
     for kv in set {
@@ -184,7 +184,7 @@ pub fn finger_def(path: Option<&Path>, set: &[String]) -> Result<FingerDef, CliE
                 "--set {kv}: expected KEY=VALUE, e.g. joints.friction=0.2"
             ))
         })?;
-        def.set(k.trim(), v.trim()).map_err(CliError::bad)?;
+        def.set(k.trim(), v.trim())?;
     }
     Ok(def)
 }
@@ -375,13 +375,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 (2, 2),
                 Some(model.nk),
                 true,
-            )
-            .map_err(CliError::bad)?
+            )?
             .model,
         ),
         (_, m) => m,
     };
-    let y0 = setup.rest_delta_r().map_err(CliError::bad)?;
+    let y0 = setup.rest_delta_r()?;
     let (main, ref_name) = reference_from(&args.reference, y0)?;
     let scenario = if args.no_checks {
         Scenario::plain(main)
@@ -400,20 +399,17 @@ pub fn run(args: Args) -> Result<(), CliError> {
         }
     };
     let ev = run_one(&pid, &model)?;
-    let predicted = simulate_model(&model, setup.u0, y0, &pid, &scenario).map_err(CliError::bad)?;
-    let g_static = setup.static_gain().map_err(CliError::bad)?;
+    let predicted = simulate_model(&model, setup.u0, y0, &pid, &scenario)?;
+    let g_static = setup.static_gain()?;
 
     let mut notes: Vec<String> = Vec::new();
     let baseline = match &baseline_model {
         None => None,
         Some(arx) => {
-            let bcfg = baseline_config(arx, "the baseline model").map_err(CliError::bad)?;
+            let bcfg = baseline_config(arx, "the baseline model")?;
             let bpid = Pid::new(bcfg.clone()).map_err(CliError::internal)?;
             let bev = run_one(&bpid, arx)?;
-            let g1 = Tf::from_model(arx)
-                .map_err(CliError::bad)?
-                .dc_gain()
-                .unwrap_or(f64::NAN);
+            let g1 = Tf::from_model(arx)?.dc_gain().unwrap_or(f64::NAN);
             let slope = match scenario.main {
                 Reference::Ramp { slope, .. } => Some(slope.abs()),
                 _ => None,
@@ -444,8 +440,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             if !quiet {
                 eprint!("\rsweep {d}/{n}");
             }
-        })
-        .map_err(CliError::bad)?;
+        })?;
         if !quiet {
             eprintln!();
         }
@@ -557,10 +552,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
 /// (thesis ramp, hold and step checks, the session's baseline and robustness settings;
 /// `--sweep` turns the robustness table on). The session file is not modified.
 fn run_session(args: &Args, path: &Path) -> Result<(), CliError> {
-    let (mut s, warnings) = crate::session::Session::load(path).map_err(CliError::bad)?;
-    for w in &warnings {
-        eprintln!("warning: {w}");
-    }
+    let mut s = super::load_session(path)?;
     if args.finger.is_some() || !args.set.is_empty() {
         let def = match &args.finger {
             Some(p) => finger_def(Some(p), &args.set)?,
@@ -572,7 +564,7 @@ fn run_session(args: &Args, path: &Path) -> Result<(), CliError> {
                             "--set {kv}: expected KEY=VALUE, e.g. joints.friction=0.2"
                         ))
                     })?;
-                    def.set(k.trim(), v.trim()).map_err(CliError::bad)?;
+                    def.set(k.trim(), v.trim())?;
                 }
                 def
             }

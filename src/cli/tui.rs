@@ -7,7 +7,6 @@ use std::path::{Path, PathBuf};
 
 use super::CliError;
 use crate::app::App;
-use crate::session::Session;
 
 /// Arguments of `softpid tui`.
 #[derive(Debug, Default, clap::Args)]
@@ -31,16 +30,7 @@ pub fn load_app(path: Option<&Path>) -> Result<App, CliError> {
     let sessions = PathBuf::from(crate::session::DEFAULT_DIR);
     let mut app = match path {
         Some(p) => {
-            let (s, warnings) = Session::load(p).map_err(|e| {
-                if e.is_bad_input() {
-                    CliError::bad(e)
-                } else {
-                    CliError::internal(e)
-                }
-            })?;
-            for w in &warnings {
-                eprintln!("warning: {}: {}", w.path, w.message);
-            }
+            let s = super::load_session(p)?;
             App::with_session(s, Some(p.to_path_buf()), fingers, sessions)
         }
         None => {

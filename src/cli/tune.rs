@@ -197,8 +197,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             kd: 0.0,
         },
         ts,
-    ))
-    .map_err(CliError::bad)?;
+    ))?;
     // The one design of softpid (the session pipeline and the app's Tune call it too).
     let d = design(&plant, &settings, &robust_set).map_err(|e| match e {
         DesignError::Control(c) => CliError::internal(c),
@@ -268,7 +267,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         ki: d.config.ki,
         kd: d.config.kd,
     };
-    let pid = Pid::new(d.config.clone()).map_err(CliError::bad)?;
+    let pid = Pid::new(d.config.clone())?;
     let l = d.loop_design.open_loop.clone();
     let an = &d.loop_design.analysis;
     let k = an.constants;

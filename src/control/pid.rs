@@ -107,6 +107,52 @@ pub enum AntiWindup {
     },
 }
 
+impl Derivative {
+    /// Names of the three discretisations, in the order the Tune step offers them.
+    pub const KIND_NAMES: [&'static str; 3] = ["forward", "backward", "filtered"];
+
+    /// Position of this discretisation in [`Derivative::KIND_NAMES`].
+    pub fn kind_index(self) -> usize {
+        match self {
+            Derivative::Forward => 0,
+            Derivative::Backward => 1,
+            Derivative::Filtered { .. } => 2,
+        }
+    }
+
+    /// Name without the filter coefficient ("forward", "backward", "filtered").
+    pub fn kind_name(self) -> &'static str {
+        Self::KIND_NAMES[self.kind_index()]
+    }
+
+    /// Name with the filter coefficient ("filtered N=100").
+    pub fn describe(self) -> String {
+        match self {
+            Derivative::Filtered { n } => format!("filtered N={n}"),
+            d => d.kind_name().into(),
+        }
+    }
+}
+
+impl AntiWindup {
+    /// Names of the three schemes, in the order the Tune step offers them.
+    pub const NAMES: [&'static str; 3] = ["none", "clamping", "back-calculation"];
+
+    /// Position of this scheme in [`AntiWindup::NAMES`].
+    pub fn index(self) -> usize {
+        match self {
+            AntiWindup::None => 0,
+            AntiWindup::Clamping => 1,
+            AntiWindup::BackCalculation { .. } => 2,
+        }
+    }
+
+    /// Name without the tracking time ("none", "clamping", "back-calculation").
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self.index()]
+    }
+}
+
 /// Everything that defines a PID controller (gains, sample time, discretisation, limits).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PidConfig {

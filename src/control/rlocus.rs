@@ -39,6 +39,26 @@ pub enum LocusGain {
     Kd,
 }
 
+impl LocusGain {
+    /// Every varied gain, in the order the Tune step offers them.
+    pub const ALL: [LocusGain; 4] = [
+        LocusGain::Overall,
+        LocusGain::Kp,
+        LocusGain::Ki,
+        LocusGain::Kd,
+    ];
+
+    /// Display name ("overall K", "kp", "ki", "kd").
+    pub fn name(self) -> &'static str {
+        match self {
+            LocusGain::Overall => "overall K",
+            LocusGain::Kp => "kp",
+            LocusGain::Ki => "ki",
+            LocusGain::Kd => "kd",
+        }
+    }
+}
+
 /// A root-locus problem: closed-loop characteristic polynomial P₀ + K·P₁.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LocusProblem {

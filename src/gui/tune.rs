@@ -58,7 +58,7 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
         ui.vertical(|ui| {
             ui.label(format!(
                 "root locus: {} (K = {:.4}) — drag a ■ along its branch",
-                crate::app::fields::locus_gain_name(app.tune.locus_gain),
+                app.tune.locus_gain.name(),
                 v.locus_k
             ));
             ui.horizontal(|ui| {
@@ -183,9 +183,9 @@ fn sliders(ui: &mut egui::Ui, s: &mut StepUi<'_>, v: &TuneView) {
     let c = &s.app.tune.cfg;
     let ku = v.ultimate.map_or(1.0, |u| u.ku);
     for (id, name, value, fallback) in [
-        (FieldId::Kp, "kp", c.kp, ku),
-        (FieldId::Ki, "ki", c.ki, ku),
-        (FieldId::Kd, "kd", c.kd, 0.01 * ku),
+        (FieldId::KP, "kp", c.kp, ku),
+        (FieldId::KI, "ki", c.ki, ku),
+        (FieldId::KD, "kd", c.kd, 0.01 * ku),
     ] {
         let auto = if value > 0.0 { 3.0 * value } else { fallback };
         let max = *s.view.slider_max.entry(id).or_insert(auto);

@@ -184,7 +184,7 @@ fn field_row(ui: &mut egui::Ui, s: &mut StepUi<'_>, i: usize, f: &Field) {
                 {
                     s.adjust(i, 1);
                 }
-                if f.id == FieldId::Rule
+                if f.id == FieldId::RULE
                     && ui
                         .button("Apply rule")
                         .on_hover_text("apply the rule to the ultimate point")

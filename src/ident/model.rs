@@ -20,6 +20,19 @@ pub enum Structure {
     Armax,
 }
 
+impl Structure {
+    /// Both structures, in the order the Identify step offers them.
+    pub const ALL: [Structure; 2] = [Structure::Arx, Structure::Armax];
+
+    /// Name as written in session files and on the CLI ("arx", "armax").
+    pub fn name(self) -> &'static str {
+        match self {
+            Structure::Arx => "arx",
+            Structure::Armax => "armax",
+        }
+    }
+}
+
 /// Errors building a model from coefficients.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ModelError {

@@ -57,6 +57,19 @@ pub enum NcMode {
     One,
 }
 
+impl NcMode {
+    /// Both rules, in the order the Identify step offers them.
+    pub const ALL: [NcMode; 2] = [NcMode::Equal, NcMode::One];
+
+    /// Display name ("nc = n", "nc = 1").
+    pub fn name(self) -> &'static str {
+        match self {
+            NcMode::Equal => "nc = n",
+            NcMode::One => "nc = 1",
+        }
+    }
+}
+
 /// What to tabulate.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TableSpec {

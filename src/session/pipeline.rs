@@ -193,13 +193,18 @@ pub fn table_spec(s: &Session, data: &Dataset) -> TableSpec {
 /// The one exact refit of a table order: order `n` of `spec` with delay `nk` on `data`, by
 /// the exact likelihood at the default tolerance, statistics that are not finite dropped.
 /// Identification, the app's order choice and the verification's neighbour models call it.
-pub fn refit(spec: &TableSpec, n: usize, nk: usize, data: &Dataset) -> Result<Model, String> {
+pub fn refit(
+    spec: &TableSpec,
+    n: usize,
+    nk: usize,
+    data: &Dataset,
+) -> Result<Model, crate::ident::IdentError> {
     let exact = TableSpec {
         exact: true,
         tolerance: FitOptions::default().tolerance,
         ..spec.clone()
     };
-    let mut m = exact.fit(n, nk, data).map_err(|e| e.to_string())?;
+    let mut m = exact.fit(n, nk, data)?;
     sanitise_model(&mut m);
     Ok(m)
 }
@@ -229,7 +234,7 @@ pub fn identify(s: &mut Session) -> Result<(), StepError> {
             .map(|r| r.n)
             .ok_or_else(|| f("no order could be fitted".into()))?,
     };
-    let model = refit(&spec, chosen, table.nk, &trials[0]).map_err(f)?;
+    let model = refit(&spec, chosen, table.nk, &trials[0]).map_err(|e| f(e.to_string()))?;
     sanitise_table(&mut table);
     s.identification.order_table = Some(table);
     s.identification.model = Some(model);
@@ -327,10 +332,10 @@ pub fn candidate_models(s: &Session) -> Result<CandidateModels, StepError> {
             .flatten()
             .filter(|&k| k >= 1 && in_table(k))
             .collect();
-        let fits: Vec<Result<Model, String>> =
+        let fits: Vec<Result<Model, crate::ident::IdentError>> =
             ks.par_iter().map(|&k| refit(&spec, k, t.nk, ds)).collect();
         for m in fits {
-            let m = m.map_err(&f)?;
+            let m = m.map_err(|e| f(e.to_string()))?;
             neighbours.push(NamedModel {
                 name: model_name(&m),
                 model: m,

@@ -1061,7 +1061,7 @@ impl App {
         let stable = v.analysis.as_ref().is_some_and(|a| a.stable);
         let title = format!(
             "root locus: {} (K = {:.4})",
-            crate::app::fields::locus_gain_name(self.tune.locus_gain),
+            self.tune.locus_gain.name(),
             v.locus_k
         );
         Canvas::default()

@@ -1,6 +1,6 @@
-//! The app's side of sessions: save / save as / open, the autosave after each completed
-//! step (also the crash-recovery file), the recovery offer at start-up, and writing the
-//! working controller and its loop analysis back into the [`Session`].
+//! The Report step and the app's side of sessions: save / save as / open, exporting the
+//! report (HTML, Markdown, SVG figures) and the C controller, the autosave after each
+//! completed step (also the crash-recovery file) and the recovery offer at start-up.
 //!
 //! Files go through [`crate::session`] (atomic write, `.bak`, validated load). Saving runs
 //! as a background job on a snapshot of the session; opening and the autosave are a few
@@ -8,9 +8,57 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{App, Dialog, JobKind, JobOutput, Level, Prompt, PromptTarget, Step};
-use crate::control::{Gains, TuningRule};
-use crate::session::{ControllerResult, Session, TuningMethod};
+use super::fields::{FieldDef, FieldId};
+use super::{App, AppError, Dialog, JobKind, JobOutput, Level, Prompt, PromptTarget};
+use crate::session::Session;
+
+impl FieldId {
+    /// Button: save the session.
+    pub const SAVE: FieldId = FieldId::new("report.save");
+    /// Button: save the session to a new path.
+    pub const SAVE_AS: FieldId = FieldId::new("report.save_as");
+    /// Button: open a session.
+    pub const OPEN: FieldId = FieldId::new("report.open");
+    /// Button: export the report.
+    pub const EXPORT_REPORT: FieldId = FieldId::new("report.export");
+    /// Button: export the C controller.
+    pub const EXPORT_C: FieldId = FieldId::new("report.export_c");
+}
+
+/// The Report step's fields.
+pub(super) static FIELDS: &[FieldDef] = &[
+    FieldDef::button(FieldId::SAVE, "[ Save ]", |a| {
+        a.save();
+        Ok(())
+    }),
+    FieldDef::button(FieldId::SAVE_AS, "[ Save as… ]", |a| {
+        a.prompt_save_as();
+        Ok(())
+    }),
+    FieldDef::button(FieldId::OPEN, "[ Open… ]", |a| {
+        a.prompt_open();
+        Ok(())
+    }),
+    FieldDef::button(FieldId::EXPORT_REPORT, "[ Export report… ]", |a| {
+        a.prompt = Some(Prompt {
+            target: PromptTarget::ExportReport,
+            title: "export the report into folder:".into(),
+            buffer: "report".into(),
+        });
+        Ok(())
+    }),
+    FieldDef::button(FieldId::EXPORT_C, "[ Export C controller… ]", |a| {
+        if a.session.controller.result.is_none() {
+            return Err(AppError::NotReady("no controller yet: tune one in step 5"));
+        }
+        a.prompt = Some(Prompt {
+            target: PromptTarget::ExportC,
+            title: "export the C controller to file:".into(),
+            buffer: "softpid_controller.c".into(),
+        });
+        Ok(())
+    }),
+];
 
 impl App {
     /// Save now: to the session's file, or ask for a path when it has none.
@@ -54,7 +102,7 @@ impl App {
             ctx.progress(0.1, format!("saving {}", path.display()));
             snapshot
                 .save(&path)
-                .map_err(|e| format!("cannot save {}: {e}", path.display()))?;
+                .map_err(|e| AppError::failed(format!("cannot save {}", path.display()), e))?;
             Ok(JobOutput::Saved(path, generation))
         });
     }
@@ -70,7 +118,7 @@ impl App {
         self.spawn(JobKind::Export, 0, move |ctx| {
             ctx.progress(0.1, "rendering the report");
             let w = crate::report::write_report(&snapshot, &dir)
-                .map_err(|e| format!("cannot export the report: {e}"))?;
+                .map_err(|e| AppError::failed("cannot export the report", e))?;
             let mut files = vec![w.html, w.markdown];
             files.extend(w.c_source);
             Ok(JobOutput::Written(files))
@@ -90,7 +138,7 @@ impl App {
         let src = crate::report::ccode::c_source(&r.pid, &self.session.name);
         self.spawn(JobKind::Export, 0, move |_| {
             std::fs::write(&file, src)
-                .map_err(|e| format!("cannot write {}: {e}", file.display()))?;
+                .map_err(|e| AppError::failed(format!("cannot write {}", file.display()), e))?;
             Ok(JobOutput::Written(vec![file]))
         });
     }
@@ -199,46 +247,5 @@ impl App {
             }
             Err(e) => self.say(Level::Error, format!("cannot recover {}: {e}", p.display())),
         }
-    }
-
-    /// Write the working controller, how it was obtained, and its loop analysis into the
-    /// session.
-    pub(crate) fn store_controller(&mut self) {
-        let cfg = self.tune.cfg.clone();
-        // The adoption names the controller the session carries: once the working copy is
-        // another one, the session no longer carries a verified (or adopted) controller.
-        if !self.adoption_holds(&cfg) {
-            self.session.verification.adopted = None;
-        }
-        let c = &mut self.session.controller;
-        // The structure from the working copy, in one place (`ControllerSettings::of_config`),
-        // then how its gains were obtained.
-        c.settings = crate::session::ControllerSettings::of_config(&cfg);
-        c.settings.method = match self.tune.method.as_str() {
-            "optimise" => TuningMethod::Optimise {
-                ms_max: Some(self.tune.ms_max),
-            },
-            m => match TuningRule::from_name(m) {
-                Some(rule) => TuningMethod::Rule { rule },
-                None => TuningMethod::Manual {
-                    gains: Gains {
-                        kp: cfg.kp,
-                        ki: cfg.ki,
-                        kd: cfg.kd,
-                    },
-                },
-            },
-        };
-        // The record of the one design (`ControllerResult::of_design`), as the pipeline makes it.
-        c.result = self.tune_view.as_ref().and_then(|v| {
-            let d = crate::control::design::Design {
-                ultimate: v.ultimate,
-                config: cfg.clone(),
-                loop_design: v.design.clone()?,
-                optimiser: None,
-            };
-            Some(ControllerResult::of_design(&d))
-        });
-        let _ = Step::Tune;
     }
 }

@@ -1,0 +1,131 @@
+//! What a front end can ask of the app ([`Action`]), and what the app shows besides the
+//! steps: the status line ([`Status`]), a text prompt ([`Prompt`]) and a yes/no
+//! [`Dialog`].
+//!
+//! Actions carry no units of their own: a typed value is text in the field's units (see
+//! [`super::fields`]), a root-locus gain K is dimensionless or the varied gain's unit.
+
+use std::path::PathBuf;
+
+use super::{FieldId, Step};
+use crate::ident::Model;
+
+/// Everything a front end can ask the app to do.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Action {
+    /// Go to a step.
+    GoTo(Step),
+    /// Next step (wraps).
+    NextStep,
+    /// Previous step (wraps).
+    PrevStep,
+    /// Move the selection up (previous field or table row).
+    Up,
+    /// Move the selection down.
+    Down,
+    /// Select the field or table row at this position of the current screen's list.
+    Select(usize),
+    /// Change the selected field by one step: `dir` = ±1, `coarse` for a 10× step.
+    Adjust {
+        /// Direction, +1 or −1.
+        dir: i32,
+        /// Coarse (10×) instead of fine step.
+        coarse: bool,
+    },
+    /// Enter: run a button, cycle a choice, flip a toggle, start typing a number, choose a
+    /// table row, or confirm the open prompt.
+    Activate,
+    /// Start typing a value for the selected field.
+    Edit,
+    /// A typed character for the open prompt.
+    Input(char),
+    /// Delete the last typed character.
+    Backspace,
+    /// Esc: close the prompt, help or dialog, or cancel the running job.
+    Cancel,
+    /// Set a field from text, as if typed (rejected with a message when invalid).
+    SetField(FieldId, String),
+    /// Show or hide the help overlay.
+    ToggleHelp,
+    /// Save the session (to its file, or ask for a path).
+    Save,
+    /// Quit (asks first when there are unsaved changes).
+    Quit,
+    /// Answer the open yes/no dialog.
+    Confirm(bool),
+    /// Use this model for the Tune step (e.g. loaded from a model file).
+    UseModel(Box<Model>),
+    /// Pause or resume the live simulation.
+    Pause,
+    /// Restart the live simulation.
+    Restart,
+    /// Show or hide the baseline in the Simulate step.
+    ToggleBaseline,
+    /// Cycle the live simulation speed 1× → 10× → max.
+    CycleSpeed,
+    /// Drain job messages and advance the live simulation display.
+    Tick,
+    /// Put the closed-loop poles where the root locus has the varied gain K (the GUI's
+    /// pole drag): kp, ki or kd becomes K, or, for the overall gain, all three are scaled
+    /// by K. Rejected with a message when K is negative or the controller invalid.
+    SetLocusGain(f64),
+    /// Replace the open prompt's text (a front end with its own text box or file dialog).
+    PromptText(String),
+}
+
+/// Severity of the status line message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Level {
+    /// Plain information.
+    Info,
+    /// Something worth a look.
+    Warn,
+    /// A rejected value or a failed job.
+    Error,
+}
+
+/// The status line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Status {
+    /// Message text.
+    pub text: String,
+    /// Severity.
+    pub level: Level,
+}
+
+/// What an open prompt will do with its text.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PromptTarget {
+    /// Set this field.
+    Field(FieldId),
+    /// Import a dataset CSV from this path.
+    ImportCsv,
+    /// Save the session to this path.
+    SaveAs,
+    /// Open the session at this path.
+    Open,
+    /// Export the report into this directory.
+    ExportReport,
+    /// Export the C controller into this file.
+    ExportC,
+}
+
+/// A one-line text prompt.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prompt {
+    /// What the text is for.
+    pub target: PromptTarget,
+    /// The question shown.
+    pub title: String,
+    /// Typed text.
+    pub buffer: String,
+}
+
+/// A yes/no dialog.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Dialog {
+    /// Quit with unsaved changes?
+    ConfirmQuit,
+    /// Recover the session from this autosave or recovery file?
+    Recover(PathBuf),
+}

@@ -1,0 +1,335 @@
+//! The dispatcher: [`App::apply`] routes an [`Action`] (modal states — dialog, prompt,
+//! help — take their keys first), and the job messages drained on [`Action::Tick`] are
+//! written back into the app's data. Field edits go to [`super::fields`]; everything a step
+//! does lives in that step's file.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use super::{Action, App, Dialog, JobEvent, JobKind, JobOutput, Level, Prompt, PromptTarget, Step};
+
+impl App {
+    /// Apply one action. Never blocks: long work is started as a job.
+    pub fn apply(&mut self, action: Action) {
+        // Modal states take their keys first.
+        if let Some(d) = self.dialog.clone() {
+            match action {
+                Action::Confirm(yes) => self.answer(d, yes),
+                Action::Cancel => self.answer(d, false),
+                Action::Tick => self.poll_jobs(),
+                _ => {}
+            }
+            return;
+        }
+        if self.prompt.is_some() {
+            match action {
+                Action::Input(c) => {
+                    if let Some(p) = &mut self.prompt {
+                        p.buffer.push(c);
+                    }
+                }
+                Action::Backspace => {
+                    if let Some(p) = &mut self.prompt {
+                        p.buffer.pop();
+                    }
+                }
+                Action::PromptText(text) => {
+                    if let Some(p) = &mut self.prompt {
+                        p.buffer = text;
+                    }
+                }
+                Action::Activate => {
+                    if let Some(p) = self.prompt.take() {
+                        self.submit_prompt(p);
+                    }
+                }
+                Action::Cancel => {
+                    self.prompt = None;
+                    self.say(Level::Info, "cancelled");
+                }
+                Action::Tick => self.poll_jobs(),
+                _ => {}
+            }
+            return;
+        }
+        if self.help {
+            match action {
+                Action::ToggleHelp | Action::Cancel => self.help = false,
+                Action::Quit => {
+                    self.help = false;
+                    self.apply(Action::Quit);
+                }
+                Action::Tick => self.poll_jobs(),
+                _ => {}
+            }
+            return;
+        }
+        let before = self.step;
+        self.dispatch(action);
+        if self.step != before && self.step == Step::Report {
+            self.refresh_session_files();
+        }
+    }
+
+    fn dispatch(&mut self, action: Action) {
+        match action {
+            Action::GoTo(s) => self.step = s,
+            Action::NextStep => self.step = Step::from_index((self.step.index() + 1) % Step::COUNT),
+            Action::PrevStep => {
+                self.step = Step::from_index((self.step.index() + Step::COUNT - 1) % Step::COUNT)
+            }
+            Action::Up => {
+                let i = self.step.index();
+                self.selected[i] = self.selected[i].saturating_sub(1);
+            }
+            Action::Down => {
+                let i = self.step.index();
+                let n = self.list_len(self.step);
+                if self.selected[i] + 1 < n {
+                    self.selected[i] += 1;
+                }
+            }
+            Action::Select(k) => {
+                let i = self.step.index();
+                if k < self.list_len(self.step) {
+                    self.selected[i] = k;
+                }
+            }
+            Action::Adjust { dir, coarse } => {
+                if let Some(f) = self.selected_field() {
+                    self.adjust(f.id, dir, coarse);
+                }
+            }
+            Action::Activate => self.activate(),
+            Action::Edit => self.edit_selected(),
+            Action::SetField(id, text) => {
+                if let Err(e) = self.set_field(id, &text) {
+                    self.say(Level::Error, e.to_string());
+                }
+            }
+            Action::Input(_) | Action::Backspace | Action::Confirm(_) | Action::PromptText(_) => {}
+            Action::SetLocusGain(k) => {
+                if let Err(e) = self.set_locus_gain(k) {
+                    self.say(Level::Error, e.to_string());
+                }
+            }
+            Action::Cancel => {
+                let kind = self.jobs.last().map(|j| j.kind);
+                if let Some(k) = kind {
+                    self.cancel_job(k);
+                    self.say(Level::Warn, format!("{} cancelled", k.name()));
+                }
+            }
+            Action::ToggleHelp => self.help = true,
+            Action::Save => self.save(),
+            Action::Quit => {
+                if self.dirty {
+                    self.dialog = Some(Dialog::ConfirmQuit);
+                } else {
+                    self.should_quit = true;
+                }
+            }
+            Action::UseModel(m) => self.use_model(*m),
+            Action::Pause => {
+                if self.job(JobKind::Simulate).is_some() {
+                    self.sim.paused = !self.sim.paused;
+                    self.sim_control();
+                    self.say(
+                        Level::Info,
+                        if self.sim.paused { "paused" } else { "resumed" },
+                    );
+                } else if self.step == Step::Simulate {
+                    self.start_simulation();
+                }
+            }
+            Action::Restart => {
+                if self.step == Step::Simulate {
+                    self.sim.paused = false;
+                    self.start_simulation();
+                }
+            }
+            Action::ToggleBaseline => {
+                if self.step == Step::Simulate {
+                    self.sim.baseline_on = !self.sim.baseline_on;
+                }
+            }
+            Action::CycleSpeed => {
+                if self.step == Step::Simulate {
+                    self.sim.speed = self.sim.speed.next();
+                    self.sim_control();
+                }
+            }
+            Action::Tick => self.poll_jobs(),
+        }
+    }
+
+    fn answer(&mut self, d: Dialog, yes: bool) {
+        self.dialog = None;
+        match d {
+            Dialog::ConfirmQuit => {
+                if yes {
+                    self.should_quit = true;
+                } else {
+                    self.say(Level::Info, "not quitting");
+                }
+            }
+            Dialog::Recover(p) => {
+                if yes {
+                    self.recover(&p);
+                } else {
+                    self.say(
+                        Level::Info,
+                        "starting afresh; the autosave is kept until the next step completes",
+                    );
+                }
+            }
+        }
+    }
+
+    fn submit_prompt(&mut self, p: Prompt) {
+        let text = p.buffer.trim().to_string();
+        match p.target {
+            PromptTarget::Field(id) => {
+                if let Err(e) = self.set_field(id, &text) {
+                    self.say(Level::Error, e.to_string());
+                }
+            }
+            PromptTarget::ImportCsv => self.import_csv(&text),
+            PromptTarget::SaveAs => {
+                if text.is_empty() {
+                    self.say(Level::Error, "no file given");
+                } else {
+                    self.save_to(PathBuf::from(text));
+                }
+            }
+            PromptTarget::Open => self.open(&text),
+            PromptTarget::ExportReport => self.export_report(PathBuf::from(text)),
+            PromptTarget::ExportC => self.export_c(PathBuf::from(text)),
+        }
+    }
+
+    /// Wait until no job runs (or `timeout` passes), applying their messages. For headless
+    /// drivers (tests, scripts); a front end calls [`Action::Tick`] from its event loop.
+    pub fn wait_for_jobs(&mut self, timeout: Duration) -> bool {
+        let end = std::time::Instant::now() + timeout;
+        while !self.jobs.is_empty() {
+            let now = std::time::Instant::now();
+            if now >= end {
+                return false;
+            }
+            let ev = self.jobs[0].recv_timeout((end - now).min(Duration::from_millis(20)));
+            if let Some(ev) = ev {
+                let (id, kind) = (self.jobs[0].id, self.jobs[0].kind);
+                self.handle_event(id, kind, ev);
+            }
+            self.poll_jobs();
+        }
+        true
+    }
+
+    fn poll_jobs(&mut self) {
+        let mut evs = Vec::new();
+        for j in &self.jobs {
+            for ev in j.drain() {
+                evs.push((j.id, j.kind, ev));
+            }
+        }
+        for (id, kind, ev) in evs {
+            self.handle_event(id, kind, ev);
+        }
+    }
+
+    fn handle_event(&mut self, id: u64, kind: JobKind, ev: JobEvent) {
+        let Some(pos) = self.jobs.iter().position(|j| j.id == id) else {
+            return;
+        };
+        match ev {
+            JobEvent::Progress(f, label) => {
+                self.jobs[pos].progress = f;
+                self.jobs[pos].label = label;
+            }
+            JobEvent::Partial(out) => self.job_output(kind, out, false),
+            JobEvent::Done(out) => {
+                self.jobs.remove(pos);
+                self.job_output(kind, out, true);
+            }
+            JobEvent::Failed(msg) => {
+                self.jobs.remove(pos);
+                self.say(Level::Error, format!("{} failed: {msg}", kind.name()));
+            }
+        }
+    }
+
+    fn job_output(&mut self, kind: JobKind, out: JobOutput, finished: bool) {
+        match (kind, out) {
+            (JobKind::Experiment, JobOutput::Dataset(d)) => {
+                let n = d.len();
+                self.set_dataset(d);
+                self.session.experiment.source = crate::session::DataSource::Generated;
+                self.complete(Step::Experiment);
+                self.say(Level::Info, format!("experiment done: {n} samples"));
+            }
+            (
+                JobKind::Optimise,
+                JobOutput::Optimised {
+                    gains,
+                    rmse,
+                    ms,
+                    tradeoff,
+                },
+            ) => {
+                self.tune.cfg.kp = gains.kp;
+                self.tune.cfg.ki = gains.ki;
+                self.tune.cfg.kd = gains.kd;
+                self.tune.method = super::GainSource::Optimise;
+                self.tradeoff = tradeoff;
+                self.refresh_tune(false);
+                self.invalidate_from(Step::Tune);
+                self.say(
+                    Level::Info,
+                    format!("optimised: model ramp RMSE {rmse:.5} cm, Ms {ms:.3}"),
+                );
+            }
+            (JobKind::Identify, JobOutput::Table(t, n, m)) => {
+                let rows = self.identify_rows_start();
+                if let Some(i) = t.rows.iter().position(|r| r.n == n) {
+                    self.selected[Step::Identify.index()] = rows + i;
+                }
+                self.session.identification.order_table = Some(*t);
+                self.model_chosen(n, *m);
+                let why = self
+                    .session
+                    .identification
+                    .order_table
+                    .as_ref()
+                    .and_then(|t| t.recommended.as_ref())
+                    .map(|r| r.reason.clone())
+                    .unwrap_or_default();
+                self.say(Level::Info, format!("recommended order {n}: {why}"));
+            }
+            (JobKind::Identify, JobOutput::Model(n, m)) => self.model_chosen(n, *m),
+            (JobKind::Verify, JobOutput::Verification(v)) => self.verification_done(*v),
+            (JobKind::Simulate | JobKind::Sweep, JobOutput::Sim(o)) => self.sim_output(o),
+            (_, JobOutput::Written(files)) => {
+                let shown: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
+                self.say(Level::Info, format!("written {}", shown.join(", ")));
+                self.exports.extend(shown);
+                self.done[Step::Report.index()] = true;
+            }
+            (_, JobOutput::Saved(p, generation)) => {
+                self.session_path = Some(p.clone());
+                if generation == self.generation {
+                    self.dirty = false;
+                }
+                self.done[Step::Report.index()] = true;
+                self.refresh_session_files();
+                self.say(Level::Info, format!("session saved to {}", p.display()));
+            }
+            (k, _) => {
+                if finished {
+                    self.say(Level::Warn, format!("{} finished", k.name()));
+                }
+            }
+        }
+    }
+}
