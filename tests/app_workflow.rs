@@ -899,3 +899,37 @@ fn esc_cancels_the_verification_and_keeps_the_previous_table() {
     assert_eq!(a.session.controller, controller);
     assert!(a.done[Step::Verify.index()], "the adoption still holds");
 }
+
+#[test]
+fn the_operating_input_is_one_simulate_field_checked_against_the_finger_range() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.session.finger.definition.actuation.u_min = Some(0.0);
+    a.session.finger.definition.actuation.u_max = Some(40.0);
+    a.apply(Action::GoTo(Step::Simulate));
+    let row = a
+        .fields(Step::Simulate)
+        .into_iter()
+        .find(|f| f.id == FieldId::SIM_U0)
+        .unwrap();
+    assert_eq!(row.value, "27.50");
+    a.apply(Action::SetField(FieldId::SIM_U0, "30".into()));
+    assert_eq!(a.session.simulation.settings.u0, 30.0);
+    // ←/→ steps the typed value by 0.5 (5 with Shift).
+    select(&mut a, FieldId::SIM_U0);
+    a.apply(Action::Adjust {
+        dir: -1,
+        coarse: false,
+    });
+    assert_eq!(a.session.simulation.settings.u0, 29.5);
+    // Outside the finger's input range, or not a number: refused, nothing changed.
+    for bad in ["1000", "abc", "nan"] {
+        a.apply(Action::SetField(FieldId::SIM_U0, bad.into()));
+        assert_eq!(a.session.simulation.settings.u0, 29.5, "{bad}");
+        assert!(
+            a.status.text.starts_with("operating u₀: "),
+            "{bad}: {}",
+            a.status.text
+        );
+    }
+}

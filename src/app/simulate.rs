@@ -14,7 +14,7 @@
 use std::sync::atomic::Ordering;
 use std::time::Duration;
 
-use super::fields::{Choice, FieldDef, FieldId};
+use super::fields::{Bounds, Choice, FieldDef, FieldId, Number};
 use super::{App, AppError, JobKind, JobOutput, Level, Step};
 use crate::control::Pid;
 use crate::session::pipeline::{baseline_result, finger_setup};
@@ -77,6 +77,8 @@ impl FieldId {
     pub const SIM_BASELINE: FieldId = FieldId::new("simulate.baseline");
     /// Button: run the robustness sweep.
     pub const SIM_SWEEP: FieldId = FieldId::new("simulate.sweep");
+    /// Operating input u₀ of the closed-loop runs (actuation units).
+    pub const SIM_U0: FieldId = FieldId::new("simulate.u0");
 }
 
 /// The Simulate step's fields.
@@ -133,6 +135,29 @@ pub(super) static FIELDS: &[FieldDef] = &[
         a.start_sweep();
         Ok(())
     }),
+    // The finger starts at rest at u₀ and the ramp starts from its ΔR there; the plant
+    // verification runs at the same point, so a new u₀ makes Verify stale too.
+    FieldDef::number(
+        FieldId::SIM_U0,
+        "operating u₀",
+        Number::new(
+            |a| Some(a.session.simulation.settings.u0),
+            |a, v| {
+                if let Some((lo, hi)) = a.session.finger.definition.input_range()
+                    && !(lo..=hi).contains(&v)
+                {
+                    return Err(AppError::rejected(format!(
+                        "expected an input within the finger's range [{lo}, {hi}], found {v}"
+                    )));
+                }
+                a.session.simulation.settings.u0 = v;
+                a.invalidate_from(Step::Verify);
+                Ok(())
+            },
+        )
+        .bounds(Bounds::ANY)
+        .linear(0.5, 5.0),
+    ),
 ];
 
 /// Control word bit: paused.
