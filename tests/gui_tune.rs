@@ -32,7 +32,7 @@ fn typing_kp_into_its_field_sets_the_gain() {
     let mut h = tuned(tmp.path());
     type_into(&mut h, "kp", "0.25");
     assert_eq!(h.state().app.tune.cfg.kp, 0.25);
-    assert_eq!(h.state().app.tune.method, "manual");
+    assert_eq!(h.state().app.tune.method.to_string(), "manual");
     let r = h.state().app.session.controller.result.as_ref().unwrap();
     assert_eq!(r.pid.kp, 0.25);
     // A value the app rejects leaves the gain alone and says why.
@@ -109,7 +109,7 @@ fn dragging_a_closed_loop_pole_along_its_branch_sets_the_gain() {
             "{now} is not {scale} × {before}"
         );
     }
-    assert_eq!(h.state().app.tune.method, "manual");
+    assert_eq!(h.state().app.tune.method.to_string(), "manual");
     // The closed-loop pole now sits where the pointer let go.
     let v = h.state().app.tune_view.as_ref().unwrap();
     let (tr, ti) = {

@@ -96,7 +96,7 @@ fn clicks_through_every_step_runs_the_simulation_to_the_end_and_saves_the_sessio
     let kp = format!("{}", 0.5 * ku);
     type_into(&mut h, "kp", &kp);
     assert_eq!(h.state().app.tune.cfg.kp, 0.5 * ku);
-    assert_eq!(h.state().app.tune.method, "manual");
+    assert_eq!(h.state().app.tune.method.to_string(), "manual");
     assert!(
         h.state()
             .app
