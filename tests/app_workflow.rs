@@ -146,17 +146,26 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
     // 1×, paused (no samples arrive), resumed at max speed.
     a.apply(Action::GoTo(Step::Simulate));
     select(&mut a, FieldId::SIM_RUN);
+    let started = std::time::Instant::now();
     a.apply(Action::Activate);
-    std::thread::sleep(Duration::from_millis(300));
+    // The baseline runs first; on a loaded machine the first samples may take a while.
+    while a.sim.samples.is_empty() && started.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(20));
+        a.apply(Action::Tick);
+    }
+    std::thread::sleep(Duration::from_millis(100));
     a.apply(Action::Tick);
     assert!(a.busy());
     a.apply(Action::Pause);
     std::thread::sleep(Duration::from_millis(100));
     a.apply(Action::Tick);
     let n_paused = a.sim.samples.len();
+    // 1× is real time: no more samples than ts = 10 ms allows since the start (plus a
+    // frame of 4 in flight), whatever the load.
+    let allowed = (started.elapsed().as_secs_f64() / 0.01) as usize + 4;
     assert!(
-        n_paused > 0 && n_paused < 200,
-        "1× is real time: {n_paused} samples"
+        n_paused > 0 && n_paused <= allowed,
+        "1× is real time: {n_paused} samples, at most {allowed}"
     );
     std::thread::sleep(Duration::from_millis(200));
     a.apply(Action::Tick);

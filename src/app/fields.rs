@@ -555,12 +555,7 @@ impl App {
                 .order_table
                 .as_ref()
                 .map_or(0, |t| t.rows.len()),
-            Step::Verify => self
-                .session
-                .verification
-                .result
-                .as_ref()
-                .map_or(0, |v| v.candidates.len()),
+            Step::Verify => self.candidate_count(),
             _ => 0,
         };
         self.field_count(step) + rows

@@ -44,6 +44,42 @@ fn edit_settings(app: &mut App, edit: impl FnOnce(&mut IdentSettings)) -> Result
     Ok(())
 }
 
+/// A count from 1 to `max`, stepped by one.
+const fn counter(
+    id: FieldId,
+    label: &'static str,
+    get: fn(&App) -> Option<f64>,
+    set: fn(&mut App, f64) -> Result<(), AppError>,
+    max: f64,
+) -> FieldDef {
+    FieldDef::number(
+        id,
+        label,
+        Number::new(get, set)
+            .bounds(Bounds::whole(1.0, max))
+            .linear(1.0, 1.0)
+            .prec(0),
+    )
+}
+
+/// One end of the table's order range; the other end follows when they would cross.
+macro_rules! order_bound {
+    ($id:expr, $label:expr, $this:ident, $other:ident, $follow:ident) => {
+        counter(
+            $id,
+            $label,
+            |a| Some(a.session.identification.settings.$this as f64),
+            |a, v| {
+                edit_settings(a, |st| {
+                    st.$this = v as usize;
+                    st.$other = st.$other.$follow(st.$this);
+                })
+            },
+            MAX_ORDER as f64,
+        )
+    };
+}
+
 /// The Identify step's fields.
 pub(super) static FIELDS: &[FieldDef] = &[
     FieldDef::choice(
@@ -63,38 +99,8 @@ pub(super) static FIELDS: &[FieldDef] = &[
             |a, i| edit_settings(a, |st| st.structure = Structure::ALL[i % 2]),
         ),
     ),
-    FieldDef::number(
-        FieldId::MIN_ORDER,
-        "min order",
-        Number::new(
-            |a| Some(a.session.identification.settings.min_order as f64),
-            |a, v| {
-                edit_settings(a, |st| {
-                    st.min_order = v as usize;
-                    st.max_order = st.max_order.max(st.min_order);
-                })
-            },
-        )
-        .bounds(Bounds::whole(1.0, MAX_ORDER as f64))
-        .linear(1.0, 1.0)
-        .prec(0),
-    ),
-    FieldDef::number(
-        FieldId::MAX_ORDER,
-        "max order",
-        Number::new(
-            |a| Some(a.session.identification.settings.max_order as f64),
-            |a, v| {
-                edit_settings(a, |st| {
-                    st.max_order = v as usize;
-                    st.min_order = st.min_order.min(st.max_order);
-                })
-            },
-        )
-        .bounds(Bounds::whole(1.0, MAX_ORDER as f64))
-        .linear(1.0, 1.0)
-        .prec(0),
-    ),
+    order_bound!(FieldId::MIN_ORDER, "min order", min_order, max_order, max),
+    order_bound!(FieldId::MAX_ORDER, "max order", max_order, min_order, min),
     FieldDef::choice(
         FieldId::NC_MODE,
         "ARMAX nc",
@@ -107,16 +113,12 @@ pub(super) static FIELDS: &[FieldDef] = &[
             |a, i| edit_settings(a, |st| st.nc_mode = NcMode::ALL[i % 2]),
         ),
     ),
-    FieldDef::number(
+    counter(
         FieldId::TRIALS,
         "trials",
-        Number::new(
-            |a| Some(a.session.identification.settings.trials as f64),
-            |a, v| edit_settings(a, |st| st.trials = v as usize),
-        )
-        .bounds(Bounds::whole(1.0, 32.0))
-        .linear(1.0, 1.0)
-        .prec(0),
+        |a| Some(a.session.identification.settings.trials as f64),
+        |a, v| edit_settings(a, |st| st.trials = v as usize),
+        32.0,
     ),
     FieldDef::toggle(
         FieldId::DETREND,

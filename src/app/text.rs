@@ -165,18 +165,14 @@ impl App {
             .result
             .as_ref()
             .map_or("none".to_string(), |r| {
-                format!(
-                    "kp {:.4} ki {:.4} kd {:.5}{} — {}",
-                    r.pid.kp,
-                    r.pid.ki,
-                    r.pid.kd,
-                    if r.pid.extra_integrator {
-                        " + extra integrator"
-                    } else {
-                        ""
-                    },
-                    if r.stable { "stable" } else { "unstable" }
-                )
+                let extra = if r.pid.extra_integrator {
+                    " + extra integrator"
+                } else {
+                    ""
+                };
+                let stable = if r.stable { "stable" } else { "unstable" };
+                let (kp, ki, kd) = (r.pid.kp, r.pid.ki, r.pid.kd);
+                format!("kp {kp:.4} ki {ki:.4} kd {kd:.5}{extra} — {stable}")
             });
         SessionSummary {
             saved,

@@ -49,13 +49,7 @@ pub(super) static FIELDS: &[FieldDef] = &[
 impl App {
     /// Enter on candidate row `i`: adopt it.
     pub(crate) fn activate_candidate_row(&mut self, i: usize) {
-        let n = self
-            .session
-            .verification
-            .result
-            .as_ref()
-            .map_or(0, |v| v.candidates.len());
-        if i < n {
+        if i < self.candidate_count() {
             self.adopt_candidate(Some(i));
         }
     }
@@ -222,15 +216,18 @@ impl App {
 
     /// The candidate row selected in the Verify list (None: a field is selected, or no table).
     pub fn selected_candidate(&self) -> Option<usize> {
-        let n = self
-            .session
+        self.selected[Step::Verify.index()]
+            .checked_sub(self.verify_rows_start())
+            .filter(|i| *i < self.candidate_count())
+    }
+
+    /// Rows of the candidate table (0 before the verification ran).
+    pub fn candidate_count(&self) -> usize {
+        self.session
             .verification
             .result
             .as_ref()
-            .map_or(0, |v| v.candidates.len());
-        self.selected[Step::Verify.index()]
-            .checked_sub(self.verify_rows_start())
-            .filter(|i| *i < n)
+            .map_or(0, |v| v.candidates.len())
     }
 
     /// Select the adopted row, else the recommended one (else leave the selection).

@@ -41,12 +41,7 @@ pub const DEFAULT_REGISTER_LENGTH: u32 = 7;
 pub const DEFAULT_CHECK_ORDER: usize = 10;
 
 /// `softpid experiment`'s flags, boxed so the subcommand enum stays small.
-#[derive(Debug, clap::Args)]
-pub struct Args {
-    /// The flags.
-    #[command(flatten)]
-    pub flags: Box<Flags>,
-}
+pub type Args = super::Boxed<Flags>;
 
 /// Flags of `softpid experiment` (docs/architecture.md §5). Defaults are the thesis design: 2.5 s at
 /// 27.5, then a random binary sequence 25/30 with hold 0.1 s for 8 s, seed 1, ts = 0.01 s.

@@ -47,12 +47,7 @@ pub enum NcModeArg {
 }
 
 /// `softpid identify`'s flags, boxed so the subcommand enum stays small.
-#[derive(Debug, clap::Args)]
-pub struct Args {
-    /// The flags.
-    #[command(flatten)]
-    pub flags: Box<Flags>,
-}
+pub type Args = super::Boxed<Flags>;
 
 /// Flags of `softpid identify` (docs/architecture.md §5).
 #[derive(Debug, clap::Args)]

@@ -10,6 +10,8 @@ use std::fmt;
 
 use clap::{Parser, Subcommand};
 
+use crate::app::AppError;
+
 pub mod experiment;
 pub mod gui;
 pub mod identify;
@@ -19,8 +21,9 @@ pub mod simulate;
 pub mod tui;
 pub mod tune;
 
-/// What went wrong in a subcommand: a sentence of the CLI's own about a flag, or the core's
-/// typed error (one `From` each). [`CliError::exit_code`] is the one exit-code rule.
+/// What went wrong in a subcommand: a sentence of the CLI's own about a flag, or a typed
+/// error of the core (through [`AppError`], the one list of them: one `From` per error kind).
+/// [`CliError::exit_code`] is the one exit-code rule.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
     /// A flag or its value is wrong (the sentence names the flag).
@@ -29,49 +32,37 @@ pub enum CliError {
     /// Something failed inside softpid that no input can fix.
     #[error("{0}")]
     Internal(String),
-    /// A session file.
+    /// A typed error of the core or of the guided walk.
     #[error(transparent)]
-    Session(#[from] crate::session::SessionError),
-    /// A finger definition.
-    #[error(transparent)]
-    Finger(#[from] crate::plant::FingerError),
-    /// The finger simulation.
-    #[error(transparent)]
-    Plant(#[from] crate::plant::PlantError),
-    /// A PRBS design.
-    #[error(transparent)]
-    Prbs(#[from] crate::experiment::DesignError),
-    /// Running or replaying an experiment.
-    #[error(transparent)]
-    Experiment(#[from] crate::experiment::RunError),
-    /// A dataset file.
-    #[error(transparent)]
-    Dataset(#[from] crate::experiment::DatasetError),
-    /// Identification.
-    #[error(transparent)]
-    Ident(#[from] crate::ident::IdentError),
-    /// A model file or model.
-    #[error(transparent)]
-    Model(#[from] crate::ident::ModelError),
-    /// Control analysis or a controller.
-    #[error(transparent)]
-    Control(#[from] crate::control::ControlError),
-    /// The design workflow (ultimate point, rule, optimiser).
-    #[error(transparent)]
-    Design(#[from] crate::control::design::DesignError),
-    /// Closed-loop simulation.
-    #[error(transparent)]
-    Sim(#[from] crate::sim::SimError),
-    /// A step of the session pipeline.
-    #[error(transparent)]
-    Step(#[from] crate::session::pipeline::StepError),
-    /// Writing the report.
-    #[error(transparent)]
-    Report(#[from] crate::report::ReportError),
-    /// The guided walk (the terminal UI or the window on a session).
-    #[error(transparent)]
-    App(#[from] crate::app::AppError),
+    Core(#[from] AppError),
 }
+
+/// `From` for each core error, through [`AppError`].
+macro_rules! from_core {
+    ($($t:ty),* $(,)?) => {
+        $(impl From<$t> for CliError {
+            fn from(e: $t) -> Self {
+                Self::Core(AppError::from(e))
+            }
+        })*
+    };
+}
+
+from_core!(
+    crate::session::SessionError,
+    crate::plant::FingerError,
+    crate::plant::PlantError,
+    crate::experiment::DesignError,
+    crate::experiment::RunError,
+    crate::experiment::DatasetError,
+    crate::ident::IdentError,
+    crate::ident::ModelError,
+    crate::control::ControlError,
+    crate::control::design::DesignError,
+    crate::sim::SimError,
+    crate::session::pipeline::StepError,
+    crate::report::ReportError,
+);
 
 impl CliError {
     /// A usage error from anything printable (one sentence naming the flag).
@@ -91,10 +82,15 @@ impl CliError {
         use crate::report::ReportError;
         match self {
             Self::Internal(_) => true,
-            Self::Session(e) | Self::Report(ReportError::Session(e)) => !e.is_bad_input(),
-            Self::Report(ReportError::Render(_)) => true,
-            Self::Ident(IdentError::Numerical(_)) => true,
-            _ => false,
+            Self::Usage(_) => false,
+            Self::Core(e) => match e {
+                AppError::Session(e) | AppError::Report(ReportError::Session(e)) => {
+                    !e.is_bad_input()
+                }
+                AppError::Report(ReportError::Render(_)) => true,
+                AppError::Ident(IdentError::Numerical(_)) => true,
+                _ => false,
+            },
         }
     }
 
@@ -171,6 +167,14 @@ where
             e.exit_code()
         }
     }
+}
+
+/// A subcommand's flags behind a box, so the [`Command`] enum stays small.
+#[derive(Debug, clap::Args)]
+pub struct Boxed<F: clap::Args> {
+    /// The flags.
+    #[command(flatten)]
+    pub flags: Box<F>,
 }
 
 /// Load the session at `path` for a subcommand: the one loader of `simulate --session`,

@@ -63,17 +63,11 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
             "u",
             vec![widgets::line("input u", &v.input, color::INPUT)],
         );
-        widgets::chart(
+        widgets::last_chart(
             ui,
             "softpid-exp-spectrum",
-            ui.available_height() - 4.0,
-            "f Hz",
-            "dB",
-            vec![widgets::line(
-                "excitation spectrum",
-                &v.spectrum_db,
-                color::SECOND,
-            )],
+            ("f Hz", "dB"),
+            widgets::line("excitation spectrum", &v.spectrum_db, color::SECOND),
         );
     }
 }

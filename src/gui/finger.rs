@@ -41,16 +41,10 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
             ("at the preview input", &v.at_input, color::INPUT),
         ],
     );
-    widgets::chart(
+    widgets::last_chart(
         ui,
         "softpid-finger-static",
-        ui.available_height() - 4.0,
-        "u",
-        "ΔR cm",
-        vec![widgets::line(
-            "static map ΔR(u)",
-            &v.static_map,
-            color::OUTPUT,
-        )],
+        ("u", "ΔR cm"),
+        widgets::line("static map ΔR(u)", &v.static_map, color::OUTPUT),
     );
 }

@@ -65,6 +65,12 @@ pub fn line(name: &str, v: &[(f64, f64)], c: Color32) -> Line<'static> {
 /// A number at fixed precision, or "—".
 pub use crate::app::text::fmt_opt as fmt;
 
+/// A chart of one series filling the rest of the panel (less a margin for the status).
+pub fn last_chart(ui: &mut egui::Ui, id: &str, axes: (&str, &str), series: Line<'static>) {
+    let h = ui.available_height() - 4.0;
+    chart(ui, id, h, axes.0, axes.1, vec![series]);
+}
+
 /// A chart of `series` against `x_label`, `height` points tall.
 pub fn chart(
     ui: &mut egui::Ui,

@@ -46,54 +46,44 @@ pub fn sanitise_metrics(m: &mut crate::sim::RunMetrics) {
             *v = DIVERGED_FIGURE.copysign(*v);
         }
     };
+    let mut figures: Vec<&mut f64> = Vec::new();
     for w in [&mut m.main, &mut m.after_first_flip] {
-        for v in [
+        figures.extend([
             &mut w.rmse,
             &mut w.iae,
             &mut w.ise,
             &mut w.max_abs_error,
             &mut w.control_effort,
             &mut w.saturated_s,
-        ] {
-            fix(v);
-        }
+        ]);
     }
     for seg in &mut m.segments {
-        fix(&mut seg.start);
-        fix(&mut seg.end);
-        fix(&mut seg.mean_error);
+        figures.extend([&mut seg.start, &mut seg.end, &mut seg.mean_error]);
     }
-    if let Some(t) = &mut m.diverged_at {
-        fix(t);
-    }
+    figures.extend(m.diverged_at.as_mut());
     if let Some((o, st)) = &mut m.main_step {
-        fix(o);
-        if let Some(v) = st {
-            fix(v);
-        }
+        figures.push(o);
+        figures.extend(st.as_mut());
     }
     if let Some(h) = &mut m.hold {
-        for v in [
+        figures.extend([
             &mut h.ptp_y,
             &mut h.ptp_u,
             &mut h.freq_y_hz,
             &mut h.amp_y,
             &mut h.freq_u_hz,
-        ] {
-            fix(v);
-        }
+        ]);
     }
     if let Some(st) = &mut m.step {
-        for v in [
+        figures.extend([
             &mut st.overshoot_pct,
             &mut st.saturated_fraction,
             &mut st.max_abs_error_end,
-        ] {
-            fix(v);
-        }
-        if let Some(v) = &mut st.settling_time {
-            fix(v);
-        }
+        ]);
+        figures.extend(st.settling_time.as_mut());
+    }
+    for v in figures {
+        fix(v);
     }
 }
 
@@ -133,6 +123,14 @@ impl Checker {
         if s.is_empty() { ".".into() } else { s }
     }
 
+    /// A compound value begins (a variant's name is pushed onto the path until its `end`).
+    fn begin(&mut self, variant: Option<&str>) -> Result<Compound<'_>, NonFinite> {
+        if let Some(v) = variant {
+            self.path.push(Seg::Key(v.to_string()));
+        }
+        Ok(Compound { c: self, index: 0 })
+    }
+
     fn float(&self, v: f64) -> Result<(), NonFinite> {
         if v.is_finite() {
             Ok(())
@@ -170,50 +168,48 @@ impl Compound<'_> {
     }
 }
 
-impl ser::SerializeSeq for Compound<'_> {
-    type Ok = ();
-    type Error = NonFinite;
-    fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> R {
-        self.element(v)
-    }
-    fn end(self) -> R {
-        Ok(())
-    }
+/// `impl ser::$trait for Compound` whose `$method` visits an element (`element`, tracking
+/// the index) or a field (`field`, tracking the key); `$pop` for the variants, whose
+/// variant name was pushed when they began.
+macro_rules! compound {
+    ($trait:ident, $method:ident, element, $pop:literal) => {
+        impl ser::$trait for Compound<'_> {
+            type Ok = ();
+            type Error = NonFinite;
+            fn $method<T: Serialize + ?Sized>(&mut self, v: &T) -> R {
+                self.element(v)
+            }
+            fn end(self) -> R {
+                if $pop {
+                    self.c.path.pop();
+                }
+                Ok(())
+            }
+        }
+    };
+    ($trait:ident, $method:ident, field, $pop:literal) => {
+        impl ser::$trait for Compound<'_> {
+            type Ok = ();
+            type Error = NonFinite;
+            fn $method<T: Serialize + ?Sized>(&mut self, key: &'static str, v: &T) -> R {
+                self.field(key, v)
+            }
+            fn end(self) -> R {
+                if $pop {
+                    self.c.path.pop();
+                }
+                Ok(())
+            }
+        }
+    };
 }
 
-impl ser::SerializeTuple for Compound<'_> {
-    type Ok = ();
-    type Error = NonFinite;
-    fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> R {
-        self.element(v)
-    }
-    fn end(self) -> R {
-        Ok(())
-    }
-}
-
-impl ser::SerializeTupleStruct for Compound<'_> {
-    type Ok = ();
-    type Error = NonFinite;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, v: &T) -> R {
-        self.element(v)
-    }
-    fn end(self) -> R {
-        Ok(())
-    }
-}
-
-impl ser::SerializeTupleVariant for Compound<'_> {
-    type Ok = ();
-    type Error = NonFinite;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, v: &T) -> R {
-        self.element(v)
-    }
-    fn end(self) -> R {
-        self.c.path.pop();
-        Ok(())
-    }
-}
+compound!(SerializeSeq, serialize_element, element, false);
+compound!(SerializeTuple, serialize_element, element, false);
+compound!(SerializeTupleStruct, serialize_field, element, false);
+compound!(SerializeTupleVariant, serialize_field, element, true);
+compound!(SerializeStruct, serialize_field, field, false);
+compound!(SerializeStructVariant, serialize_field, field, true);
 
 impl ser::SerializeMap for Compound<'_> {
     type Ok = ();
@@ -229,27 +225,28 @@ impl ser::SerializeMap for Compound<'_> {
     }
 }
 
-impl ser::SerializeStruct for Compound<'_> {
-    type Ok = ();
-    type Error = NonFinite;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, v: &T) -> R {
-        self.field(key, v)
-    }
-    fn end(self) -> R {
-        Ok(())
-    }
+/// The compound variants: their name goes onto the path until their `end`.
+macro_rules! variants {
+    ($($name:ident),*) => {
+        $(fn $name(
+            self,
+            _: &'static str,
+            _: u32,
+            variant: &'static str,
+            _: usize,
+        ) -> Result<Compound<'a>, NonFinite> {
+            self.begin(Some(variant))
+        })*
+    };
 }
 
-impl ser::SerializeStructVariant for Compound<'_> {
-    type Ok = ();
-    type Error = NonFinite;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, v: &T) -> R {
-        self.field(key, v)
-    }
-    fn end(self) -> R {
-        self.c.path.pop();
-        Ok(())
-    }
+/// `fn $name(self, _: $t) -> R { Ok(()) }` for each scalar that holds no float.
+macro_rules! ignore_scalars {
+    ($($name:ident: $t:ty),* $(,)?) => {
+        $(fn $name(self, _: $t) -> R {
+            Ok(())
+        })*
+    };
 }
 
 impl<'a> ser::Serializer for &'a mut Checker {
@@ -263,47 +260,25 @@ impl<'a> ser::Serializer for &'a mut Checker {
     type SerializeStruct = Compound<'a>;
     type SerializeStructVariant = Compound<'a>;
 
-    fn serialize_bool(self, _: bool) -> R {
-        Ok(())
-    }
-    fn serialize_i8(self, _: i8) -> R {
-        Ok(())
-    }
-    fn serialize_i16(self, _: i16) -> R {
-        Ok(())
-    }
-    fn serialize_i32(self, _: i32) -> R {
-        Ok(())
-    }
-    fn serialize_i64(self, _: i64) -> R {
-        Ok(())
-    }
-    fn serialize_u8(self, _: u8) -> R {
-        Ok(())
-    }
-    fn serialize_u16(self, _: u16) -> R {
-        Ok(())
-    }
-    fn serialize_u32(self, _: u32) -> R {
-        Ok(())
-    }
-    fn serialize_u64(self, _: u64) -> R {
-        Ok(())
-    }
+    ignore_scalars!(
+        serialize_bool: bool,
+        serialize_i8: i8,
+        serialize_i16: i16,
+        serialize_i32: i32,
+        serialize_i64: i64,
+        serialize_u8: u8,
+        serialize_u16: u16,
+        serialize_u32: u32,
+        serialize_u64: u64,
+        serialize_char: char,
+        serialize_str: &str,
+        serialize_bytes: &[u8],
+    );
     fn serialize_f32(self, v: f32) -> R {
         self.float(f64::from(v))
     }
     fn serialize_f64(self, v: f64) -> R {
         self.float(v)
-    }
-    fn serialize_char(self, _: char) -> R {
-        Ok(())
-    }
-    fn serialize_str(self, _: &str) -> R {
-        Ok(())
-    }
-    fn serialize_bytes(self, _: &[u8]) -> R {
-        Ok(())
     }
     fn serialize_none(self) -> R {
         Ok(())
@@ -336,40 +311,21 @@ impl<'a> ser::Serializer for &'a mut Checker {
         r
     }
     fn serialize_seq(self, _: Option<usize>) -> Result<Compound<'a>, NonFinite> {
-        Ok(Compound { c: self, index: 0 })
+        self.begin(None)
     }
     fn serialize_tuple(self, _: usize) -> Result<Compound<'a>, NonFinite> {
-        Ok(Compound { c: self, index: 0 })
+        self.begin(None)
     }
     fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Compound<'a>, NonFinite> {
-        Ok(Compound { c: self, index: 0 })
-    }
-    fn serialize_tuple_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        variant: &'static str,
-        _: usize,
-    ) -> Result<Compound<'a>, NonFinite> {
-        self.path.push(Seg::Key(variant.to_string()));
-        Ok(Compound { c: self, index: 0 })
+        self.begin(None)
     }
     fn serialize_map(self, _: Option<usize>) -> Result<Compound<'a>, NonFinite> {
-        Ok(Compound { c: self, index: 0 })
+        self.begin(None)
     }
     fn serialize_struct(self, _: &'static str, _: usize) -> Result<Compound<'a>, NonFinite> {
-        Ok(Compound { c: self, index: 0 })
+        self.begin(None)
     }
-    fn serialize_struct_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        variant: &'static str,
-        _: usize,
-    ) -> Result<Compound<'a>, NonFinite> {
-        self.path.push(Seg::Key(variant.to_string()));
-        Ok(Compound { c: self, index: 0 })
-    }
+    variants!(serialize_tuple_variant, serialize_struct_variant);
 }
 
 #[cfg(test)]
