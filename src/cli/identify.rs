@@ -418,14 +418,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
             ))
         })?,
     };
-    // The reported model: the selected order refit on the first trial by the exact likelihood.
-    let exact = TableSpec {
-        exact: true,
-        tolerance: crate::ident::FitOptions::default().tolerance,
-        ..spec.clone()
-    };
-    let model = exact
-        .fit(selected, table.nk, &trials[0])
+    // The reported model: the selected order refit on the first trial by the exact
+    // likelihood — the one refit of softpid (the app and `softpid run` call it too).
+    let model = crate::session::pipeline::refit(&spec, selected, table.nk, &trials[0])
         .map_err(|e| ident_err(&first, e))?;
     let pz = validation::poles_zeros(&model).map_err(|e| ident_err(&first, e))?;
     let model_est = crate::ident::criteria::scores(&model, &trials[0], table.estimation.clone())

@@ -18,6 +18,10 @@ use super::identify::unit_circle;
 use super::widgets::{self, StepUi, color};
 use crate::app::{Action, FieldId, TuneView};
 
+/// The ζ/ωn grid of the z-plane (drawing only, the same every frame).
+static ZETA_GRID: std::sync::LazyLock<Vec<Vec<(f64, f64)>>> =
+    std::sync::LazyLock::new(crate::app::geometry::zeta_wn_grid);
+
 /// What the controller-structure fields do (the terminal shows the same in its status line
 /// when a field that does not apply is edited).
 const STRUCTURE_HELP: &str = "filter N: the filtered derivative only (— otherwise). \
@@ -246,7 +250,7 @@ fn locus(ui: &mut egui::Ui, s: &mut StepUi<'_>, v: &TuneView, side: f32) {
             if let Some(b) = new_view {
                 p.set_plot_bounds(b);
             }
-            for g in &app.zeta_grid {
+            for g in ZETA_GRID.iter() {
                 p.line(widgets::line("", g, egui::Color32::from_gray(60)).width(0.7));
             }
             p.line(widgets::line("unit circle", &unit_circle(), color::FAINT));
