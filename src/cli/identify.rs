@@ -425,32 +425,22 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let pz = validation::poles_zeros(&model).map_err(|e| ident_err(&first, e))?;
     let model_est = crate::ident::criteria::scores(&model, &trials[0], table.estimation.clone())
         .map_err(|e| ident_err(&first, e))?;
-    // Residual tests, frequency response and poles/zeros on fresh data when there are some.
-    let report = match (&spec.validation_data, &spec.validation) {
-        (Some(vd), r) => validation::validate(
-            &model,
-            vd,
-            r.clone().unwrap_or_else(|| crate::ident::default_range(vd)),
-        ),
-        (None, Some(r)) => validation::validate(&model, &trials[0], r.clone()),
-        (None, None) => validation::validate(&model, &trials[0], table.estimation.clone()),
-    }
-    .map_err(|e| ident_err(&first, e))?;
-    let model_val = match (&spec.validation_data, &spec.validation) {
-        (Some(vd), r) => Some(crate::ident::criteria::scores(
-            &model,
+    // Residual tests, frequency response and scores on fresh data when there are some (a
+    // validation file, or the validation rows), else on the estimation rows.
+    let fresh = match (&spec.validation_data, &spec.validation) {
+        (Some(vd), r) => Some((
             vd,
             r.clone().unwrap_or_else(|| crate::ident::default_range(vd)),
         )),
-        (None, Some(r)) => Some(crate::ident::criteria::scores(
-            &model,
-            &trials[0],
-            r.clone(),
-        )),
+        (None, Some(r)) => Some((&trials[0], r.clone())),
         (None, None) => None,
+    };
+    let report = match &fresh {
+        Some((d, r)) => validation::validate(&model, d, r.clone()),
+        None => validation::validate(&model, &trials[0], table.estimation.clone()),
     }
-    .transpose()
     .map_err(|e| ident_err(&first, e))?;
+    let model_val = fresh.as_ref().map(|_| report.scores.clone());
     let canc = validation::cancellations(&pz, validation::CANCELLATION_DISTANCE);
     if let Some(path) = &args.model_out {
         let text = serde_json::to_string_pretty(&model).map_err(CliError::internal)?;
