@@ -19,9 +19,7 @@ use std::time::Instant;
 use serde_json::{Value, json};
 
 use super::CliError;
-use super::simulate::{
-    finger_def, gains_json, measured_ramp_error, metrics_json, num, table_header, table_row,
-};
+use super::simulate::{finger_def, gains_json, metrics_json, num, table_header, table_row};
 use crate::session::pipeline;
 use crate::session::{AdoptionKind, Session};
 
@@ -114,7 +112,7 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
     let g = v.static_gain;
     let base_err = base.map(|b| {
         (
-            measured_ramp_error(&b.metrics),
+            b.metrics.measured_ramp_error(),
             0.1 / (b.candidate.config.ki * g),
         )
     });

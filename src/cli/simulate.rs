@@ -144,15 +144,6 @@ pub fn gains_json(c: &PidConfig) -> Value {
     json!({"kp": num(c.kp), "ki": num(c.ki), "kd": num(c.kd)})
 }
 
-/// Mean |segment error| over the segments after the first (the ramp's steady-state error).
-pub fn measured_ramp_error(m: &RunMetrics) -> Option<f64> {
-    let s = m.segments.get(1..)?;
-    if s.is_empty() {
-        return None;
-    }
-    Some(s.iter().map(|g| g.mean_error.abs()).sum::<f64>() / s.len() as f64)
-}
-
 /// Parse `kp,ki,kd`.
 pub fn parse_gains(s: &str) -> Result<Gains, CliError> {
     let v: Vec<f64> = s
@@ -421,7 +412,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                     v / (bcfg.ki * g_static)
                 }
             });
-            let measured = measured_ramp_error(&bev.metrics);
+            let measured = bev.metrics.measured_ramp_error();
             let on_model_err = slope.map(|v| v / (bcfg.ki * g1));
             Some((bcfg, bev, predicted_err, measured, on_model_err))
         }

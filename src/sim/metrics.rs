@@ -121,6 +121,13 @@ pub struct RunMetrics {
 }
 
 impl RunMetrics {
+    /// Mean |segment error| over the ramp segments after the first, cm: the measured
+    /// steady-state ramp error (`None` with fewer than two segments).
+    pub fn measured_ramp_error(&self) -> Option<f64> {
+        let s = self.segments.get(1..).filter(|s| !s.is_empty())?;
+        Some(s.iter().map(|g| g.mean_error.abs()).sum::<f64>() / s.len() as f64)
+    }
+
     /// Residual peak-to-peak of y in the hold (cm); `None` without a hold result.
     pub fn hold_ptp(&self) -> Option<f64> {
         self.hold.map(|h| h.ptp_y)
