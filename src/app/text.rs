@@ -3,8 +3,8 @@
 //! order table's settings line and the Report step's session summary. Values keep the units
 //! of docs/architecture.md §3 (ΔR and errors in cm, times in s); a missing or non-finite value is "—".
 
-use super::App;
-use crate::ident::order_table::OrderTable;
+use super::{App, ValidateView};
+use crate::ident::order_table::{OrderRow, OrderTable};
 use crate::sim::metrics::RunMetrics;
 
 /// A controller's structure in one line (the Verify step's detail of a candidate): gains,
@@ -23,6 +23,78 @@ pub fn controller_summary(g: &crate::control::PidConfig) -> String {
         },
         g.derivative.describe()
     )
+}
+
+/// Headers of the order table's columns after the order itself (each front end draws the
+/// order cell with its own marks): orders, the criteria (FPE ×10⁶, RMSE in mcm = 10⁻³ cm),
+/// fit % on estimation and fresh data, stability, cancellations, whiteness, criteria picks.
+pub const ORDER_COLUMNS: [&str; 11] = [
+    "na/nb/nc/nk",
+    "AIC",
+    "BIC",
+    "FPE e-6",
+    "RMSE mcm",
+    "fit %",
+    "val %",
+    "stable",
+    "canc",
+    "white",
+    "picks",
+];
+
+/// The cells of one order-table row under [`ORDER_COLUMNS`] (means over the trials; picks:
+/// how many trials each criterion chose this order, A = AIC, B = BIC, F = FPE, V = fresh fit).
+pub fn order_cells(r: &OrderRow) -> [String; 11] {
+    let st = |x: Option<crate::ident::order_table::Stat>, p: usize| fmt_opt(x.map(|s| s.mean), p);
+    let yn = |b: bool| if b { "yes" } else { "no" }.to_string();
+    let picks: String = [
+        ("A", r.picks.aic),
+        ("B", r.picks.bic),
+        ("F", r.picks.fpe),
+        ("V", r.picks.val_fit),
+    ]
+    .iter()
+    .filter(|(_, n)| *n > 0)
+    .map(|(k, n)| format!("{k}{n}"))
+    .collect();
+    [
+        format!("{}/{}/{}/{}", r.na, r.nb, r.nc, r.nk),
+        st(r.aic, 0),
+        st(r.bic, 0),
+        fmt_opt(r.fpe.map(|s| s.mean * 1e6), 3),
+        fmt_opt(r.rmse.map(|s| s.mean * 1e3), 3),
+        st(r.fit, 1),
+        st(r.val_fit, 1),
+        yn(r.stable),
+        r.cancellations.to_string(),
+        yn(r.white),
+        picks,
+    ]
+}
+
+/// The Validate step's summary line: which rows, fit %, simulation RMSE in cm, stability and
+/// the Ljung–Box whiteness Q (None before a report exists).
+pub fn validation_summary(v: &ValidateView) -> Option<String> {
+    let r = v.report.as_ref()?;
+    Some(format!(
+        "{} rows {}..{}: fit {} %  RMSE {} cm  stable {}  whiteness Q = {:.1} ({})",
+        if v.fresh {
+            "fresh data"
+        } else {
+            "estimation data (no split)"
+        },
+        r.start,
+        r.end,
+        fmt_opt(r.scores.fit, 1),
+        fmt_opt(Some(r.scores.rmse), 5),
+        if r.stable { "yes" } else { "no" },
+        r.whiteness.q,
+        if r.whiteness.white {
+            "white"
+        } else {
+            "not white"
+        }
+    ))
 }
 
 /// `v` with `prec` decimals, or "—" when absent or not finite.

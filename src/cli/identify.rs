@@ -440,7 +440,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         None => validation::validate(&model, &trials[0], table.estimation.clone()),
     }
     .map_err(|e| ident_err(&first, e))?;
-    let model_val = fresh.as_ref().map(|_| report.scores.clone());
+    let model_val = fresh.as_ref().map(|_| report.scores);
     let canc = validation::cancellations(&pz, validation::CANCELLATION_DISTANCE);
     if let Some(path) = &args.model_out {
         let text = serde_json::to_string_pretty(&model).map_err(CliError::internal)?;

@@ -9,7 +9,6 @@ use egui_plot::{Legend, MarkerShape, Plot, Points};
 
 use super::widgets::{self, StepUi, color};
 use crate::app::{JobKind, Step, text};
-use crate::ident::order_table::Stat;
 
 /// Draw the Identify step.
 pub fn show_identify(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
@@ -51,27 +50,12 @@ pub fn show_identify(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
     let start = app.identify_rows_start();
     let sel = app.selected[Step::Identify.index()];
     let rec = t.recommended.as_ref().map(|r| r.n);
-    let st = |x: Option<Stat>, p: usize| widgets::fmt(x.map(|s| s.mean), p);
-    let yn = |b: bool| if b { "yes" } else { "no" };
     egui::ScrollArea::vertical().show(ui, |ui| {
         egui::Grid::new("softpid-order-table")
             .striped(true)
             .spacing([14.0, 4.0])
             .show(ui, |ui| {
-                for h in [
-                    "order",
-                    "na/nb/nc/nk",
-                    "AIC",
-                    "BIC",
-                    "FPE e-6",
-                    "RMSE mcm",
-                    "fit %",
-                    "val %",
-                    "stable",
-                    "canc",
-                    "white",
-                    "picks",
-                ] {
+                for h in std::iter::once("order").chain(crate::app::text::ORDER_COLUMNS) {
                     ui.label(RichText::new(h).strong());
                 }
                 ui.end_row();
@@ -85,30 +69,7 @@ pub fn show_identify(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
                     if row.clicked() {
                         s.activate(start + i);
                     }
-                    let mut picks = String::new();
-                    for (k, n) in [
-                        ("A", r.picks.aic),
-                        ("B", r.picks.bic),
-                        ("F", r.picks.fpe),
-                        ("V", r.picks.val_fit),
-                    ] {
-                        if n > 0 {
-                            picks.push_str(&format!("{k}{n} "));
-                        }
-                    }
-                    for cell in [
-                        format!("{}/{}/{}/{}", r.na, r.nb, r.nc, r.nk),
-                        st(r.aic, 0),
-                        st(r.bic, 0),
-                        widgets::fmt(r.fpe.map(|s| s.mean * 1e6), 3),
-                        widgets::fmt(r.rmse.map(|s| s.mean * 1e3), 3),
-                        st(r.fit, 1),
-                        st(r.val_fit, 1),
-                        yn(r.stable).to_string(),
-                        r.cancellations.to_string(),
-                        yn(r.white).to_string(),
-                        picks,
-                    ] {
+                    for cell in crate::app::text::order_cells(r) {
                         ui.label(cell);
                     }
                     ui.end_row();
@@ -129,26 +90,8 @@ pub fn show_validate(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
     };
     ui.horizontal(|ui| {
         widgets::field_list(ui, s);
-        if let Some(r) = &v.report {
-            ui.label(format!(
-                "{} rows {}..{}: fit {} %, RMSE {} cm, stable {}, whiteness Q = {:.1} ({})",
-                if v.fresh {
-                    "fresh data"
-                } else {
-                    "estimation data (no split)"
-                },
-                r.start,
-                r.end,
-                widgets::fmt(r.scores.fit, 1),
-                widgets::fmt(Some(r.scores.rmse), 5),
-                if r.stable { "yes" } else { "no" },
-                r.whiteness.q,
-                if r.whiteness.white {
-                    "white"
-                } else {
-                    "not white"
-                }
-            ));
+        if let Some(line) = crate::app::text::validation_summary(v) {
+            ui.label(line);
         }
     });
     if let Some(e) = &v.error {

@@ -232,7 +232,6 @@ fn pole_view(v: &TuneView) -> PlotBounds {
 }
 
 fn locus(ui: &mut egui::Ui, s: &mut StepUi<'_>, v: &TuneView, side: f32) {
-    let app = s.app;
     let poles = v.closed_loop_poles();
     let new_view = s.view.locus_view.take();
     let resp = Plot::new("softpid-locus")
