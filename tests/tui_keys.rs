@@ -189,8 +189,8 @@ fn digits_go_to_all_eight_steps_and_a_click_on_a_candidate_row_selects_it() {
         row,
         modifiers: KeyModifiers::NONE,
     };
-    let l = softpid::tui::ui::layout(ratatui::layout::Rect::new(0, 0, 100, 30), &a).unwrap();
-    let (rows, first) = softpid::tui::ui::verify_table_rows(&l, &a).unwrap();
+    let l = softpid::tui::view::layout(ratatui::layout::Rect::new(0, 0, 100, 30), &a).unwrap();
+    let (rows, first) = softpid::tui::view::verify_table_rows(&l, &a).unwrap();
     assert!(rows.height >= 5, "{rows:?}");
     let start = a.verify_rows_start();
     assert_eq!(
@@ -201,7 +201,7 @@ fn digits_go_to_all_eight_steps_and_a_click_on_a_candidate_row_selects_it() {
     a.apply(Action::Select(start));
     for _ in 0..n + 2 {
         a.apply(Action::Down);
-        let (rows, first) = softpid::tui::ui::verify_table_rows(&l, &a).unwrap();
+        let (rows, first) = softpid::tui::view::verify_table_rows(&l, &a).unwrap();
         if let Some(i) = a.selected_candidate() {
             assert!(
                 i >= first && i < first + rows.height as usize,

@@ -5,7 +5,7 @@ use ratatui::crossterm::event::{
     KeyCode, KeyEvent, KeyModifiers, MouseButton, MouseEvent, MouseEventKind,
 };
 
-use super::ui;
+use super::view;
 use crate::app::{Action, App, Step};
 
 /// The action of a key press in the current state, if any.
@@ -84,7 +84,7 @@ pub fn map_mouse(app: &App, m: MouseEvent, width: u16, height: u16) -> Option<Ac
     {
         return None;
     }
-    let l = ui::layout(ratatui::layout::Rect::new(0, 0, width, height), app)?;
+    let l = view::layout(ratatui::layout::Rect::new(0, 0, width, height), app)?;
     let inside = |r: ratatui::layout::Rect| {
         m.column >= r.x && m.column < r.x + r.width && m.row >= r.y && m.row < r.y + r.height
     };
@@ -104,7 +104,7 @@ pub fn map_mouse(app: &App, m: MouseEvent, width: u16, height: u16) -> Option<Ac
     }
     // Rows of the candidate table (scrolled as drawn).
     if app.step == Step::Verify {
-        let (rows, first) = ui::verify_table_rows(&l, app)?;
+        let (rows, first) = view::verify_table_rows(&l, app)?;
         if !inside(rows) {
             return None;
         }

@@ -8,7 +8,7 @@
 //! the loop also writes the session to a recovery file before it is re-raised.
 
 pub mod keys;
-pub mod ui;
+pub mod view;
 
 use std::io;
 use std::time::Duration;
@@ -20,6 +20,7 @@ use ratatui::crossterm::event::{
 use ratatui::crossterm::execute;
 
 use crate::app::{Action, App};
+use view::ViewState;
 
 pub use keys::{map_key, map_mouse};
 
@@ -53,8 +54,9 @@ pub fn run(mut app: App) -> io::Result<()> {
 }
 
 fn event_loop(terminal: &mut DefaultTerminal, app: &mut App) -> io::Result<()> {
+    let view_state = ViewState::new();
     loop {
-        terminal.draw(|f| f.render_widget(&*app, f.area()))?;
+        terminal.draw(|f| view::render(app, &view_state, f.area(), f.buffer_mut()))?;
         if app.should_quit {
             return Ok(());
         }

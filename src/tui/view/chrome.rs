@@ -1,0 +1,220 @@
+//! The screen's chrome around the step views: the stepper sidebar (✓ done, ▶ current), the
+//! status line (message, running jobs with their progress, [modified]), the current step's
+//! field list (label and value, the selection kept in view), and the overlays drawn on top:
+//! the key help, a prompt being typed, a yes/no dialog.
+
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Alignment, Constraint, Layout, Rect};
+use ratatui::style::{Color, Modifier, Style, Stylize};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, Clear, Paragraph, Widget};
+
+use super::super::keys::help_lines;
+use crate::app::{App, Dialog, FieldKind, Level, PromptTarget, Step};
+
+/// The stepper: every step with ✓ when done, the current one highlighted (numbers only when
+/// narrow).
+pub(super) fn sidebar(app: &App, area: Rect, buf: &mut Buffer) {
+    let narrow = area.width < 10;
+    let lines: Vec<Line> = Step::ALL
+        .iter()
+        .map(|s| {
+            let i = s.index();
+            let mark = if app.done[i] { "✓" } else { " " };
+            let cur = *s == app.step;
+            let text = if narrow {
+                format!("{}{}", i + 1, mark)
+            } else {
+                format!(
+                    "{}{} {} {}",
+                    if cur { "▶" } else { " " },
+                    i + 1,
+                    s.title(),
+                    mark
+                )
+            };
+            let style = if cur {
+                Style::new()
+                    .fg(Color::Black)
+                    .bg(Color::Cyan)
+                    .add_modifier(Modifier::BOLD)
+            } else if app.done[i] {
+                Style::new().fg(Color::Green)
+            } else {
+                Style::new()
+            };
+            Line::styled(text, style)
+        })
+        .collect();
+    let title = if narrow { "" } else { "softpid" };
+    Paragraph::new(lines)
+        .block(Block::bordered().title(title))
+        .render(area, buf);
+}
+
+/// The status line: the message left, the running jobs, [modified] and the help hint right.
+pub(super) fn status(app: &App, area: Rect, buf: &mut Buffer) {
+    let color = match app.status.level {
+        Level::Info => Color::White,
+        Level::Warn => Color::Yellow,
+        Level::Error => Color::Red,
+    };
+    let mut right = String::new();
+    for j in &app.jobs {
+        right.push_str(&format!(" {} {:>3.0}% ", j.kind.name(), 100.0 * j.progress));
+    }
+    if app.dirty {
+        right.push_str(" [modified]");
+    }
+    right.push_str(" ?:help ");
+    let rw = (right.chars().count() as u16).min(area.width);
+    let [left_a, right_a] =
+        Layout::horizontal([Constraint::Fill(1), Constraint::Length(rw)]).areas(area);
+    Paragraph::new(Line::styled(
+        app.status.text.clone(),
+        Style::new().fg(color),
+    ))
+    .render(left_a, buf);
+    Paragraph::new(Line::styled(
+        right,
+        Style::new().fg(Color::Black).bg(Color::Gray),
+    ))
+    .render(right_a, buf);
+}
+
+/// The current step's field list, scrolled so the selection stays visible.
+pub(super) fn fields(app: &App, area: Rect, buf: &mut Buffer) {
+    let n_fields = app.fields(app.step).len();
+    // A selected table row (Identify) keeps the field list unscrolled.
+    let sel = app.selected[app.step.index()];
+    let sel_field = sel.min(n_fields.saturating_sub(1));
+    let w = area.width.saturating_sub(2) as usize;
+    let lines: Vec<Line> = app
+        .fields(app.step)
+        .iter()
+        .enumerate()
+        .map(|(i, fl)| {
+            let text = match fl.kind {
+                FieldKind::Button => fl.label.to_string(),
+                _ => {
+                    let lw = fl.label.chars().count();
+                    let vw = fl.value.chars().count();
+                    let gap = w.saturating_sub(lw + vw).max(1);
+                    format!("{}{}{}", fl.label, " ".repeat(gap), fl.value)
+                }
+            };
+            let style = if i == sel {
+                Style::new().fg(Color::Black).bg(Color::Yellow)
+            } else if fl.kind == FieldKind::Button {
+                Style::new().fg(Color::Cyan)
+            } else {
+                Style::new()
+            };
+            Line::styled(text, style)
+        })
+        .collect();
+    // Keep the selection visible in short areas.
+    let inner_h = area.height.saturating_sub(2) as usize;
+    let scroll = sel_field.saturating_sub(inner_h.saturating_sub(1));
+    Paragraph::new(lines)
+        .scroll((scroll as u16, 0))
+        .block(Block::bordered().title(format!("{} {}", app.step.index() + 1, app.step.title())))
+        .render(area, buf);
+}
+
+/// The help overlay: every key of the current step (from [`help_lines`]).
+pub(super) fn help(app: &App, area: Rect, buf: &mut Buffer) {
+    let lines_v = help_lines(app.step);
+    let h = (lines_v.len() as u16 + 2).min(area.height);
+    let w = area.width.saturating_sub(4).min(78);
+    let r = centered(area, w, h);
+    Clear.render(r, buf);
+    let kw = lines_v
+        .iter()
+        .map(|l| l.0.chars().count())
+        .max()
+        .unwrap_or(10);
+    let lines: Vec<Line> = lines_v
+        .iter()
+        .map(|(k, d)| {
+            Line::from(vec![
+                Span::raw(format!("{k:<kw$}  ")).fg(Color::Yellow),
+                Span::raw(*d),
+            ])
+        })
+        .collect();
+    Paragraph::new(lines)
+        .block(
+            Block::bordered()
+                .title(format!("keys — {} (Esc closes)", app.step.title()))
+                .border_style(Style::new().fg(Color::Cyan)),
+        )
+        .render(r, buf);
+}
+
+/// A `w`×`h` rectangle centred in `area` (clipped to it).
+fn centered(area: Rect, w: u16, h: u16) -> Rect {
+    let w = w.min(area.width);
+    let h = h.min(area.height);
+    Rect::new(
+        area.x + (area.width - w) / 2,
+        area.y + (area.height - h) / 2,
+        w,
+        h,
+    )
+}
+
+/// The open prompt, if any: what is being typed and, for Open/Save as, the session files.
+pub(super) fn prompt(app: &App, area: Rect, buf: &mut Buffer) {
+    let Some(p) = &app.prompt else {
+        return;
+    };
+    let listing = matches!(p.target, PromptTarget::Open | PromptTarget::SaveAs);
+    let mut lines = vec![Line::from(vec![
+        Span::raw(p.buffer.clone()),
+        Span::raw("█").fg(Color::Yellow),
+    ])];
+    if listing {
+        lines.push(Line::styled(
+            format!("in {}:", app.sessions_dir.display()),
+            Style::new().fg(Color::Gray),
+        ));
+        if app.session_files.is_empty() {
+            lines.push(Line::styled(
+                "  (no sessions yet)",
+                Style::new().fg(Color::Gray),
+            ));
+        }
+        for f in &app.session_files {
+            lines.push(Line::from(format!("  {}", f.display())));
+        }
+    }
+    let h = (lines.len() as u16 + 2).min(area.height);
+    let r = centered(area, area.width.saturating_sub(8).min(70), h);
+    Clear.render(r, buf);
+    Paragraph::new(lines)
+        .block(
+            Block::bordered()
+                .title(p.title.clone())
+                .title_bottom("Enter confirm · Esc cancel")
+                .border_style(Style::new().fg(Color::Yellow)),
+        )
+        .render(r, buf);
+}
+
+/// The open yes/no dialog, if any (quit with unsaved changes, recover a session).
+pub(super) fn dialog(app: &App, area: Rect, buf: &mut Buffer) {
+    let Some(d) = &app.dialog else {
+        return;
+    };
+    let text = match d {
+        Dialog::ConfirmQuit => "Unsaved changes. Quit anyway? (y/n)".to_string(),
+        Dialog::Recover(p) => format!("Recover the session from {}? (y/n)", p.display()),
+    };
+    let r = centered(area, (text.chars().count() as u16 + 4).min(area.width), 3);
+    Clear.render(r, buf);
+    Paragraph::new(text)
+        .alignment(Alignment::Center)
+        .block(Block::bordered().border_style(Style::new().fg(Color::Yellow)))
+        .render(r, buf);
+}

@@ -1,0 +1,37 @@
+//! View-only state of the terminal UI: what drawing needs and the app's state does not hold.
+//! Today that is the ζ/ωn grid the Tune view draws under the root locus (curves of constant
+//! damping ratio and natural frequency in the z-plane, docs/architecture.md §3.9), computed
+//! once. The GUI keeps its own view state in `gui::ViewState`.
+
+use std::sync::LazyLock;
+
+use crate::app::geometry::zeta_wn_grid;
+
+/// Drawing-only state owned by the terminal UI (the event loop holds one; the `&App` widget
+/// uses [`ViewState::shared`]).
+#[derive(Debug, Clone)]
+pub struct ViewState {
+    /// The z-plane's ζ/ωn grid: polylines of (re, im) points.
+    pub(super) zeta_grid: Vec<Vec<(f64, f64)>>,
+}
+
+impl ViewState {
+    /// The view state of a fresh screen (computes the ζ/ωn grid).
+    pub fn new() -> Self {
+        Self {
+            zeta_grid: zeta_wn_grid(),
+        }
+    }
+
+    /// One view state shared by every caller without its own (computed on first use).
+    pub fn shared() -> &'static Self {
+        static SHARED: LazyLock<ViewState> = LazyLock::new(ViewState::new);
+        &SHARED
+    }
+}
+
+impl Default for ViewState {
+    fn default() -> Self {
+        Self::new()
+    }
+}

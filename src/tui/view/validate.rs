@@ -1,0 +1,186 @@
+//! Step 4, Validate: the chosen model on the validation data — its fit (%), RMSE (cm),
+//! stability and whiteness; the pole-zero map in the unit circle, the Bode magnitude (dB) and
+//! phase (°) over log ω, the coefficients ± their standard deviation, and the residual ACF and
+//! input–residual CCF with their 99 % bounds. Models are docs/architecture.md §3.5.
+
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::{Color, Style, Stylize};
+use ratatui::symbols::Marker;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::canvas::{Canvas, Circle, Line as CLine};
+use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
+
+use super::chart::line_chart;
+use super::not_available;
+use crate::app::text::fmt_opt as f;
+use crate::app::{App, Step};
+
+/// Draw the Validate step: the plots into `area`, the validation summary into `aside` (or
+/// above the plots when `aside` is empty).
+pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
+    let (Some(v), Some(m)) = (&app.validate_view, &app.session.identification.model) else {
+        not_available(
+            area.union(aside),
+            buf,
+            Step::Validate,
+            "No model yet: run the identification in step 3.",
+        );
+        return;
+    };
+    let mut info: Vec<Line> = Vec::new();
+    if let Some(r) = &v.report {
+        info.push(Line::from(format!(
+            "{} rows {}..{}: fit {} %  RMSE {} cm  stable {}  whiteness Q = {:.1} ({})",
+            if v.fresh {
+                "fresh data"
+            } else {
+                "estimation data (no split)"
+            },
+            r.start,
+            r.end,
+            f(r.scores.fit, 1),
+            f(Some(r.scores.rmse), 5),
+            if r.stable { "yes" } else { "no" },
+            r.whiteness.q,
+            if r.whiteness.white {
+                "white"
+            } else {
+                "not white"
+            }
+        )));
+    }
+    if let Some(e) = &v.error {
+        info.push(Line::styled(e.clone(), Style::new().fg(Color::Red)));
+    }
+    let (info_a, rest) = if aside.width > 0 {
+        (aside, area)
+    } else {
+        let [a, b] = Layout::vertical([Constraint::Length(4), Constraint::Fill(1)]).areas(area);
+        (a, b)
+    };
+    Paragraph::new(info)
+        .wrap(Wrap { trim: true })
+        .block(Block::bordered().title("validation"))
+        .render(info_a, buf);
+    if rest.height < 4 {
+        return;
+    }
+    let [top, bottom] =
+        Layout::vertical([Constraint::Percentage(50), Constraint::Fill(1)]).areas(rest);
+    let [pz_a, bode_a, coef_a] = Layout::horizontal([
+        Constraint::Length((top.height * 2 + 2).min(top.width / 3)),
+        Constraint::Fill(1),
+        Constraint::Length(30.min(top.width / 3)),
+    ])
+    .areas(top);
+    // Pole-zero map in the unit circle.
+    let pz = v.report.as_ref().map(|r| &r.pole_zero);
+    let aspect = (pz_a.width.saturating_sub(2) as f64
+        / (2.0 * pz_a.height.saturating_sub(2).max(1) as f64))
+        .max(0.2);
+    let (xb, yb) = if aspect >= 1.0 {
+        ([-1.3 * aspect, 1.3 * aspect], [-1.3, 1.3])
+    } else {
+        ([-1.3, 1.3], [-1.3 / aspect, 1.3 / aspect])
+    };
+    Canvas::default()
+        .block(Block::bordered().title("poles × zeros ○"))
+        .marker(Marker::Braille)
+        .x_bounds(xb)
+        .y_bounds(yb)
+        .paint(|ctx| {
+            ctx.draw(&CLine::new(xb[0], 0.0, xb[1], 0.0, Color::DarkGray));
+            ctx.draw(&Circle::new(0.0, 0.0, 1.0, Color::White));
+            ctx.layer();
+            if let Some(pz) = pz {
+                for z in &pz.zeros {
+                    ctx.print(z.re, z.im, Span::raw("○").fg(Color::Yellow));
+                }
+                for z in &pz.noise_zeros {
+                    ctx.print(z.re, z.im, Span::raw("◦").fg(Color::Magenta));
+                }
+                for p in &pz.poles {
+                    ctx.print(p.re, p.im, Span::raw("×").fg(Color::Red).bold());
+                }
+            }
+        })
+        .render(pz_a, buf);
+    let [mag_a, ph_a] =
+        Layout::vertical([Constraint::Percentage(50), Constraint::Fill(1)]).areas(bode_a);
+    line_chart(
+        "Bode |G| dB",
+        vec![("dB", &v.mag, Color::Cyan)],
+        None,
+        "log ω",
+        "dB",
+    )
+    .render(mag_a, buf);
+    line_chart(
+        "phase °",
+        vec![("deg", &v.phase, Color::Magenta)],
+        None,
+        "log ω",
+        "deg",
+    )
+    .render(ph_a, buf);
+    // Coefficients ± standard deviation.
+    let sd = m.std.as_ref();
+    let mut lines = Vec::new();
+    let mut coef = |name: &str, vals: &[f64], std: Option<&Vec<f64>>, skip_first: bool| {
+        for (i, x) in vals.iter().enumerate() {
+            if skip_first && i == 0 {
+                continue;
+            }
+            let s = std.and_then(|s| s.get(i)).copied();
+            lines.push(Line::from(format!("{name}{i} {x:>+10.5} ± {}", f(s, 5))));
+        }
+    };
+    coef("a", &m.a, sd.map(|s| &s.a), true);
+    coef("b", &m.b, sd.map(|s| &s.b), false);
+    coef("c", &m.c, sd.map(|s| &s.c), true);
+    Paragraph::new(lines)
+        .block(Block::bordered().title(format!("coefficients (nk = {})", m.nk)))
+        .render(coef_a, buf);
+    // Residual correlations with their 99 % bounds.
+    let [acf_a, ccf_a] =
+        Layout::horizontal([Constraint::Percentage(50), Constraint::Fill(1)]).areas(bottom);
+    if let Some(r) = &v.report {
+        type Pts = Vec<(f64, f64)>;
+        let band = |c: &[(f64, f64)], b: f64| -> (Pts, Pts) {
+            let (lo, hi) = (
+                c.first().map_or(0.0, |p| p.0),
+                c.last().map_or(1.0, |p| p.0),
+            );
+            (vec![(lo, b), (hi, b)], vec![(lo, -b), (hi, -b)])
+        };
+        let (a_hi, a_lo) = band(&v.acf, r.acf.bound);
+        let (c_hi, c_lo) = band(&v.ccf, r.ccf.bound);
+        let acf_title = format!("residual ACF ({} outside)", r.acf.outside);
+        line_chart(
+            &acf_title,
+            vec![
+                ("acf", &v.acf, Color::Cyan),
+                ("99%", &a_hi, Color::Red),
+                ("", &a_lo, Color::Red),
+            ],
+            None,
+            "lag",
+            "",
+        )
+        .render(acf_a, buf);
+        let ccf_title = format!("input–residual CCF ({} outside)", r.ccf.outside);
+        line_chart(
+            &ccf_title,
+            vec![
+                ("ccf", &v.ccf, Color::Green),
+                ("99%", &c_hi, Color::Red),
+                ("", &c_lo, Color::Red),
+            ],
+            None,
+            "lag",
+            "",
+        )
+        .render(ccf_a, buf);
+    }
+}
