@@ -1,16 +1,17 @@
 //! The screen's chrome around the step views: the stepper sidebar (✓ done, ▶ current), the
 //! status line (message, running jobs with their progress, [modified]), the current step's
 //! field list (label and value, the selection kept in view), and the overlays drawn on top:
-//! the key help, a prompt being typed, a yes/no dialog.
+//! the key help, a prompt being typed, a yes/no dialog. Also the pieces the step views share:
+//! a job's progress gauge and the header and row styles of their tables.
 
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Alignment, Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style, Stylize};
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Block, Clear, Paragraph, Widget};
+use ratatui::widgets::{Block, Clear, Gauge, Paragraph, Widget};
 
 use super::super::keys::help_lines;
-use crate::app::{App, Dialog, FieldKind, Level, PromptTarget, Step};
+use crate::app::{App, Dialog, FieldKind, Level, PromptTarget, RunningJob, Step};
 
 /// The stepper: every step with ✓ when done, the current one highlighted (numbers only when
 /// narrow).
@@ -217,4 +218,30 @@ pub(super) fn dialog(app: &App, area: Rect, buf: &mut Buffer) {
         .alignment(Alignment::Center)
         .block(Block::bordered().border_style(Style::new().fg(Color::Yellow)))
         .render(r, buf);
+}
+
+/// The progress bar of the running job `j` in a box titled `title`.
+pub(super) fn job_gauge<'a>(title: &'a str, j: &RunningJob) -> Gauge<'a> {
+    Gauge::default()
+        .block(Block::bordered().title(title))
+        .gauge_style(Style::new().fg(Color::Cyan))
+        .ratio(j.progress.clamp(0.0, 1.0))
+        .label(format!("{:.0}% {}", 100.0 * j.progress, j.label))
+}
+
+/// The style of a table's header row (Identify's order table, Verify's candidates).
+pub(super) fn header_style() -> Style {
+    Style::new().fg(Color::Cyan).add_modifier(Modifier::BOLD)
+}
+
+/// The style of a table row: the selected one highlighted, else the recommended one (★) bold
+/// green.
+pub(super) fn row_style(recommended: bool, selected: bool) -> Style {
+    if selected {
+        Style::new().fg(Color::Black).bg(Color::Yellow)
+    } else if recommended {
+        Style::new().fg(Color::Green).add_modifier(Modifier::BOLD)
+    } else {
+        Style::new()
+    }
 }

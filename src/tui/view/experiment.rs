@@ -7,9 +7,10 @@ use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Style};
 use ratatui::text::Line;
-use ratatui::widgets::{Block, Gauge, Paragraph, Widget, Wrap};
+use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
 use super::chart::line_chart;
+use super::chrome::job_gauge;
 use crate::app::{App, JobKind};
 
 /// Draw the Experiment step into `area`: the job gauge, the design or measured signals and
@@ -23,12 +24,7 @@ pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
     let mut rest = area;
     if let Some(j) = running {
         let [g, r] = Layout::vertical([Constraint::Length(3), Constraint::Fill(1)]).areas(area);
-        Gauge::default()
-            .block(Block::bordered().title("running the experiment"))
-            .gauge_style(Style::new().fg(Color::Cyan))
-            .ratio(j.progress.clamp(0.0, 1.0))
-            .label(format!("{:.0}% {}", 100.0 * j.progress, j.label))
-            .render(g, buf);
+        job_gauge("running the experiment", j).render(g, buf);
         rest = r;
     }
     let warn_h = if v.warnings.is_empty() && v.error.is_none() {

@@ -6,14 +6,11 @@
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Style, Stylize};
-use ratatui::symbols::Marker;
 use ratatui::text::Line;
-use ratatui::widgets::canvas::Canvas;
 use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
-use super::chart::{draw_chain, line_chart};
+use super::chart::{chain_canvas, line_chart};
 use crate::app::App;
-use crate::app::geometry::bounds;
 use crate::app::text::fmt_opt as f;
 
 /// Draw the Finger step into `area`: the chain canvas, the static map and the summary.
@@ -24,29 +21,15 @@ pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
     let v = &app.finger_view;
     let [top, bottom] =
         Layout::vertical([Constraint::Percentage(55), Constraint::Fill(1)]).areas(area);
-    let (xb, yb) = bounds(&[&v.rest, &v.at_input]);
-    // Cells are about twice as tall as wide: widen the x range to keep the shape.
-    let aspect = (top.width as f64 / (2.0 * top.height.max(1) as f64)).max(0.1);
-    let span = (yb[1] - yb[0]) * aspect;
-    let cx = 0.5 * (xb[0] + xb[1]);
-    let xb = [
-        cx - 0.5 * span.max(xb[1] - xb[0]),
-        cx + 0.5 * span.max(xb[1] - xb[0]),
-    ];
     let u = app.finger.preview_u;
-    Canvas::default()
-        .block(
-            Block::bordered().title(format!("chain at rest (grey) and at u = {u:.2} (cyan), cm")),
-        )
-        .marker(Marker::Braille)
-        .x_bounds(xb)
-        .y_bounds(yb)
-        .paint(|ctx| {
-            draw_chain(ctx, &v.rest, Color::DarkGray);
-            ctx.layer();
-            draw_chain(ctx, &v.at_input, Color::Cyan);
-        })
-        .render(top, buf);
+    chain_canvas(
+        format!("chain at rest (grey) and at u = {u:.2} (cyan), cm"),
+        &[&v.rest, &v.at_input],
+        &v.rest,
+        &v.at_input,
+        top,
+        buf,
+    );
     let [map_a, info_a] =
         Layout::horizontal([Constraint::Percentage(60), Constraint::Fill(1)]).areas(bottom);
     line_chart(

@@ -6,10 +6,11 @@
 
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
-use ratatui::style::{Color, Modifier, Style, Stylize};
+use ratatui::style::{Color, Style, Stylize};
 use ratatui::text::Line;
 use ratatui::widgets::{Block, Cell, Paragraph, Row, Table, Widget, Wrap};
 
+use super::chrome::{header_style, row_style};
 use crate::app::text::{self, fmt_opt as f};
 use crate::app::{App, JobKind, Step};
 
@@ -99,14 +100,7 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
                 Cell::from(yn(r.white)),
                 Cell::from(picks),
             ];
-            let mut style = Style::new();
-            if Some(r.n) == rec {
-                style = style.fg(Color::Green).add_modifier(Modifier::BOLD);
-            }
-            if start + i == sel {
-                style = Style::new().fg(Color::Black).bg(Color::Yellow);
-            }
-            Row::new(cells).style(style)
+            Row::new(cells).style(row_style(Some(r.n) == rec, start + i == sel))
         })
         .collect();
     let header = Row::new(vec![
@@ -123,7 +117,7 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
         "white",
         "picks",
     ])
-    .style(Style::new().fg(Color::Cyan).add_modifier(Modifier::BOLD));
+    .style(header_style());
     let widths = [
         Constraint::Length(3),
         Constraint::Length(11),

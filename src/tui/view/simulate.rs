@@ -7,13 +7,10 @@
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Style};
-use ratatui::symbols::Marker;
-use ratatui::widgets::canvas::Canvas;
 use ratatui::widgets::{Block, Row, Table, Widget};
 
-use super::chart::{draw_chain, fixed_x, line_chart, window};
+use super::chart::{chain_canvas, fixed_x, line_chart, window};
 use super::not_available;
-use crate::app::geometry::bounds;
 use crate::app::text;
 use crate::app::{App, Step};
 
@@ -122,21 +119,14 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
     let [fing_a, met_a] =
         Layout::vertical([Constraint::Percentage(45), Constraint::Fill(1)]).areas(aside);
     let rest = &app.finger_view.rest;
-    let (xb, yb) = bounds(&[rest, &app.finger_view.at_input, &v.chain]);
-    let aspect = (fing_a.width as f64 / (2.0 * fing_a.height.max(1) as f64)).max(0.1);
-    let span = ((yb[1] - yb[0]) * aspect).max(xb[1] - xb[0]);
-    let cx = 0.5 * (xb[0] + xb[1]);
-    Canvas::default()
-        .block(Block::bordered().title(format!("finger at t = {t_now:.2} s")))
-        .marker(Marker::Braille)
-        .x_bounds([cx - 0.5 * span, cx + 0.5 * span])
-        .y_bounds(yb)
-        .paint(|ctx| {
-            draw_chain(ctx, rest, Color::DarkGray);
-            ctx.layer();
-            draw_chain(ctx, &v.chain, Color::Cyan);
-        })
-        .render(fing_a, buf);
+    chain_canvas(
+        format!("finger at t = {t_now:.2} s"),
+        &[rest, &app.finger_view.at_input, &v.chain],
+        rest,
+        &v.chain,
+        fing_a,
+        buf,
+    );
     let d = v.metrics.as_ref();
     let b = v.baseline.as_ref().map(|e| &e.metrics);
     let rows: Vec<Row> = text::metric_rows(d, b)

@@ -10,10 +10,10 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Style, Stylize};
 use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::canvas::{Canvas, Circle, Line as CLine, Points};
+use ratatui::widgets::canvas::{Canvas, Line as CLine, Points};
 use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
-use super::chart::line_chart;
+use super::chart::{draw_unit_circle, line_chart, unit_disc_bounds};
 use super::{ViewState, not_available};
 use crate::app::text::fmt_opt as f;
 use crate::app::{App, Step, TuneView};
@@ -139,16 +139,7 @@ pub(super) fn render(app: &App, view: &ViewState, area: Rect, buf: &mut Buffer) 
 
 /// The z-plane root locus of `v` on the unit circle and the ζ/ωn grid, squared to the cells.
 fn locus(app: &App, view: &ViewState, v: &TuneView, area: Rect, buf: &mut Buffer) {
-    let yb = [-1.25, 1.25];
-    let aspect = (area.width.saturating_sub(2) as f64
-        / (2.0 * area.height.saturating_sub(2).max(1) as f64))
-        .max(0.2);
-    let xb = [-1.25 * aspect.max(1.0), 1.25 * aspect.max(1.0)];
-    let yb = if aspect < 1.0 {
-        [yb[0] / aspect, yb[1] / aspect]
-    } else {
-        yb
-    };
+    let (xb, yb) = unit_disc_bounds(area, 1.25);
     let grid = &view.zeta_grid;
     let cl = v.closed_loop_poles();
     let stable = v.analysis.as_ref().is_some_and(|a| a.stable);
@@ -168,8 +159,7 @@ fn locus(app: &App, view: &ViewState, v: &TuneView, area: Rect, buf: &mut Buffer
                     ctx.draw(&CLine::new(w[0].0, w[0].1, w[1].0, w[1].1, Color::DarkGray));
                 }
             }
-            ctx.draw(&CLine::new(xb[0], 0.0, xb[1], 0.0, Color::DarkGray));
-            ctx.draw(&Circle::new(0.0, 0.0, 1.0, Color::White));
+            draw_unit_circle(ctx, xb);
             ctx.layer();
             let colors = [
                 Color::Cyan,

@@ -8,10 +8,10 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Style, Stylize};
 use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::canvas::{Canvas, Circle, Line as CLine};
+use ratatui::widgets::canvas::Canvas;
 use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
-use super::chart::line_chart;
+use super::chart::{Series, draw_unit_circle, line_chart, unit_disc_bounds};
 use super::not_available;
 use crate::app::text::fmt_opt as f;
 use crate::app::{App, Step};
@@ -76,22 +76,14 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
     .areas(top);
     // Pole-zero map in the unit circle.
     let pz = v.report.as_ref().map(|r| &r.pole_zero);
-    let aspect = (pz_a.width.saturating_sub(2) as f64
-        / (2.0 * pz_a.height.saturating_sub(2).max(1) as f64))
-        .max(0.2);
-    let (xb, yb) = if aspect >= 1.0 {
-        ([-1.3 * aspect, 1.3 * aspect], [-1.3, 1.3])
-    } else {
-        ([-1.3, 1.3], [-1.3 / aspect, 1.3 / aspect])
-    };
+    let (xb, yb) = unit_disc_bounds(pz_a, 1.3);
     Canvas::default()
         .block(Block::bordered().title("poles × zeros ○"))
         .marker(Marker::Braille)
         .x_bounds(xb)
         .y_bounds(yb)
         .paint(|ctx| {
-            ctx.draw(&CLine::new(xb[0], 0.0, xb[1], 0.0, Color::DarkGray));
-            ctx.draw(&Circle::new(0.0, 0.0, 1.0, Color::White));
+            draw_unit_circle(ctx, xb);
             ctx.layer();
             if let Some(pz) = pz {
                 for z in &pz.zeros {
@@ -146,41 +138,43 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
     let [acf_a, ccf_a] =
         Layout::horizontal([Constraint::Percentage(50), Constraint::Fill(1)]).areas(bottom);
     if let Some(r) = &v.report {
-        type Pts = Vec<(f64, f64)>;
-        let band = |c: &[(f64, f64)], b: f64| -> (Pts, Pts) {
-            let (lo, hi) = (
-                c.first().map_or(0.0, |p| p.0),
-                c.last().map_or(1.0, |p| p.0),
-            );
-            (vec![(lo, b), (hi, b)], vec![(lo, -b), (hi, -b)])
-        };
-        let (a_hi, a_lo) = band(&v.acf, r.acf.bound);
-        let (c_hi, c_lo) = band(&v.ccf, r.ccf.bound);
-        let acf_title = format!("residual ACF ({} outside)", r.acf.outside);
-        line_chart(
-            &acf_title,
-            vec![
-                ("acf", &v.acf, Color::Cyan),
-                ("99%", &a_hi, Color::Red),
-                ("", &a_lo, Color::Red),
-            ],
-            None,
-            "lag",
-            "",
-        )
-        .render(acf_a, buf);
-        let ccf_title = format!("input–residual CCF ({} outside)", r.ccf.outside);
-        line_chart(
-            &ccf_title,
-            vec![
-                ("ccf", &v.ccf, Color::Green),
-                ("99%", &c_hi, Color::Red),
-                ("", &c_lo, Color::Red),
-            ],
-            None,
-            "lag",
-            "",
-        )
-        .render(ccf_a, buf);
+        correlation_chart(
+            &format!("residual ACF ({} outside)", r.acf.outside),
+            ("acf", &v.acf, Color::Cyan),
+            r.acf.bound,
+            acf_a,
+            buf,
+        );
+        correlation_chart(
+            &format!("input–residual CCF ({} outside)", r.ccf.outside),
+            ("ccf", &v.ccf, Color::Green),
+            r.ccf.bound,
+            ccf_a,
+            buf,
+        );
     }
+}
+
+/// A correlation `series` over the lag with its ±`bound` (the 99 % band) as two red lines
+/// across the lags shown.
+fn correlation_chart(title: &str, series: Series<'_>, bound: f64, area: Rect, buf: &mut Buffer) {
+    let c = series.1;
+    let (lo, hi) = (
+        c.first().map_or(0.0, |p| p.0),
+        c.last().map_or(1.0, |p| p.0),
+    );
+    let upper = [(lo, bound), (hi, bound)];
+    let lower = [(lo, -bound), (hi, -bound)];
+    line_chart(
+        title,
+        vec![
+            series,
+            ("99%", &upper, Color::Red),
+            ("", &lower, Color::Red),
+        ],
+        None,
+        "lag",
+        "",
+    )
+    .render(area, buf);
 }

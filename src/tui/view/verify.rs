@@ -8,8 +8,9 @@ use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style, Stylize};
 use ratatui::text::Line;
-use ratatui::widgets::{Block, Cell, Gauge, Paragraph, Row, Table, Widget, Wrap};
+use ratatui::widgets::{Block, Cell, Paragraph, Row, Table, Widget, Wrap};
 
+use super::chrome::{header_style, job_gauge, row_style};
 use super::{Areas, not_available};
 use crate::app::text::fmt_opt as f;
 use crate::app::{App, JobKind, Step};
@@ -164,12 +165,7 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
     if let Some(j) = app.job(JobKind::Verify)
         && a.gauge.height > 0
     {
-        Gauge::default()
-            .block(Block::bordered().title("running every candidate on the finger (Esc cancels)"))
-            .gauge_style(Style::new().fg(Color::Cyan))
-            .ratio(j.progress.clamp(0.0, 1.0))
-            .label(format!("{:.0}% {}", 100.0 * j.progress, j.label))
-            .render(a.gauge, buf);
+        job_gauge("running every candidate on the finger (Esc cancels)", j).render(a.gauge, buf);
     }
     let Some(v) = ver else {
         if app.job(JobKind::Verify).is_none() {
@@ -257,14 +253,7 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
                     verdict_cell,
                 ]
             };
-            let mut style = Style::new();
-            if v.recommended == Some(i) {
-                style = style.fg(Color::Green).add_modifier(Modifier::BOLD);
-            }
-            if sel == Some(i) {
-                style = Style::new().fg(Color::Black).bg(Color::Yellow);
-            }
-            Row::new(cells).style(style)
+            Row::new(cells).style(row_style(v.recommended == Some(i), sel == Some(i)))
         })
         .collect();
     let header = Row::new(if narrow {
@@ -281,7 +270,7 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
             "verdict",
         ]
     })
-    .style(Style::new().fg(Color::Cyan).add_modifier(Modifier::BOLD));
+    .style(header_style());
     let widths = if narrow {
         vec![
             Constraint::Length(2),
