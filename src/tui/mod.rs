@@ -1,5 +1,6 @@
-//! The terminal front end: renders `&App` with ratatui and turns key presses and mouse
-//! clicks into [`Action`]s. No math here; all state lives in [`crate::app`].
+//! The terminal front end: renders `&App` with ratatui ([`view`], one file per step) and turns
+//! key presses and mouse clicks into [`Action`]s. No math here; all state lives in
+//! [`crate::app`] except what only drawing needs ([`view::ViewState`]).
 //!
 //! The event loop draws, waits up to [`FRAME`] for an event, applies the mapped action, then
 //! applies [`Action::Tick`] so background jobs report progress even without input. Only key

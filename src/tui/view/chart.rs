@@ -172,3 +172,25 @@ pub(super) fn draw_unit_circle(ctx: &mut Context<'_>, xb: [f64; 2]) {
     ctx.draw(&CLine::new(xb[0], 0.0, xb[1], 0.0, Color::DarkGray));
     ctx.draw(&Circle::new(0.0, 0.0, 1.0, Color::White));
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unit_disc_bounds_stretch_the_longer_side_only() {
+        // 42×12 cells: 40×10 inside the border, twice as wide as tall in cells' aspect.
+        let (xb, yb) = unit_disc_bounds(Rect::new(0, 0, 42, 12), 1.25);
+        assert_eq!((xb, yb), ([-2.5, 2.5], [-1.25, 1.25]));
+        let (xb, yb) = unit_disc_bounds(Rect::new(0, 0, 12, 12), 1.0);
+        assert_eq!(xb, [-1.0, 1.0]);
+        assert!((yb[1] - 2.0).abs() < 1e-12 && yb[0] == -yb[1]);
+    }
+
+    #[test]
+    fn window_keeps_the_points_in_the_time_range() {
+        let pts: Vec<(f64, f64)> = (0..10).map(|i| (i as f64, 0.0)).collect();
+        assert_eq!(window(&pts, 2.5, 5.0), &pts[3..6]);
+        assert!(window(&pts, 20.0, 30.0).is_empty());
+    }
+}

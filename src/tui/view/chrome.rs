@@ -1,5 +1,5 @@
 //! The screen's chrome around the step views: the stepper sidebar (✓ done, ▶ current), the
-//! status line (message, running jobs with their progress, [modified]), the current step's
+//! status line (message, running jobs with their progress, `[modified]`), the current step's
 //! field list (label and value, the selection kept in view), and the overlays drawn on top:
 //! the key help, a prompt being typed, a yes/no dialog. Also the pieces the step views share:
 //! a job's progress gauge and the header and row styles of their tables.
@@ -53,7 +53,7 @@ pub(super) fn sidebar(app: &App, area: Rect, buf: &mut Buffer) {
         .render(area, buf);
 }
 
-/// The status line: the message left, the running jobs, [modified] and the help hint right.
+/// The status line: the message left, the running jobs, `[modified]` and the help hint right.
 pub(super) fn status(app: &App, area: Rect, buf: &mut Buffer) {
     let color = match app.status.level {
         Level::Info => Color::White,

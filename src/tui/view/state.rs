@@ -35,3 +35,18 @@ impl Default for ViewState {
         Self::new()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shared_grid_is_the_z_plane_grid_inside_the_unit_disc() {
+        let g = &ViewState::shared().zeta_grid;
+        assert_eq!(g, &zeta_wn_grid());
+        assert!(!g.is_empty());
+        for p in g.iter().flatten() {
+            assert!(p.0.hypot(p.1) <= 1.0 + 1e-12, "{p:?}");
+        }
+    }
+}
