@@ -1,5 +1,6 @@
-//! The terminal front end: renders `&App` with ratatui and turns key presses and mouse
-//! clicks into [`Action`]s. No math here; all state lives in [`crate::app`].
+//! The terminal front end: renders `&App` with ratatui ([`view`], one file per step) and turns
+//! key presses and mouse clicks into [`Action`]s. No math here; all state lives in
+//! [`crate::app`] except what only drawing needs ([`view::ViewState`]).
 //!
 //! The event loop draws, waits up to [`FRAME`] for an event, applies the mapped action, then
 //! applies [`Action::Tick`] so background jobs report progress even without input. Only key
@@ -8,7 +9,7 @@
 //! the loop also writes the session to a recovery file before it is re-raised.
 
 pub mod keys;
-pub mod ui;
+pub mod view;
 
 use std::io;
 use std::time::Duration;
@@ -20,6 +21,7 @@ use ratatui::crossterm::event::{
 use ratatui::crossterm::execute;
 
 use crate::app::{Action, App};
+use view::ViewState;
 
 pub use keys::{map_key, map_mouse};
 
@@ -53,8 +55,9 @@ pub fn run(mut app: App) -> io::Result<()> {
 }
 
 fn event_loop(terminal: &mut DefaultTerminal, app: &mut App) -> io::Result<()> {
+    let view_state = ViewState::new();
     loop {
-        terminal.draw(|f| f.render_widget(&*app, f.area()))?;
+        terminal.draw(|f| view::render(app, &view_state, f.area(), f.buffer_mut()))?;
         if app.should_quit {
             return Ok(());
         }
