@@ -172,8 +172,6 @@ pub struct App {
     pub sessions_dir: PathBuf,
     /// Running jobs.
     pub jobs: Vec<RunningJob>,
-    /// The ζ/ωn grid of the z-plane (drawing only).
-    pub zeta_grid: Vec<Vec<(f64, f64)>>,
     /// Files exported in this run (report, C controller), for the Report step.
     pub exports: Vec<String>,
     /// Counts edits, so a save that finishes after a later edit leaves the app dirty.
@@ -260,7 +258,6 @@ impl App {
             session_path: path,
             sessions_dir,
             jobs: Vec::new(),
-            zeta_grid: geometry::zeta_wn_grid(),
             exports: Vec::new(),
             generation: 0,
             waker: Waker::default(),

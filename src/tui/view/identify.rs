@@ -11,7 +11,7 @@ use ratatui::text::Line;
 use ratatui::widgets::{Block, Cell, Paragraph, Row, Table, Widget, Wrap};
 
 use super::chrome::{header_style, row_style};
-use crate::app::text::{self, fmt_opt as f};
+use crate::app::text;
 use crate::app::{App, JobKind, Step};
 
 /// Draw the Identify step: the order table into `area`, its summary into `aside` (or above
@@ -67,57 +67,18 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
     let sel = app.selected[Step::Identify.index()];
     let start = app.identify_rows_start();
     let rec = t.recommended.as_ref().map(|r| r.n);
-    let st = |x: Option<crate::ident::order_table::Stat>, p: usize| f(x.map(|s| s.mean), p);
-    let yn = |b: bool| if b { "yes" } else { "no" };
     let rows: Vec<Row> = t
         .rows
         .iter()
         .enumerate()
         .map(|(i, r)| {
-            let mut picks = String::new();
-            for (k, n) in [
-                ("A", r.picks.aic),
-                ("B", r.picks.bic),
-                ("F", r.picks.fpe),
-                ("V", r.picks.val_fit),
-            ] {
-                if n > 0 {
-                    picks.push_str(&format!("{k}{n}"));
-                }
-            }
             let mark = if Some(r.n) == rec { "★" } else { " " };
-            let cells = vec![
-                Cell::from(format!("{mark}{}", r.n)),
-                Cell::from(format!("{}/{}/{}/{}", r.na, r.nb, r.nc, r.nk)),
-                Cell::from(st(r.aic, 0)),
-                Cell::from(st(r.bic, 0)),
-                Cell::from(f(r.fpe.map(|s| s.mean * 1e6), 3)),
-                Cell::from(f(r.rmse.map(|s| s.mean * 1e3), 3)),
-                Cell::from(st(r.fit, 1)),
-                Cell::from(st(r.val_fit, 1)),
-                Cell::from(yn(r.stable)),
-                Cell::from(r.cancellations.to_string()),
-                Cell::from(yn(r.white)),
-                Cell::from(picks),
-            ];
+            let cells = std::iter::once(Cell::from(format!("{mark}{}", r.n)))
+                .chain(text::order_cells(r).map(Cell::from));
             Row::new(cells).style(row_style(Some(r.n) == rec, start + i == sel))
         })
         .collect();
-    let header = Row::new(vec![
-        "n",
-        "na/nb/nc/nk",
-        "AIC",
-        "BIC",
-        "FPE e-6",
-        "RMSE mcm",
-        "fit %",
-        "val %",
-        "stable",
-        "canc",
-        "white",
-        "picks",
-    ])
-    .style(header_style());
+    let header = Row::new(std::iter::once("n").chain(text::ORDER_COLUMNS)).style(header_style());
     let widths = [
         Constraint::Length(3),
         Constraint::Length(11),

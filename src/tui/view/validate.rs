@@ -29,26 +29,8 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
         return;
     };
     let mut info: Vec<Line> = Vec::new();
-    if let Some(r) = &v.report {
-        info.push(Line::from(format!(
-            "{} rows {}..{}: fit {} %  RMSE {} cm  stable {}  whiteness Q = {:.1} ({})",
-            if v.fresh {
-                "fresh data"
-            } else {
-                "estimation data (no split)"
-            },
-            r.start,
-            r.end,
-            f(r.scores.fit, 1),
-            f(Some(r.scores.rmse), 5),
-            if r.stable { "yes" } else { "no" },
-            r.whiteness.q,
-            if r.whiteness.white {
-                "white"
-            } else {
-                "not white"
-            }
-        )));
+    if let Some(line) = crate::app::text::validation_summary(v) {
+        info.push(Line::from(line));
     }
     if let Some(e) = &v.error {
         info.push(Line::styled(e.clone(), Style::new().fg(Color::Red)));
