@@ -69,6 +69,15 @@ pub fn layout(area: Rect, app: &App) -> Option<Areas> {
     let side_w = if area.width >= 70 { 17 } else { 6 };
     let [sidebar, main] =
         Layout::horizontal([Constraint::Length(side_w), Constraint::Fill(1)]).areas(body);
+    let areas = |fields, content, aside| {
+        Some(Areas {
+            sidebar,
+            fields,
+            content,
+            aside,
+            status,
+        })
+    };
     let n_fields = app.fields(app.step).len() as u16;
     let top = matches!(app.step, Step::Identify | Step::Validate | Step::Verify);
     // The Verify buttons are long; its table gets the full width below them.
@@ -82,35 +91,17 @@ pub fn layout(area: Rect, app: &App) -> Option<Areas> {
             Layout::horizontal([Constraint::Length(FIELDS_WIDTH), Constraint::Fill(1)]).areas(main);
         let [f, a] =
             Layout::vertical([Constraint::Length(n_fields + 2), Constraint::Fill(1)]).areas(col);
-        return Some(Areas {
-            sidebar,
-            fields: f,
-            content: c,
-            aside: a,
-            status,
-        });
+        return areas(f, c, a);
     }
     if n_fields == 0 {
-        return Some(Areas {
-            sidebar,
-            fields: Rect::default(),
-            content: main,
-            aside: Rect::default(),
-            status,
-        });
+        return areas(Rect::default(), main, Rect::default());
     }
     if top && main.width >= 66 {
         let h = (n_fields + 2).max(5).min(main.height / 2);
         let [t, c] = Layout::vertical([Constraint::Length(h), Constraint::Fill(1)]).areas(main);
         let [f, a] =
             Layout::horizontal([Constraint::Length(fields_w), Constraint::Fill(1)]).areas(t);
-        return Some(Areas {
-            sidebar,
-            fields: f,
-            content: c,
-            aside: a,
-            status,
-        });
+        return areas(f, c, a);
     }
     let (fields, content) = if app.step == Step::Verify {
         // Two buttons: the candidate table gets the rest.
@@ -126,13 +117,7 @@ pub fn layout(area: Rect, app: &App) -> Option<Areas> {
             Layout::vertical([Constraint::Percentage(60), Constraint::Fill(1)]).areas(main);
         (f, c)
     };
-    Some(Areas {
-        sidebar,
-        fields,
-        content,
-        aside: Rect::default(),
-        status,
-    })
+    areas(fields, content, Rect::default())
 }
 
 /// The box drawn instead of a step whose inputs are missing: what is missing (`what`).

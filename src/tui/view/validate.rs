@@ -82,22 +82,12 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
         .render(pz_a, buf);
     let [mag_a, ph_a] =
         Layout::vertical([Constraint::Percentage(50), Constraint::Fill(1)]).areas(bode_a);
-    line_chart(
-        "Bode |G| dB",
-        vec![("dB", &v.mag, Color::Cyan)],
-        None,
-        "log ω",
-        "dB",
-    )
-    .render(mag_a, buf);
-    line_chart(
-        "phase °",
-        vec![("deg", &v.phase, Color::Magenta)],
-        None,
-        "log ω",
-        "deg",
-    )
-    .render(ph_a, buf);
+    for (title, unit, pts, color, at) in [
+        ("Bode |G| dB", "dB", &v.mag, Color::Cyan, mag_a),
+        ("phase °", "deg", &v.phase, Color::Magenta, ph_a),
+    ] {
+        line_chart(title, vec![(unit, pts, color)], None, "log ω", unit).render(at, buf);
+    }
     // Coefficients ± standard deviation.
     let sd = m.std.as_ref();
     let mut lines = Vec::new();
@@ -120,20 +110,20 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
     let [acf_a, ccf_a] =
         Layout::horizontal([Constraint::Percentage(50), Constraint::Fill(1)]).areas(bottom);
     if let Some(r) = &v.report {
-        correlation_chart(
-            &format!("residual ACF ({} outside)", r.acf.outside),
-            ("acf", &v.acf, Color::Cyan),
-            r.acf.bound,
-            acf_a,
-            buf,
-        );
-        correlation_chart(
-            &format!("input–residual CCF ({} outside)", r.ccf.outside),
-            ("ccf", &v.ccf, Color::Green),
-            r.ccf.bound,
-            ccf_a,
-            buf,
-        );
+        for (title, name, pts, corr, color, at) in [
+            ("residual ACF", "acf", &v.acf, &r.acf, Color::Cyan, acf_a),
+            (
+                "input–residual CCF",
+                "ccf",
+                &v.ccf,
+                &r.ccf,
+                Color::Green,
+                ccf_a,
+            ),
+        ] {
+            let title = format!("{title} ({} outside)", corr.outside);
+            correlation_chart(&title, (name, pts, color), corr.bound, at, buf);
+        }
     }
 }
 
