@@ -336,15 +336,9 @@ fn an_autosave_from_a_crashed_run_is_offered_and_recovered() {
 }
 
 #[test]
-fn the_help_overlay_and_prompts_take_keys_first() {
+fn prompts_take_keys_first() {
     let tmp = tempfile::tempdir().unwrap();
     let mut a = app_in(tmp.path());
-    a.apply(Action::ToggleHelp);
-    assert!(a.help);
-    a.apply(Action::NextStep);
-    assert_eq!(a.step, Step::Finger, "keys go to the overlay");
-    a.apply(Action::Cancel);
-    assert!(!a.help);
     select(&mut a, FieldId::GRAVITY);
     a.apply(Action::Edit);
     a.apply(Action::Input('9'));

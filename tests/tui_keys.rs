@@ -10,7 +10,7 @@ use ratatui::crossterm::event::{
     KeyCode, KeyEvent, KeyModifiers, MouseButton, MouseEvent, MouseEventKind,
 };
 use softpid::app::{Action, App, Step};
-use softpid::tui::{map_key, map_mouse};
+use softpid::tui::{help_key, map_key, map_mouse};
 
 fn app() -> App {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
@@ -48,10 +48,13 @@ fn keys_map_to_actions_by_modal_state() {
             coarse: true
         })
     );
-    assert_eq!(
-        map_key(&a, key(KeyCode::Char('?'))),
-        Some(Action::ToggleHelp)
-    );
+    // `?` opens the help overlay (view state of the terminal UI); `?`, Esc and Enter close it.
+    assert_eq!(help_key(&a, false, key(KeyCode::Char('?'))), Some(true));
+    assert_eq!(map_key(&a, key(KeyCode::Char('?'))), None);
+    for c in [KeyCode::Char('?'), KeyCode::Esc, KeyCode::Enter] {
+        assert_eq!(help_key(&a, true, key(c)), Some(false), "{c:?}");
+    }
+    assert_eq!(help_key(&a, true, key(KeyCode::Tab)), None);
     assert_eq!(map_key(&a, key(KeyCode::Char('s'))), Some(Action::Save));
     assert_eq!(map_key(&a, key(KeyCode::Char('q'))), Some(Action::Quit));
     // In a prompt, digits and letters are text.

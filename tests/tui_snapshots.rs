@@ -19,6 +19,16 @@ fn render(app: &App, w: u16, h: u16) -> String {
     format!("{}", t.backend())
 }
 
+/// The screen with the help overlay open (view state of the terminal UI).
+fn render_help(app: &App, w: u16, h: u16) -> String {
+    let mut view = softpid::tui::view::ViewState::new();
+    view.help = true;
+    let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
+    t.draw(|f| softpid::tui::view::render(app, &view, f.area(), f.buffer_mut()))
+        .unwrap();
+    format!("{}", t.backend())
+}
+
 fn select(a: &mut App, id: FieldId) {
     let i = a.fields(a.step).iter().position(|f| f.id == id).unwrap();
     a.apply(Action::Select(i));
@@ -74,9 +84,7 @@ fn every_screen_at_100x30_and_40x12() {
 
     // Overlays: help, a prompt, the quit dialog; and below the minimum size.
     a.apply(Action::GoTo(Step::Tune));
-    a.apply(Action::ToggleHelp);
-    insta::assert_snapshot!("tune_help", render(&a, 100, 30));
-    a.apply(Action::ToggleHelp);
+    insta::assert_snapshot!("tune_help", render_help(&a, 100, 30));
     select(&mut a, FieldId::KP);
     a.apply(Action::Edit);
     a.apply(Action::Input('x'));

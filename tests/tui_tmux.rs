@@ -105,6 +105,18 @@ fn walks_all_eight_steps_in_the_real_binary_saves_and_restores_the_terminal() {
     let s = t.wait_for("Use this finger", 20);
     assert!(s.contains("chain at rest"), "{s}");
     assert!(s.contains("▶1 Finger"), "{s}");
+    // The help overlay (the terminal UI's own view state) takes the keys until Esc.
+    t.keys(&["?"]);
+    t.wait_for("keys — Finger (Esc closes)", 10);
+    t.keys(&["Tab"]);
+    let s = t.wait_for("keys — Finger", 10);
+    assert!(s.contains("▶1 Finger"), "Tab went past the overlay: {s}");
+    t.keys(&["Escape"]);
+    let end = Instant::now() + Duration::from_secs(10);
+    while t.screen().contains("keys — Finger") {
+        assert!(Instant::now() < end, "Esc did not close the help overlay");
+        std::thread::sleep(Duration::from_millis(50));
+    }
     t.keys(&repeat("Down", 9));
     t.keys(&["Enter"]);
 

@@ -45,8 +45,6 @@ pub enum Action {
     Cancel,
     /// Set a field from text, as if typed (rejected with a message when invalid).
     SetField(FieldId, String),
-    /// Show or hide the help overlay.
-    ToggleHelp,
     /// Save the session (to its file, or ask for a path).
     Save,
     /// Quit (asks first when there are unsaved changes).

@@ -1,5 +1,5 @@
-//! The dispatcher: [`App::apply`] routes an [`Action`] (modal states — dialog, prompt,
-//! help — take their keys first), and the job messages drained on [`Action::Tick`] are
+//! The dispatcher: [`App::apply`] routes an [`Action`] (modal states — a dialog, a prompt —
+//! take their keys first), and the job messages drained on [`Action::Tick`] are
 //! written back into the app's data. Field edits go to [`super::fields`]; everything a step
 //! does lives in that step's file.
 
@@ -46,18 +46,6 @@ impl App {
                 Action::Cancel => {
                     self.prompt = None;
                     self.say(Level::Info, "cancelled");
-                }
-                Action::Tick => self.poll_jobs(),
-                _ => {}
-            }
-            return;
-        }
-        if self.help {
-            match action {
-                Action::ToggleHelp | Action::Cancel => self.help = false,
-                Action::Quit => {
-                    self.help = false;
-                    self.apply(Action::Quit);
                 }
                 Action::Tick => self.poll_jobs(),
                 _ => {}
@@ -120,7 +108,6 @@ impl App {
                     self.say(Level::Warn, format!("{} cancelled", k.name()));
                 }
             }
-            Action::ToggleHelp => self.help = true,
             Action::Save => self.save(),
             Action::Quit => {
                 if self.dirty {

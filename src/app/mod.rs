@@ -139,8 +139,6 @@ pub struct App {
     pub prompt: Option<Prompt>,
     /// Open yes/no dialog.
     pub dialog: Option<Dialog>,
-    /// Help overlay shown.
-    pub help: bool,
     /// The front end should exit.
     pub should_quit: bool,
     /// Finger definitions offered by the Finger step.
@@ -239,7 +237,6 @@ impl App {
             selected: [0; Step::COUNT],
             prompt: None,
             dialog: None,
-            help: false,
             should_quit: false,
             presets,
             finger: FingerSettings {

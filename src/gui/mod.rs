@@ -102,6 +102,8 @@ pub struct ViewState {
     locus_transform: Option<egui_plot::PlotTransform>,
     /// A file dialog running on its own thread: its answer arrives here.
     file_dialog: Option<Receiver<Option<PathBuf>>>,
+    /// The help window is open.
+    help: bool,
     /// The candidate row the Verify table last scrolled to (it scrolls when the selection
     /// moves, not on every frame).
     verify_scrolled: Option<usize>,
@@ -189,7 +191,7 @@ impl GuiApp {
         {
             let app = &self.app;
             let view = &mut self.view;
-            egui::Panel::top("softpid-top").show(ui, |ui| top_bar(ui, app, &mut out));
+            egui::Panel::top("softpid-top").show(ui, |ui| top_bar(ui, app, view, &mut out));
             egui::Panel::bottom("softpid-status").show(ui, |ui| status_bar(ui, app, &mut out));
             egui::Panel::left("softpid-steps")
                 .resizable(false)
@@ -217,7 +219,7 @@ impl GuiApp {
         if let Some((target, current)) = browse {
             self.start_file_dialog(&target, &current);
         }
-        shortcuts(ui.ctx(), &self.app, &mut out);
+        shortcuts(ui.ctx(), &self.app, &mut self.view, &mut out);
         for a in out {
             self.app.apply(a);
         }
@@ -380,7 +382,7 @@ fn write_png(path: &std::path::Path, img: &egui::ColorImage) -> Result<(), Strin
     writer.finish().map_err(|e| e.to_string())
 }
 
-fn top_bar(ui: &mut egui::Ui, app: &App, out: &mut Vec<Action>) {
+fn top_bar(ui: &mut egui::Ui, app: &App, view: &mut ViewState, out: &mut Vec<Action>) {
     ui.horizontal(|ui| {
         ui.heading("softpid");
         ui.separator();
@@ -398,7 +400,7 @@ fn top_bar(ui: &mut egui::Ui, app: &App, out: &mut Vec<Action>) {
                 out.push(Action::Quit);
             }
             if ui.button("Help").clicked() {
-                out.push(Action::ToggleHelp);
+                view.help = !view.help;
             }
             if ui
                 .button("Save")
@@ -456,7 +458,7 @@ fn status_bar(ui: &mut egui::Ui, app: &App, out: &mut Vec<Action>) {
     }
 }
 
-fn shortcuts(ctx: &egui::Context, app: &App, out: &mut Vec<Action>) {
+fn shortcuts(ctx: &egui::Context, app: &App, view: &mut ViewState, out: &mut Vec<Action>) {
     let (save, esc) = ctx.input_mut(|i| {
         (
             i.consume_key(egui::Modifiers::COMMAND, egui::Key::S),
@@ -466,7 +468,9 @@ fn shortcuts(ctx: &egui::Context, app: &App, out: &mut Vec<Action>) {
     if save && app.prompt.is_none() && app.dialog.is_none() {
         out.push(Action::Save);
     }
-    if esc && (app.prompt.is_some() || app.dialog.is_some() || app.help || app.busy()) {
+    if esc && view.help && app.prompt.is_none() && app.dialog.is_none() {
+        view.help = false;
+    } else if esc && (app.prompt.is_some() || app.dialog.is_some() || app.busy()) {
         out.push(Action::Cancel);
     }
 }
@@ -539,8 +543,9 @@ fn modals(
         });
         return browse.then(|| (p.target.clone(), text.clone()));
     }
-    if app.help {
+    if view.help {
         let mut open = true;
+        let mut close = false;
         egui::Window::new("Help")
             .open(&mut open)
             .collapsible(false)
@@ -552,12 +557,10 @@ fn modals(
                     });
                 }
                 if ui.button("Close").clicked() {
-                    out.push(Action::ToggleHelp);
+                    close = true;
                 }
             });
-        if !open {
-            out.push(Action::ToggleHelp);
-        }
+        view.help = open && !close;
     }
     None
 }

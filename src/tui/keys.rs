@@ -1,5 +1,6 @@
 //! Key and mouse bindings: terminal events → [`Action`]s, depending only on which modal
-//! state (prompt, dialog, help) the app is in. [`help_lines`] lists every key of a screen.
+//! state (prompt, dialog) the app is in; [`help_key`] opens and closes the help overlay, view
+//! state of the terminal UI. [`help_lines`] lists every key of a screen.
 
 use ratatui::crossterm::event::{
     KeyCode, KeyEvent, KeyModifiers, MouseButton, MouseEvent, MouseEventKind,
@@ -8,7 +9,22 @@ use ratatui::crossterm::event::{
 use super::view;
 use crate::app::{Action, App, Step};
 
-/// The action of a key press in the current state, if any.
+/// Whether the help overlay is open after key `k`, when the key opens or closes it (`?`
+/// opens it outside prompts and dialogs; `?`, Esc or Enter close it). While it is open the
+/// other keys do nothing but `q`, which quits (the event loop closes the overlay first).
+pub fn help_key(app: &App, open: bool, k: KeyEvent) -> Option<bool> {
+    if app.dialog.is_some() || app.prompt.is_some() {
+        return None;
+    }
+    match (open, k.code) {
+        (false, KeyCode::Char('?')) => Some(true),
+        (true, KeyCode::Char('?') | KeyCode::Esc | KeyCode::Enter) => Some(false),
+        _ => None,
+    }
+}
+
+/// The action of a key press in the current state, if any (the help overlay's keys are
+/// [`help_key`]'s).
 pub fn map_key(app: &App, k: KeyEvent) -> Option<Action> {
     let ctrl = k.modifiers.contains(KeyModifiers::CONTROL);
     if ctrl && k.code == KeyCode::Char('c') {
@@ -30,17 +46,9 @@ pub fn map_key(app: &App, k: KeyEvent) -> Option<Action> {
             _ => None,
         };
     }
-    if app.help {
-        return match k.code {
-            KeyCode::Char('?') | KeyCode::Esc | KeyCode::Enter => Some(Action::ToggleHelp),
-            KeyCode::Char('q') => Some(Action::Quit),
-            _ => None,
-        };
-    }
     let shift = k.modifiers.contains(KeyModifiers::SHIFT);
     Some(match k.code {
         KeyCode::Char('q') => Action::Quit,
-        KeyCode::Char('?') => Action::ToggleHelp,
         KeyCode::Char('s') => Action::Save,
         KeyCode::Tab => Action::NextStep,
         KeyCode::BackTab => Action::PrevStep,

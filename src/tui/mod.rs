@@ -23,7 +23,7 @@ use ratatui::crossterm::execute;
 use crate::app::{Action, App};
 use view::ViewState;
 
-pub use keys::{map_key, map_mouse};
+pub use keys::{help_key, map_key, map_mouse};
 
 /// Longest wait for input between two frames (the live simulation redraws at this rate).
 pub const FRAME: Duration = Duration::from_millis(40);
@@ -55,7 +55,7 @@ pub fn run(mut app: App) -> io::Result<()> {
 }
 
 fn event_loop(terminal: &mut DefaultTerminal, app: &mut App) -> io::Result<()> {
-    let view_state = ViewState::new();
+    let mut view_state = ViewState::new();
     loop {
         terminal.draw(|f| view::render(app, &view_state, f.area(), f.buffer_mut()))?;
         if app.should_quit {
@@ -64,10 +64,19 @@ fn event_loop(terminal: &mut DefaultTerminal, app: &mut App) -> io::Result<()> {
         if event::poll(FRAME)? {
             match event::read()? {
                 Event::Key(k) if k.kind == KeyEventKind::Press => {
-                    if let Some(a) = map_key(app, k) {
-                        app.apply(a);
+                    if let Some(open) = help_key(app, view_state.help, k) {
+                        view_state.help = open;
+                    } else if let Some(a) = map_key(app, k) {
+                        // The help overlay takes the keys: only quitting passes.
+                        if a == Action::Quit {
+                            view_state.help = false;
+                        }
+                        if !view_state.help {
+                            app.apply(a);
+                        }
                     }
                 }
+                Event::Mouse(_) if view_state.help => {}
                 Event::Mouse(m) => {
                     let size = terminal.size()?;
                     if let Some(a) = map_mouse(app, m, size.width, size.height) {

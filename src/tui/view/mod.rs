@@ -2,7 +2,7 @@
 //! hands each part to a free function of its own file — the stepper, status line, field list
 //! and overlays in `chrome`, one file per workflow step (`finger`, `experiment`, `identify`,
 //! `validate`, `tune`, `verify`, `simulate`, `report`, as `src/gui` has one per step), the
-//! chart helpers in `chart`. View-only state (the z-plane's ζ/ωn grid) is in [`ViewState`].
+//! chart helpers in `chart`. View-only state (the help overlay, the z-plane's ζ/ωn grid) is in [`ViewState`].
 //!
 //! Layout: a stepper sidebar (✓ done, ▶ current), the current step's field list and its
 //! plots, and a status line with messages and job progress. Plots are ratatui `Chart`s
@@ -163,7 +163,7 @@ pub fn render(app: &App, view: &ViewState, area: Rect, buf: &mut Buffer) {
         Step::Simulate => simulate::render(app, content, l.aside, buf),
         Step::Report => report::render(app, content, buf),
     }
-    if app.help {
+    if view.help {
         chrome::help(app, area, buf);
     }
     chrome::prompt(app, area, buf);

@@ -1,7 +1,8 @@
-//! View-only state of the terminal UI: what drawing needs and the app's state does not hold.
-//! Today that is the ζ/ωn grid the Tune view draws under the root locus (curves of constant
-//! damping ratio and natural frequency in the z-plane, docs/architecture.md §3.9), computed
-//! once. The GUI keeps its own view state in `gui::ViewState`.
+//! View-only state of the terminal UI: what drawing needs and the app's state does not hold —
+//! whether the help overlay is open, and the ζ/ωn grid the Tune view draws under the root
+//! locus (curves of constant damping ratio and natural frequency in the z-plane,
+//! docs/architecture.md §3.9), computed once. The GUI keeps its own view state in
+//! `gui::ViewState`.
 
 use std::sync::LazyLock;
 
@@ -11,6 +12,8 @@ use crate::app::geometry::zeta_wn_grid;
 /// uses [`ViewState::shared`]).
 #[derive(Debug, Clone)]
 pub struct ViewState {
+    /// The help overlay is open (it takes the keys until closed).
+    pub help: bool,
     /// The z-plane's ζ/ωn grid: polylines of (re, im) points.
     pub(super) zeta_grid: Vec<Vec<(f64, f64)>>,
 }
@@ -19,6 +22,7 @@ impl ViewState {
     /// The view state of a fresh screen (computes the ζ/ωn grid).
     pub fn new() -> Self {
         Self {
+            help: false,
             zeta_grid: zeta_wn_grid(),
         }
     }
