@@ -14,6 +14,7 @@
 //! * [`report`] — HTML/Markdown reports with SVG figures and the controller as C.
 //! * [`session`] — the user's whole work in one file: atomic save, validated load, migration.
 //! * `gui` (feature `gui`) — the egui desktop window on the same [`app`] core as [`tui`].
+//! * [`fsio`] — the one atomic file write (temporary file, fsync, rename) every writer uses.
 //! * [`sim`] — closed-loop simulation on the finger or a model: references, metrics, hunting
 //!   and step checks, candidate selection, robustness sweeps.
 //!
@@ -27,6 +28,7 @@ pub mod app;
 pub mod cli;
 pub mod control;
 pub mod experiment;
+pub mod fsio;
 #[cfg(feature = "gui")]
 pub mod gui;
 pub mod ident;

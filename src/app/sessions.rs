@@ -89,8 +89,8 @@ impl App {
         }
         let src = crate::report::ccode::c_source(&r.pid, &self.session.name);
         self.spawn(JobKind::Export, 0, move |_| {
-            std::fs::write(&file, src)
-                .map_err(|e| format!("cannot write {}: {e}", file.display()))?;
+            crate::fsio::write_atomic(&file, src.as_bytes())
+                .map_err(|e| format!("cannot write {}: {}", file.display(), e.source))?;
             Ok(JobOutput::Written(vec![file]))
         });
     }

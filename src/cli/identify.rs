@@ -464,10 +464,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let canc = validation::cancellations(&pz, validation::CANCELLATION_DISTANCE);
     if let Some(path) = &args.model_out {
         let text = serde_json::to_string_pretty(&model).map_err(CliError::internal)?;
-        std::fs::write(path, text + "\n").map_err(|e| {
+        crate::fsio::write_atomic(path, (text + "\n").as_bytes()).map_err(|e| {
             CliError::bad(format!(
-                "--model-out {}: cannot write the file: {e}",
-                path.display()
+                "--model-out {}: cannot write the file: {}",
+                path.display(),
+                e.source
             ))
         })?;
     }

@@ -598,31 +598,15 @@ pub fn write_csv(d: &Dataset, path: &Path) -> Result<(), DatasetError> {
     write_atomic(path, to_csv_string(d).as_bytes())
 }
 
-/// Write `bytes` to `path` through a temporary file in the same directory and a rename, so that
-/// `path` is never left half-written and an error leaves any existing file untouched.
+/// Write `bytes` to `path` atomically ([`crate::fsio::write_atomic`]: temporary file in the
+/// same directory, fsync, rename), so that `path` is never left half-written and an error
+/// leaves any existing file untouched.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DatasetError> {
-    use std::io::Write;
-    let name = path.display().to_string();
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    let file_name = path
-        .file_name()
-        .ok_or_else(|| file_err(&name, "not a file name"))?
-        .to_string_lossy()
-        .into_owned();
-    let tmp = dir.join(format!(".{file_name}.{}.tmp", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        drop(f);
-        std::fs::rename(&tmp, path)
-    })();
-    result.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        file_err(&name, format!("cannot write the file: {e}"))
+    crate::fsio::write_atomic(path, bytes).map_err(|e| {
+        file_err(
+            &path.display().to_string(),
+            format!("cannot write the file: {}", e.source),
+        )
     })
 }
 

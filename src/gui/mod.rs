@@ -364,10 +364,10 @@ pub fn install_fonts(ctx: &egui::Context) {
 }
 
 fn write_png(path: &std::path::Path, img: &egui::ColorImage) -> Result<(), String> {
-    let file = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let [w, h] = img.size;
+    let mut bytes = Vec::new();
     let mut enc = png::Encoder::new(
-        std::io::BufWriter::new(file),
+        &mut bytes,
         u32::try_from(w).map_err(|e| e.to_string())?,
         u32::try_from(h).map_err(|e| e.to_string())?,
     );
@@ -377,7 +377,8 @@ fn write_png(path: &std::path::Path, img: &egui::ColorImage) -> Result<(), Strin
     writer
         .write_image_data(img.as_raw())
         .map_err(|e| e.to_string())?;
-    writer.finish().map_err(|e| e.to_string())
+    writer.finish().map_err(|e| e.to_string())?;
+    crate::fsio::write_atomic(path, &bytes).map_err(|e| format!("{}: {}", path.display(), e.source))
 }
 
 fn top_bar(ui: &mut egui::Ui, app: &App, out: &mut Vec<Action>) {

@@ -1488,7 +1488,8 @@ pub fn to_markdown(r: &Report) -> String {
 }
 
 /// Render `s` and write `report.html`, `report.md`, the SVG figures and
-/// `softpid_controller.c` into `dir` (created if missing).
+/// `softpid_controller.c` into `dir` (created if missing), each file atomically
+/// ([`crate::fsio::write_atomic`]).
 pub fn write_report(s: &Session, dir: &Path) -> Result<Written, ReportError> {
     let r = render(s)?;
     std::fs::create_dir_all(dir).map_err(|e| ReportError::Io {
@@ -1497,9 +1498,9 @@ pub fn write_report(s: &Session, dir: &Path) -> Result<Written, ReportError> {
     })?;
     let put = |name: &str, text: &str| -> Result<PathBuf, ReportError> {
         let p = dir.join(name);
-        std::fs::write(&p, text).map_err(|e| ReportError::Io {
+        crate::fsio::write_atomic(&p, text.as_bytes()).map_err(|e| ReportError::Io {
             file: p.display().to_string(),
-            source: e,
+            source: e.source,
         })?;
         Ok(p)
     };

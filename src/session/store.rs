@@ -3,8 +3,8 @@
 //! **Save** ([`save`]): the session is validated and serialised first (nothing is written if
 //! that fails); if `path` already exists it must load as a session, otherwise the save is
 //! refused ([`SessionError::WouldOverwrite`]) — a file that failed to load is never
-//! overwritten. The bytes then go to a temporary file in the same directory
-//! (`.NAME.json.tmp-PID-N`), which is fsynced; the current file is hard-linked (or copied)
+//! overwritten. The bytes are then written by [`crate::fsio`]: to a temporary file in the same
+//! directory (`.NAME.json.tmp-PID-N`), which is fsynced; the current file is hard-linked (or copied)
 //! to `NAME.json.bak`; the temporary file is renamed over `path` and the directory is
 //! fsynced. A crash or a failure at any point leaves `path` either the old or the new
 //! complete file (rename is atomic on POSIX file systems). [`write_atomic_with`] takes a
@@ -15,12 +15,14 @@
 //! then typed deserialisation that reports the JSON path of a mistyped or missing field,
 //! then [`super::validate`] on every value. Unknown fields are dropped with a [`Warning`].
 
-use std::fs::{self, File, OpenOptions};
-use std::io::{self, Write};
+use std::fs;
+use std::io;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use serde_json::Value;
+
+use crate::fsio::{self, Backup};
+pub use crate::fsio::{Stage, backup_path};
 
 use super::{FORMAT, SCHEMA_VERSION, Session, SessionError, Warning, migrate, validate};
 
@@ -32,35 +34,6 @@ pub const MAX_FILE_BYTES: u64 = 1 << 30;
 
 /// Retries of the typed parse after dropping an unknown field of a strict struct.
 const MAX_UNKNOWN_FIELDS: usize = 64;
-
-/// The points of an atomic save at which a fault hook is called (before the step).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Stage {
-    /// Creating the temporary file.
-    CreateTemp,
-    /// Half the bytes are written; writing the rest.
-    Write,
-    /// fsync of the temporary file.
-    SyncFile,
-    /// Keeping the previous file as `NAME.json.bak`.
-    Backup,
-    /// Renaming the temporary file over the target.
-    Rename,
-    /// fsync of the directory.
-    SyncDir,
-}
-
-impl Stage {
-    /// Every stage, in order.
-    pub const ALL: [Stage; 6] = [
-        Stage::CreateTemp,
-        Stage::Write,
-        Stage::SyncFile,
-        Stage::Backup,
-        Stage::Rename,
-        Stage::SyncDir,
-    ];
-}
 
 fn shown(path: &Path) -> String {
     path.display().to_string()
@@ -108,92 +81,22 @@ fn refuse_to_clobber(path: &Path) -> Result<(), SessionError> {
     }
 }
 
-/// The backup of `path`: `NAME.json.bak` next to it.
-pub fn backup_path(path: &Path) -> PathBuf {
-    let mut name = path
-        .file_name()
-        .map(|n| n.to_os_string())
-        .unwrap_or_default();
-    name.push(".bak");
-    path.with_file_name(name)
-}
-
-fn temp_path(path: &Path, what: &str) -> PathBuf {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "session.json".into());
-    path.with_file_name(format!(".{name}.{what}-{}-{n}", std::process::id()))
-}
-
-/// Write `bytes` to `path` atomically, calling `fault(stage)` before each [`Stage`]; an
-/// error from the hook aborts the save there, as a real failure would. The temporary files
-/// are removed on failure; `path` is untouched unless the final rename happened.
+/// Write `bytes` to `path` atomically, keeping the previous file as `NAME.json.bak`
+/// ([`crate::fsio::write_atomic_with`] with [`Backup::Keep`]), after creating the directory;
+/// `fault(stage)` is called before each [`Stage`] (fault-injection tests).
 pub fn write_atomic_with(
     path: &Path,
     bytes: &[u8],
     fault: &mut dyn FnMut(Stage) -> io::Result<()>,
 ) -> Result<(), SessionError> {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    fs::create_dir_all(&dir).map_err(io_err(&dir, "create the directory"))?;
-    let tmp = temp_path(path, "tmp");
-    let bak_tmp = temp_path(path, "bak-tmp");
-    let result = write_steps(path, &dir, &tmp, &bak_tmp, bytes, fault);
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-        let _ = fs::remove_file(&bak_tmp);
+    if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        fs::create_dir_all(dir).map_err(io_err(dir, "create the directory"))?;
     }
-    result
-}
-
-fn write_steps(
-    path: &Path,
-    dir: &Path,
-    tmp: &Path,
-    bak_tmp: &Path,
-    bytes: &[u8],
-    fault: &mut dyn FnMut(Stage) -> io::Result<()>,
-) -> Result<(), SessionError> {
-    fault(Stage::CreateTemp).map_err(io_err(tmp, "create the temporary file"))?;
-    let mut f = OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(tmp)
-        .map_err(io_err(tmp, "create the temporary file"))?;
-    let half = bytes.len() / 2;
-    f.write_all(&bytes[..half])
-        .map_err(io_err(tmp, "write the temporary file"))?;
-    fault(Stage::Write).map_err(io_err(tmp, "write the temporary file"))?;
-    f.write_all(&bytes[half..])
-        .map_err(io_err(tmp, "write the temporary file"))?;
-    fault(Stage::SyncFile).map_err(io_err(tmp, "sync the temporary file"))?;
-    f.sync_all()
-        .map_err(io_err(tmp, "sync the temporary file"))?;
-    drop(f);
-    if path.exists() {
-        let bak = backup_path(path);
-        let _ = fs::remove_file(bak_tmp);
-        if fs::hard_link(path, bak_tmp).is_err() {
-            fs::copy(path, bak_tmp).map_err(io_err(&bak, "keep the previous version"))?;
-            File::open(bak_tmp)
-                .and_then(|f| f.sync_all())
-                .map_err(io_err(&bak, "keep the previous version"))?;
-        }
-        fault(Stage::Backup).map_err(io_err(&bak, "keep the previous version"))?;
-        fs::rename(bak_tmp, &bak).map_err(io_err(&bak, "keep the previous version"))?;
-    }
-    fault(Stage::Rename).map_err(io_err(path, "rename the temporary file over it"))?;
-    fs::rename(tmp, path).map_err(io_err(path, "rename the temporary file over it"))?;
-    fault(Stage::SyncDir).map_err(io_err(dir, "sync the directory"))?;
-    File::open(dir)
-        .and_then(|d| d.sync_all())
-        .map_err(io_err(dir, "sync the directory"))?;
-    Ok(())
+    fsio::write_atomic_with(path, bytes, Backup::Keep, fault).map_err(|e| SessionError::Io {
+        file: shown(&e.file),
+        action: e.action,
+        source: e.source,
+    })
 }
 
 /// Load, migrate and validate the session file at `path`.
