@@ -1,0 +1,161 @@
+//! "Controller selection": the stored plant verification — every candidate's ramp RMSE
+//! after the first flip (cm), hold peak-to-peak (cm), hunting frequency (Hz), step check and
+//! verdict — which controller the session carries and how it was chosen, and the thesis
+//! Ziegler–Nichols design beside it.
+
+use crate::report::document::{Block, h, p, table};
+use crate::report::text::{fmt_num, fmt_opt};
+use crate::session::{AdoptionKind, Session};
+use crate::sim::CandidateResult;
+
+/// The verdict of a candidate's plant run in words, with its figures.
+fn plant_verdict(c: &CandidateResult) -> String {
+    let m = &c.metrics;
+    let v = c.verdict();
+    let hold = m.hold.map_or("no hold result".to_string(), |h| {
+        if h.hunting {
+            format!(
+                "hunts at {:.2} Hz, {} cm peak-to-peak",
+                h.freq_y_hz,
+                fmt_num(h.ptp_y)
+            )
+        } else {
+            format!("no hunting (hold peak-to-peak {} cm)", fmt_num(h.ptp_y))
+        }
+    });
+    let step = if m.step_ok() {
+        "survives the 0.25 cm step"
+    } else {
+        "fails the 0.25 cm step"
+    };
+    format!(
+        "tracks the ramp at {} cm RMSE after the first flip; {hold}; {step}: {}",
+        fmt_num(m.after_first_flip.rmse),
+        if v.qualifies {
+            "qualifies".to_string()
+        } else {
+            format!("not recommended ({})", v.text())
+        }
+    )
+}
+
+/// "Controller selection": the candidate table on the plant, the verdicts in words, which
+/// controller the session carries and how it was chosen, the thesis ZN design beside it.
+pub(crate) fn section(s: &Session, b: &mut Vec<Block>) {
+    h(b, "Controller selection");
+    let Some(v) = &s.verification.result else {
+        p(
+            b,
+            "The controller has not been verified on the plant in this session (no candidate table): the controller below is NOT VERIFIED.",
+        );
+        return;
+    };
+    let adopted = s.verification.adopted.as_ref();
+    let chosen = adopted
+        .and_then(|a| a.candidate)
+        .and_then(|i| v.candidates.get(i));
+    let how = match adopted.map(|a| a.kind) {
+        Some(AdoptionKind::Recommended) => {
+            "the recommended candidate: qualified on the plant, the lowest ramp RMSE after the first flip"
+        }
+        Some(AdoptionKind::ChosenByUser) => "chosen by the user from the table",
+        Some(AdoptionKind::NoneQualified) => {
+            "none qualified: the tuned design is kept, NOT VERIFIED"
+        }
+        None => "not adopted yet: the controller is the Tune step's own",
+    };
+    let mut verdict = match (chosen, adopted) {
+        (Some(c), _) => format!(
+            "Chosen controller: {} ({how}); {}.",
+            c.candidate.name,
+            plant_verdict(c)
+        ),
+        (None, Some(a)) => format!("Chosen controller: {} ({how}): {}.", a.name, a.verdict),
+        (None, None) => format!("Chosen controller: {how}."),
+    };
+    if let Some(c) = chosen {
+        let g = &c.candidate.config;
+        verdict.push_str(&format!(
+            " Gains kp = {}, ki = {}, kd = {} (exact), dead-band {} cm, {}.",
+            g.kp,
+            g.ki,
+            g.kd,
+            g.dead_band,
+            if g.extra_integrator {
+                "with the extra integrator"
+            } else {
+                "without the extra integrator"
+            }
+        ));
+    }
+    p(b, verdict);
+    if let Some(zn) = v.thesis_zn() {
+        p(
+            b,
+            format!(
+                "The thesis design, {}: {}.",
+                zn.candidate.name,
+                plant_verdict(zn)
+            ),
+        );
+    }
+    p(
+        b,
+        format!(
+            "Each candidate ran on the nonlinear finger (rest ΔR {} cm at u₀ = {}, static gain {} cm per unit): the thesis ramp (0.1 cm/s, flips every 5 s, 30 s), a 10 s hold and a 0.25 cm step. A candidate qualifies when its loop is stable on its design model and on the finger, it does not hunt in the hold, and it survives the step; the recommended one has the lowest ramp RMSE after the first flip.",
+            fmt_num(v.rest_delta_r),
+            fmt_num(s.simulation.settings.u0),
+            fmt_num(v.static_gain)
+        ),
+    );
+    let rows: Vec<Vec<String>> = v
+        .candidates
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let m = &c.metrics;
+            let mut mark = String::new();
+            if v.recommended == Some(i) {
+                mark.push('★');
+            }
+            if adopted.and_then(|a| a.candidate) == Some(i) {
+                mark.push('✔');
+            }
+            vec![
+                mark,
+                c.candidate.name.clone(),
+                c.candidate.model.clone(),
+                fmt_num(m.after_first_flip.rmse),
+                fmt_opt(m.hold_ptp()),
+                m.hold
+                    .filter(|h| h.hunting)
+                    .map_or("—".into(), |h| format!("{:.2}", h.freq_y_hz)),
+                if m.step_ok() {
+                    "ok".into()
+                } else {
+                    "fails".into()
+                },
+                c.verdict().text(),
+            ]
+        })
+        .collect();
+    table(
+        b,
+        "Candidates on the plant (★ recommended, ✔ adopted)",
+        &[
+            "",
+            "candidate",
+            "design model",
+            "ramp RMSE after 1st flip (cm)",
+            "hold p-p (cm)",
+            "hunting (Hz)",
+            "step",
+            "verdict",
+        ],
+        rows,
+        None,
+    );
+    if !v.skipped.is_empty() {
+        p(b, format!("Designs not made: {}.", v.skipped.join("; ")));
+    }
+}
