@@ -8,8 +8,8 @@ use softpid::session::{Session, SessionError};
 const EXAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/sessions/example.json");
 
 fn example_value() -> Value {
-    // The exact reader: serde_json's default one may be an ulp off, and the unknown-fields
-    // test compares values.
+    // The session reader (duplicate keys rejected; floats exact, which the unknown-fields
+    // test relies on when it compares values).
     softpid::session::json::parse(&std::fs::read_to_string(EXAMPLE).unwrap()).unwrap()
 }
 

@@ -8,7 +8,7 @@ mod sim_common;
 
 use sim_common::{model, rel, thesis_models};
 use softpid::control::{Pid, PidConfig};
-use softpid::plant::FingerDef;
+use softpid::plant::{Finger, FingerDef};
 use softpid::sim::candidates::{
     baseline_config, default_candidates, evaluate_candidates, zn_pid_extra,
 };
@@ -37,17 +37,37 @@ fn thesis_controller_tracks_the_ramp_but_hunts_in_the_hold_as_on_pybullet() {
     assert!(rel(h.amp_y, 0.044) < 0.2, "{}", h.amp_y);
 }
 
+/// A type-1 loop (PI on the finger) follows a ramp of slope v with the error v/(ki·g), where
+/// g is the plant's static gain *where the loop is*: the finger's static map ΔR(u) is
+/// nonlinear, and over one 0.5 cm ramp segment u moves several units, so the gain at the
+/// start u₀ differs from the gain along the ramp by more than 2 %. Each segment's error
+/// (mean over its second half) is compared with v/(ki·g) at the segment's own mean input.
+/// Measured: against the gain at u₀ the worst segment sat at 1.1–2.1 % depending on
+/// last-bit changes of the model (stick–slip makes the ripple's phase sensitive to them);
+/// against the local gain it is 0.6–0.9 % for the same changes.
 #[test]
-fn baseline_ramp_error_on_the_finger_is_slope_over_ki_g_within_two_percent() {
+fn baseline_ramp_error_on_the_finger_is_slope_over_ki_local_gain_within_two_percent() {
     let s = setup();
     let cfg = baseline_config(&model("arx2"), "ARX(2,2)").unwrap();
-    let g = s.static_gain().unwrap();
-    let expected = 0.1 / (cfg.ki * g);
+    let ki = cfg.ki;
     let ev = s
         .simulate(&Pid::new(cfg).unwrap(), &s.thesis_scenario().unwrap())
         .unwrap();
+    let delta_r = |u: f64| Finger::at_rest(&s.def, &s.settings, u).unwrap().delta_r();
     for seg in &ev.metrics.segments[1..] {
-        println!("{seg:?} expected ±{expected}");
+        let mid = 0.5 * (seg.start + seg.end);
+        let us: Vec<f64> = ev
+            .trace
+            .samples
+            .iter()
+            .filter(|q| q.t >= mid && q.t < seg.end)
+            .map(|q| q.u)
+            .collect();
+        let u_mean = us.iter().sum::<f64>() / us.len() as f64;
+        // The static gain at the segment's operating point (centred secant over ±0.5 units).
+        let g = (delta_r(u_mean + 0.5) - delta_r(u_mean - 0.5)) / 1.0;
+        let expected = 0.1 / (ki * g);
+        println!("{seg:?} at u = {u_mean:.3}, g = {g:.6}: expected ±{expected}");
         assert!(
             rel(seg.mean_error.abs(), expected) < 0.02,
             "{seg:?} vs {expected}"

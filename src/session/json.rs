@@ -1,17 +1,24 @@
-//! A strict JSON reader into [`serde_json::Value`] whose numbers are exact: every float is
-//! parsed by Rust's correctly rounded `str::parse::<f64>`, so a value written in its shortest
-//! round-trip form (as serde_json writes it) reads back bit for bit.
+//! Reading session JSON: serde_json's parser (RFC 8259, no extensions) with its
+//! `float_roundtrip` feature, so every float is parsed correctly rounded and a value written
+//! in its shortest round-trip form (as serde_json writes it) reads back bit for bit —
+//! subnormals, ±0 and extreme exponents included.
 //!
-//! Why not serde_json's own parser: without its `float_roundtrip` feature it may be one unit
-//! in the last place off for 16–17-digit numbers, and that feature is crate-wide, changing
-//! how every other part of softpid reads JSON (model files included), which the simulation
-//! tests are sensitive to. Sessions need exactness; this reader gives it locally.
+//! [`parse`] builds the [`serde_json::Value`] through one validating visitor that adds what
+//! serde_json alone does not check:
 //!
-//! RFC 8259 grammar, no extensions; nesting is capped at [`MAX_DEPTH`]; duplicate keys are
-//! an error (serde_json would silently keep the last); integers without fraction or exponent
-//! become `u64`/`i64` when they fit (as serde_json does), else `f64`; numbers beyond the f64
-//! range are an error.
+//! * a duplicate key in any object is an error naming the key (serde_json would silently keep
+//!   the last);
+//! * nesting of arrays and objects is capped at [`MAX_DEPTH`] levels (checked before
+//!   descending, so a hostile file cannot exhaust the stack; serde_json's own recursion limit
+//!   is switched off in favour of this one).
+//!
+//! Integers without fraction or exponent become `u64`/`i64` when they fit, else `f64`;
+//! numbers beyond the f64 range are an error. Errors carry the 1-based line and column
+//! (serde_json's position: for a duplicate key, just after the key).
 
+use std::fmt;
+
+use serde::de::{self, DeserializeSeed, MapAccess, SeqAccess, Visitor};
 use serde_json::{Map, Number, Value};
 
 /// Deepest nesting of arrays and objects accepted.
@@ -28,304 +35,107 @@ pub struct SyntaxError {
     pub msg: String,
 }
 
-struct Parser<'a> {
-    s: &'a [u8],
-    i: usize,
+/// Parse one JSON document (surrounding whitespace allowed).
+pub fn parse(text: &str) -> Result<Value, SyntaxError> {
+    let mut de = serde_json::Deserializer::from_str(text);
+    de.disable_recursion_limit();
+    let value = Checked { depth: 0 }
+        .deserialize(&mut de)
+        .and_then(|v| de.end().map(|()| v))
+        .map_err(|e| {
+            let at = format!(" at line {} column {}", e.line(), e.column());
+            let msg = e.to_string();
+            SyntaxError {
+                line: e.line(),
+                column: e.column(),
+                msg: msg.strip_suffix(&at).unwrap_or(&msg).to_string(),
+            }
+        })?;
+    Ok(value)
+}
+
+/// The visitor of one value at nesting `depth` (the number of enclosing arrays and objects).
+#[derive(Clone, Copy)]
+struct Checked {
     depth: usize,
 }
 
-/// Parse one JSON document (surrounding whitespace allowed).
-pub fn parse(text: &str) -> Result<Value, SyntaxError> {
-    let mut p = Parser {
-        s: text.as_bytes(),
-        i: 0,
-        depth: 0,
-    };
-    p.ws();
-    let v = p.value()?;
-    p.ws();
-    if p.i < p.s.len() {
-        return Err(p.err("trailing characters after the JSON document"));
+impl Checked {
+    fn enter<E: de::Error>(self) -> Result<Checked, E> {
+        if self.depth >= MAX_DEPTH {
+            return Err(E::custom(format!("nesting deeper than {MAX_DEPTH} levels")));
+        }
+        Ok(Checked {
+            depth: self.depth + 1,
+        })
     }
-    Ok(v)
 }
 
-impl Parser<'_> {
-    fn err(&self, msg: impl Into<String>) -> SyntaxError {
-        let upto = &self.s[..self.i.min(self.s.len())];
-        let line = upto.iter().filter(|&&b| b == b'\n').count() + 1;
-        let start = upto.iter().rposition(|&b| b == b'\n').map_or(0, |k| k + 1);
-        let column = String::from_utf8_lossy(&upto[start..]).chars().count() + 1;
-        SyntaxError {
-            line,
-            column,
-            msg: msg.into(),
-        }
+impl<'de> DeserializeSeed<'de> for Checked {
+    type Value = Value;
+
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<Value, D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de> Visitor<'de> for Checked {
+    type Value = Value;
+
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("a JSON value")
     }
 
-    fn eof(&self, what: &str) -> SyntaxError {
-        self.err(format!("EOF while parsing {what}"))
+    fn visit_bool<E>(self, v: bool) -> Result<Value, E> {
+        Ok(Value::Bool(v))
     }
 
-    fn ws(&mut self) {
-        while let Some(&b) = self.s.get(self.i) {
-            if matches!(b, b' ' | b'\t' | b'\n' | b'\r') {
-                self.i += 1;
-            } else {
-                break;
-            }
-        }
+    fn visit_i64<E>(self, v: i64) -> Result<Value, E> {
+        Ok(Value::Number(v.into()))
     }
 
-    fn value(&mut self) -> Result<Value, SyntaxError> {
-        match self.s.get(self.i) {
-            None => Err(self.eof("a value")),
-            Some(b'{') => self.object(),
-            Some(b'[') => self.array(),
-            Some(b'"') => Ok(Value::String(self.string()?)),
-            Some(b't') => self.literal("true", Value::Bool(true)),
-            Some(b'f') => self.literal("false", Value::Bool(false)),
-            Some(b'n') => self.literal("null", Value::Null),
-            Some(b'-' | b'0'..=b'9') => self.number(),
-            Some(_) => Err(self.err("expected a value")),
-        }
+    fn visit_u64<E>(self, v: u64) -> Result<Value, E> {
+        Ok(Value::Number(v.into()))
     }
 
-    fn literal(&mut self, word: &str, v: Value) -> Result<Value, SyntaxError> {
-        let end = self.i + word.len();
-        if self.s.get(self.i..end) == Some(word.as_bytes()) {
-            self.i = end;
-            Ok(v)
-        } else if end > self.s.len() && word.as_bytes().starts_with(&self.s[self.i..]) {
-            self.i = self.s.len();
-            Err(self.eof("a value"))
-        } else {
-            Err(self.err("expected a value"))
-        }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Value, E> {
+        Number::from_f64(v)
+            .map(Value::Number)
+            .ok_or_else(|| E::custom("number out of range"))
     }
 
-    fn enter(&mut self) -> Result<(), SyntaxError> {
-        self.depth += 1;
-        if self.depth > MAX_DEPTH {
-            return Err(self.err(format!("nesting deeper than {MAX_DEPTH} levels")));
-        }
-        Ok(())
+    fn visit_str<E>(self, v: &str) -> Result<Value, E> {
+        Ok(Value::String(v.to_owned()))
     }
 
-    fn array(&mut self) -> Result<Value, SyntaxError> {
-        self.enter()?;
-        self.i += 1;
+    fn visit_string<E>(self, v: String) -> Result<Value, E> {
+        Ok(Value::String(v))
+    }
+
+    fn visit_unit<E>(self) -> Result<Value, E> {
+        Ok(Value::Null)
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Value, A::Error> {
+        let inner = self.enter()?;
         let mut v = Vec::new();
-        self.ws();
-        if self.s.get(self.i) == Some(&b']') {
-            self.i += 1;
-            self.depth -= 1;
-            return Ok(Value::Array(v));
+        while let Some(x) = seq.next_element_seed(inner)? {
+            v.push(x);
         }
-        loop {
-            self.ws();
-            v.push(self.value()?);
-            self.ws();
-            match self.s.get(self.i) {
-                Some(b',') => self.i += 1,
-                Some(b']') => {
-                    self.i += 1;
-                    self.depth -= 1;
-                    return Ok(Value::Array(v));
-                }
-                None => return Err(self.eof("a list")),
-                Some(_) => return Err(self.err("expected `,` or `]`")),
-            }
-        }
+        Ok(Value::Array(v))
     }
 
-    fn object(&mut self) -> Result<Value, SyntaxError> {
-        self.enter()?;
-        self.i += 1;
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Value, A::Error> {
+        let inner = self.enter()?;
         let mut m = Map::new();
-        self.ws();
-        if self.s.get(self.i) == Some(&b'}') {
-            self.i += 1;
-            self.depth -= 1;
-            return Ok(Value::Object(m));
-        }
-        loop {
-            self.ws();
-            match self.s.get(self.i) {
-                Some(b'"') => {}
-                None => return Err(self.eof("an object")),
-                Some(_) => return Err(self.err("expected a key in double quotes")),
-            }
-            let key_at = self.i;
-            let k = self.string()?;
-            self.ws();
-            match self.s.get(self.i) {
-                Some(b':') => self.i += 1,
-                None => return Err(self.eof("an object")),
-                Some(_) => return Err(self.err("expected `:`")),
-            }
-            self.ws();
-            let v = self.value()?;
+        while let Some(k) = map.next_key::<String>()? {
             if m.contains_key(&k) {
-                self.i = key_at;
-                return Err(self.err(format!("duplicate key `{k}`")));
+                return Err(de::Error::custom(format!("duplicate key `{k}`")));
             }
+            let v = map.next_value_seed(inner)?;
             m.insert(k, v);
-            self.ws();
-            match self.s.get(self.i) {
-                Some(b',') => self.i += 1,
-                Some(b'}') => {
-                    self.i += 1;
-                    self.depth -= 1;
-                    return Ok(Value::Object(m));
-                }
-                None => return Err(self.eof("an object")),
-                Some(_) => return Err(self.err("expected `,` or `}`")),
-            }
         }
-    }
-
-    fn hex4(&mut self) -> Result<u32, SyntaxError> {
-        let h = self
-            .s
-            .get(self.i..self.i + 4)
-            .ok_or_else(|| self.eof("a string"))?;
-        let t = std::str::from_utf8(h).map_err(|_| self.err("invalid \\u escape"))?;
-        let v = u32::from_str_radix(t, 16).map_err(|_| self.err("invalid \\u escape"))?;
-        self.i += 4;
-        Ok(v)
-    }
-
-    fn string(&mut self) -> Result<String, SyntaxError> {
-        self.i += 1; // opening quote
-        let mut out = String::new();
-        let mut run = self.i;
-        loop {
-            let Some(&b) = self.s.get(self.i) else {
-                return Err(self.eof("a string"));
-            };
-            match b {
-                b'"' => {
-                    out.push_str(self.slice(run, self.i)?);
-                    self.i += 1;
-                    return Ok(out);
-                }
-                b'\\' => {
-                    out.push_str(self.slice(run, self.i)?);
-                    self.i += 1;
-                    let Some(&e) = self.s.get(self.i) else {
-                        return Err(self.eof("a string"));
-                    };
-                    self.i += 1;
-                    match e {
-                        b'"' => out.push('"'),
-                        b'\\' => out.push('\\'),
-                        b'/' => out.push('/'),
-                        b'b' => out.push('\u{8}'),
-                        b'f' => out.push('\u{c}'),
-                        b'n' => out.push('\n'),
-                        b'r' => out.push('\r'),
-                        b't' => out.push('\t'),
-                        b'u' => {
-                            let hi = self.hex4()?;
-                            let c = if (0xD800..0xDC00).contains(&hi) {
-                                if self.s.get(self.i..self.i + 2) != Some(b"\\u") {
-                                    return Err(self.err("unpaired surrogate in \\u escape"));
-                                }
-                                self.i += 2;
-                                let lo = self.hex4()?;
-                                if !(0xDC00..0xE000).contains(&lo) {
-                                    return Err(self.err("unpaired surrogate in \\u escape"));
-                                }
-                                0x10000 + ((hi - 0xD800) << 10) + (lo - 0xDC00)
-                            } else if (0xDC00..0xE000).contains(&hi) {
-                                return Err(self.err("unpaired surrogate in \\u escape"));
-                            } else {
-                                hi
-                            };
-                            out.push(
-                                char::from_u32(c).ok_or_else(|| self.err("invalid \\u escape"))?,
-                            );
-                        }
-                        _ => return Err(self.err("invalid escape in a string")),
-                    }
-                    run = self.i;
-                }
-                0..=0x1f => return Err(self.err("control character in a string")),
-                _ => self.i += 1,
-            }
-        }
-    }
-
-    fn slice(&self, a: usize, z: usize) -> Result<&str, SyntaxError> {
-        // The input is a &str and runs end at ASCII bytes, so this cannot fail.
-        std::str::from_utf8(&self.s[a..z]).map_err(|_| self.err("invalid UTF-8 in a string"))
-    }
-
-    fn digits(&mut self) -> usize {
-        let a = self.i;
-        while self.s.get(self.i).is_some_and(u8::is_ascii_digit) {
-            self.i += 1;
-        }
-        self.i - a
-    }
-
-    fn number(&mut self) -> Result<Value, SyntaxError> {
-        let start = self.i;
-        if self.s.get(self.i) == Some(&b'-') {
-            self.i += 1;
-        }
-        match self.s.get(self.i) {
-            Some(b'0') => self.i += 1,
-            Some(b'1'..=b'9') => {
-                self.digits();
-            }
-            None => return Err(self.eof("a number")),
-            Some(_) => return Err(self.err("invalid number")),
-        }
-        let mut float = false;
-        if self.s.get(self.i) == Some(&b'.') {
-            float = true;
-            self.i += 1;
-            if self.digits() == 0 {
-                return Err(if self.i >= self.s.len() {
-                    self.eof("a number")
-                } else {
-                    self.err("invalid number")
-                });
-            }
-        }
-        if matches!(self.s.get(self.i), Some(b'e' | b'E')) {
-            float = true;
-            self.i += 1;
-            if matches!(self.s.get(self.i), Some(b'+' | b'-')) {
-                self.i += 1;
-            }
-            if self.digits() == 0 {
-                return Err(if self.i >= self.s.len() {
-                    self.eof("a number")
-                } else {
-                    self.err("invalid number")
-                });
-            }
-        }
-        let text = self.slice(start, self.i)?;
-        if !float {
-            if let Ok(v) = text.parse::<u64>() {
-                return Ok(Value::Number(v.into()));
-            }
-            if let Ok(v) = text.parse::<i64>() {
-                return Ok(Value::Number(v.into()));
-            }
-        }
-        let v: f64 = text.parse().map_err(|_| self.err("invalid number"))?;
-        match Number::from_f64(v) {
-            Some(n) => Ok(Value::Number(n)),
-            None => {
-                self.i = start;
-                Err(self.err("number out of range"))
-            }
-        }
+        Ok(Value::Object(m))
     }
 }
 
@@ -347,18 +157,43 @@ mod tests {
         );
     }
 
+    /// Every f64 serde_json writes reads back with the same bits: a pseudo-random walk over
+    /// the whole exponent range, plus the edge cases (±0, the subnormals, the extremes).
     #[test]
-    fn floats_read_back_bit_for_bit() {
-        let mut x = 0.1f64;
-        for _ in 0..2000 {
-            x = (x * 1.618_033_988_749_895 + 0.377).fract()
-                * 10f64.powi(((x * 1e6) as i32 % 600) - 300);
+    fn every_written_float_reads_back_bit_identical() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            f64::MIN_POSITIVE / 3.0,
+            5e-324,
+            -5e-324,
+            2.225_073_858_507_201e-308, // largest subnormal
+            f64::MAX,
+            f64::MIN,
+            f64::EPSILON,
+            1.0 - f64::EPSILON / 2.0,
+            9_007_199_254_740_993.0,
+            1e300 * 1.7,
+            0.1,
+            1.0 / 3.0,
+        ];
+        let mut bits = 0x9E37_79B9_7F4A_7C15_u64;
+        for _ in 0..20_000 {
+            // xorshift over the bit patterns: every exponent, subnormals included.
+            bits ^= bits << 13;
+            bits ^= bits >> 7;
+            bits ^= bits << 17;
+            let x = f64::from_bits(bits);
+            if x.is_finite() {
+                xs.push(x);
+            }
+        }
+        for x in xs {
             let t = serde_json::to_string(&x).unwrap();
-            assert_eq!(
-                parse(&t).unwrap().as_f64().unwrap().to_bits(),
-                x.to_bits(),
-                "{t}"
-            );
+            let back = parse(&format!("[{t}]")).unwrap()[0].as_f64().unwrap();
+            assert_eq!(back.to_bits(), x.to_bits(), "{t}");
         }
     }
 
@@ -387,9 +222,31 @@ mod tests {
         ] {
             assert!(parse(bad).is_err(), "accepted {bad:?}");
         }
-        let deep = format!("{}{}", "[".repeat(200), "]".repeat(200));
-        assert!(parse(&deep).unwrap_err().msg.contains("nesting"));
         let e = parse("{\n  \"a\": [1,\n  2,,]}").unwrap_err();
         assert_eq!((e.line, e.column), (3, 5));
+    }
+
+    #[test]
+    fn a_duplicate_key_anywhere_is_an_error_naming_it_and_its_line() {
+        let e = parse("{\"a\": 1,\n \"b\": [{\"k\": 1},\n {\"k\": 2, \"k\": 3}]}").unwrap_err();
+        assert_eq!(e.msg, "duplicate key `k`");
+        assert_eq!(e.line, 3);
+        assert!(
+            parse("{\"k\": {\"k\": 1}}").is_ok(),
+            "same key at two levels"
+        );
+    }
+
+    #[test]
+    fn nesting_is_capped_at_max_depth() {
+        let ok = format!("{}{}", "[".repeat(MAX_DEPTH), "]".repeat(MAX_DEPTH));
+        assert!(parse(&ok).is_ok());
+        let objs = format!("{}1{}", "{\"a\":".repeat(MAX_DEPTH), "}".repeat(MAX_DEPTH));
+        assert!(parse(&objs).is_ok());
+        let deep = format!("{}{}", "[".repeat(MAX_DEPTH + 1), "]".repeat(MAX_DEPTH + 1));
+        let e = parse(&deep).unwrap_err();
+        assert!(e.msg.contains("nesting deeper than 128"), "{}", e.msg);
+        let hostile = format!("{}{}", "[".repeat(100_000), "]".repeat(100_000));
+        assert!(parse(&hostile).unwrap_err().msg.contains("nesting"));
     }
 }

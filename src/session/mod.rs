@@ -14,9 +14,10 @@
 //! * JSON, `"format": "softpid-session"`, `"schema_version": 2`, keys in the declaration
 //!   order of the structs (no hash maps), so files diff cleanly and a second save of a
 //!   loaded file is byte-identical;
-//! * floats round-trip exactly (shortest representation on write, a correctly rounded
-//!   reader, [`json`]); NaN and ±∞ are never written: [`Session::save`] validates first, and values that
-//!   can be infinite or absent (margins, error constants) are `Option`s, written as `null`;
+//! * floats round-trip exactly (shortest representation on write, serde_json's correctly
+//!   rounded `float_roundtrip` reader, [`json`]); duplicate keys are an error; NaN and ±∞
+//!   are never written: [`Session::save`] validates first, and values that can be infinite
+//!   or absent (margins, error constants) are `Option`s, written as `null`;
 //! * units as everywhere in softpid: `ts` and times in s, `u` in actuation units, `y` = ΔR in
 //!   cm, frequencies in rad/s, polynomials in q⁻¹.
 //!
@@ -31,7 +32,8 @@
 //! * [`validate`] — every field checked, errors carry the JSON path
 //!   (`experiment.design.hold: expected a positive number, found -1`).
 //! * [`finite`] — the generic check that no number anywhere in a session is NaN or ±∞.
-//! * [`json`] — the exact JSON reader (floats parsed correctly rounded).
+//! * [`json`] — the JSON reader: serde_json (`float_roundtrip`) plus one validating pass
+//!   (duplicate keys rejected, nesting capped).
 //! * [`migrate`] — schema migrations (v0 → v1 → v2).
 //! * [`pipeline`] — re-run a session's steps from its settings and seeds (reproducibility,
 //!   the example session).
