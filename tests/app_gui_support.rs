@@ -3,6 +3,8 @@
 //! prompt) and the jobs' `Waker`. Driven headlessly, as a front end would.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -17,9 +19,7 @@ fn root() -> PathBuf {
 
 /// The app on the Tune step with the ARMAX(2) test model and Ziegler–Nichols gains.
 fn tuned(dir: &std::path::Path) -> App {
-    let text = std::fs::read_to_string(root().join("tests/data/reference/closedloop/armax2.json"))
-        .unwrap();
-    let m: Model = serde_json::from_str(&text).unwrap();
+    let m: Model = common::closedloop_model("armax2");
     let mut a = App::with_assets(root().join("assets/fingers"), dir.join("sessions"));
     a.autosave_enabled = false;
     a.apply(Action::UseModel(Box::new(m)));

@@ -5,6 +5,8 @@
 //! the exports as background jobs.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -21,9 +23,7 @@ fn app_in(dir: &Path) -> App {
 }
 
 fn model() -> Model {
-    let text = std::fs::read_to_string(root().join("tests/data/reference/closedloop/armax2.json"))
-        .unwrap();
-    serde_json::from_str(&text).unwrap()
+    common::closedloop_model("armax2")
 }
 
 /// Select the field `id` of the current step.

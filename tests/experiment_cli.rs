@@ -2,6 +2,8 @@
 //! with a sentence naming the flag, file or field, and leave an existing output untouched.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -22,7 +24,7 @@ fn stderr(o: &Output) -> String {
 
 /// The reference data copied into the repository (`tests/data/reference`).
 fn reference_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/reference")
+    common::data("reference")
 }
 
 #[test]

@@ -2,6 +2,8 @@
 //! exact round trip (property test).
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use proptest::prelude::*;
@@ -13,7 +15,7 @@ use softpid::experiment::{
 /// The reference data copied into the repository (`tests/data/reference`, provenance in its
 /// README).
 fn reference_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/reference")
+    common::data("reference")
 }
 
 fn held_before() -> ReadOptions {

@@ -4,7 +4,6 @@
 
 mod ident_common;
 
-use std::path::Path;
 use std::process::{Command, Output};
 
 use serde_json::Value;
@@ -251,7 +250,7 @@ fn a_separate_validation_file_is_used_for_val_fit() {
 /// tip mass, PRBS seed 2), checked the way the acceptance checks prbs_seed1.csv.
 #[test]
 fn other_pybullet_records_recommend_an_order_with_validation_fit_above_75_percent() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/reference/pybullet");
+    let dir = ident_common::data("reference/pybullet");
     let files = [
         "somo_prbs_seed2.csv",
         "stiff_short_prbs_seed1.csv",

@@ -470,9 +470,7 @@ fn a_folding_chain_reports_divergence_instead_of_nan() {
 /// Agreement on fingers and seeds beyond `tests/data/reference` (`tests/data/reference/pybullet/`, made with
 /// the peers' PyBullet script; see its README).
 fn agreement(finger: Option<&str>, file: &str, settings: &SimSettings) -> (f64, f64, Vec<f64>) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/reference/pybullet")
-        .join(file);
+    let path = common::reference(&format!("pybullet/{file}"));
     let text = std::fs::read_to_string(path).unwrap();
     let rows: Vec<Vec<f64>> = text
         .lines()

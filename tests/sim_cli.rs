@@ -2,6 +2,8 @@
 //! trace file, exit code 2 with one sentence naming the flag or file on bad input.
 #![allow(clippy::unwrap_used, missing_docs)]
 
+mod common;
+
 use std::process::Command;
 
 fn bin() -> Command {
@@ -9,10 +11,9 @@ fn bin() -> Command {
 }
 
 fn data(name: &str) -> String {
-    format!(
-        "{}/tests/data/reference/closedloop/{name}",
-        env!("CARGO_MANIFEST_DIR")
-    )
+    common::reference(&format!("closedloop/{name}"))
+        .display()
+        .to_string()
 }
 
 const ZN: &str = "66.577,816.438,1.3573";

@@ -2,6 +2,8 @@
 //! (plus smaller ones, which get the "terminal too small" message), on every screen.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use std::path::PathBuf;
 
 use ratatui::Terminal;
@@ -114,16 +116,9 @@ fn clicks_on_the_stepper_and_on_fields_select_them() {
 #[test]
 fn every_screen_renders_at_every_size_without_panicking() {
     let mut a = app();
-    a.apply(Action::UseModel(Box::new(
-        serde_json::from_str(
-            &std::fs::read_to_string(
-                PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-                    .join("tests/data/reference/closedloop/armax2.json"),
-            )
-            .unwrap(),
-        )
-        .unwrap(),
-    )));
+    a.apply(Action::UseModel(Box::new(common::closedloop_model(
+        "armax2",
+    ))));
     for step in Step::ALL {
         a.apply(Action::GoTo(step));
         for (w, h) in [

@@ -290,12 +290,8 @@ fn a_schema_1_session_migrates_to_2_and_reopens() {
 
 #[test]
 fn one_model_and_settings_give_bit_identical_gains_and_margins_through_every_face() {
-    let model_path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/reference/closedloop/armax2.json"
-    );
-    let model: softpid::ident::Model =
-        serde_json::from_str(&std::fs::read_to_string(model_path).unwrap()).unwrap();
+    let model_path = &common::closedloop("armax2").display().to_string();
+    let model: softpid::ident::Model = common::closedloop_model("armax2");
     // 1. softpid tune --json (ZN PID + extra integrator: the default controller settings).
     let o = Command::new(bin())
         .args([

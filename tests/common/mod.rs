@@ -1,18 +1,44 @@
-//! Helpers shared by the integration tests: the reference files of `tests/data/reference`
-//! (provenance in its README) and the fit criterion used to compare signals.
+//! Helpers shared by the integration tests. This is the one place that locates test data:
+//! [`data`] (any file under `tests/data/`), [`reference`] (`tests/data/reference/`, provenance
+//! in its README) and the reference closed-loop models ([`closedloop`],
+//! [`closedloop_model`]); a missing file is a failure naming it. The domain helpers
+//! (`tests/*_common`) include this module and call it. Also here: the fit criterion used to
+//! compare signals, the skip rule for optional tools and the C compile-and-run harness.
 #![allow(dead_code, clippy::unwrap_used)]
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
+/// The repository root (`CARGO_MANIFEST_DIR`).
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Path of a file (or directory) under `tests/data/`; panics naming it when it is missing.
+pub fn data(rel: &str) -> PathBuf {
+    let p = root().join("tests/data").join(rel);
+    assert!(p.exists(), "test data file {} is missing", p.display());
+    p
+}
+
 /// Path of a file under `tests/data/reference/`; panics naming it when it is missing.
 pub fn reference(rel: &str) -> PathBuf {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/reference")
-        .join(rel);
+    let p = data("reference").join(rel);
     assert!(p.is_file(), "reference file {} is missing", p.display());
     p
+}
+
+/// Path of the reference closed-loop model `tests/data/reference/closedloop/NAME.json`
+/// (model-file shape plus a `note` key, which the loader ignores).
+pub fn closedloop(name: &str) -> PathBuf {
+    reference(&format!("closedloop/{name}.json"))
+}
+
+/// The reference closed-loop model `NAME`, loaded and validated as `softpid tune --model`
+/// loads a model file.
+pub fn closedloop_model(name: &str) -> softpid::ident::Model {
+    softpid::cli::tune::load_model(&closedloop(name)).unwrap()
 }
 
 /// A numeric CSV file with a header: (column names, rows).

@@ -1,25 +1,21 @@
-//! Shared helpers of the control tests: the reference models
-//! (`tests/data/reference/closedloop/*.json`: model-file shape plus a `note` key, which the
-//! loader ignores) and the python-control anchor plant of `tests/data/reference/README.md`.
+//! Shared helpers of the control tests: the reference models (located and loaded by
+//! `tests/common`) and the python-control anchor plant of `tests/data/reference/README.md`.
 #![allow(dead_code, clippy::unwrap_used)]
 
 use softpid::control::{Poly, Tf};
 use softpid::ident::Model;
 
-/// Path of a reference closed-loop model.
+#[path = "../common/mod.rs"]
+mod common;
+
+/// Path of a reference closed-loop model ([`common::closedloop`]).
 pub fn closedloop_path(name: &str) -> String {
-    format!(
-        "{}/tests/data/reference/closedloop/{name}.json",
-        env!("CARGO_MANIFEST_DIR")
-    )
+    common::closedloop(name).display().to_string()
 }
 
 /// Load and validate a reference model (unknown keys such as `note` are ignored).
 pub fn load_model(name: &str) -> Model {
-    let text = std::fs::read_to_string(closedloop_path(name)).unwrap();
-    let m: Model = serde_json::from_str(&text).unwrap();
-    m.validate().unwrap();
-    m
+    common::closedloop_model(name)
 }
 
 /// The anchor plant G(z) = (0.9536e-3 q⁻¹ − 0.1331e-3 q⁻²)/(1 − 1.8962q⁻¹ + 0.9734q⁻²).

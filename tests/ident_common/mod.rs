@@ -3,7 +3,7 @@
 //! with the reference design (25/30 random binary, 10-sample hold, σ_e = 0.00559).
 #![allow(dead_code, clippy::unwrap_used, missing_docs)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -23,14 +23,11 @@ pub const CRB_KNOWN: [f64; 5] = [0.0138207, 0.0114258, 0.000167207, 0.00018603, 
 pub const CRB_UNKNOWN: [f64; 5] = [0.0142864, 0.012033, 0.000191264, 0.00020886, 0.0140819];
 pub const PNAMES: [&str; 5] = ["a1", "a2", "b0", "b1", "c1"];
 
-/// A reference file under `tests/data/reference/` (provenance in its README).
-pub fn reference(rel: &str) -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/reference")
-        .join(rel);
-    assert!(p.is_file(), "reference file {} is missing", p.display());
-    p
-}
+#[path = "../common/mod.rs"]
+mod common;
+
+#[allow(unused_imports)] // each test binary uses some of them
+pub use common::{data, reference};
 
 /// Read a `t,u,y[,…]` CSV (header line first) into a dataset; `held_before` shifts u one row
 /// earlier and drops the last row, as `--held-before` (`experiment::read_csv`) does.

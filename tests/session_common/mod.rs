@@ -4,13 +4,12 @@
 
 use softpid::session::{Session, pipeline};
 
+#[path = "../common/mod.rs"]
+mod common;
+
 /// The reference ARMAX(3) model of the thesis workflow (tests/data/reference/closedloop).
 pub fn reference_model() -> softpid::ident::Model {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/reference/closedloop/armax3.json"
-    );
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+    common::closedloop_model("armax3")
 }
 
 /// The default scenario with every step run (experiment, identification, tuning).

@@ -1,17 +1,17 @@
 //! Helpers of the closed-loop tests: the thesis reference models (copies in
-//! `tests/data/reference/closedloop/`, loaded with the `tune` subcommand's loader) and the candidate
+//! `tests/data/reference/closedloop/`, located and loaded by `tests/common`) and the candidate
 //! set built from them.
 #![allow(dead_code, clippy::unwrap_used)]
 
 use softpid::ident::Model;
 use softpid::sim::candidates::{CandidateModels, NamedModel};
 
-/// A reference model from `tests/data/reference/closedloop/NAME.json`.
+#[path = "../common/mod.rs"]
+mod common;
+
+/// A reference model from `tests/data/reference/closedloop/NAME.json` ([`common::closedloop_model`]).
 pub fn model(name: &str) -> Model {
-    let p = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/reference/closedloop")
-        .join(format!("{name}.json"));
-    softpid::cli::tune::load_model(&p).unwrap()
+    common::closedloop_model(name)
 }
 
 /// ARMAX(2) recommended, ARMAX(3) its neighbour, ARX(2,2) for the baseline.
