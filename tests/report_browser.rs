@@ -7,8 +7,9 @@
 
 use std::process::Command;
 
-mod common;
 mod session_common;
+
+use session_common::common;
 
 fn chromium() -> Option<&'static str> {
     ["chromium", "chromium-browser", "google-chrome"]

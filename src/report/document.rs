@@ -21,17 +21,8 @@ pub enum Block {
     },
     /// A paragraph of plain text.
     Para(String),
-    /// A table; `marked` rows are highlighted (the recommended order).
-    Table {
-        /// Column titles.
-        head: Vec<String>,
-        /// Rows of cells.
-        rows: Vec<Vec<String>>,
-        /// Index of the highlighted row.
-        marked: Option<usize>,
-        /// Caption.
-        caption: String,
-    },
+    /// A table.
+    Table(Table),
     /// A figure: SVG file name, caption and the SVG text.
     Figure {
         /// File name (`fig-prbs.svg`).
@@ -50,6 +41,19 @@ pub enum Block {
     },
 }
 
+/// A table with its caption; the `marked` row is highlighted (the recommended order).
+#[derive(Debug, Clone)]
+pub struct Table {
+    /// Column titles.
+    pub head: Vec<String>,
+    /// Rows of cells.
+    pub rows: Vec<Vec<String>>,
+    /// Index of the highlighted row.
+    pub marked: Option<usize>,
+    /// Caption.
+    pub caption: String,
+}
+
 /// A rendered report.
 #[derive(Debug, Clone)]
 pub struct Report {
@@ -59,6 +63,42 @@ pub struct Report {
     pub blocks: Vec<Block>,
     /// The controller as C, when the session has a tuned controller.
     pub c_source: Option<String>,
+}
+
+/// An output format: how each kind of [`Block`] is written. [`Report::write_to`] walks the
+/// blocks once, in order, for every format.
+pub trait Writer {
+    /// The start of the document, with its title.
+    fn begin(&mut self, title: &str);
+    /// A heading (level 2, or 3 with `sub`).
+    fn heading(&mut self, text: &str, sub: bool);
+    /// A paragraph.
+    fn para(&mut self, text: &str);
+    /// A table.
+    fn table(&mut self, t: &Table);
+    /// A figure: its file name, caption and SVG document.
+    fn figure(&mut self, file: &str, caption: &str, svg: &str);
+    /// Preformatted text with a language hint.
+    fn code(&mut self, lang: &str, text: &str);
+    /// The end of the document.
+    fn end(&mut self);
+}
+
+impl Report {
+    /// Write the report in the format of `w`.
+    pub fn write_to(&self, w: &mut impl Writer) {
+        w.begin(&self.title);
+        for b in &self.blocks {
+            match b {
+                Block::Heading { text, sub } => w.heading(text, *sub),
+                Block::Para(t) => w.para(t),
+                Block::Table(t) => w.table(t),
+                Block::Figure { file, caption, svg } => w.figure(file, caption, svg),
+                Block::Code { lang, text } => w.code(lang, text),
+            }
+        }
+        w.end();
+    }
 }
 
 /// Append a figure: `f` rendered to SVG, saved as `file`, shown with `caption`.
@@ -106,12 +146,12 @@ pub(crate) fn table(
     rows: Vec<Vec<String>>,
     marked: Option<usize>,
 ) {
-    blocks.push(Block::Table {
+    blocks.push(Block::Table(Table {
         head: head.iter().map(|s| s.to_string()).collect(),
         rows,
         marked,
         caption: caption.into(),
-    });
+    }));
 }
 
 /// A computation error as a [`ReportError::Render`].

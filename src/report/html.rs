@@ -4,7 +4,7 @@
 
 use std::fmt::Write as _;
 
-use super::document::{Block, Report};
+use super::document::{Report, Table, Writer};
 
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
@@ -22,71 +22,81 @@ pre{background:#f6f8fa;padding:.8em;overflow-x:auto;font-size:.85em;border:1px s
 
 /// The report as one self-contained HTML document.
 pub fn to_html(r: &Report) -> String {
-    let mut o = String::new();
-    let _ = write!(
-        o,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>\n{CSS}\n</style>\n</head>\n<body>\n<h1>{}</h1>\n",
-        esc(&r.title),
-        esc(&r.title)
-    );
-    for b in &r.blocks {
-        match b {
-            Block::Heading { text, sub } => {
-                let t = if *sub { "h3" } else { "h2" };
-                let _ = writeln!(o, "<{t}>{}</{t}>", esc(text));
-            }
-            Block::Para(t) => {
-                let _ = writeln!(o, "<p>{}</p>", esc(t));
-            }
-            Block::Table {
-                head,
-                rows,
-                marked,
-                caption,
-            } => {
-                let _ = writeln!(
-                    o,
-                    "<table>\n<caption>{}</caption>\n<tr>{}</tr>",
-                    esc(caption),
-                    head.iter()
-                        .map(|h| format!("<th>{}</th>", esc(h)))
-                        .collect::<String>()
-                );
-                for (i, row) in rows.iter().enumerate() {
-                    let cls = if Some(i) == *marked {
-                        " class=\"marked\""
-                    } else {
-                        ""
-                    };
-                    let _ = writeln!(
-                        o,
-                        "<tr{cls}>{}</tr>",
-                        row.iter()
-                            .map(|c| format!("<td>{}</td>", esc(c)))
-                            .collect::<String>()
-                    );
-                }
-                o.push_str("</table>\n");
-            }
-            Block::Figure { file, caption, svg } => {
-                let body = svg.find("<svg").map_or(svg.as_str(), |i| &svg[i..]);
-                let _ = writeln!(
-                    o,
-                    "<figure id=\"{}\">\n{body}\n<figcaption>{}</figcaption>\n</figure>",
-                    esc(file.trim_end_matches(".svg")),
-                    esc(caption)
-                );
-            }
-            Block::Code { lang, text } => {
-                let _ = writeln!(
-                    o,
-                    "<pre><code class=\"language-{}\">{}</code></pre>",
-                    esc(lang),
-                    esc(text)
-                );
-            }
-        }
+    let mut h = Html(String::new());
+    r.write_to(&mut h);
+    h.0
+}
+
+/// The HTML text being written.
+struct Html(String);
+
+impl Writer for Html {
+    fn begin(&mut self, title: &str) {
+        let _ = write!(
+            self.0,
+            "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>\n{CSS}\n</style>\n</head>\n<body>\n<h1>{}</h1>\n",
+            esc(title),
+            esc(title)
+        );
     }
-    o.push_str("</body>\n</html>\n");
-    o
+
+    fn heading(&mut self, text: &str, sub: bool) {
+        let t = if sub { "h3" } else { "h2" };
+        let _ = writeln!(self.0, "<{t}>{}</{t}>", esc(text));
+    }
+
+    fn para(&mut self, text: &str) {
+        let _ = writeln!(self.0, "<p>{}</p>", esc(text));
+    }
+
+    fn table(&mut self, t: &Table) {
+        let o = &mut self.0;
+        let _ = writeln!(
+            o,
+            "<table>\n<caption>{}</caption>\n<tr>{}</tr>",
+            esc(&t.caption),
+            t.head
+                .iter()
+                .map(|h| format!("<th>{}</th>", esc(h)))
+                .collect::<String>()
+        );
+        for (i, row) in t.rows.iter().enumerate() {
+            let cls = if Some(i) == t.marked {
+                " class=\"marked\""
+            } else {
+                ""
+            };
+            let _ = writeln!(
+                o,
+                "<tr{cls}>{}</tr>",
+                row.iter()
+                    .map(|c| format!("<td>{}</td>", esc(c)))
+                    .collect::<String>()
+            );
+        }
+        o.push_str("</table>\n");
+    }
+
+    fn figure(&mut self, file: &str, caption: &str, svg: &str) {
+        let body = svg.find("<svg").map_or(svg, |i| &svg[i..]);
+        let _ = writeln!(
+            self.0,
+            "<figure id=\"{}\">\n{body}\n<figcaption>{}</figcaption>\n</figure>",
+            esc(file.trim_end_matches(".svg")),
+            esc(caption)
+        );
+    }
+
+    fn code(&mut self, lang: &str, text: &str) {
+        let _ = writeln!(
+            self.0,
+            "<pre><code class=\"language-{}\">{}</code></pre>",
+            esc(lang),
+            esc(text)
+        );
+    }
+
+    fn end(&mut self) {
+        self.0.push_str("</body>\n</html>\n");
+    }
 }

@@ -4,7 +4,7 @@
 
 use std::fmt::Write as _;
 
-use super::document::{Block, Report};
+use super::document::{Report, Table, Writer};
 
 fn md_cell(s: &str) -> String {
     s.replace('|', "\\|").replace('\n', " ")
@@ -12,56 +12,66 @@ fn md_cell(s: &str) -> String {
 
 /// The report as Markdown (figures linked as the SVG files next to it).
 pub fn to_markdown(r: &Report) -> String {
-    let mut o = format!("# {}\n\n", r.title);
-    for b in &r.blocks {
-        match b {
-            Block::Heading { text, sub } => {
-                let _ = writeln!(o, "{} {text}\n", if *sub { "###" } else { "##" });
-            }
-            Block::Para(t) => {
-                let _ = writeln!(o, "{t}\n");
-            }
-            Block::Table {
-                head,
-                rows,
-                marked,
-                caption,
-            } => {
-                let _ = writeln!(o, "**{caption}**\n");
-                let _ = writeln!(
-                    o,
-                    "| {} |",
-                    head.iter()
-                        .map(|h| md_cell(h))
-                        .collect::<Vec<_>>()
-                        .join(" | ")
-                );
-                let _ = writeln!(o, "|{}", "---|".repeat(head.len()));
-                for (i, row) in rows.iter().enumerate() {
-                    let cells: Vec<String> = row
-                        .iter()
-                        .map(|c| {
-                            if Some(i) == *marked {
-                                format!("**{}**", md_cell(c))
-                            } else {
-                                md_cell(c)
-                            }
-                        })
-                        .collect();
-                    let _ = writeln!(o, "| {} |", cells.join(" | "));
-                }
-                if marked.is_some() {
-                    o.push_str("\n(bold row: recommended)\n");
-                }
-                o.push('\n');
-            }
-            Block::Figure { file, caption, .. } => {
-                let _ = writeln!(o, "![{}]({file})\n\n*{caption}*\n", md_cell(caption));
-            }
-            Block::Code { lang, text } => {
-                let _ = writeln!(o, "```{lang}\n{}\n```\n", text.trim_end());
-            }
-        }
+    let mut m = Markdown(String::new());
+    r.write_to(&mut m);
+    m.0
+}
+
+/// The Markdown text being written.
+struct Markdown(String);
+
+impl Writer for Markdown {
+    fn begin(&mut self, title: &str) {
+        let _ = write!(self.0, "# {title}\n\n");
     }
-    o
+
+    fn heading(&mut self, text: &str, sub: bool) {
+        let _ = writeln!(self.0, "{} {text}\n", if sub { "###" } else { "##" });
+    }
+
+    fn para(&mut self, text: &str) {
+        let _ = writeln!(self.0, "{text}\n");
+    }
+
+    fn table(&mut self, t: &Table) {
+        let o = &mut self.0;
+        let _ = writeln!(o, "**{}**\n", t.caption);
+        let _ = writeln!(
+            o,
+            "| {} |",
+            t.head
+                .iter()
+                .map(|h| md_cell(h))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        );
+        let _ = writeln!(o, "|{}", "---|".repeat(t.head.len()));
+        for (i, row) in t.rows.iter().enumerate() {
+            let cells: Vec<String> = row
+                .iter()
+                .map(|c| {
+                    if Some(i) == t.marked {
+                        format!("**{}**", md_cell(c))
+                    } else {
+                        md_cell(c)
+                    }
+                })
+                .collect();
+            let _ = writeln!(o, "| {} |", cells.join(" | "));
+        }
+        if t.marked.is_some() {
+            o.push_str("\n(bold row: recommended)\n");
+        }
+        o.push('\n');
+    }
+
+    fn figure(&mut self, file: &str, caption: &str, _svg: &str) {
+        let _ = writeln!(self.0, "![{}]({file})\n\n*{caption}*\n", md_cell(caption));
+    }
+
+    fn code(&mut self, lang: &str, text: &str) {
+        let _ = writeln!(self.0, "```{lang}\n{}\n```\n", text.trim_end());
+    }
+
+    fn end(&mut self) {}
 }

@@ -5,7 +5,7 @@
 use softpid::session::{Session, pipeline};
 
 #[path = "../common/mod.rs"]
-mod common;
+pub mod common;
 
 /// The reference ARMAX(3) model of the thesis workflow (tests/data/reference/closedloop).
 pub fn reference_model() -> softpid::ident::Model {
