@@ -3,9 +3,12 @@
 //! as ready-to-paste C (`softpid_controller.c`).
 //!
 //! The report is built once as a list of [`Block`]s (headings, paragraphs, tables, figures,
-//! code) and written in both formats from that list, so HTML and Markdown say the same.
-//! Every figure has axis titles with units and a caption. Steps that have not run yet in the
-//! session get a sentence saying so instead of their section's figures.
+//! code; [`document`]) by one file per section (`sections/`: overview, finger, experiment,
+//! identification, controller selection, controller, closed loop on the finger), each
+//! rendering what the session holds, and written in both formats from that list
+//! ([`html`], [`markdown`]: one [`document::Writer`] each), so HTML and Markdown say the
+//! same. Every figure has axis titles with units and a caption. Steps that have not run yet
+//! in the session get a sentence saying so instead of their section's figures.
 //!
 //! Units: t in s, u in actuation units, y = ΔR in cm, ω in rad/s, f in Hz, magnitudes in dB,
 //! phases in degrees.
@@ -29,7 +32,7 @@ pub mod markdown;
 mod sections;
 mod text;
 
-pub use document::{Block, Report};
+pub use document::{Block, Report, Table};
 pub use html::to_html;
 pub use markdown::to_markdown;
 
