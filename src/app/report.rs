@@ -127,7 +127,7 @@ impl App {
 
     /// Export the controller as a C source file.
     pub(crate) fn export_c(&mut self, file: PathBuf) {
-        let Some(r) = &self.session.controller.result else {
+        let Some(src) = crate::report::ccode::session_source(&self.session) else {
             self.say(Level::Error, "no controller yet: tune one in step 5");
             return;
         };
@@ -135,10 +135,9 @@ impl App {
             self.say(Level::Error, "no file given");
             return;
         }
-        let src = crate::report::ccode::c_source(&r.pid, &self.session.name);
         self.spawn(JobKind::Export, 0, move |_| {
-            std::fs::write(&file, src)
-                .map_err(|e| AppError::failed(format!("cannot write {}", file.display()), e))?;
+            crate::fsio::write_atomic(&file, src.as_bytes())
+                .map_err(|e| AppError::failed(format!("cannot write {}", file.display()), e.source))?;
             Ok(JobOutput::Written(vec![file]))
         });
     }

@@ -23,6 +23,22 @@ pub fn c_double(v: f64) -> String {
     }
 }
 
+/// The C source of the session's controller, as the report and the app's export write it:
+/// [`c_source`] of the stored controller, headed "NOT VERIFIED on the plant" when the
+/// verification found no qualifying candidate and the tuned design was kept (None without a
+/// controller).
+pub fn session_source(s: &crate::session::Session) -> Option<String> {
+    let cfg = &s.controller.result.as_ref()?.pid;
+    let src = c_source(cfg, &s.name);
+    Some(match &s.verification.adopted {
+        Some(a) if a.kind == crate::session::AdoptionKind::NoneQualified => format!(
+            "/* NOT VERIFIED on the plant: {}. This is the tuned design ({}), not a qualified controller. */\n{src}",
+            a.verdict, a.name
+        ),
+        _ => src,
+    })
+}
+
 /// The C source implementing `cfg` (`name` goes into the header comment).
 pub fn c_source(cfg: &PidConfig, name: &str) -> String {
     let mut o = String::new();
