@@ -31,6 +31,7 @@ pub mod experiment;
 pub mod gui;
 pub mod ident;
 pub mod plant;
+pub mod poly;
 pub mod report;
 pub mod session;
 pub mod sim;

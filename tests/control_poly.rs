@@ -3,8 +3,8 @@
 #![allow(clippy::unwrap_used)]
 
 use proptest::prelude::*;
-use softpid::control::roots::{RootMethod, is_schur_stable, roots_with};
 use softpid::control::{C64, Poly};
+use softpid::poly::roots::{RootMethod, is_schur_stable, roots_with};
 
 #[test]
 fn coefficients_are_ascending_and_q_inverse_form_round_trips() {

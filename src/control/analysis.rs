@@ -17,9 +17,9 @@ use serde::{Deserialize, Serialize};
 use super::ControlError;
 use super::margins::{Margins, margins};
 use super::pid::Pid;
-use super::poly::{C64, Poly};
-use super::roots::is_schur_stable;
 use super::tf::Tf;
+use crate::poly::roots::is_schur_stable;
+use crate::poly::{C64, Poly};
 
 /// Loop type and error constants (`None` = infinite).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

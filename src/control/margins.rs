@@ -23,10 +23,10 @@
 use serde::{Deserialize, Serialize};
 
 use super::ControlError;
-use super::poly::Poly;
 use super::tf::Tf;
 use super::ultimate::{Crossing, crossings};
 use super::unitcircle::{polish_mag_root, re_poly, real_roots_in_unit_interval, unit};
+use crate::poly::Poly;
 
 /// Gain and phase margins, crossover frequencies and the maximum sensitivity of a loop.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

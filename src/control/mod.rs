@@ -4,7 +4,7 @@
 //! Conventions (docs/architecture.md §3):
 //!
 //! * Models are stored in q⁻¹ (`A y = q⁻ⁿᵏ B u + C e`); everything here works with
-//!   polynomials in z (see [`poly`] for the coefficient ordering and the conversions).
+//!   polynomials in z (see [`crate::poly`] for the coefficient ordering and the conversions).
 //! * Sample time `ts` in s; frequencies ω in rad/s, so z = e^{jω·ts}; periods in s.
 //! * PID, parallel form: C(z) = kp + ki·Ts/(z−1) + kd·(z−1)/Ts (forward Euler as written;
 //!   other discretisations selectable), optional extra integrator Ts/(z−1) for zero ramp
@@ -21,20 +21,18 @@ pub mod design;
 pub mod margins;
 pub mod optimise;
 pub mod pid;
-pub mod poly;
 pub mod response;
 pub mod rlocus;
 pub mod robust;
-pub mod roots;
 pub mod tf;
 pub mod tuning;
 pub mod ultimate;
 pub mod unitcircle;
 
+pub use crate::poly::{C64, Poly};
 pub use analysis::{ClosedLoopPole, ErrorConstants, LoopAnalysis};
 pub use margins::Margins;
 pub use pid::{AntiWindup, Derivative, Integrator, Pid, PidConfig};
-pub use poly::{C64, Poly};
 pub use rlocus::{LocusGain, LocusProblem, RootLocus};
 pub use tf::Tf;
 pub use tuning::{Gains, TuningRule};
@@ -99,4 +97,17 @@ pub enum ControlError {
         "the plant has direct feedthrough (nk = 0): the loop u_k = C(r_k − y_k), y_k = G u_k is algebraic; models of the finger have nk ≥ 1 (docs/architecture.md §3)"
     )]
     AlgebraicLoop,
+}
+
+impl From<crate::poly::PolyError> for ControlError {
+    /// The polynomial layer's errors in this layer's words (same messages as before the
+    /// polynomial module moved to `crate::poly`).
+    fn from(e: crate::poly::PolyError) -> Self {
+        use crate::poly::PolyError;
+        match e {
+            PolyError::NotFinite => ControlError::NotFinite { what: "polynomial" },
+            PolyError::ZeroPolynomial => ControlError::ZeroDenominator,
+            PolyError::NotConverged { degree } => ControlError::RootsNotConverged { degree },
+        }
+    }
 }

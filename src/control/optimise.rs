@@ -19,9 +19,9 @@ use super::ControlError;
 use super::margins::max_sensitivity;
 use super::pid::Pid;
 use super::response::thesis_ramp;
-use super::roots::is_schur_stable;
 use super::tf::Tf;
 use super::tuning::Gains;
+use crate::poly::roots::is_schur_stable;
 
 /// What the tuner minimises.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -59,9 +59,9 @@
 use serde::{Deserialize, Serialize};
 
 use super::ControlError;
-use super::poly::Poly;
 use super::tf::Tf;
 use super::tuning::Gains;
+use crate::poly::Poly;
 
 /// Discretisation of the integral term.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

@@ -20,10 +20,10 @@ use serde::{Deserialize, Serialize};
 
 use super::ControlError;
 use super::pid::Pid;
-use super::poly::{C64, Poly};
-use super::roots::{aberth, aberth_refine, is_schur_stable};
 use super::tf::Tf;
 use super::ultimate::{self, Crossing, UltimatePoint};
+use crate::poly::roots::{aberth, aberth_refine, is_schur_stable};
+use crate::poly::{C64, Poly};
 
 /// Which quantity the locus varies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -224,7 +224,7 @@ impl LocusProblem {
         {
             return Ok(r);
         }
-        p.roots()
+        Ok(p.roots()?)
     }
 
     /// Poles at the given gains (ascending order recommended), sorted into branches.

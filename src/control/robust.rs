@@ -17,9 +17,9 @@ use serde::{Deserialize, Serialize};
 use super::ControlError;
 use super::margins::max_sensitivity;
 use super::pid::Pid;
-use super::roots::is_schur_stable;
 use super::tf::Tf;
 use crate::ident::Model;
+use crate::poly::roots::is_schur_stable;
 
 /// Outcome of [`robust_check`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

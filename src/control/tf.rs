@@ -23,8 +23,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::ControlError;
-use super::poly::{C64, Poly, real_factor};
 use crate::ident::Model;
+use crate::poly::{C64, Poly, real_factor};
 
 /// A discrete transfer function N(z)/D(z), D monic, sample time `ts` (s).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -193,7 +193,7 @@ impl Tf {
 
     /// Poles (roots of D).
     pub fn poles(&self) -> Result<Vec<C64>, ControlError> {
-        self.den.roots()
+        Ok(self.den.roots()?)
     }
 
     /// Zeros (roots of N; none for N = 0).
@@ -201,7 +201,7 @@ impl Tf {
         if self.num.is_zero() {
             return Ok(Vec::new());
         }
-        self.num.roots()
+        Ok(self.num.roots()?)
     }
 
     /// Minimal realisation: cancel every pole–zero pair closer than `tol`·max(1, |p|), by

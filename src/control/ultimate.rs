@@ -19,10 +19,10 @@
 use serde::{Deserialize, Serialize};
 
 use super::ControlError;
-use super::poly::{C64, Poly};
-use super::roots::is_schur_stable;
 use super::tf::Tf;
 use super::unitcircle::{im_poly, polish_im_root, real_roots_in_unit_interval, unit};
+use crate::poly::roots::is_schur_stable;
+use crate::poly::{C64, Poly};
 
 /// A gain at which a closed-loop pole is on the unit circle.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

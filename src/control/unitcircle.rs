@@ -15,7 +15,7 @@
 //! zᵐ[P(z)Q(1/z) − P(1/z)Q(z)] = 0, at half the degree and without a |z| = 1 tolerance.
 
 use super::ControlError;
-use super::poly::{C64, Poly};
+use crate::poly::{C64, Poly};
 
 /// Tₖ (first kind) in the monomial basis, k = 0..=n.
 fn cheb_t(n: usize) -> Vec<Poly> {

@@ -50,11 +50,12 @@ use super::IdentError;
 use super::arx::{arx_ls_opt, arx_n0, check_samples, lstsq_fast, with_statistics};
 use super::data::{self, FitOptions, MAX_DELAY, MAX_ORDER};
 use super::model::{EstimationInfo, Model, Structure};
-use super::roots;
 use super::structured::{
     Columns, Family, axpy_many, dot, filter_inv_c, free_responses, prior_states, shifted_lstsq,
 };
 use crate::experiment::Dataset;
+use crate::poly::Poly;
+use crate::poly::roots::{reflect_outside, within_radius};
 
 /// An ARMAX model structure A y = B q⁻ⁿᵏ u + C e, orders as MATLAB `armax(data,[na nb nc nk])`.
 ///
@@ -165,6 +166,10 @@ impl ArmaxSpec {
         )
     }
 }
+
+/// Radius a root of C is kept inside (and a reflected root is capped at), so that a root
+/// exactly on the unit circle moves inside.
+const MAX_REFLECTED_RADIUS: f64 = 0.999;
 
 /// Accepted steps in a row that improve by less than the tolerance before the optimiser
 /// stops (one is enough when the step was cut back at the stability margin of C).
@@ -509,13 +514,8 @@ impl Problem<'_> {
         if nc == 0 {
             return false;
         }
-        let rho = roots::MAX_REFLECTED_RADIUS;
-        let inside = |v: &[f64]| {
-            let mut c = Vec::with_capacity(nc + 1);
-            c.push(1.0);
-            c.extend_from_slice(&v[na + nb..na + nb + nc]);
-            roots::within_radius(&c, rho)
-        };
+        let inside =
+            |v: &[f64]| within_radius(&c_poly(&v[na + nb..na + nb + nc]), MAX_REFLECTED_RADIUS);
         if inside(cand) || !inside(th) {
             return false;
         }
@@ -536,10 +536,9 @@ impl Problem<'_> {
         if nc == 0 {
             return Ok(());
         }
-        let mut c = vec![1.0];
-        c.extend_from_slice(&th[na + nb..na + nb + nc]);
-        if !roots::within_radius(&c, roots::MAX_REFLECTED_RADIUS * (1.0 + 1e-9)) {
-            let r = roots::reflect_unstable(&c)?;
+        let c = c_poly(&th[na + nb..na + nb + nc]);
+        if !within_radius(&c, MAX_REFLECTED_RADIUS * (1.0 + 1e-9)) {
+            let r = reflect_outside(&c, MAX_REFLECTED_RADIUS)?.to_q_inv(nc);
             th[na + nb..na + nb + nc].copy_from_slice(&r[1..]);
         }
         Ok(())
@@ -769,6 +768,14 @@ struct Normal {
     jtj: DMatrix<f64>,
     jtr: DVector<f64>,
     cols: Columns,
+}
+
+/// z^nc·C(z⁻¹) for C = 1 + c₁q⁻¹ + … + c_nc q⁻ⁿᶜ (`c` = [c₁ … c_nc]).
+fn c_poly(c: &[f64]) -> Poly {
+    let mut desc = Vec::with_capacity(c.len() + 1);
+    desc.push(1.0);
+    desc.extend_from_slice(c);
+    Poly::from_descending(&desc)
 }
 
 fn sumsq(e: &[f64]) -> f64 {

@@ -7,6 +7,7 @@
 use thiserror::Error;
 
 use super::model::ModelError;
+use crate::poly::PolyError;
 
 /// Everything that can go wrong while estimating or validating a model.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -118,4 +119,15 @@ pub enum IdentError {
         /// What went wrong.
         msg: String,
     },
+}
+
+impl From<PolyError> for IdentError {
+    /// A root-finding failure is a numerical failure of the step that needed the roots.
+    fn from(e: PolyError) -> Self {
+        IdentError::Numerical(match e {
+            PolyError::NotFinite => "polynomial roots (non-finite coefficient)",
+            PolyError::ZeroPolynomial => "polynomial roots (zero polynomial)",
+            PolyError::NotConverged { .. } => "polynomial roots (no convergence)",
+        })
+    }
 }

@@ -19,7 +19,6 @@ pub mod delay;
 mod error;
 mod model;
 pub mod order_table;
-mod roots;
 mod structured;
 pub mod validation;
 

@@ -39,7 +39,6 @@ use super::criteria::{self, Scores};
 use super::data::{self, FitOptions, MAX_ORDER};
 use super::delay::{self, DelayOptions};
 use super::model::{Model, Structure};
-use super::roots;
 use super::validation;
 use super::{ArmaxSpec, ArxSpec, IdentError};
 use crate::experiment::Dataset;
@@ -462,8 +461,8 @@ fn cell(
     let canc = validation::cancellations(&pz, validation::CANCELLATION_DISTANCE);
     Ok(Cell {
         trial,
-        stable: roots::is_stable(&model.a),
-        min_phase: roots::is_stable(&model.c),
+        stable: validation::q_inv_stable(&model.a),
+        min_phase: validation::q_inv_stable(&model.c),
         cancellations: canc.len(),
         white: validation::ljung_box(&eps).white,
         model,

@@ -27,10 +27,17 @@ use super::IdentError;
 use super::criteria::{self, Scores};
 use super::data;
 use super::model::Model;
-use super::roots;
 use crate::experiment::Dataset;
+use crate::poly::Poly;
+use crate::poly::roots::{is_schur_stable, roots_by_modulus};
 
 type C64 = Complex<f64>;
+
+/// True when every z-root of the q⁻¹ polynomial `p` = [p₀, p₁, …] (p₀ ≠ 0) lies strictly inside
+/// the unit circle (Schur–Cohn, no roots computed): a stable A, a minimum-phase C.
+pub(crate) fn q_inv_stable(p: &[f64]) -> bool {
+    is_schur_stable(&Poly::from_descending(p))
+}
 
 /// Distance in the z-plane below which a pole and a zero count as a near cancellation.
 pub const CANCELLATION_DISTANCE: f64 = 0.05;
@@ -93,7 +100,13 @@ fn roots_with_std(
     cov: Option<Vec<Vec<f64>>>,
     monic: bool,
 ) -> Result<Vec<Root>, IdentError> {
-    let r = roots::roots(p)?;
+    // The z-roots of zⁿ·P(z⁻¹); an all-zero polynomial (a vanished B) has none.
+    let poly = Poly::from_descending(p);
+    let r = if poly.is_zero() {
+        Vec::new()
+    } else {
+        roots_by_modulus(&poly)?
+    };
     let n = p.len() - 1;
     Ok(r.into_iter()
         .map(|z| {
@@ -363,8 +376,8 @@ pub fn validate(m: &Model, ds: &Dataset, range: Range<usize>) -> Result<Report, 
         start: w.start,
         end: w.end,
         cancellations: cancellations(&pole_zero, CANCELLATION_DISTANCE),
-        stable: roots::is_stable(&m.a),
-        noise_min_phase: roots::is_stable(&m.c),
+        stable: q_inv_stable(&m.a),
+        noise_min_phase: q_inv_stable(&m.c),
         pole_zero,
         frequency: frequency_response(m, 200),
         acf: residual_acf(&eps, CORRELATION_LAGS),

@@ -148,7 +148,7 @@ pub fn model_loop_stable(cfg: &PidConfig, model: &Model) -> Result<bool, SimErro
     let l = Pid::new(cfg.clone())?
         .tf()?
         .series(&Tf::from_model(model)?)?;
-    Ok(crate::control::roots::is_schur_stable(&(l.den() + l.num())))
+    Ok(crate::poly::roots::is_schur_stable(&(l.den() + l.num())))
 }
 
 /// The stiffening factor K = min(2, k_max/1.25) of the module header, `None` when K ≤ 1.05
@@ -237,7 +237,7 @@ fn ms_of(gains: Gains, model: &Model) -> Result<Option<f64>, SimError> {
     let pid = Pid::new(PidConfig::thesis(gains.kp, gains.ki, gains.kd, model.ts))?;
     let l = pid.tf()?.series(&Tf::from_model(model)?)?;
     let cl = l.den() + l.num();
-    if !crate::control::roots::is_schur_stable(&cl) {
+    if !crate::poly::roots::is_schur_stable(&cl) {
         return Ok(None);
     }
     Ok(max_sensitivity(l.num(), l.den())?.map(|(m, _)| m))

@@ -1,4 +1,6 @@
-//! Real polynomials in one variable (z, x = cos θ, …), stored in **ascending** powers.
+//! Real polynomials in one variable (z, x = cos θ, …), stored in **ascending** powers, and
+//! their roots ([`roots`]): the bottom of the module graph, imported by `ident` and `control`
+//! and importing nothing else of softpid (docs/architecture.md §7).
 //!
 //! `Poly::new(vec![c0, c1, …, cn])` is c0 + c1·z + … + cn·zⁿ: `coeffs()[k]` multiplies zᵏ.
 //! (numpy/MATLAB/python-control list coefficients in descending powers: use
@@ -7,10 +9,13 @@
 //!
 //! Models are written in q⁻¹ (docs/architecture.md §3): p(q⁻¹) = p₀ + p₁q⁻¹ + … + p_m q⁻ᵐ. With
 //! q⁻¹ = z⁻¹, zᵈ·p(z⁻¹) = p₀zᵈ + p₁zᵈ⁻¹ + … is a polynomial in z for any d ≥ m:
-//! [`Poly::from_q_inv`] builds it and [`Poly::to_q_inv`] goes back.
+//! [`Poly::from_q_inv`] builds it and [`Poly::to_q_inv`] goes back. A monic q⁻¹ slice
+//! `[1, c₁, …, c_n]` read by [`Poly::from_descending`] is zⁿ·C(z⁻¹): its z-roots are the
+//! roots of C as a model polynomial. Coefficients are dimensionless here; units belong to
+//! the callers.
 //!
 //! ```
-//! use softpid::control::{Poly, C64};
+//! use softpid::poly::{Poly, C64};
 //! // A(q⁻¹) = 1 − 1.5q⁻¹ + 0.56q⁻²  →  z² − 1.5z + 0.56 = (z − 0.7)(z − 0.8)
 //! let a = Poly::from_q_inv(&[1.0, -1.5, 0.56], 2);
 //! assert_eq!(a.coeffs(), &[0.56, -1.5, 1.0]);
@@ -25,8 +30,26 @@
 use std::ops::{Add, Mul, Neg, Sub};
 
 use serde::{Deserialize, Serialize};
+use thiserror::Error;
 
-use super::ControlError;
+pub mod roots;
+
+/// Errors of polynomial arithmetic and root finding.
+#[derive(Debug, Error, Clone, Copy, PartialEq, Eq)]
+pub enum PolyError {
+    /// A coefficient is NaN or infinite.
+    #[error("a polynomial coefficient is not a finite number")]
+    NotFinite,
+    /// The zero polynomial was asked for its roots or used as a divisor.
+    #[error("the zero polynomial has no roots and divides nothing")]
+    ZeroPolynomial,
+    /// The root finder did not converge within its iteration caps ([`roots`]).
+    #[error("polynomial root finding did not converge (degree {degree})")]
+    NotConverged {
+        /// Degree of the polynomial.
+        degree: usize,
+    },
+}
 
 /// Complex numbers (nalgebra's re-export of `num_complex::Complex<f64>`).
 pub type C64 = nalgebra::Complex<f64>;
@@ -208,9 +231,9 @@ impl Poly {
     }
 
     /// Polynomial division: `(q, r)` with p = q·d + r and deg r < deg d. Errors on d = 0.
-    pub fn div_rem(&self, d: &Poly) -> Result<(Poly, Poly), ControlError> {
+    pub fn div_rem(&self, d: &Poly) -> Result<(Poly, Poly), PolyError> {
         if d.is_zero() {
-            return Err(ControlError::ZeroDenominator);
+            return Err(PolyError::ZeroPolynomial);
         }
         let n = self.coeffs.len();
         let m = d.coeffs.len();
@@ -233,15 +256,15 @@ impl Poly {
 
     /// Divide out the real factor of a root: (z − r) for a real root, z² − 2Re(r)z + |r|² for
     /// a complex one (its conjugate goes too); the remainder is discarded.
-    pub fn deflate(&self, r: C64) -> Result<Poly, ControlError> {
+    pub fn deflate(&self, r: C64) -> Result<Poly, PolyError> {
         let f = real_factor(r);
         Ok(self.div_rem(&f)?.0)
     }
 
     /// All complex roots (companion-matrix eigenvalues with a fallback and Newton
-    /// polishing, see [`super::roots`]). The zero polynomial is an error.
-    pub fn roots(&self) -> Result<Vec<C64>, ControlError> {
-        super::roots::roots(self)
+    /// polishing, see [`roots`]). The zero polynomial is an error.
+    pub fn roots(&self) -> Result<Vec<C64>, PolyError> {
+        roots::roots(self)
     }
 }
 
