@@ -8,7 +8,8 @@ mod sim_common;
 use sim_common::{model, rel};
 use softpid::control::response::closed_loop_response;
 use softpid::control::{AntiWindup, Pid, PidConfig, Tf};
-use softpid::plant::{FingerDef, ModelPlant, Plant};
+use softpid::plant::{FingerDef, Plant};
+use softpid::sim::ModelPlant;
 use softpid::sim::candidates::{baseline_config, zn_pid_extra};
 use softpid::sim::{
     ClosedLoop, DivergenceReason, FingerSetup, LoopOptions, Reference, Scenario, Status, run_loop,

@@ -1,7 +1,8 @@
 //! Plants: anything that takes a zero-order-held input and produces a measured output.
 //!
-//! The soft finger (pseudo-rigid-body chain, docs/architecture.md §3) implements [`Plant`]; so will
-//! identified models used as plants. Timing (docs/architecture.md §3): [`Plant::measure`] returns y(t_k)
+//! The soft finger (pseudo-rigid-body chain, docs/architecture.md §3) implements [`Plant`]; so do
+//! the layers above it that wrap other dynamics as a plant (`sim` wraps a fitted difference
+//! equation). This module imports nothing from the layers above it. Timing (docs/architecture.md §3): [`Plant::measure`] returns y(t_k)
 //! at the current time, then [`Plant::advance`] holds u_k for one sample of `ts` seconds.
 
 /// Errors of a plant while simulating.
@@ -34,12 +35,10 @@ pub trait Plant {
 pub mod chain;
 mod finger;
 pub mod friction;
-mod model_plant;
 mod sim;
 
 pub use finger::{
     Actuation, Environment, FingerDef, FingerError, Joints, LastLink, Links, Measurement,
     Orientation, PerJoint, SOMO_FINGER_TOML, Tip, TipInertia,
 };
-pub use model_plant::{ModelPlant, ModelPlantError};
 pub use sim::{DIVERGED_ANGLE, DIVERGED_CLAMP_STEPS, Finger, Integrator, SimSettings};

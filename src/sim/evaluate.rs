@@ -8,13 +8,13 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::SimError;
 use super::metrics::{RunMetrics, run_metrics};
 use super::reference::Scenario;
 use super::runner::{LoopOptions, Trace, run_loop};
+use super::{ModelPlant, SimError};
 use crate::control::Pid;
 use crate::ident::Model;
-use crate::plant::{Finger, FingerDef, ModelPlant, SimSettings};
+use crate::plant::{Finger, FingerDef, SimSettings};
 
 /// The operating input of the thesis (the PRBS warm-up level).
 pub const DEFAULT_U0: f64 = 27.5;

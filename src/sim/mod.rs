@@ -8,6 +8,8 @@
 //!   sine, CSV table; the [`Scenario`] adds the hold and step checks.
 //! * [`metrics`] — RMSE/IAE/ISE/max |e| (whole run and after the first flip), ramp error per
 //!   segment, control effort, saturation time, hunting and step checks.
+//! * [`ModelPlant`] — an identified model as a [`Plant`](crate::plant::Plant) about an
+//!   operating point (here rather than in `plant`, so that `plant` imports nothing above it).
 //! * [`evaluate`] — one controller on the finger or on a model, the finger's static gain.
 //! * [`candidates`] — the controllers the pipeline designs (Ziegler–Nichols on the
 //!   recommended model and its neighbours, optimised and robust designs, the ARX + ZN-PI
@@ -20,6 +22,7 @@
 pub mod candidates;
 pub mod evaluate;
 pub mod metrics;
+mod model_plant;
 pub mod reference;
 pub mod runner;
 pub mod sweep;
@@ -29,6 +32,7 @@ pub use candidates::{
 };
 pub use evaluate::{Evaluation, FingerSetup, simulate_model};
 pub use metrics::{HUNT_PTP, HoldCheck, RunMetrics, StepCheck, WindowMetrics, run_metrics};
+pub use model_plant::{ModelPlant, ModelPlantError};
 pub use reference::{Reference, Scenario, Windows};
 pub use runner::{
     ClosedLoop, DivergenceBound, DivergenceReason, LoopOptions, Sample, Status, Trace, run_loop,
@@ -61,7 +65,7 @@ pub enum SimError {
     Finger(#[from] crate::plant::FingerError),
     /// A model cannot be used as a plant.
     #[error(transparent)]
-    ModelPlant(#[from] crate::plant::ModelPlantError),
+    ModelPlant(#[from] ModelPlantError),
     /// A control-layer computation failed (tuning, analysis).
     #[error(transparent)]
     Control(#[from] crate::control::ControlError),

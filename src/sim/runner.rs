@@ -165,7 +165,7 @@ impl Trace {
 /// ```
 /// use softpid::control::{Pid, PidConfig};
 /// use softpid::ident::{Model, Structure};
-/// use softpid::plant::ModelPlant;
+/// use softpid::sim::ModelPlant;
 /// use softpid::sim::{ClosedLoop, LoopOptions};
 ///
 /// let m = Model::from_polynomials(Structure::Arx, 0.01, 1, vec![1.0, -0.9], vec![0.1], vec![1.0]).unwrap();

@@ -18,8 +18,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-use super::{Plant, PlantError};
 use crate::ident::Model;
+use crate::plant::{Plant, PlantError};
 
 /// Errors building a [`ModelPlant`].
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
