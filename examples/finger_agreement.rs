@@ -3,7 +3,7 @@
 //! ΔR fit (whole record and t ≥ 2.5 s) and the joint-angle fits on `prbs_seed1_q.csv`, or on
 //! REFERENCE.csv (with q columns) for FINGER.toml given as the 4th and 5th arguments.
 #![allow(clippy::unwrap_used)]
-use softpid::plant::{Finger, FingerDef, Integrator, Plant, SimSettings};
+use softpid::plant::{Finger, FingerDef, OdeMethod, Plant, SimSettings};
 
 fn read(path: &str) -> Vec<Vec<f64>> {
     let text = std::fs::read_to_string(path).unwrap();
@@ -23,9 +23,9 @@ fn fit(y: &[f64], yh: &[f64]) -> f64 {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let scheme = match args.get(1).map(|s| s.as_str()) {
-        Some("se") => Integrator::SymplecticEuler,
-        Some("mid") => Integrator::ImplicitMidpoint,
-        _ => Integrator::Trapezoidal,
+        Some("se") => OdeMethod::SymplecticEuler,
+        Some("mid") => OdeMethod::ImplicitMidpoint,
+        _ => OdeMethod::Trapezoidal,
     };
     let step: f64 = args.get(2).map(|s| s.parse().unwrap()).unwrap_or(1e-3);
     let start: f64 = args.get(3).map(|s| s.parse().unwrap()).unwrap_or(0.3);
@@ -49,7 +49,7 @@ fn main() {
     );
     let mut s = SimSettings::uniform(scheme, step);
     s.start_duration = start;
-    s.start_integrator = Integrator::SymplecticEuler;
+    s.start_integrator = OdeMethod::SymplecticEuler;
     s.start_step = 1e-4;
     if args.get(1).map(|a| a.as_str()) == Some("default") {
         s = SimSettings::default();

@@ -14,7 +14,7 @@ use egui_kittest::kittest::Queryable;
 use gui_common::{app_in, click, click_containing, frames, harness, settle, type_into};
 use softpid::app::{Speed, Step};
 use softpid::session::Session;
-use softpid::sim::Status;
+use softpid::sim::RunOutcome;
 
 #[test]
 fn clicks_through_every_step_runs_the_simulation_to_the_end_and_saves_the_session() {
@@ -129,7 +129,7 @@ fn clicks_through_every_step_runs_the_simulation_to_the_end_and_saves_the_sessio
         "the live run ends"
     );
     let sim = &h.state().app.sim;
-    assert_eq!(sim.status, Some(Status::Finished));
+    assert_eq!(sim.status, Some(RunOutcome::Finished));
     assert_eq!(sim.samples.len(), sim.total);
     assert!(sim.metrics.is_some());
     assert!(

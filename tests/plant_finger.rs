@@ -6,7 +6,7 @@
 mod common;
 
 use common::{column, fit_percent, read_table};
-use softpid::plant::{Finger, FingerDef, Integrator, Plant, PlantError, SimSettings};
+use softpid::plant::{Finger, FingerDef, OdeMethod, Plant, PlantError, SimSettings};
 
 /// Replay a reference input logged "held before" (row k holds the input of (t_{k−1}, t_k]):
 /// the input applied on [t_k, t_{k+1}) is `u_file[k + 1]`. Returns y and the joint angles at
@@ -37,7 +37,7 @@ fn energy_is_conserved_without_friction_and_damping_over_10_s() {
     // Released at rest from the equilibrium of u = 25 with u = 27.5 applied: the chain
     // oscillates about the equilibrium of 27.5 with gravity acting.
     let def = frictionless_undamped();
-    let s = SimSettings::uniform(Integrator::ImplicitMidpoint, 5e-5);
+    let s = SimSettings::uniform(OdeMethod::ImplicitMidpoint, 5e-5);
     let mut f = Finger::at_rest(&def, &s, 25.0).unwrap();
     f.advance(27.5, 1e-9).unwrap(); // the input acts from here on
     let e0 = f.energy();
@@ -130,7 +130,7 @@ fn linearised_modal_frequencies_match_free_oscillation_peaks_within_1_percent() 
     );
     assert!(modes.windows(2).all(|w| w[0] < w[1]));
     // Free oscillation about the equilibrium from a small, seeded initial velocity.
-    let s = SimSettings::uniform(Integrator::Trapezoidal, 1e-4);
+    let s = SimSettings::uniform(OdeMethod::Trapezoidal, 1e-4);
     let mut f = Finger::at_rest(&def, &s, 27.5).unwrap();
     let q0 = f.q().to_vec();
     let v0: Vec<f64> = (0..10)
@@ -436,7 +436,7 @@ fn saturation_clamps_the_input_and_the_pressure_lag_slows_the_response() {
 #[test]
 fn symplectic_euler_is_kept_within_its_stability_limit() {
     // Asked for 2 ms (beyond 2/ω_max ≈ 0.49 ms), the sub-step is cut to 1/ω_max.
-    let s = SimSettings::uniform(Integrator::SymplecticEuler, 2e-3);
+    let s = SimSettings::uniform(OdeMethod::SymplecticEuler, 2e-3);
     let mut f = Finger::new(&FingerDef::default_finger(), &s).unwrap();
     let wmax = 2.0 * std::f64::consts::PI * f.modal_frequencies_hz(0.0).unwrap()[9];
     assert!((f.sub_steps().0 - 1.0 / wmax).abs() < 1e-12);

@@ -12,8 +12,8 @@ use softpid::plant::{FingerDef, Plant};
 use softpid::sim::ModelPlant;
 use softpid::sim::candidates::{baseline_config, zn_pid_extra};
 use softpid::sim::{
-    ClosedLoop, DivergenceReason, FingerSetup, LoopOptions, Reference, Scenario, Status, run_loop,
-    simulate_model,
+    ClosedLoop, DivergenceReason, FingerSetup, LoopOptions, Reference, RunOutcome, Scenario,
+    run_loop, simulate_model,
 };
 
 const U0: f64 = 27.5;
@@ -36,7 +36,7 @@ fn max_deviation_from_tf(name: &str, pid: &Pid, r: &[f64]) -> f64 {
         LoopOptions::new(m.ts, U0, pid),
     )
     .unwrap();
-    assert_eq!(trace.status, Status::Finished);
+    assert_eq!(trace.status, RunOutcome::Finished);
     let l = pid
         .tf()
         .unwrap()
@@ -164,7 +164,7 @@ fn unstable_loop_on_a_model_stops_at_the_bound_with_its_time_and_no_nan() {
     let g = zn_pid_extra(&m, "armax2").unwrap().scaled(3.0);
     let pid = Pid::new(PidConfig::thesis(g.kp, g.ki, g.kd, 0.01)).unwrap();
     let ev = simulate_model(&m, U0, Y0, &pid, &Scenario::thesis(Y0)).unwrap();
-    let Status::Diverged { k, t, reason } = ev.trace.status else {
+    let RunOutcome::Diverged { k, t, reason } = ev.trace.status else {
         panic!("{:?}", ev.trace.status)
     };
     assert!(matches!(

@@ -20,7 +20,7 @@ use crate::session::pipeline::{baseline_result, finger_setup};
 use crate::session::{BaselineResult, RobustnessRow, SimulationResult};
 use crate::sim::metrics::RunMetrics;
 use crate::sim::sweep::{SweepRow, default_variations, sweep};
-use crate::sim::{ClosedLoop, Evaluation, FingerSetup, Sample, Scenario, Status, run_metrics};
+use crate::sim::{ClosedLoop, Evaluation, FingerSetup, RunOutcome, Sample, Scenario, run_metrics};
 
 /// Live simulation speed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -105,7 +105,7 @@ pub struct SimView {
     /// Metrics once the run ended.
     pub metrics: Option<RunMetrics>,
     /// How the run ended.
-    pub status: Option<Status>,
+    pub status: Option<RunOutcome>,
     /// The baseline's run.
     pub baseline: Option<Evaluation>,
     /// Baseline (t, y).
@@ -128,7 +128,7 @@ pub enum SimOutput {
     /// The baseline run (or why it failed).
     Baseline(Result<Box<BaselineResult>, String>),
     /// The run ended: its status and the step's result for the session.
-    End(Box<SimulationResult>, Status),
+    End(Box<SimulationResult>, RunOutcome),
     /// Sweep rows.
     Sweep(Vec<SweepRow>),
 }
@@ -290,7 +290,7 @@ impl App {
                 self.say(
                     if stable { Level::Info } else { Level::Warn },
                     match status {
-                        Status::Diverged { t, .. } => {
+                        RunOutcome::Diverged { t, .. } => {
                             format!("simulation diverged at t = {t:.2} s")
                         }
                         _ => "simulation finished".to_string(),

@@ -8,7 +8,7 @@ use egui_plot::{Legend, Line, Plot};
 
 use super::widgets::{self, StepUi, color};
 use crate::app::text;
-use crate::sim::Status;
+use crate::sim::RunOutcome;
 
 /// Draw the Simulate step.
 pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
@@ -57,15 +57,17 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
         v.y.last().map_or(30.0, |p| p.0)
     };
     let status = match &v.status {
-        Some(Status::Finished) => "finished".to_string(),
-        Some(Status::Running) | None if app.job(crate::app::JobKind::Simulate).is_some() => {
+        Some(RunOutcome::Finished) => "finished".to_string(),
+        Some(RunOutcome::Running) | None if app.job(crate::app::JobKind::Simulate).is_some() => {
             format!(
                 "running {} {}",
                 v.speed.name(),
                 if v.paused { "(paused)" } else { "" }
             )
         }
-        Some(Status::Diverged { t, reason, .. }) => format!("stopped at t = {t:.2} s: {reason:?}"),
+        Some(RunOutcome::Diverged { t, reason, .. }) => {
+            format!("stopped at t = {t:.2} s: {reason:?}")
+        }
         _ => "not run yet: Run ▶ starts the live simulation".to_string(),
     };
     ui.label(format!(

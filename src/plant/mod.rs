@@ -35,10 +35,10 @@ pub trait Plant {
 pub mod chain;
 mod finger;
 pub mod friction;
-mod sim;
+mod integrate;
 
 pub use finger::{
     Actuation, Environment, FingerDef, FingerError, Joints, LastLink, Links, Measurement,
     Orientation, PerJoint, SOMO_FINGER_TOML, Tip, TipInertia,
 };
-pub use sim::{DIVERGED_ANGLE, DIVERGED_CLAMP_STEPS, Finger, Integrator, SimSettings};
+pub use integrate::{DIVERGED_ANGLE, DIVERGED_CLAMP_STEPS, Finger, OdeMethod, SimSettings};

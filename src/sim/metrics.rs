@@ -323,7 +323,7 @@ pub fn run_metrics(trace: &Trace, scenario: &Scenario) -> RunMetrics {
     });
     // A divergence during the step part fails the step check, not the tracking run.
     let stable = match trace.status {
-        super::Status::Diverged { k, .. } => scenario.step.is_some() && k >= w.step.0,
+        super::RunOutcome::Diverged { k, .. } => scenario.step.is_some() && k >= w.step.0,
         _ => true,
     };
     RunMetrics {

@@ -35,7 +35,7 @@ pub use metrics::{HUNT_PTP, HoldCheck, RunMetrics, StepCheck, WindowMetrics, run
 pub use model_plant::{ModelPlant, ModelPlantError};
 pub use reference::{Reference, Scenario, Windows};
 pub use runner::{
-    ClosedLoop, DivergenceBound, DivergenceReason, LoopOptions, Sample, Status, Trace, run_loop,
+    ClosedLoop, DivergenceBound, DivergenceReason, LoopOptions, RunOutcome, Sample, Trace, run_loop,
 };
 pub use sweep::{SweepRow, Variation, sweep};
 

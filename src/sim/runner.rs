@@ -75,10 +75,11 @@ pub enum DivergenceReason {
     Plant,
 }
 
-/// State of a run.
+/// State of a run: running, finished, or stopped by a divergence bound (serialized with the
+/// tag `state`; the loop's outcome, not the app's status line).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "state", rename_all = "snake_case")]
-pub enum Status {
+pub enum RunOutcome {
     /// More samples to go.
     Running,
     /// Every reference sample ran.
@@ -130,7 +131,7 @@ pub struct Trace {
     /// Every sample produced.
     pub samples: Vec<Sample>,
     /// Finished or diverged.
-    pub status: Status,
+    pub status: RunOutcome,
     /// Number of reference samples (the length a finished run has).
     pub planned: usize,
 }
@@ -138,13 +139,13 @@ pub struct Trace {
 impl Trace {
     /// True when the run diverged.
     pub fn diverged(&self) -> bool {
-        matches!(self.status, Status::Diverged { .. })
+        matches!(self.status, RunOutcome::Diverged { .. })
     }
 
     /// Time of divergence in s, if it diverged.
     pub fn divergence_time(&self) -> Option<f64> {
         match self.status {
-            Status::Diverged { t, .. } => Some(t),
+            RunOutcome::Diverged { t, .. } => Some(t),
             _ => None,
         }
     }
@@ -190,7 +191,7 @@ pub struct ClosedLoop<P: Plant> {
     opts: LoopOptions,
     samples: Vec<Sample>,
     channels: Vec<f64>,
-    status: Status,
+    status: RunOutcome,
 }
 
 impl<P: Plant> ClosedLoop<P> {
@@ -237,9 +238,9 @@ impl<P: Plant> ClosedLoop<P> {
             samples: Vec::with_capacity(reference.len()),
             channels: Vec::with_capacity(names),
             status: if reference.is_empty() {
-                Status::Finished
+                RunOutcome::Finished
             } else {
-                Status::Running
+                RunOutcome::Running
             },
             plant,
             pid,
@@ -253,7 +254,7 @@ impl<P: Plant> ClosedLoop<P> {
     pub fn step_n(&mut self, n: usize) -> &[Sample] {
         let start = self.samples.len();
         for _ in 0..n {
-            if self.status != Status::Running {
+            if self.status != RunOutcome::Running {
                 break;
             }
             self.step_one();
@@ -267,7 +268,7 @@ impl<P: Plant> ClosedLoop<P> {
         let t = k as f64 * ts;
         let r = self.reference[k];
         let y = self.plant.measure(&mut self.channels);
-        let diverge = |reason| Status::Diverged { k, t, reason };
+        let diverge = |reason| RunOutcome::Diverged { k, t, reason };
         if !y.is_finite() {
             self.status = diverge(DivergenceReason::NotFinite);
             return;
@@ -304,7 +305,7 @@ impl<P: Plant> ClosedLoop<P> {
         match self.plant.advance(u, ts) {
             Ok(()) => {}
             Err(PlantError::Diverged { .. }) => {
-                self.status = Status::Diverged {
+                self.status = RunOutcome::Diverged {
                     k: k + 1,
                     t: (k + 1) as f64 * ts,
                     reason: DivergenceReason::Plant,
@@ -317,7 +318,7 @@ impl<P: Plant> ClosedLoop<P> {
             }
         }
         if k + 1 == self.reference.len() {
-            self.status = Status::Finished;
+            self.status = RunOutcome::Finished;
         }
     }
 
@@ -328,11 +329,11 @@ impl<P: Plant> ClosedLoop<P> {
 
     /// True once finished or diverged.
     pub fn is_finished(&self) -> bool {
-        self.status != Status::Running
+        self.status != RunOutcome::Running
     }
 
     /// Running, finished or diverged.
-    pub fn status(&self) -> Status {
+    pub fn status(&self) -> RunOutcome {
         self.status
     }
 

@@ -8,10 +8,10 @@
 //! v_{n+1} (see [`super::friction`]), the joint-velocity clamp, and the other forces
 //! (gravity, Coriolis, link damping, tip force, actuation) explicit at the step start:
 //!
-//! * [`Integrator::SymplecticEuler`] — PyBullet's scheme: springs explicit,
+//! * [`OdeMethod::SymplecticEuler`] — PyBullet's scheme: springs explicit,
 //!   M(v⁺ − v) = h(f − K(q − q0)) + λ, q⁺ = q + h v⁺. Stable only for h < 2/ω_max
 //!   (≈ 0.49 ms for the SoMo finger, ω_max ≈ 2π·654 Hz); used as the fine reference setting.
-//! * [`Integrator::Trapezoidal`] — springs by the trapezoidal rule (linearly implicit):
+//! * [`OdeMethod::Trapezoidal`] — springs by the trapezoidal rule (linearly implicit):
 //!   (M + hC + h²K/4) v⁺ = M v + h(f − K(q − q0)) − (h²/4)K v + λ, q⁺ = q + h(v + v⁺)/2.
 //!   Unconditionally stable for the spring–mass part, no numerical dissipation (it conserves
 //!   the quadratic energy of the linearised chain exactly), second order.
@@ -37,14 +37,15 @@ pub const DIVERGED_ANGLE: f64 = 2.0 * std::f64::consts::PI;
 /// reported as diverged.
 pub const DIVERGED_CLAMP_STEPS: usize = 50;
 
-/// Time-stepping scheme of the finger.
+/// Time-stepping scheme of the finger's ODE (the PID's discretisation is
+/// `control::Integrator`, a different thing). Serialized in snake case (`"trapezoidal"`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Integrator {
+pub enum OdeMethod {
     /// Semi-implicit (symplectic) Euler with explicit springs, as PyBullet steps.
     SymplecticEuler,
     /// Trapezoidal rule on the springs (linearly implicit), the other terms at the predicted
-    /// midpoint: one pass of [`Integrator::ImplicitMidpoint`]. Stable at large steps.
+    /// midpoint: one pass of [`OdeMethod::ImplicitMidpoint`]. Stable at large steps.
     Trapezoidal,
     /// The implicit midpoint rule, iterated to convergence (≤ 50 passes per step): symmetric
     /// and second order, with no energy drift; the accurate reference for conservation tests.
@@ -55,13 +56,13 @@ pub enum Integrator {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimSettings {
     /// Scheme after the start phase.
-    pub integrator: Integrator,
+    pub integrator: OdeMethod,
     /// Largest sub-step after the start phase, s.
     pub max_step: f64,
     /// Simulated time after a fresh start that uses the start scheme and step, s.
     pub start_duration: f64,
     /// Scheme of the start phase.
-    pub start_integrator: Integrator,
+    pub start_integrator: OdeMethod,
     /// Largest sub-step of the start phase, s.
     pub start_step: f64,
     /// Accuracy rule for the implicit schemes: the sub-step is also limited to
@@ -77,10 +78,10 @@ impl Default for SimSettings {
     /// trapezoidal rule at 1.25 ms, or finer for stiff fingers (ω₁h ≤ 0.05).
     fn default() -> Self {
         Self {
-            integrator: Integrator::Trapezoidal,
+            integrator: OdeMethod::Trapezoidal,
             max_step: 1.25e-3,
             start_duration: 0.3,
-            start_integrator: Integrator::SymplecticEuler,
+            start_integrator: OdeMethod::SymplecticEuler,
             start_step: 1e-4,
             mode_phase: Some(0.05),
         }
@@ -91,17 +92,17 @@ impl SimSettings {
     /// The fine reference setting: PyBullet's own scheme and step (symplectic Euler, 0.1 ms).
     pub fn fine() -> Self {
         Self {
-            integrator: Integrator::SymplecticEuler,
+            integrator: OdeMethod::SymplecticEuler,
             max_step: 1e-4,
             start_duration: 0.0,
-            start_integrator: Integrator::SymplecticEuler,
+            start_integrator: OdeMethod::SymplecticEuler,
             start_step: 1e-4,
             mode_phase: None,
         }
     }
 
     /// One scheme at one step throughout (no start phase).
-    pub fn uniform(integrator: Integrator, step: f64) -> Self {
+    pub fn uniform(integrator: OdeMethod, step: f64) -> Self {
         Self {
             integrator,
             max_step: step,
@@ -301,17 +302,17 @@ impl Finger {
     /// `vnew`. Configuration- and velocity-dependent terms are evaluated at the midpoint
     /// q + (h/4)(v + v̂), (v + v̂)/2 with v̂ = `vguess` (= v on the first pass) for the
     /// trapezoidal and midpoint schemes, at (q, v) for symplectic Euler.
-    fn assemble_and_solve(&mut self, h: f64, scheme: Integrator, p_mean: f64) {
+    fn assemble_and_solve(&mut self, h: f64, scheme: OdeMethod, p_mean: f64) {
         let n = self.chain.n;
         let c = &self.chain;
         let ws = &mut self.ws;
         match scheme {
-            Integrator::SymplecticEuler => {
+            OdeMethod::SymplecticEuler => {
                 c.angles(&self.q, ws);
                 c.mass_matrix(ws);
                 c.explicit_forces(&self.v, c.gain * p_mean, ws);
             }
-            Integrator::Trapezoidal | Integrator::ImplicitMidpoint => {
+            OdeMethod::Trapezoidal | OdeMethod::ImplicitMidpoint => {
                 for a in 0..n {
                     self.qmid[a] = self.q[a] + 0.25 * h * (self.v[a] + self.vguess[a]);
                     self.vmid[a] = 0.5 * (self.v[a] + self.vguess[a]);
@@ -322,7 +323,7 @@ impl Finger {
             }
         }
         let m = &ws.m;
-        let quarter = if scheme == Integrator::SymplecticEuler {
+        let quarter = if scheme == OdeMethod::SymplecticEuler {
             0.0
         } else {
             0.25 * h * h
@@ -348,7 +349,7 @@ impl Finger {
     }
 
     /// One sub-step of length `h` with the commanded (saturated) input `u`.
-    fn substep(&mut self, h: f64, scheme: Integrator, u: f64) {
+    fn substep(&mut self, h: f64, scheme: OdeMethod, u: f64) {
         let n = self.chain.n;
         // Exact first-order lag over the step; the torque uses p's exact mean.
         let p_mean = if self.lag > 0.0 {
@@ -360,7 +361,7 @@ impl Finger {
             self.p = u;
             u
         };
-        let n_pass = if scheme == Integrator::ImplicitMidpoint {
+        let n_pass = if scheme == OdeMethod::ImplicitMidpoint {
             50
         } else {
             1
@@ -368,7 +369,7 @@ impl Finger {
         self.vguess.copy_from_slice(&self.v);
         for pass in 0..n_pass {
             self.assemble_and_solve(h, scheme, p_mean);
-            if scheme != Integrator::ImplicitMidpoint {
+            if scheme != OdeMethod::ImplicitMidpoint {
                 break;
             }
             let scale = self.vnew.iter().map(|x| x.abs()).fold(1e-12, f64::max);
@@ -390,10 +391,8 @@ impl Finger {
             let vn = self.vnew[a].clamp(-vmax, vmax);
             clamped |= vn != self.vnew[a];
             self.q[a] += match scheme {
-                Integrator::SymplecticEuler => h * vn,
-                Integrator::Trapezoidal | Integrator::ImplicitMidpoint => {
-                    0.5 * h * (self.v[a] + vn)
-                }
+                OdeMethod::SymplecticEuler => h * vn,
+                OdeMethod::Trapezoidal | OdeMethod::ImplicitMidpoint => 0.5 * h * (self.v[a] + vn),
             };
             self.v[a] = vn;
         }
@@ -407,15 +406,15 @@ impl Finger {
 /// analysis fails).
 fn effective_steps(chain: &Chain, s: &SimSettings) -> (f64, f64) {
     let modes = chain.modal_frequencies_hz(0.0).ok();
-    let limit = |scheme: Integrator, h: f64| -> f64 {
+    let limit = |scheme: OdeMethod, h: f64| -> f64 {
         let Some(f) = modes.as_ref() else { return h };
         let two_pi = 2.0 * std::f64::consts::PI;
         match scheme {
-            Integrator::SymplecticEuler => match f.last() {
+            OdeMethod::SymplecticEuler => match f.last() {
                 Some(&fmax) if fmax > 0.0 => h.min(1.0 / (two_pi * fmax)),
                 _ => h,
             },
-            Integrator::Trapezoidal | Integrator::ImplicitMidpoint => {
+            OdeMethod::Trapezoidal | OdeMethod::ImplicitMidpoint => {
                 match (s.mode_phase, f.first()) {
                     (Some(m), Some(&f1)) if f1 > 0.0 => h.min(m / (two_pi * f1)),
                     _ => h,
