@@ -35,10 +35,10 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::SimError;
 use super::evaluate::{Evaluation, FingerSetup};
 use super::metrics::RunMetrics;
 use super::reference::Scenario;
+use super::{CandidateError, SimError};
 use crate::control::design::rule_design;
 use crate::control::margins::max_sensitivity;
 use crate::control::optimise::{OptimiseOptions, optimise};
@@ -129,8 +129,11 @@ impl CandidateResult {
     }
 }
 
-fn design_err(model: &str, what: &str) -> SimError {
-    SimError::Design(format!("{model}: {what}"))
+fn design_err(model: &str, source: crate::control::design::DesignError) -> SimError {
+    SimError::Design(CandidateError::Design {
+        model: model.to_string(),
+        source,
+    })
 }
 
 /// The ZN PID gains of the thesis workflow (P-only loop with the extra integrator).
@@ -140,7 +143,7 @@ pub fn zn_pid_extra(model: &Model, name: &str) -> Result<Gains, SimError> {
 
 /// Gains of `rule` on the augmented plant (P-only loop kp·Ts/(z−1)·G), as the thesis tunes.
 pub fn rule_extra(model: &Model, name: &str, rule: TuningRule) -> Result<Gains, SimError> {
-    rule_design(&Tf::from_model(model)?, rule, true).map_err(|e| design_err(name, &e.to_string()))
+    rule_design(&Tf::from_model(model)?, rule, true).map_err(|e| design_err(name, e))
 }
 
 /// Whether the loop of `cfg` on `model` is stable (Schur–Cohn on 1 + C·G).
@@ -171,8 +174,7 @@ pub fn stiffening_factor(cfg: &PidConfig, model: &Model) -> Result<Option<f64>, 
 
 /// The ZN PI gains of the baseline (P-only loop kp·G).
 pub fn zn_pi(model: &Model, name: &str) -> Result<Gains, SimError> {
-    rule_design(&Tf::from_model(model)?, TuningRule::ZnPi, false)
-        .map_err(|e| design_err(name, &e.to_string()))
+    rule_design(&Tf::from_model(model)?, TuningRule::ZnPi, false).map_err(|e| design_err(name, e))
 }
 
 /// The baseline controller: ZN PI on the ARX model, forward-Euler integrator, type 1.
@@ -190,7 +192,7 @@ pub fn fit_baseline(
     nk: Option<usize>,
     detrend: bool,
 ) -> Result<NamedModel, SimError> {
-    let ident = |e: crate::ident::IdentError| SimError::Design(format!("identification: {e}"));
+    let ident = |e: crate::ident::IdentError| SimError::Design(CandidateError::Identification(e));
     let nk = match nk {
         Some(nk) => nk,
         None => {
@@ -228,7 +230,7 @@ pub fn baseline_from_finger(
 ) -> Result<NamedModel, SimError> {
     let mut finger = Finger::new(&setup.def, &setup.settings)?;
     let data = run_design(&mut finger, design, Some(&setup.def.name))
-        .map_err(|e| SimError::Design(format!("the experiment failed: {e}")))?;
+        .map_err(|e| SimError::Design(CandidateError::Experiment(e)))?;
     fit_baseline(&data, arx, nk, detrend)
 }
 
@@ -300,8 +302,11 @@ pub fn default_candidates(models: &CandidateModels) -> (Vec<Candidate>, Vec<Stri
     }
     // Optimised and robust designs on the recommended model.
     match zn_pid_extra(&rec.model, &rec.name).and_then(|zn| {
-        let ms = ms_of(zn, &rec.model)?
-            .ok_or_else(|| design_err(&rec.name, "the ZN loop is unstable (no Ms bound)"))?;
+        let ms = ms_of(zn, &rec.model)?.ok_or_else(|| {
+            SimError::Design(CandidateError::NoMsBound {
+                model: rec.name.clone(),
+            })
+        })?;
         Ok((zn, ms))
     }) {
         Ok((zn, ms)) => {

@@ -46,7 +46,7 @@ use thiserror::Error;
 pub enum SimError {
     /// A reference parameter is invalid.
     #[error("invalid reference: {0}")]
-    BadReference(String),
+    BadReference(BadValue),
     /// A reference file is malformed.
     #[error("{file}, line {line}: {msg}")]
     Csv {
@@ -59,7 +59,7 @@ pub enum SimError {
     },
     /// A loop or sweep parameter is invalid.
     #[error("{0}")]
-    BadParameter(String),
+    BadParameter(BadValue),
     /// The finger definition or a variation of it is invalid.
     #[error(transparent)]
     Finger(#[from] crate::plant::FingerError),
@@ -70,9 +70,56 @@ pub enum SimError {
     #[error(transparent)]
     Control(#[from] crate::control::ControlError),
     /// A design could not be made from a model (e.g. no ultimate point).
-    #[error("{0}")]
-    Design(String),
+    #[error(transparent)]
+    Design(#[from] CandidateError),
     /// The run was cancelled before it finished.
     #[error("cancelled")]
     Cancelled,
+}
+
+/// A named parameter and why its value is invalid (the payload of [`SimError::BadReference`]
+/// and [`SimError::BadParameter`]); displays as the reason alone.
+#[derive(Debug, Error, Clone, PartialEq, Eq)]
+#[error("{reason}")]
+pub struct BadValue {
+    /// The parameter, as the user names it (`ts`, `u0`, `hold`, `table`, …).
+    pub name: &'static str,
+    /// One sentence saying what is wrong, with the value found.
+    pub reason: String,
+}
+
+impl BadValue {
+    /// `name` is invalid because of `reason`.
+    pub fn new(name: &'static str, reason: impl Into<String>) -> Self {
+        Self {
+            name,
+            reason: reason.into(),
+        }
+    }
+}
+
+/// Why a candidate controller or the baseline model could not be made (the payload of
+/// [`SimError::Design`]).
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum CandidateError {
+    /// The control layer's design failed on the named model (e.g. no ultimate point).
+    #[error("{model}: {source}")]
+    Design {
+        /// The model's name, e.g. `ARMAX(5)`.
+        model: String,
+        /// What failed.
+        source: crate::control::design::DesignError,
+    },
+    /// The Ziegler–Nichols loop on the named model is unstable, so no Ms bound exists.
+    #[error("{model}: the ZN loop is unstable (no Ms bound)")]
+    NoMsBound {
+        /// The model's name.
+        model: String,
+    },
+    /// Fitting the baseline model failed.
+    #[error("identification: {0}")]
+    Identification(crate::ident::IdentError),
+    /// The experiment for the baseline failed.
+    #[error("the experiment failed: {0}")]
+    Experiment(crate::experiment::RunError),
 }

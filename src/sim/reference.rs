@@ -25,7 +25,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::SimError;
+use super::{BadValue, SimError};
 
 /// A reference signal (see the module header).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -110,8 +110,9 @@ impl Reference {
             if v.is_finite() {
                 Ok(())
             } else {
-                Err(SimError::BadReference(format!(
-                    "`{name}` = {v} is not a finite number"
+                Err(SimError::BadReference(BadValue::new(
+                    name,
+                    format!("`{name}` = {v} is not a finite number"),
                 )))
             }
         };
@@ -119,8 +120,9 @@ impl Reference {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(SimError::BadReference(format!(
-                    "`{name}` = {v} must be a positive number"
+                Err(SimError::BadReference(BadValue::new(
+                    name,
+                    format!("`{name}` = {v} must be a positive number"),
                 )))
             }
         };
@@ -135,8 +137,11 @@ impl Reference {
                 fin("height", *height)?;
                 pos("duration", *duration)?;
                 if !(at.is_finite() && *at >= 0.0 && at <= duration) {
-                    return Err(SimError::BadReference(format!(
-                        "the step time `at` = {at} s must lie within the run (0 … {duration} s)"
+                    return Err(SimError::BadReference(BadValue::new(
+                        "at",
+                        format!(
+                            "the step time `at` = {at} s must lie within the run (0 … {duration} s)"
+                        ),
                     )));
                 }
             }
@@ -164,37 +169,40 @@ impl Reference {
             }
             Self::Table { t, r } => {
                 if t.len() != r.len() {
-                    return Err(SimError::BadReference(format!(
-                        "the table has {} times but {} values",
-                        t.len(),
-                        r.len()
+                    return Err(SimError::BadReference(BadValue::new(
+                        "table",
+                        format!("the table has {} times but {} values", t.len(), r.len()),
                     )));
                 }
                 if t.len() < 2 {
-                    return Err(SimError::BadReference(
-                        "a reference table needs at least two rows".into(),
-                    ));
+                    return Err(SimError::BadReference(BadValue::new(
+                        "table",
+                        "a reference table needs at least two rows",
+                    )));
                 }
                 if t[0] != 0.0 {
-                    return Err(SimError::BadReference(format!(
-                        "a reference table must start at t = 0, found {}",
-                        t[0]
+                    return Err(SimError::BadReference(BadValue::new(
+                        "table",
+                        format!("a reference table must start at t = 0, found {}", t[0]),
                     )));
                 }
                 for (i, w) in t.windows(2).enumerate() {
                     if !(w[1].is_finite() && w[1] > w[0]) {
-                        return Err(SimError::BadReference(format!(
-                            "times must increase strictly: row {} has t = {} after {}",
-                            i + 2,
-                            w[1],
-                            w[0]
+                        return Err(SimError::BadReference(BadValue::new(
+                            "table",
+                            format!(
+                                "times must increase strictly: row {} has t = {} after {}",
+                                i + 2,
+                                w[1],
+                                w[0]
+                            ),
                         )));
                     }
                 }
                 if let Some(i) = r.iter().position(|v| !v.is_finite()) {
-                    return Err(SimError::BadReference(format!(
-                        "row {} has a value that is not a finite number",
-                        i + 1
+                    return Err(SimError::BadReference(BadValue::new(
+                        "table",
+                        format!("row {} has a value that is not a finite number", i + 1),
                     )));
                 }
             }
@@ -511,17 +519,20 @@ impl Scenario {
     pub fn validate(&self) -> Result<(), SimError> {
         self.main.validate()?;
         if !(self.hold.is_finite() && self.hold >= 0.0) {
-            return Err(SimError::BadReference(format!(
-                "the hold length {} s must be a number ≥ 0",
-                self.hold
+            return Err(SimError::BadReference(BadValue::new(
+                "hold",
+                format!("the hold length {} s must be a number ≥ 0", self.hold),
             )));
         }
         if let Some(h) = self.step
             && !(h.is_finite() && self.step_duration.is_finite() && self.step_duration > 0.0)
         {
-            return Err(SimError::BadReference(format!(
-                "the step check needs a finite height and a positive length, found {h} cm for {} s",
-                self.step_duration
+            return Err(SimError::BadReference(BadValue::new(
+                "step",
+                format!(
+                    "the step check needs a finite height and a positive length, found {h} cm for {} s",
+                    self.step_duration
+                ),
             )));
         }
         Ok(())

@@ -22,7 +22,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::SimError;
+use super::{BadValue, SimError};
 use crate::control::Pid;
 use crate::plant::{Plant, PlantError};
 
@@ -204,34 +204,42 @@ impl<P: Plant> ClosedLoop<P> {
         opts: LoopOptions,
     ) -> Result<Self, SimError> {
         if !(opts.ts.is_finite() && opts.ts > 0.0) {
-            return Err(SimError::BadParameter(format!(
-                "the sample time must be positive, found {} s",
-                opts.ts
+            return Err(SimError::BadParameter(BadValue::new(
+                "ts",
+                format!("the sample time must be positive, found {} s", opts.ts),
             )));
         }
         if (pid.config().ts - opts.ts).abs() > 1e-9 * opts.ts {
-            return Err(SimError::BadParameter(format!(
-                "the controller's sample time {} s differs from the loop's {} s",
-                pid.config().ts,
-                opts.ts
+            return Err(SimError::BadParameter(BadValue::new(
+                "pid.ts",
+                format!(
+                    "the controller's sample time {} s differs from the loop's {} s",
+                    pid.config().ts,
+                    opts.ts
+                ),
             )));
         }
         if !opts.u0.is_finite() {
-            return Err(SimError::BadParameter(format!(
-                "the operating input u0 = {} is not a finite number",
-                opts.u0
+            return Err(SimError::BadParameter(BadValue::new(
+                "u0",
+                format!(
+                    "the operating input u0 = {} is not a finite number",
+                    opts.u0
+                ),
             )));
         }
         if let Some(i) = reference.iter().position(|r| !r.is_finite()) {
-            return Err(SimError::BadReference(format!(
-                "reference sample {i} is not a finite number"
+            return Err(SimError::BadReference(BadValue::new(
+                "reference",
+                format!("reference sample {i} is not a finite number"),
             )));
         }
         let b = opts.bound;
         if !(b.max_abs_error > 0.0 && b.max_abs_input > 0.0) {
-            return Err(SimError::BadParameter(
-                "the divergence bounds must be positive".into(),
-            ));
+            return Err(SimError::BadParameter(BadValue::new(
+                "bound",
+                "the divergence bounds must be positive",
+            )));
         }
         let names = plant.channel_names().len();
         Ok(Self {
