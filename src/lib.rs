@@ -10,6 +10,8 @@
 //!   ΔR output in cm), behind the [`plant::Plant`] trait.
 //! * [`experiment`] — PRBS designs, the experiment runner and [`experiment::Dataset`] I/O.
 //! * [`ident`] — ARX / ARMAX estimation and order selection, producing [`ident::Model`].
+//! * [`poly`] — real polynomials and the one root finder (Schur–Cohn, root reflection), below
+//!   both [`ident`] and [`control`] and importing nothing else of softpid.
 //! * [`control`] — discrete transfer functions, PID, root locus and tuning.
 //! * [`report`] — HTML/Markdown reports with SVG figures and the controller as C.
 //! * [`session`] — the user's whole work in one file: atomic save, validated load, migration.
