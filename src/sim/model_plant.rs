@@ -69,7 +69,8 @@ impl ModelPlant {
     ///
     /// ```
     /// use softpid::ident::{Model, Structure};
-    /// use softpid::plant::{ModelPlant, Plant};
+    /// use softpid::plant::Plant;
+    /// use softpid::sim::ModelPlant;
     /// // y_{k+1} = 0.9 y_k + 0.1 u_k about (u0, y0) = (27.5, 1.2).
     /// let m = Model::from_polynomials(Structure::Arx, 0.01, 1, vec![1.0, -0.9], vec![0.1], vec![1.0]).unwrap();
     /// let mut p = ModelPlant::new(&m, 27.5, 1.2).unwrap();
