@@ -22,7 +22,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::SimError;
+use super::{BadValue, SimError};
 use crate::control::Pid;
 use crate::plant::{Plant, PlantError};
 
@@ -75,10 +75,11 @@ pub enum DivergenceReason {
     Plant,
 }
 
-/// State of a run.
+/// State of a run: running, finished, or stopped by a divergence bound (serialized with the
+/// tag `state`; the loop's outcome, not the app's status line).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "state", rename_all = "snake_case")]
-pub enum Status {
+pub enum RunOutcome {
     /// More samples to go.
     Running,
     /// Every reference sample ran.
@@ -130,7 +131,7 @@ pub struct Trace {
     /// Every sample produced.
     pub samples: Vec<Sample>,
     /// Finished or diverged.
-    pub status: Status,
+    pub status: RunOutcome,
     /// Number of reference samples (the length a finished run has).
     pub planned: usize,
 }
@@ -138,13 +139,13 @@ pub struct Trace {
 impl Trace {
     /// True when the run diverged.
     pub fn diverged(&self) -> bool {
-        matches!(self.status, Status::Diverged { .. })
+        matches!(self.status, RunOutcome::Diverged { .. })
     }
 
     /// Time of divergence in s, if it diverged.
     pub fn divergence_time(&self) -> Option<f64> {
         match self.status {
-            Status::Diverged { t, .. } => Some(t),
+            RunOutcome::Diverged { t, .. } => Some(t),
             _ => None,
         }
     }
@@ -165,7 +166,7 @@ impl Trace {
 /// ```
 /// use softpid::control::{Pid, PidConfig};
 /// use softpid::ident::{Model, Structure};
-/// use softpid::plant::ModelPlant;
+/// use softpid::sim::ModelPlant;
 /// use softpid::sim::{ClosedLoop, LoopOptions};
 ///
 /// let m = Model::from_polynomials(Structure::Arx, 0.01, 1, vec![1.0, -0.9], vec![0.1], vec![1.0]).unwrap();
@@ -190,7 +191,7 @@ pub struct ClosedLoop<P: Plant> {
     opts: LoopOptions,
     samples: Vec<Sample>,
     channels: Vec<f64>,
-    status: Status,
+    status: RunOutcome,
 }
 
 impl<P: Plant> ClosedLoop<P> {
@@ -203,43 +204,51 @@ impl<P: Plant> ClosedLoop<P> {
         opts: LoopOptions,
     ) -> Result<Self, SimError> {
         if !(opts.ts.is_finite() && opts.ts > 0.0) {
-            return Err(SimError::BadParameter(format!(
-                "the sample time must be positive, found {} s",
-                opts.ts
+            return Err(SimError::BadParameter(BadValue::new(
+                "ts",
+                format!("the sample time must be positive, found {} s", opts.ts),
             )));
         }
         if (pid.config().ts - opts.ts).abs() > 1e-9 * opts.ts {
-            return Err(SimError::BadParameter(format!(
-                "the controller's sample time {} s differs from the loop's {} s",
-                pid.config().ts,
-                opts.ts
+            return Err(SimError::BadParameter(BadValue::new(
+                "pid.ts",
+                format!(
+                    "the controller's sample time {} s differs from the loop's {} s",
+                    pid.config().ts,
+                    opts.ts
+                ),
             )));
         }
         if !opts.u0.is_finite() {
-            return Err(SimError::BadParameter(format!(
-                "the operating input u0 = {} is not a finite number",
-                opts.u0
+            return Err(SimError::BadParameter(BadValue::new(
+                "u0",
+                format!(
+                    "the operating input u0 = {} is not a finite number",
+                    opts.u0
+                ),
             )));
         }
         if let Some(i) = reference.iter().position(|r| !r.is_finite()) {
-            return Err(SimError::BadReference(format!(
-                "reference sample {i} is not a finite number"
+            return Err(SimError::BadReference(BadValue::new(
+                "reference",
+                format!("reference sample {i} is not a finite number"),
             )));
         }
         let b = opts.bound;
         if !(b.max_abs_error > 0.0 && b.max_abs_input > 0.0) {
-            return Err(SimError::BadParameter(
-                "the divergence bounds must be positive".into(),
-            ));
+            return Err(SimError::BadParameter(BadValue::new(
+                "bound",
+                "the divergence bounds must be positive",
+            )));
         }
         let names = plant.channel_names().len();
         Ok(Self {
             samples: Vec::with_capacity(reference.len()),
             channels: Vec::with_capacity(names),
             status: if reference.is_empty() {
-                Status::Finished
+                RunOutcome::Finished
             } else {
-                Status::Running
+                RunOutcome::Running
             },
             plant,
             pid,
@@ -253,7 +262,7 @@ impl<P: Plant> ClosedLoop<P> {
     pub fn step_n(&mut self, n: usize) -> &[Sample] {
         let start = self.samples.len();
         for _ in 0..n {
-            if self.status != Status::Running {
+            if self.status != RunOutcome::Running {
                 break;
             }
             self.step_one();
@@ -267,7 +276,7 @@ impl<P: Plant> ClosedLoop<P> {
         let t = k as f64 * ts;
         let r = self.reference[k];
         let y = self.plant.measure(&mut self.channels);
-        let diverge = |reason| Status::Diverged { k, t, reason };
+        let diverge = |reason| RunOutcome::Diverged { k, t, reason };
         if !y.is_finite() {
             self.status = diverge(DivergenceReason::NotFinite);
             return;
@@ -304,7 +313,7 @@ impl<P: Plant> ClosedLoop<P> {
         match self.plant.advance(u, ts) {
             Ok(()) => {}
             Err(PlantError::Diverged { .. }) => {
-                self.status = Status::Diverged {
+                self.status = RunOutcome::Diverged {
                     k: k + 1,
                     t: (k + 1) as f64 * ts,
                     reason: DivergenceReason::Plant,
@@ -317,7 +326,7 @@ impl<P: Plant> ClosedLoop<P> {
             }
         }
         if k + 1 == self.reference.len() {
-            self.status = Status::Finished;
+            self.status = RunOutcome::Finished;
         }
     }
 
@@ -328,11 +337,11 @@ impl<P: Plant> ClosedLoop<P> {
 
     /// True once finished or diverged.
     pub fn is_finished(&self) -> bool {
-        self.status != Status::Running
+        self.status != RunOutcome::Running
     }
 
     /// Running, finished or diverged.
-    pub fn status(&self) -> Status {
+    pub fn status(&self) -> RunOutcome {
         self.status
     }
 
