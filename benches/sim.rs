@@ -16,11 +16,12 @@ use softpid::sim::candidates::{
 use softpid::sim::sweep::grid_5x5;
 use softpid::sim::{FingerSetup, LoopOptions, Reference, run_loop, sweep};
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+/// A reference model of `tests/data/reference/closedloop` (located by `tests/common`).
 fn model(name: &str) -> Model {
-    let p = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/reference/closedloop")
-        .join(format!("{name}.json"));
-    softpid::cli::tune::load_model(&p).expect("reference model")
+    common::closedloop_model(name)
 }
 
 fn benches(c: &mut Criterion) {

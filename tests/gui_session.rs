@@ -7,7 +7,7 @@ mod gui_common;
 
 use std::time::Duration;
 
-use gui_common::{app_in, click, harness, root, settle, type_into};
+use gui_common::{app_in, click, harness, settle, type_into};
 use softpid::app::{Action, Dialog, Step};
 use softpid::ident::Model;
 use softpid::session::Session;
@@ -32,9 +32,7 @@ fn quitting_with_unsaved_changes_asks_first() {
 fn a_saved_session_opens_through_the_path_bar() {
     let tmp = tempfile::tempdir().unwrap();
     // A session with a model and a tuned controller, saved by the app core.
-    let text = std::fs::read_to_string(root().join("tests/data/reference/closedloop/armax2.json"))
-        .unwrap();
-    let m: Model = serde_json::from_str(&text).unwrap();
+    let m: Model = gui_common::model("armax2");
     let file = tmp.path().join("other.json");
     let mut a = app_in(tmp.path());
     a.apply(Action::UseModel(Box::new(m)));

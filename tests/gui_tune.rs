@@ -7,15 +7,13 @@
 
 mod gui_common;
 
-use gui_common::{app_in, click, frames, harness, root, type_into};
+use gui_common::{app_in, click, frames, harness, type_into};
 use softpid::app::{Action, Step};
 use softpid::ident::Model;
 
 /// The window on the Tune step with the ARMAX(2) test model and Ziegler–Nichols gains.
 fn tuned(dir: &std::path::Path) -> egui_kittest::Harness<'static, softpid::gui::GuiApp> {
-    let text = std::fs::read_to_string(root().join("tests/data/reference/closedloop/armax2.json"))
-        .unwrap();
-    let m: Model = serde_json::from_str(&text).unwrap();
+    let m: Model = gui_common::model("armax2");
     let mut app = app_in(dir);
     app.autosave_enabled = false;
     app.apply(Action::UseModel(Box::new(m)));

@@ -2,7 +2,7 @@
 //! background jobs finish, and clicks and typing by accessible label.
 #![allow(dead_code, clippy::unwrap_used)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use egui_kittest::Harness;
@@ -10,9 +10,15 @@ use egui_kittest::kittest::{Queryable, by};
 use softpid::app::App;
 use softpid::gui::GuiApp;
 
-/// The repository root.
-pub fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+#[path = "../common/mod.rs"]
+mod common;
+
+pub use common::root;
+
+/// A reference model from `tests/data/reference/closedloop/NAME.json` (located by
+/// `tests/common`, the one place that finds test data).
+pub fn model(name: &str) -> softpid::ident::Model {
+    common::closedloop_model(name)
 }
 
 /// The app on the default scenario, sessions (and the autosave) in `dir`.
