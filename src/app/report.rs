@@ -136,8 +136,9 @@ impl App {
             return;
         }
         self.spawn(JobKind::Export, 0, move |_| {
-            crate::fsio::write_atomic(&file, src.as_bytes())
-                .map_err(|e| AppError::failed(format!("cannot write {}", file.display()), e.source))?;
+            crate::fsio::write_atomic(&file, src.as_bytes()).map_err(|e| {
+                AppError::failed(format!("cannot write {}", file.display()), e.source)
+            })?;
             Ok(JobOutput::Written(vec![file]))
         });
     }
