@@ -356,3 +356,34 @@ fn clamping_also_freezes_the_extra_integrator() {
         "free {free}, clamped {clamped}, back {back}"
     );
 }
+
+#[test]
+fn discretisation_and_anti_windup_names_read_back_as_the_same_scheme() {
+    use softpid::control::{AntiWindup, Derivative, Integrator};
+    for name in Derivative::KIND_NAMES {
+        let d = Derivative::from_kind_name(name, 50.0).unwrap();
+        assert_eq!(d.kind_name(), name);
+    }
+    assert_eq!(
+        Derivative::from_kind_name("filtered", 50.0),
+        Some(Derivative::Filtered { n: 50.0 })
+    );
+    for name in AntiWindup::NAMES {
+        assert_eq!(AntiWindup::from_name(name, 0.2).unwrap().name(), name);
+    }
+    assert_eq!(
+        AntiWindup::from_name("back-calculation", 0.2),
+        Some(AntiWindup::BackCalculation { tt: 0.2 })
+    );
+    assert_eq!(
+        Integrator::from_name("trapezoidal"),
+        Some(Integrator::Trapezoidal)
+    );
+    assert!(
+        Integrator::NAMES
+            .iter()
+            .all(|n| Integrator::from_name(n).is_some())
+    );
+    assert_eq!(Derivative::from_kind_name("central", 1.0), None);
+    assert_eq!(AntiWindup::from_name("off", 1.0), None);
+}

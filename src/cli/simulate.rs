@@ -308,16 +308,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
             Some((v[0], v[1]))
         }
     };
-    let anti_windup = match args.anti_windup.as_str() {
-        "none" => AntiWindup::None,
-        "clamping" => AntiWindup::Clamping,
-        "back-calculation" => AntiWindup::BackCalculation { tt: args.tt },
-        other => {
-            return Err(CliError::bad(format!(
-                "--anti-windup must be none, clamping or back-calculation, got `{other}`"
-            )));
-        }
-    };
+    let anti_windup = AntiWindup::from_name(&args.anti_windup, args.tt).ok_or_else(|| {
+        CliError::bad(format!(
+            "--anti-windup must be one of {}, got `{}`",
+            AntiWindup::NAMES.join(", "),
+            args.anti_windup
+        ))
+    })?;
     let on_model = match args.plant.as_str() {
         "finger" => false,
         "model" => true,

@@ -133,27 +133,22 @@ pub fn run(args: Args) -> Result<(), CliError> {
         );
     }
 
-    let integrator = match args.integrator.as_str() {
-        "forward" => Integrator::ForwardEuler,
-        "backward" => Integrator::BackwardEuler,
-        "trapezoidal" => Integrator::Trapezoidal,
-        other => {
-            return Err(CliError::bad(format!(
-                "--integrator must be forward, backward or trapezoidal, got `{other}`"
-            )));
-        }
-    };
+    let integrator = Integrator::from_name(&args.integrator).ok_or_else(|| {
+        CliError::bad(format!(
+            "--integrator must be one of {}, got `{}`",
+            Integrator::NAMES.join(", "),
+            args.integrator
+        ))
+    })?;
     let derivative = match args.derivative.as_deref() {
         None if args.extra_integrator => Derivative::Forward,
         None => Derivative::Backward,
-        Some("forward") => Derivative::Forward,
-        Some("backward") => Derivative::Backward,
-        Some("filtered") => Derivative::Filtered { n: args.filter_n },
-        Some(other) => {
-            return Err(CliError::bad(format!(
-                "--derivative must be forward, backward or filtered, got `{other}`"
-            )));
-        }
+        Some(name) => Derivative::from_kind_name(name, args.filter_n).ok_or_else(|| {
+            CliError::bad(format!(
+                "--derivative must be one of {}, got `{name}`",
+                Derivative::KIND_NAMES.join(", ")
+            ))
+        })?,
     };
     let method = args.method.as_str();
     let optimising = matches!(method, "optimise" | "optimize");
@@ -345,7 +340,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         "gains": {"kp": num(gains.kp), "ki": num(gains.ki), "kd": num(gains.kd)},
         "extra_integrator": args.extra_integrator,
         "integrator": args.integrator,
-        "derivative": match derivative { Derivative::Forward => "forward", Derivative::Backward => "backward", Derivative::Filtered { .. } => "filtered" },
+        "derivative": derivative.kind_name(),
         "loop_type": k.loop_type,
         "error_constants": {"kp": opt(k.kp), "kv": opt(k.kv), "ka": opt(k.ka)},
         "step_ess": if an.stable { num(k.step_error()) } else { Value::Null },

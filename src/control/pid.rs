@@ -107,9 +107,34 @@ pub enum AntiWindup {
     },
 }
 
+impl Integrator {
+    /// Names of the three discretisations, as `softpid tune --integrator` takes them.
+    pub const NAMES: [&'static str; 3] = ["forward", "backward", "trapezoidal"];
+
+    /// The discretisation named `name` (one of [`Integrator::NAMES`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "forward" => Some(Integrator::ForwardEuler),
+            "backward" => Some(Integrator::BackwardEuler),
+            "trapezoidal" => Some(Integrator::Trapezoidal),
+            _ => None,
+        }
+    }
+}
+
 impl Derivative {
     /// Names of the three discretisations, in the order the Tune step offers them.
     pub const KIND_NAMES: [&'static str; 3] = ["forward", "backward", "filtered"];
+
+    /// The discretisation named `name` (one of [`Derivative::KIND_NAMES`]), filtered with
+    /// coefficient `n` (rad/s).
+    pub fn from_kind_name(name: &str, n: f64) -> Option<Self> {
+        match Self::KIND_NAMES.iter().position(|k| *k == name)? {
+            0 => Some(Derivative::Forward),
+            1 => Some(Derivative::Backward),
+            _ => Some(Derivative::Filtered { n }),
+        }
+    }
 
     /// Position of this discretisation in [`Derivative::KIND_NAMES`].
     pub fn kind_index(self) -> usize {
@@ -137,6 +162,16 @@ impl Derivative {
 impl AntiWindup {
     /// Names of the three schemes, in the order the Tune step offers them.
     pub const NAMES: [&'static str; 3] = ["none", "clamping", "back-calculation"];
+
+    /// The scheme named `name` (one of [`AntiWindup::NAMES`]), back-calculation with
+    /// tracking time `tt` (s).
+    pub fn from_name(name: &str, tt: f64) -> Option<Self> {
+        match Self::NAMES.iter().position(|k| *k == name)? {
+            0 => Some(AntiWindup::None),
+            1 => Some(AntiWindup::Clamping),
+            _ => Some(AntiWindup::BackCalculation { tt }),
+        }
+    }
 
     /// Position of this scheme in [`AntiWindup::NAMES`].
     pub fn index(self) -> usize {

@@ -306,15 +306,13 @@ pub(super) static FIELDS: &[FieldDef] = &[
             |a| a.tune.cfg.derivative.kind_index(),
             |a, i| {
                 let mut cfg = a.tune.cfg.clone();
-                cfg.derivative = match (i, cfg.derivative) {
-                    (0, _) => Derivative::Forward,
-                    (1, _) => Derivative::Backward,
-                    // Already filtered: keep its N.
-                    (_, Derivative::Filtered { n }) => Derivative::Filtered { n },
-                    _ => Derivative::Filtered {
-                        n: DEFAULT_FILTER_N,
-                    },
+                // Already filtered: keep its N.
+                let n = match cfg.derivative {
+                    Derivative::Filtered { n } => n,
+                    _ => DEFAULT_FILTER_N,
                 };
+                let name = Derivative::KIND_NAMES[i % Derivative::KIND_NAMES.len()];
+                cfg.derivative = Derivative::from_kind_name(name, n).unwrap_or(cfg.derivative);
                 a.try_controller(cfg, false)
             },
         ),
@@ -423,16 +421,13 @@ pub(super) static FIELDS: &[FieldDef] = &[
             |a| a.tune.cfg.anti_windup.index(),
             |a, i| {
                 set_structure(a, FieldId::ANTI_WINDUP_MODE, |c| {
-                    c.anti_windup = match (i, c.anti_windup) {
-                        (0, _) => AntiWindup::None,
-                        (1, _) => AntiWindup::Clamping,
-                        (_, AntiWindup::BackCalculation { tt }) => {
-                            AntiWindup::BackCalculation { tt }
-                        }
-                        _ => AntiWindup::BackCalculation {
-                            tt: default_tracking_time(c),
-                        },
-                    }
+                    // Already back-calculation: keep its Tt.
+                    let tt = match c.anti_windup {
+                        AntiWindup::BackCalculation { tt } => tt,
+                        _ => default_tracking_time(c),
+                    };
+                    let name = AntiWindup::NAMES[i % AntiWindup::NAMES.len()];
+                    c.anti_windup = AntiWindup::from_name(name, tt).unwrap_or(c.anti_windup);
                 })
             },
         )
