@@ -46,6 +46,18 @@ impl Stage {
         Stage::Rename,
         Stage::SyncDir,
     ];
+
+    /// A fault hook that fails with "injected failure at STAGE" at this stage and lets the
+    /// others pass (for the fault-injection tests of the writers).
+    pub fn fail_at(self) -> impl FnMut(Stage) -> io::Result<()> {
+        move |s| {
+            if s == self {
+                Err(io::Error::other(format!("injected failure at {s:?}")))
+            } else {
+                Ok(())
+            }
+        }
+    }
 }
 
 /// Whether the previous version of the target is kept.
@@ -189,13 +201,7 @@ mod tests {
             Stage::SyncFile,
             Stage::Rename,
         ] {
-            let mut hook = |s: Stage| {
-                if s == stage {
-                    Err(io::Error::other("injected"))
-                } else {
-                    Ok(())
-                }
-            };
+            let mut hook = stage.fail_at();
             let e = write_atomic_with(&path, b"new", Backup::None, &mut hook).unwrap_err();
             assert!(e.to_string().contains("injected"), "{e}");
             assert_eq!(fs::read(&path).unwrap(), b"old");

@@ -8,7 +8,6 @@
 //!   after each kill the file loads and is one of the two versions being written.
 #![allow(clippy::unwrap_used)]
 
-use std::io;
 use std::path::Path;
 use std::time::Duration;
 
@@ -42,13 +41,7 @@ fn a_save_failing_at_any_stage_leaves_the_previous_file_intact() {
     new.notes = "a newer version".into();
     let new_text = new.to_json_string().unwrap();
     for stage in Stage::ALL {
-        let mut hook = |s: Stage| {
-            if s == stage {
-                Err(io::Error::other(format!("injected failure at {s:?}")))
-            } else {
-                Ok(())
-            }
-        };
+        let mut hook = stage.fail_at();
         let r = store::write_atomic_with(&path, new_text.as_bytes(), &mut hook);
         let e = r.expect_err("the injected fault must surface as an error");
         assert!(e.to_string().contains("injected failure"), "{e}");
@@ -86,13 +79,7 @@ fn a_first_save_failing_leaves_no_file() {
         Stage::SyncFile,
         Stage::Rename,
     ] {
-        let mut hook = |s: Stage| {
-            if s == stage {
-                Err(io::Error::other("injected"))
-            } else {
-                Ok(())
-            }
-        };
+        let mut hook = stage.fail_at();
         assert!(store::write_atomic_with(&path, text.as_bytes(), &mut hook).is_err());
         assert!(!path.exists(), "{stage:?}");
         assert!(only_expected_files(dir.path()).is_empty(), "{stage:?}");
