@@ -251,12 +251,7 @@ impl App {
                     }
                     Err(e) => v.error = Some(e.to_string()),
                 }
-                let (lo, hi) = self
-                    .session
-                    .finger
-                    .definition
-                    .input_range()
-                    .unwrap_or((0.0, 40.0));
+                let (lo, hi) = self.session.finger.definition.map_range();
                 for i in 0..=20 {
                     let u = lo + (hi - lo) * i as f64 / 20.0;
                     if let Ok(q) = chain.equilibrium(u) {

@@ -205,7 +205,7 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
     println!(
         "candidates on the finger: thesis ramp (0.1 cm/s, flips every 5 s, 30 s), 10 s hold, 0.25 cm step\n"
     );
-    println!("{}", table_header());
+    println!("{}  {:>9}", table_header(), "worst");
     for (i, c) in v.candidates.iter().enumerate() {
         let mark = if v.recommended == Some(i) { "*" } else { " " };
         let verdict = c.verdict();
@@ -214,22 +214,35 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
         } else {
             format!("  ({})", verdict.text())
         };
+        let worst = c
+            .robust
+            .as_ref()
+            .filter(|r| !r.cases.is_empty())
+            .map_or("—".to_string(), |r| format!("{:.5}", r.worst_rmse));
         println!(
-            "{}{why}",
+            "{}  {worst:>9}{why}",
             table_row(&format!("{mark}{}", c.candidate.name), &c.metrics)
         );
     }
+    println!("\n{}", super::simulate::robust_table(&v.candidates));
     println!();
     match rec {
         Some(r) => println!(
-            "recommended: {} (kp = {:.4}, ki = {:.4}, kd = {:.4}, dead-band {} cm): RMSE after the first flip {:.5} cm, hold p-p {:.5} cm, survives the step",
+            "recommended: {} (kp = {:.4}, ki = {:.4}, kd = {:.4}, dead-band {} cm{}): RMSE after the first flip {:.5} cm (worst case {:.5} cm), hold 2A {:.5} cm, survives the steps and the contact on the nominal finger and all {} plant cases",
             r.candidate.name,
             r.candidate.config.kp,
             r.candidate.config.ki,
             r.candidate.config.kd,
             r.candidate.config.dead_band,
+            if r.candidate.config.feed_forward.is_some() {
+                ", reference feed-forward"
+            } else {
+                ""
+            },
             r.metrics.after_first_flip.rmse,
-            r.metrics.hold_ptp().unwrap_or(f64::NAN)
+            r.worst_rmse(),
+            r.metrics.hold.map_or(0.0, |h| h.line_ptp()),
+            r.robust.as_ref().map_or(0, |x| x.n_cases)
         ),
         None => println!("recommended: none — every candidate hunts, diverges or fails the step"),
     }

@@ -238,14 +238,76 @@ pub fn table_row(name: &str, m: &RunMetrics) -> String {
         f(Some(m.main.rmse)),
         f(Some(m.after_first_flip.rmse)),
         f(Some(m.main.max_abs_error)),
-        f(m.hold_ptp()),
+        f(m.hold.map(|h| h.line_ptp())),
         // The dominant line of a residual that is not there means nothing.
         m.hold
-            .filter(|h| h.ptp_y >= 0.1 * crate::sim::HUNT_PTP)
+            .filter(|h| h.line_ptp() >= 0.1 * crate::sim::HUNT_2A)
             .map_or("—".to_string(), |h| format!("{:.2}", h.freq_y_hz)),
-        if m.hunting() { "HUNTS" } else { "no" },
+        if m.hunting() {
+            "HUNTS"
+        } else if !m.holds_still() {
+            "margin"
+        } else {
+            "no"
+        },
         if m.step_ok() { "ok" } else { "FAILS" },
     )
+}
+
+/// The robust qualification as a text table: one row per candidate that reached it, one
+/// column per plant (the nominal finger first): the ramp RMSE after the first flip (cm) when
+/// the plant passes, `FAIL` when it fails, `—` when not run; then the worst case.
+pub fn robust_table(cands: &[crate::sim::CandidateResult]) -> String {
+    use std::fmt::Write as _;
+    let rows: Vec<_> = cands
+        .iter()
+        .filter_map(|c| c.robust.as_ref().map(|r| (c, r)))
+        .filter(|(_, r)| r.nominal.is_some())
+        .collect();
+    let Some(cases) = rows
+        .iter()
+        .map(|(_, r)| &r.cases)
+        .max_by_key(|c| c.len())
+        .map(|c| c.iter().map(|x| x.case.name.clone()).collect::<Vec<_>>())
+    else {
+        return "robust qualification: no candidate passed the nominal finger".into();
+    };
+    let mut s = String::from(
+        "robust qualification (ramp RMSE after the first flip, cm; FAIL: a check fails there; —: not run)\n",
+    );
+    let _ = write!(s, "{:<30} {:>9}", "controller", "nominal");
+    for c in &cases {
+        let _ = write!(s, " {:>9}", c.chars().take(9).collect::<String>());
+    }
+    let _ = writeln!(s, " {:>9}", "worst");
+    for (c, r) in rows {
+        let cell = |pass: bool, rmse: Option<f64>| match (pass, rmse) {
+            (true, Some(v)) => format!("{v:.5}"),
+            (false, Some(_)) => "FAIL".to_string(),
+            _ => "—".to_string(),
+        };
+        let nominal_pass = r.nominal.as_ref().is_some_and(|n| n.passes());
+        let _ = write!(
+            s,
+            "{:<30} {:>9}",
+            c.candidate.name.chars().take(30).collect::<String>(),
+            cell(nominal_pass, Some(c.metrics.after_first_flip.rmse))
+        );
+        for i in 0..cases.len() {
+            let v = r.cases.get(i).map_or("—".to_string(), |x| cell(x.passes(), x.rmse()));
+            let _ = write!(s, " {v:>9}");
+        }
+        let _ = writeln!(
+            s,
+            " {:>9}",
+            if r.cases.is_empty() {
+                "—".to_string()
+            } else {
+                format!("{:.5}", r.worst_rmse)
+            }
+        );
+    }
+    s
 }
 
 /// The header of [`table_row`].
@@ -257,7 +319,7 @@ pub fn table_header() -> String {
         "rmse",
         "rmse>flip",
         "max|e|",
-        "hold p-p",
+        "hold 2A",
         "hold Hz",
         "hunting",
         "step",

@@ -76,6 +76,9 @@ pub struct ControllerSettings {
     pub anti_windup: AntiWindup,
     /// Integrator dead-band on |e| in cm (0 = off).
     pub dead_band: f64,
+    /// Reference feed-forward (two-degree-of-freedom PID), `None` = off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub feed_forward: Option<crate::control::FeedForward>,
 }
 
 impl Default for ControllerSettings {
@@ -92,6 +95,7 @@ impl Default for ControllerSettings {
             limits: None,
             anti_windup: AntiWindup::None,
             dead_band: 0.0,
+            feed_forward: None,
         }
     }
 }
@@ -110,6 +114,7 @@ impl ControllerSettings {
             limits: self.limits,
             anti_windup: self.anti_windup,
             dead_band: self.dead_band,
+            feed_forward: self.feed_forward.clone(),
         }
     }
 
@@ -130,6 +135,7 @@ impl ControllerSettings {
             limits: cfg.limits,
             anti_windup: cfg.anti_windup,
             dead_band: cfg.dead_band,
+            feed_forward: cfg.feed_forward.clone(),
         }
     }
 }

@@ -18,7 +18,9 @@
 
 pub mod analysis;
 pub mod design;
+pub mod feedforward;
 pub mod margins;
+pub mod migo;
 pub mod optimise;
 pub mod pid;
 pub mod response;
@@ -30,6 +32,7 @@ pub mod ultimate;
 pub mod unitcircle;
 
 pub use crate::poly::{C64, Poly};
+pub use feedforward::{FeedForward, InverseMap};
 pub use analysis::{ClosedLoopPole, ErrorConstants, LoopAnalysis};
 pub use margins::Margins;
 pub use pid::{AntiWindup, Derivative, Integrator, Pid, PidConfig};
@@ -49,6 +52,9 @@ pub enum ControlError {
         /// Degree of the polynomial.
         degree: usize,
     },
+    /// A static map could not be evaluated for the feed-forward.
+    #[error("{0}")]
+    Map(String),
     /// A polynomial or transfer function has a non-finite coefficient.
     #[error("`{what}` contains a coefficient that is not a finite number")]
     NotFinite {

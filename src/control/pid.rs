@@ -58,6 +58,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::feedforward::FeedForward;
+
 use super::ControlError;
 use super::tf::Tf;
 use super::tuning::Gains;
@@ -211,6 +213,10 @@ pub struct PidConfig {
     pub anti_windup: AntiWindup,
     /// Integrator dead-band on |e| (0 = off).
     pub dead_band: f64,
+    /// Reference feed-forward u_ff(r) added to the output (two-degree-of-freedom PID,
+    /// [`crate::control::feedforward`]); `None` = one degree of freedom.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub feed_forward: Option<FeedForward>,
 }
 
 impl PidConfig {
@@ -228,6 +234,7 @@ impl PidConfig {
             limits: None,
             anti_windup: AntiWindup::None,
             dead_band: 0.0,
+            feed_forward: None,
         }
     }
 
@@ -300,6 +307,9 @@ impl PidConfig {
         if self.derivative == Derivative::Forward && !self.extra_integrator {
             return Err(ControlError::ImproperController);
         }
+        if let Some(ff) = &self.feed_forward {
+            ff.validate()?;
+        }
         Ok(())
     }
 }
@@ -319,6 +329,7 @@ pub struct PidParts {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
 struct PidState {
     /// Extra integrator state w_k (integral of e).
     w: f64,
@@ -330,6 +341,8 @@ struct PidState {
     d_prev: f64,
     /// Output offset set by a bumpless reset.
     bias: f64,
+    /// The feed-forward's rate-limited reference ρ_{k−1}, `None` before the first sample.
+    r_ff: Option<f64>,
 }
 
 /// A PID controller: configuration plus difference-equation state.
@@ -453,11 +466,37 @@ impl Pid {
         if !self.cfg.extra_integrator {
             self.state.x_prev = e0;
         }
-        let ev = self.eval(e0, true);
+        let ev = self.eval(e0, true, 0.0);
         self.state.bias = u0 - ev.u_lin;
     }
 
-    fn eval(&self, e: f64, integrate: bool) -> Eval {
+    /// [`Pid::reset_bumpless`] for a first sample at reference `r0`: the next [`Pid::step`]
+    /// with r0 and error `e0` returns exactly `u0`, the feed-forward u_ff(r0) included (the
+    /// reference is still there, so its direction term is 0).
+    pub fn reset_bumpless_at(&mut self, u0: f64, r0: f64, e0: f64) {
+        let ff = self
+            .cfg
+            .feed_forward
+            .as_ref()
+            .map_or(0.0, |f| f.u_ff(r0, 0.0));
+        self.reset_bumpless(u0 - ff, e0);
+        self.state.r_ff = Some(r0);
+    }
+
+    /// u_ff and the new rate-limited reference ρ_k at reference `r` (0 and `None` without
+    /// feed-forward).
+    fn feed_forward(&self, r: f64) -> (f64, Option<f64>) {
+        match &self.cfg.feed_forward {
+            Some(ff) => {
+                let prev = self.state.r_ff.unwrap_or(r);
+                let rho = ff.limited(prev, r, self.cfg.ts);
+                (ff.u_ff(rho, rho - prev), Some(rho))
+            }
+            None => (0.0, None),
+        }
+    }
+
+    fn eval(&self, e: f64, integrate: bool, ff: f64) -> Eval {
         let c = &self.cfg;
         let s = &self.state;
         let ts = c.ts;
@@ -477,7 +516,7 @@ impl Pid {
             Derivative::Backward => (x - s.x_prev) / ts,
             Derivative::Filtered { n } => (s.d_prev + n * (x - s.x_prev)) / (1.0 + n * ts),
         };
-        let u_lin = s.bias + c.kp * x + c.ki * i_now + c.kd * d;
+        let u_lin = s.bias + c.kp * x + c.ki * i_now + c.kd * d + ff;
         Eval { u_lin, x, i_now, d }
     }
 
@@ -490,9 +529,15 @@ impl Pid {
 
     /// One sample of the control law from the error e_k = r_k − y_k; returns u_k.
     pub fn step_error(&mut self, e: f64) -> f64 {
-        let c = self.cfg.clone();
+        self.step_with(e, 0.0)
+    }
+
+    /// One sample with the feed-forward `ff` added before the limits (so the limits and the
+    /// anti-windup see the whole output).
+    fn step_with(&mut self, e: f64, ff: f64) -> f64 {
+        let c = &self.cfg;
         let mut integrate = !(c.dead_band > 0.0 && e.abs() < c.dead_band);
-        let mut ev = self.eval(e, integrate);
+        let mut ev = self.eval(e, integrate, ff);
         let mut u = self.limit(ev.u_lin);
         if integrate && c.anti_windup == AntiWindup::Clamping && u != ev.u_lin {
             let dir = if c.ki != 0.0 {
@@ -502,7 +547,7 @@ impl Pid {
             };
             if e * (ev.u_lin - u) * dir > 0.0 {
                 integrate = false;
-                ev = self.eval(e, false);
+                ev = self.eval(e, false, ff);
                 u = self.limit(ev.u_lin);
             }
         }
@@ -533,8 +578,11 @@ impl Pid {
         u
     }
 
-    /// One sample from reference and measurement: u_k = step_error(r_k − y_k).
+    /// One sample from reference and measurement: u_k = u_ff(r_k) + the feedback on
+    /// e_k = r_k − y_k (without feed-forward: [`Pid::step_error`] of e_k).
     pub fn step(&mut self, r: f64, y: f64) -> f64 {
-        self.step_error(r - y)
+        let (ff, rho) = self.feed_forward(r);
+        self.state.r_ff = rho;
+        self.step_with(r - y, ff)
     }
 }

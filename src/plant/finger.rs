@@ -308,6 +308,10 @@ pub struct Measurement {
     pub noise_seed: u64,
 }
 
+/// Input range (actuation units) of the static map when the actuator sets none: the
+/// PRBS and thesis range of the SoMo finger.
+pub const DEFAULT_MAP_RANGE: (f64, f64) = (0.0, 40.0);
+
 /// A complete finger definition (one TOML file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -420,6 +424,12 @@ impl FingerDef {
         def.validate("--set")?;
         *self = def;
         Ok(())
+    }
+
+    /// The input range over which the static map is shown and inverted: the actuator's
+    /// range when set, else [`DEFAULT_MAP_RANGE`].
+    pub fn map_range(&self) -> (f64, f64) {
+        self.input_range().unwrap_or(DEFAULT_MAP_RANGE)
     }
 
     /// Input range of the actuator, when saturation is configured on both sides.

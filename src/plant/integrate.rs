@@ -238,6 +238,12 @@ impl Finger {
         Ok(f)
     }
 
+    /// Set the external force on the tip (simulation units, as `environment.tip_force`)
+    /// from now on: a contact that starts or ends during a run.
+    pub fn set_tip_force(&mut self, force: [f64; 2]) {
+        self.chain.tip_force = force;
+    }
+
     /// Largest sub-steps in s actually used (after the start phase, during it), after the
     /// accuracy and stability rules of [`SimSettings`].
     pub fn sub_steps(&self) -> (f64, f64) {
@@ -483,5 +489,14 @@ impl Plant for Finger {
 
     fn time(&self) -> f64 {
         self.t
+    }
+
+    fn set_tip_force(&mut self, force: [f64; 2]) -> bool {
+        if force.iter().all(|f| f.is_finite()) {
+            Finger::set_tip_force(self, force);
+            true
+        } else {
+            false
+        }
     }
 }

@@ -30,6 +30,11 @@ pub trait Plant {
     fn advance(&mut self, u: f64, ts: f64) -> Result<(), PlantError>;
     /// Current simulated time in s.
     fn time(&self) -> f64;
+    /// Apply an external tip force from now on (simulation units, as
+    /// `environment.tip_force`); false when the plant has no such input (the default).
+    fn set_tip_force(&mut self, _force: [f64; 2]) -> bool {
+        false
+    }
 }
 
 pub mod chain;
@@ -38,7 +43,7 @@ pub mod friction;
 mod integrate;
 
 pub use finger::{
-    Actuation, Environment, FingerDef, FingerError, Joints, LastLink, Links, Measurement,
+    Actuation, DEFAULT_MAP_RANGE, Environment, FingerDef, FingerError, Joints, LastLink, Links, Measurement,
     Orientation, PerJoint, SOMO_FINGER_TOML, Tip, TipInertia,
 };
 pub use integrate::{DIVERGED_ANGLE, DIVERGED_CLAMP_STEPS, Finger, OdeMethod, SimSettings};

@@ -16,7 +16,15 @@
 //!   reserve on the model), made when K > 1.05. A stiffer loop shrinks the band in which the
 //!   finger sticks during the ramp, which is where most of its ramp error on the plant comes
 //!   from (the model does not know the friction).
-//! * each of these again with the integrator dead-bands [`DEAD_BANDS`] (the integrators stop
+//! * **robust PI / PID** (type 1) on the recommended model: MIGO ([`crate::control::migo`]),
+//!   the largest ki with Ms ≤ [`MS_MAX`] = 1.6 on the recommended model *and* its order-table
+//!   neighbours (so no identified model calls them unstable), forward-Euler integrator,
+//!   backward derivative;
+//! * the same two with the finger's **reference feed-forward** (two-degree-of-freedom PID,
+//!   [`crate::control::feedforward`]): u = m⁻¹(r) + u_c·sign(ṙ) + C·e, so the integrator no
+//!   longer supplies the ramp nor climbs through the friction band at each flip, and the
+//!   gentle robust feedback only corrects the residual;
+//! * each rule design again with the integrator dead-bands [`DEAD_BANDS`] (the integrators stop
 //!   while |e| < dead-band: once the finger sticks close enough to the reference, nothing
 //!   winds up against the friction, which is what breaks the stick–slip limit cycle).
 //!
@@ -25,24 +33,37 @@
 //! [`Verdict`] in words per candidate, and the recommendation — one value the session
 //! stores and every face (CLI, TUI, GUI, report) shows.
 //!
-//! Choice ([`recommend`]): among the candidates whose loop on their design model and on the
-//! recommended model (the one the session's Tune step analyses once a candidate is adopted) is
-//! stable (the analysis) and that ran stably on the plant, do not hunt in the hold and survive the
-//! step, the lowest RMSE after the first flip of the ramp on the plant (ties: the earlier
-//! candidate). None qualifies → no recommendation (the table still shows all). A loop that is
-//! unstable on its model but held together by the finger's friction is flagged, not chosen.
+//! Qualification, in stages so the run stays fast:
+//! 1. every candidate on the nominal finger (thesis scenario) and on its design model: its
+//!    loop on the design model and on the recommended model (the one the session's Tune step
+//!    analyses once a candidate is adopted) is stable, it ran stably on the finger, holds still
+//!    in the hold (2A ≤ 0.005 cm, [`super::metrics`]) and survives the step;
+//! 2. the survivors, in order of their nominal ramp RMSE, through the robust qualification
+//!    ([`super::qualify`]): the contact and the two further steps on the nominal finger, then
+//!    every plant case of [`super::qualify::qualification_set`] (stopping at the first failing
+//!    pair of cases). A survivor whose nominal RMSE is already at or above the best worst case
+//!    found so far cannot win (its worst case is at least its nominal RMSE) and is not run on
+//!    the cases; the table says so.
+//!
+//! Choice ([`recommend`]): among the candidates that pass both stages, the lowest worst-case
+//! ramp RMSE ([`super::qualify::worst_case_rmse`]: after the first flip, over the nominal
+//! finger and every noise-free case; ties: the earlier candidate). None qualifies → no
+//! recommendation (the table still shows all). A loop that is unstable on its model but held
+//! together by the finger's friction is flagged, not chosen.
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::evaluate::{Evaluation, FingerSetup};
 use super::metrics::RunMetrics;
+use super::qualify::{CaseResult, PlantResult, complete, qualification_set, run_cases, worst_case_rmse};
 use super::reference::Scenario;
 use super::{CandidateError, SimError};
 use crate::control::design::rule_design;
 use crate::control::margins::max_sensitivity;
 use crate::control::optimise::{OptimiseOptions, optimise};
-use crate::control::{Gains, Pid, PidConfig, Tf, TuningRule};
+use crate::control::migo::{MS_MAX, migo};
+use crate::control::{FeedForward, Gains, Pid, PidConfig, Tf, TuningRule};
 use crate::experiment::{Dataset, PrbsDesign, run_design};
 use crate::ident::{ArxSpec, FitOptions, Model};
 use crate::plant::Finger;
@@ -55,6 +76,11 @@ use crate::plant::Finger;
 /// hunting of some designs but not of others, at a ramp RMSE of 0.017–0.03 cm; which one
 /// qualifies is decided on the plant, never assumed.
 pub const DEAD_BANDS: [f64; 2] = [0.001, 0.002];
+
+/// The Ms bounds of the robust type-1 designs: the usual 1.6, and 1.4 and 1.2 for plants that
+/// differ more from the identified models than the order table's neighbours do (a heavier or
+/// softer finger moves the lightly damped first mode).
+pub const ROBUST_MS: [f64; 3] = [MS_MAX, 1.4, 1.2];
 
 /// A model with the name shown in the table (e.g. `ARMAX(2)`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -115,17 +141,56 @@ pub struct CandidateResult {
     /// step analyses once the candidate is adopted; `None` if unknown.
     #[serde(default)]
     pub session_model_stable: Option<bool>,
+    /// Stage 2, the robust qualification (`None`: not reached, it failed stage 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust: Option<RobustResult>,
+}
+
+/// A candidate's robust qualification (stage 2 of the module header).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobustResult {
+    /// The nominal finger with the contact and the two further steps (`None`: not run).
+    pub nominal: Option<PlantResult>,
+    /// The plant cases run, in the order of the qualification set.
+    pub cases: Vec<CaseResult>,
+    /// Size of the qualification set.
+    pub n_cases: usize,
+    /// Why the cases were not run, when they were not.
+    pub not_run: Option<String>,
+    /// The worst-case ramp RMSE over the nominal finger and the noise-free cases run, cm.
+    pub worst_rmse: f64,
+}
+
+impl RobustResult {
+    /// The nominal checks and every case of the set ran and passed.
+    pub fn passes(&self) -> bool {
+        self.nominal.as_ref().is_some_and(PlantResult::passes)
+            && self.cases.len() == self.n_cases
+            && self.cases.iter().all(CaseResult::passes)
+    }
 }
 
 impl CandidateResult {
-    /// Stable on its design model and on the recommended model, ran stably on the plant,
-    /// does not hunt and survives the step.
-    pub fn qualifies(&self) -> bool {
+    /// Stage 1: stable on its design model and on the recommended model, ran stably on the
+    /// nominal finger, holds still in the hold and survives the step.
+    pub fn passes_nominal(&self) -> bool {
         self.model_loop_stable != Some(false)
             && self.session_model_stable != Some(false)
             && self.metrics.stable
-            && !self.metrics.hunting()
+            && self.metrics.holds_still()
             && self.metrics.step_ok()
+    }
+
+    /// Both stages passed (see the module header).
+    pub fn qualifies(&self) -> bool {
+        self.passes_nominal() && self.robust.as_ref().is_some_and(RobustResult::passes)
+    }
+
+    /// The worst-case ramp RMSE when stage 2 ran, else the nominal one (cm).
+    pub fn worst_rmse(&self) -> f64 {
+        self.robust
+            .as_ref()
+            .map_or(self.metrics.after_first_flip.rmse, |r| r.worst_rmse)
     }
 }
 
@@ -245,9 +310,12 @@ fn ms_of(gains: Gains, model: &Model) -> Result<Option<f64>, SimError> {
     Ok(max_sensitivity(l.num(), l.den())?.map(|(m, _)| m))
 }
 
-/// Every candidate of the module header for `models` (designs that fail are skipped and
-/// reported in the second vector as one sentence each).
-pub fn default_candidates(models: &CandidateModels) -> (Vec<Candidate>, Vec<String>) {
+/// Every candidate of the module header for `models`, the feed-forward ones with `ff`
+/// (designs that fail are skipped and reported in the second vector as one sentence each).
+pub fn default_candidates(
+    models: &CandidateModels,
+    ff: Option<&FeedForward>,
+) -> (Vec<Candidate>, Vec<String>) {
     let mut out = Vec::new();
     let mut skipped = Vec::new();
     let mut push = |name: String, model: &str, config: PidConfig, baseline: bool| {
@@ -351,12 +419,56 @@ pub fn default_candidates(models: &CandidateModels) -> (Vec<Candidate>, Vec<Stri
         }
         Err(e) => skipped.push(format!("optimised {}: {e}", rec.name)),
     }
+    // Robust type-1 designs (MIGO) on the recommended model and its neighbours.
+    let set: Vec<Tf> = std::iter::once(rec)
+        .chain(models.neighbours.iter())
+        .filter_map(|m| Tf::from_model(&m.model).ok())
+        .collect();
+    let ts = rec.model.ts;
+    let template = PidConfig::new(0.0, 0.0, 0.0, ts);
+    let mut robust_rows = Vec::new();
+    let specs: Vec<(&str, f64, bool)> = ROBUST_MS
+        .iter()
+        .flat_map(|&ms| [("PI", ms, false), ("PID", ms, true)])
+        .collect();
+    let designs: Vec<_> = specs
+        .par_iter()
+        .map(|&(_, ms, d)| migo(&template, &set, ms, d))
+        .collect();
+    for (&(label, ms, _), r) in specs.iter().zip(designs) {
+        match r {
+            Ok(g) => {
+                let cfg = PidConfig::new(g.kp, g.ki, g.kd, ts);
+                let name = format!("robust {label} Ms {ms} {}", rec.name);
+                robust_rows.push(Candidate {
+                    name: name.clone(),
+                    model: rec.name.clone(),
+                    config: cfg.clone(),
+                    baseline: false,
+                });
+                if let Some(ff) = ff {
+                    robust_rows.push(Candidate {
+                        name: format!("{name} + FF"),
+                        model: rec.name.clone(),
+                        config: PidConfig {
+                            feed_forward: Some(ff.clone()),
+                            ..cfg
+                        },
+                        baseline: false,
+                    });
+                }
+            }
+            Err(e) => skipped.push(format!("robust {label} Ms {ms} {}: {e}", rec.name)),
+        }
+    }
     if let Some(b) = &models.baseline {
         match baseline_config(&b.model, &b.name) {
             Ok(c) => push(format!("baseline ZN PI {}", b.name), &b.name, c, true),
             Err(e) => skipped.push(format!("baseline {}: {e}", b.name)),
         }
     }
+    let pos = out.iter().position(|c| c.baseline).unwrap_or(out.len());
+    out.splice(pos..pos, robust_rows);
     (out, skipped)
 }
 
@@ -413,9 +525,70 @@ pub fn evaluate_cancellable(
                 model_metrics,
                 model_loop_stable,
                 session_model_stable,
+                robust: None,
             })
         })
         .collect()
+}
+
+/// Stage 2 of the module header on `results` (after stage 1): the survivors in order of
+/// their nominal ramp RMSE through the robust qualification on `setup`'s finger.
+/// `progress(done, total)` per survivor.
+pub fn qualify_robust(
+    setup: &FingerSetup,
+    results: &mut [CandidateResult],
+    progress: &(dyn Fn(usize, usize) + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<(), SimError> {
+    let cases = qualification_set(setup);
+    let mut order: Vec<usize> = (0..results.len())
+        .filter(|&i| results[i].passes_nominal())
+        .collect();
+    order.sort_by(|&a, &b| {
+        let ra = results[a].metrics.after_first_flip.rmse;
+        let rb = results[b].metrics.after_first_flip.rmse;
+        ra.total_cmp(&rb).then(a.cmp(&b))
+    });
+    let total = order.len();
+    let mut best: Option<f64> = None;
+    for (done, &i) in order.iter().enumerate() {
+        if cancelled() {
+            return Err(SimError::Cancelled);
+        }
+        let r = &results[i];
+        let nominal_rmse = r.metrics.after_first_flip.rmse;
+        let mut robust = RobustResult {
+            nominal: None,
+            cases: Vec::new(),
+            n_cases: cases.len(),
+            not_run: None,
+            worst_rmse: nominal_rmse,
+        };
+        if let Some(b) = best
+            && nominal_rmse >= b
+        {
+            robust.not_run = Some(format!(
+                "not run on the plant cases: its nominal ramp RMSE {nominal_rmse:.5} cm is already at or above the best worst case {b:.5} cm"
+            ));
+        } else {
+            let pid = Pid::new(r.candidate.config.clone())?;
+            let nominal = complete(setup, &pid, r.metrics.clone())?;
+            if nominal.passes() {
+                robust.cases = run_cases(setup, &pid, &cases, true, cancelled)?;
+                robust.worst_rmse = worst_case_rmse(nominal_rmse, &robust.cases);
+            } else {
+                robust.not_run =
+                    Some("not run on the plant cases: it fails on the nominal finger".into());
+            }
+            robust.nominal = Some(nominal);
+            if robust.passes() {
+                best = Some(best.map_or(robust.worst_rmse, |b: f64| b.min(robust.worst_rmse)));
+            }
+        }
+        results[i].robust = Some(robust);
+        progress(done + 1, total);
+    }
+    Ok(())
 }
 
 /// Name of the user's own controller in the verification table.
@@ -471,7 +644,11 @@ pub fn verify(
     progress: &(dyn Fn(usize, usize) + Sync),
     cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Verification, SimError> {
-    let (mut cands, skipped) = default_candidates(models);
+    let ff = setup.feed_forward();
+    let (mut cands, mut skipped) = default_candidates(models, ff.as_ref().ok());
+    if let Err(e) = &ff {
+        skipped.push(format!("the feed-forward designs: {e}"));
+    }
     if let Some(cfg) = user {
         cands.push(Candidate {
             name: USER_CANDIDATE.to_string(),
@@ -481,7 +658,12 @@ pub fn verify(
         });
     }
     let scenario = setup.thesis_scenario()?;
-    let candidates = evaluate_cancellable(setup, models, &cands, &scenario, progress, cancelled)?;
+    let n = cands.len();
+    let stage1 = |d: usize, _t: usize| progress(d, 2 * n);
+    let mut candidates =
+        evaluate_cancellable(setup, models, &cands, &scenario, &stage1, cancelled)?;
+    let stage2 = |d: usize, t: usize| progress(n + (d * n) / t.max(1), 2 * n);
+    qualify_robust(setup, &mut candidates, &stage2, cancelled)?;
     let recommended = recommend(&candidates);
     Ok(Verification {
         models: models.clone(),
@@ -534,13 +716,23 @@ impl CandidateResult {
                 None => "diverged".to_string(),
             });
         }
-        if m.hunting()
-            && let Some(h) = m.hold
+        if let Some(h) = m.hold
+            && !h.holds_still()
         {
-            reasons.push(format!(
-                "hunts at {:.2} Hz, {:.4} cm peak-to-peak in the hold",
-                h.freq_y_hz, h.ptp_y
-            ));
+            reasons.push(if h.hunting {
+                format!(
+                    "hunts at {:.2} Hz in the hold, 2A {:.4} cm",
+                    h.freq_y_hz,
+                    h.line_ptp()
+                )
+            } else {
+                format!(
+                    "oscillates at {:.2} Hz in the hold, 2A {:.4} cm (over the {} cm margin)",
+                    h.freq_y_hz,
+                    h.line_ptp(),
+                    super::QUALIFY_2A
+                )
+            });
         }
         if m.stable && !m.step_ok() {
             reasons.push(match m.step {
@@ -551,6 +743,23 @@ impl CandidateResult {
                 ),
                 None => "fails the step".to_string(),
             });
+        }
+        if reasons.is_empty()
+            && let Some(r) = &self.robust
+        {
+            if let Some(n) = &r.nominal {
+                for f in n.failures() {
+                    reasons.push(format!("{f} (nominal finger)"));
+                }
+            }
+            for c in r.cases.iter().filter(|c| !c.passes()) {
+                reasons.push(format!("on {}: {}", c.case.name, c.verdict()));
+            }
+            if reasons.is_empty()
+                && let Some(why) = &r.not_run
+            {
+                reasons.push(why.clone());
+            }
         }
         let qualifies = self.qualifies();
         if !qualifies && reasons.is_empty() {
@@ -567,7 +776,7 @@ pub fn recommend(results: &[CandidateResult]) -> Option<usize> {
         if !r.qualifies() {
             continue;
         }
-        let v = r.metrics.after_first_flip.rmse;
+        let v = r.worst_rmse();
         if best.is_none_or(|(_, b)| v < b) {
             best = Some((i, v));
         }

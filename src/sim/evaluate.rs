@@ -12,9 +12,13 @@ use super::metrics::{RunMetrics, run_metrics};
 use super::reference::Scenario;
 use super::runner::{LoopOptions, Trace, run_loop};
 use super::{ModelPlant, SimError};
-use crate::control::Pid;
+use crate::control::{FeedForward, InverseMap, Pid};
 use crate::ident::Model;
+use crate::plant::chain::Chain;
 use crate::plant::{Finger, FingerDef, SimSettings};
+
+/// Nodes of the finger's tabulated inverse static map (1 input unit apart over 0–40).
+pub const FF_NODES: usize = 41;
 
 /// The operating input of the thesis (the PRBS warm-up level).
 pub const DEFAULT_U0: f64 = 27.5;
@@ -63,6 +67,33 @@ impl FingerSetup {
     pub fn static_gain(&self) -> Result<f64, SimError> {
         let at = |u| Finger::at_rest(&self.def, &self.settings, u).map(|f| f.delta_r());
         Ok((at(self.u0 + 2.5)? - at(self.u0 - 2.5)?) / 5.0)
+    }
+
+    /// The reference feed-forward of this finger ([`crate::control::feedforward`]): the
+    /// inverse of its static map ΔR*(u) (frictionless rest equilibria, cm) over
+    /// [`FingerDef::map_range`] at [`FF_NODES`] nodes, the Coulomb term u_c = mean joint
+    /// friction bound / actuation gain (input units), the default rate limit.
+    pub fn feed_forward(&self) -> Result<FeedForward, SimError> {
+        let chain = Chain::new(&self.def)?;
+        let (lo, hi) = self.def.map_range();
+        let map = InverseMap::from_map(lo, hi, FF_NODES, |u| {
+            chain.equilibrium(u).map(|q| chain.delta_r(&q))
+        })?;
+        let n = self.def.links.count;
+        let fr = self.def.joints.friction.expand(n);
+        let gain = self.def.actuation.gain.abs();
+        let coulomb = if gain > 0.0 {
+            fr.iter().sum::<f64>() / n as f64 / gain
+        } else {
+            0.0
+        };
+        let ff = FeedForward {
+            map,
+            coulomb,
+            rate_limit: crate::control::feedforward::DEFAULT_RATE_LIMIT,
+        };
+        ff.validate()?;
+        Ok(ff)
     }
 
     /// The thesis scenario from the rest ΔR.

@@ -12,9 +12,13 @@
 //! Plant checks (the reason the finger is simulated at all, see [`Scenario`]):
 //! * **Hold**: over the last 5 s of the hold, the peak-to-peak of y and of u and their
 //!   dominant frequency (largest DFT amplitude of the mean-removed window, on a 0.05 Hz grid
-//!   from 0.2 Hz to the Nyquist frequency). The loop **hunts** (a stick–slip limit cycle) when
-//!   ptp(y) ≥ [`HUNT_PTP`] = 0.01 cm *and* the dominant sinusoid explains it: 2·A ≥ ½·ptp(y)
-//!   (a limit cycle's fundamental has 2A ≈ 0.8–1.3·ptp; white measurement noise gives ≈ 0.1).
+//!   from 0.2 Hz to the Nyquist frequency). Hunting is measured on what it is, the dominant
+//!   line: its peak-to-peak 2A (A the DFT amplitude). The loop **hunts** (a stick–slip limit
+//!   cycle) when 2A ≥ [`HUNT_2A`] = 0.01 cm; it **holds still** only when 2A ≤ [`QUALIFY_2A`]
+//!   = 0.005 cm, a factor-2 margin below the hunting threshold, so a verdict is not a coin toss
+//!   at it. Measurement noise alone cannot fail it: white noise of σ spreads over the window's
+//!   N/2 lines, so its largest line has 2A ≈ 2σ·√(2 ln(N/2)·2/N) ≈ 0.0006 cm at σ = 0.002 cm and
+//!   N = 500 (the peak-to-peak of y, 0.011 cm there, is reported but judges nothing).
 //! * **Step**: after the reference step, `step_ok` unless the loop diverged, or was saturated
 //!   for more than half of the last 5 s, or its max |e| over the last 5 s exceeds the step
 //!   height (it neither settled nor stayed near the new value).
@@ -27,8 +31,12 @@ use super::reference::{Scenario, Windows};
 use super::runner::{Sample, Trace};
 use crate::control::response::step_metrics;
 
-/// Peak-to-peak of y (cm) from which a sustained oscillation in the hold counts as hunting.
-pub const HUNT_PTP: f64 = 0.01;
+/// 2A of the hold's dominant line (cm) from which the loop hunts.
+pub const HUNT_2A: f64 = 0.01;
+
+/// 2A of the hold's dominant line (cm) up to which the loop holds still: the qualification's
+/// margin, half of [`HUNT_2A`].
+pub const QUALIFY_2A: f64 = 0.005;
 
 /// Length of the window at the end of the hold and of the step in which the checks look (s).
 pub const CHECK_WINDOW: f64 = 5.0;
@@ -76,8 +84,20 @@ pub struct HoldCheck {
     pub amp_y: f64,
     /// Dominant frequency of u, Hz.
     pub freq_u_hz: f64,
-    /// A sustained oscillation (see the module header).
+    /// A sustained oscillation: 2A ≥ [`HUNT_2A`] (see the module header).
     pub hunting: bool,
+}
+
+impl HoldCheck {
+    /// Peak-to-peak of the dominant line, 2A in cm.
+    pub fn line_ptp(&self) -> f64 {
+        2.0 * self.amp_y
+    }
+
+    /// Holds still with the margin: 2A ≤ [`QUALIFY_2A`].
+    pub fn holds_still(&self) -> bool {
+        self.line_ptp() <= QUALIFY_2A
+    }
 }
 
 /// Outcome of the reference step after the hold.
@@ -133,9 +153,18 @@ impl RunMetrics {
         self.hold.map(|h| h.ptp_y)
     }
 
-    /// True when the hold showed hunting.
+    /// True when the hold showed hunting (2A ≥ [`HUNT_2A`]).
     pub fn hunting(&self) -> bool {
         self.hold.is_some_and(|h| h.hunting)
+    }
+
+    /// True when the hold stayed within the qualification margin (2A ≤ [`QUALIFY_2A`]), or
+    /// there was no hold and the run is stable.
+    pub fn holds_still(&self) -> bool {
+        match self.hold {
+            Some(h) => h.holds_still(),
+            None => self.stable,
+        }
     }
 
     /// True when the step check passed (or there was none and the run is stable).
@@ -250,7 +279,7 @@ pub fn hold_check(s: &[Sample], ts: f64) -> HoldCheck {
         freq_y_hz: fy,
         amp_y: ay,
         freq_u_hz: fu,
-        hunting: ptp_y >= HUNT_PTP && 2.0 * ay >= 0.5 * ptp_y,
+        hunting: 2.0 * ay >= HUNT_2A,
     }
 }
 

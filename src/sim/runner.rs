@@ -7,7 +7,7 @@
 //! C(z)·G(z) that the control layer analyses (tests prove it on a model as plant).
 //!
 //! Start: the plant as given (e.g. the finger at rest at the operating input u₀ = 27.5) and a
-//! bumpless controller ([`Pid::reset_bumpless`] with u₀ and the first error e₀), so u_0 = u₀
+//! bumpless controller ([`Pid::reset_bumpless_at`] with u₀, r₀ and the first error e₀), so u_0 = u₀
 //! exactly and the first sample produces no kick.
 //!
 //! Streaming: [`ClosedLoop::step_n`] advances up to n samples and returns the new ones; a run
@@ -109,6 +109,10 @@ pub struct LoopOptions {
     /// Input limits used to flag saturated samples (the PID's limits, or the actuator's range);
     /// `None`: never saturated.
     pub saturation: Option<(f64, f64)>,
+    /// A tip-force step: from sample k on, the external tip force is this value (simulation
+    /// units, as `environment.tip_force`); `None`: no disturbance.
+    #[serde(default)]
+    pub tip_force: Option<(usize, [f64; 2])>,
 }
 
 impl LoopOptions {
@@ -119,6 +123,7 @@ impl LoopOptions {
             u0,
             bound: DivergenceBound::default(),
             saturation: pid.config().limits,
+            tip_force: None,
         }
     }
 }
@@ -275,6 +280,17 @@ impl<P: Plant> ClosedLoop<P> {
         let ts = self.opts.ts;
         let t = k as f64 * ts;
         let r = self.reference[k];
+        if let Some((at, force)) = self.opts.tip_force
+            && at == k
+            && !self.plant.set_tip_force(force)
+        {
+            self.status = RunOutcome::Diverged {
+                k,
+                t,
+                reason: DivergenceReason::NotFinite,
+            };
+            return;
+        }
         let y = self.plant.measure(&mut self.channels);
         let diverge = |reason| RunOutcome::Diverged { k, t, reason };
         if !y.is_finite() {
@@ -283,7 +299,7 @@ impl<P: Plant> ClosedLoop<P> {
         }
         let e = r - y;
         if k == 0 {
-            self.pid.reset_bumpless(self.opts.u0, e);
+            self.pid.reset_bumpless_at(self.opts.u0, r, e);
         }
         let u = self.pid.step(r, y);
         if !u.is_finite() {

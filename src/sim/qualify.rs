@@ -1,0 +1,398 @@
+//! Robust qualification: one controller on the nominal finger and on a set of plant cases
+//! (finger variations and operating points), with the checks a controller must pass on each.
+//!
+//! **Runs per plant** (ΔR in cm, t in s, r₀ the plant's rest ΔR at its operating input u₀;
+//! each run starts at rest with a bumpless controller):
+//! 1. *thesis*: the thesis ramp (0.1 cm/s, flips every 5 s, 30 s) from r₀, a 10 s hold, a
+//!    +0.25 cm step for 10 s ([`Scenario::thesis`]): ramp RMSE after the first flip, hunting
+//!    in the hold, the step from the rest;
+//! 2. *contact and step down*: r₀ held for 10 s with a tip-force step at t = 1 s (a contact
+//!    sized to move the finger [`TIP_FORCE_OPEN_LOOP_CM`] = 0.1 cm open-loop, pushing it
+//!    open, and staying on), then a −0.25 cm step for 10 s. The contact is recovered when,
+//!    from [`RECOVERY_TIME`] = 2 s after it on to the end of the hold, the error averaged over
+//!    0.25 s (so measurement noise cannot fail it) stays within [`RECOVERY_BAND`] = 0.005 cm;
+//! 3. *step from the top*: the ramp's first rise (5 s, to r₀ + 0.5 cm), a 5 s hold, a
+//!    +0.25 cm step for 10 s.
+//!
+//! A plant **passes** when all three ran stably, the thesis hold holds still (2A of its
+//! dominant line ≤ [`super::QUALIFY_2A`], [`super::metrics`]), all three steps are survived
+//! ([`super::metrics`]) and the contact is recovered.
+//!
+//! **Plant cases** ([`qualification_set`], in this order): a 10 g tip mass, joint friction
+//! ×0.5 and ×2, stiffness ×0.85 and ×1.15, measurement noise 0.002 cm with seeds 1 and 2 (at the nominal u₀),
+//! and the nominal finger at u₀ = 20 and 35. The controller is the one designed on the
+//! nominal finger (its feed-forward map included): the cases test it, they do not re-tune it.
+//!
+//! **Worst case** ([`worst_case_rmse`]): the largest ramp RMSE after the first flip over the
+//! nominal finger and the noise-free cases; the noise cases are checked but do not rank (their
+//! RMSE carries the noise's own 0.002 cm for every controller alike).
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::SimError;
+use super::evaluate::FingerSetup;
+use super::metrics::{RunMetrics, StepCheck};
+use super::reference::{Reference, Scenario};
+use super::runner::{Trace, run_loop};
+use crate::control::Pid;
+use crate::plant::chain::Chain;
+
+/// Open-loop ΔR change of the contact (cm).
+pub const TIP_FORCE_OPEN_LOOP_CM: f64 = 0.1;
+/// Time after the contact by which the error must be back in the band (s).
+pub const RECOVERY_TIME: f64 = 2.0;
+/// Band around the reference the contact must be recovered into (cm).
+pub const RECOVERY_BAND: f64 = 0.005;
+/// Averaging window of the recovery check (s).
+pub const RECOVERY_AVERAGE: f64 = 0.25;
+/// Time of the contact in the contact run (s).
+const CONTACT_AT: f64 = 1.0;
+
+/// One plant of the qualification set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlantCase {
+    /// Shown name, e.g. `friction ×0.5` or `u₀ = 20`.
+    pub name: String,
+    /// `(key, TOML value)` overrides of the finger definition.
+    pub overrides: Vec<(String, String)>,
+    /// Operating input, `None` = the nominal one.
+    pub u0: Option<f64>,
+    /// The case adds measurement noise (checked, not ranked).
+    pub noisy: bool,
+}
+
+/// The qualification set of the module header for `setup`'s finger.
+pub fn qualification_set(setup: &FingerSetup) -> Vec<PlantCase> {
+    let n = setup.def.links.count;
+    let list = |v: Vec<f64>, s: f64| {
+        let parts: Vec<String> = v.iter().map(|x| format!("{}", x * s)).collect();
+        format!("[{}]", parts.join(", "))
+    };
+    let fr = setup.def.joints.friction.expand(n);
+    let k = setup.def.joints.stiffness.expand(n);
+    let case = |name: String, o: Vec<(&str, String)>, noisy| PlantCase {
+        name,
+        overrides: o.into_iter().map(|(a, b)| (a.to_string(), b)).collect(),
+        u0: None,
+        noisy,
+    };
+    // The case most likely to fail first (the tip mass lowers the first mode the models
+    // know), so that a failing controller stops early.
+    let mut v = vec![case(
+        "tip mass 10 g".into(),
+        vec![("tip.mass", "0.01".into())],
+        false,
+    )];
+    for s in [0.5, 2.0] {
+        v.push(case(
+            format!("friction ×{s}"),
+            vec![("joints.friction", list(fr.clone(), s))],
+            false,
+        ));
+    }
+    for s in [0.85, 1.15] {
+        v.push(case(
+            format!("stiffness ×{s}"),
+            vec![("joints.stiffness", list(k.clone(), s))],
+            false,
+        ));
+    }
+    for seed in [1, 2] {
+        v.push(case(
+            format!("noise 0.002 cm, seed {seed}"),
+            vec![
+                ("measurement.noise_std", "0.002".into()),
+                ("measurement.noise_seed", format!("{seed}")),
+            ],
+            true,
+        ));
+    }
+    for u0 in [20.0, 35.0] {
+        v.push(PlantCase {
+            name: format!("u₀ = {u0}"),
+            overrides: Vec::new(),
+            u0: Some(u0),
+            noisy: false,
+        });
+    }
+    v
+}
+
+/// Recovery from the contact.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactCheck {
+    /// The tip force applied (simulation units, vertical).
+    pub force: f64,
+    /// Largest |mean error over 0.25 s| from 2 s after the contact to the end of the hold, cm
+    /// (`None`: the run stopped before).
+    pub max_error_after: Option<f64>,
+    /// Recovered: ran stably and `max_error_after` ≤ [`RECOVERY_BAND`].
+    pub ok: bool,
+}
+
+/// The results of one plant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlantResult {
+    /// The thesis run.
+    pub thesis: RunMetrics,
+    /// The −0.25 cm step from the rest (after the contact).
+    pub step_down: Option<StepCheck>,
+    /// The contact.
+    pub contact: Option<ContactCheck>,
+    /// The +0.25 cm step from the ramp's top.
+    pub step_top: Option<StepCheck>,
+}
+
+impl PlantResult {
+    /// Every reason it fails, one short clause each (empty: it passes).
+    pub fn failures(&self) -> Vec<String> {
+        let m = &self.thesis;
+        let mut r = Vec::new();
+        if !m.stable {
+            r.push(match m.diverged_at {
+                Some(t) => format!("diverged at t = {t:.1} s"),
+                None => "diverged".into(),
+            });
+        }
+        if let Some(h) = m.hold
+            && !h.holds_still()
+        {
+            let what = if h.hunting { "hunts" } else { "oscillates" };
+            r.push(format!(
+                "{what} at {:.2} Hz in the hold, 2A {:.4} cm (> {} cm)",
+                h.freq_y_hz,
+                h.line_ptp(),
+                super::QUALIFY_2A
+            ));
+        }
+        let step = |s: Option<StepCheck>, name: &str, r: &mut Vec<String>| match s {
+            Some(s) if s.ok => {}
+            Some(s) if s.diverged => r.push(format!("diverges after the {name}")),
+            Some(s) => r.push(format!(
+                "fails the {name} (max |e| {:.4} cm over its last 5 s)",
+                s.max_abs_error_end
+            )),
+            None => r.push(format!("the {name} did not run")),
+        };
+        if m.stable {
+            step(m.step, "+0.25 cm step from the rest", &mut r);
+        }
+        step(self.step_down, "−0.25 cm step from the rest", &mut r);
+        step(self.step_top, "+0.25 cm step from the ramp's top", &mut r);
+        match self.contact {
+            Some(c) if c.ok => {}
+            Some(ContactCheck {
+                max_error_after: Some(e),
+                ..
+            }) => r.push(format!(
+                "does not recover from the contact (|e| {e:.4} cm > {RECOVERY_BAND} cm 2 s after it)"
+            )),
+            Some(_) => r.push("diverges after the contact".into()),
+            None => r.push("the contact run did not finish".into()),
+        }
+        r
+    }
+
+    /// Passes every check.
+    pub fn passes(&self) -> bool {
+        self.failures().is_empty()
+    }
+}
+
+/// One case's result: the case, and its results or why it could not run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CaseResult {
+    /// The plant case.
+    pub case: PlantCase,
+    /// Its results, or why it could not run (an invalid override).
+    pub result: Result<PlantResult, String>,
+}
+
+impl CaseResult {
+    /// Ran and passes.
+    pub fn passes(&self) -> bool {
+        self.result.as_ref().is_ok_and(PlantResult::passes)
+    }
+
+    /// The ramp RMSE after the first flip (`None`: did not run).
+    pub fn rmse(&self) -> Option<f64> {
+        self.result
+            .as_ref()
+            .ok()
+            .map(|r| r.thesis.after_first_flip.rmse)
+    }
+
+    /// The verdict clause: "passes" or the failures joined by "; ".
+    pub fn verdict(&self) -> String {
+        match &self.result {
+            Ok(r) if r.passes() => "passes".into(),
+            Ok(r) => r.failures().join("; "),
+            Err(e) => format!("could not run: {e}"),
+        }
+    }
+}
+
+/// The vertical tip force that moves `setup`'s finger at rest at its u₀ by
+/// −[`TIP_FORCE_OPEN_LOOP_CM`] (pushing it open), from the static equilibria with a unit
+/// force (linear in the force over this range to a few per cent).
+pub fn contact_force(setup: &FingerSetup) -> Result<f64, SimError> {
+    let mut chain = Chain::new(&setup.def)?;
+    let base = chain.tip_force;
+    let r0 = chain.delta_r(&chain.equilibrium(setup.u0)?);
+    let probe = 0.01;
+    chain.tip_force = [base[0], base[1] + probe];
+    let r1 = chain.delta_r(&chain.equilibrium(setup.u0)?);
+    let per_unit = (r1 - r0) / probe;
+    if !(per_unit.is_finite() && per_unit.abs() > 1e-12) {
+        return Err(SimError::BadParameter(super::BadValue::new(
+            "environment.tip_force",
+            "the finger's rest bending does not respond to a tip force".to_string(),
+        )));
+    }
+    Ok(-TIP_FORCE_OPEN_LOOP_CM / per_unit)
+}
+
+/// Run the three runs of the module header on `setup` (its finger at its u₀) with `pid`.
+pub fn run_plant(setup: &FingerSetup, pid: &Pid) -> Result<PlantResult, SimError> {
+    let thesis = setup.simulate(pid, &setup.thesis_scenario()?)?.metrics;
+    complete(setup, pid, thesis)
+}
+
+/// Runs 2 and 3 of the module header, given the thesis run's metrics (run 1).
+pub fn complete(setup: &FingerSetup, pid: &Pid, thesis: RunMetrics) -> Result<PlantResult, SimError> {
+    let r0 = setup.rest_delta_r()?;
+    let ts = pid.config().ts;
+    // Contact, then the step down.
+    let contact_sc = Scenario {
+        main: Reference::Step {
+            initial: r0,
+            height: 0.0,
+            at: 0.0,
+            duration: CONTACT_AT,
+        },
+        hold: 10.0 - CONTACT_AT,
+        step: Some(-0.25),
+        step_duration: 10.0,
+    };
+    contact_sc.validate()?;
+    let force = contact_force(setup)?;
+    let mut opts = setup.loop_options(pid);
+    let k_contact = (CONTACT_AT / ts).round() as usize;
+    let base = setup.def.environment.tip_force;
+    opts.tip_force = Some((k_contact, [base[0], base[1] + force]));
+    let trace = run_loop(
+        setup.at_rest()?,
+        pid.clone(),
+        contact_sc.samples(ts),
+        opts,
+    )?;
+    let cm = super::metrics::run_metrics(&trace, &contact_sc);
+    let contact = Some(contact_check(&trace, &contact_sc, force, k_contact));
+    let step_down = if cm.stable { cm.step } else { None };
+    // The step from the top of the first rise.
+    let top_sc = Scenario {
+        main: Reference::Ramp {
+            start: r0,
+            slope: 0.1,
+            half_period: 5.0,
+            duration: 5.0,
+        },
+        hold: 5.0,
+        step: Some(0.25),
+        step_duration: 10.0,
+    };
+    let tm = setup.simulate(pid, &top_sc)?.metrics;
+    let step_top = if tm.stable { tm.step } else { None };
+    Ok(PlantResult {
+        thesis,
+        step_down,
+        contact,
+        step_top,
+    })
+}
+
+/// The contact check on the contact run's trace.
+fn contact_check(trace: &Trace, sc: &Scenario, force: f64, k_contact: usize) -> ContactCheck {
+    let ts = trace.ts;
+    let w = sc.windows(ts);
+    let from = k_contact + (RECOVERY_TIME / ts).round() as usize;
+    let to = w.hold.1;
+    let n_avg = ((RECOVERY_AVERAGE / ts).round() as usize).max(1);
+    let s = &trace.samples;
+    if s.len() < to || from + n_avg > to {
+        return ContactCheck {
+            force,
+            max_error_after: None,
+            ok: false,
+        };
+    }
+    let mut worst = 0.0_f64;
+    let mut acc: f64 = s[from..from + n_avg].iter().map(|x| x.e).sum();
+    worst = worst.max((acc / n_avg as f64).abs());
+    for k in from + n_avg..to {
+        acc += s[k].e - s[k - n_avg].e;
+        worst = worst.max((acc / n_avg as f64).abs());
+    }
+    ContactCheck {
+        force,
+        max_error_after: Some(worst),
+        ok: worst <= RECOVERY_BAND,
+    }
+}
+
+/// `setup` changed by `case` (its overrides and operating input).
+pub fn case_setup(setup: &FingerSetup, case: &PlantCase) -> Result<FingerSetup, SimError> {
+    let mut def = setup.def.clone();
+    for (k, v) in &case.overrides {
+        def.set(k, v)?;
+    }
+    Ok(FingerSetup {
+        def,
+        settings: setup.settings.clone(),
+        u0: case.u0.unwrap_or(setup.u0),
+    })
+}
+
+/// Run `pid` on `cases` of `setup`, in chunks of two in parallel (in the order given), stopping
+/// after the first chunk with a failing case; the results of the cases run, in order. With
+/// `stop_at_failure` false every case runs.
+pub fn run_cases(
+    setup: &FingerSetup,
+    pid: &Pid,
+    cases: &[PlantCase],
+    stop_at_failure: bool,
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<Vec<CaseResult>, SimError> {
+    let mut out = Vec::with_capacity(cases.len());
+    for chunk in cases.chunks(2) {
+        if cancelled() {
+            return Err(SimError::Cancelled);
+        }
+        let rows: Vec<CaseResult> = chunk
+            .par_iter()
+            .map(|c| CaseResult {
+                case: c.clone(),
+                result: case_setup(setup, c)
+                    .and_then(|s| run_plant(&s, pid))
+                    .map_err(|e| e.to_string()),
+            })
+            .collect();
+        let failed = rows.iter().any(|r| !r.passes());
+        out.extend(rows);
+        if failed && stop_at_failure {
+            break;
+        }
+    }
+    Ok(out)
+}
+
+/// The worst-case ramp RMSE of the module header: the nominal one and every noise-free case
+/// that ran (cm).
+pub fn worst_case_rmse(nominal: f64, cases: &[CaseResult]) -> f64 {
+    cases
+        .iter()
+        .filter(|c| !c.case.noisy)
+        .filter_map(CaseResult::rmse)
+        .fold(nominal, f64::max)
+}
