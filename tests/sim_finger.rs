@@ -79,13 +79,14 @@ fn baseline_ramp_error_on_the_finger_is_slope_over_ki_local_gain_within_two_perc
 }
 
 #[test]
-fn candidate_choice_tracks_without_hunting_and_survives_the_step() {
+fn the_recommended_candidate_tracks_to_2e_3_cm_and_passes_every_plant_case() {
     let s = setup();
     let models = thesis_models();
-    let (cands, skipped) = default_candidates(&models);
+    let ff = s.feed_forward().unwrap();
+    let (cands, skipped) = default_candidates(&models, Some(&ff));
     assert!(skipped.is_empty(), "{skipped:?}");
     let calls = std::sync::atomic::AtomicUsize::new(0);
-    let res = evaluate_candidates(
+    let mut res = evaluate_candidates(
         &s,
         &models,
         &cands,
@@ -97,29 +98,53 @@ fn candidate_choice_tracks_without_hunting_and_survives_the_step() {
     )
     .unwrap();
     assert_eq!(calls.into_inner(), cands.len());
+    // Stage 1 alone recommends nothing: a recommendation needs the robust qualification.
+    assert_eq!(recommend(&res), None);
+    softpid::sim::candidates::qualify_robust(&s, &mut res, &|_, _| {}, &|| false).unwrap();
     for r in &res {
-        let m = &r.metrics;
         println!(
-            "{:34} rmse {:.5} after flip {:.5} hold ptp {:.5} hunting {} step_ok {}",
+            "{:40} {:.5} worst {:.5} {}",
             r.candidate.name,
-            m.main.rmse,
-            m.after_first_flip.rmse,
-            m.hold_ptp().unwrap_or(f64::NAN),
-            m.hunting(),
-            m.step_ok()
+            r.metrics.after_first_flip.rmse,
+            r.worst_rmse(),
+            r.verdict().text()
         );
     }
     let best = &res[recommend(&res).expect("a candidate qualifies")];
     let m = &best.metrics;
-    assert!(m.stable && m.step_ok() && !m.hunting());
-    assert!(m.after_first_flip.rmse < 0.025);
-    assert!(m.hold_ptp().unwrap() < 0.01);
+    assert!(m.stable && m.step_ok() && m.holds_still());
+    assert!(
+        m.after_first_flip.rmse <= 0.002,
+        "nominal RMSE {}",
+        m.after_first_flip.rmse
+    );
+    let robust = best.robust.as_ref().unwrap();
+    assert!(robust.passes() && robust.cases.len() == robust.n_cases && robust.n_cases >= 9);
+    for c in &robust.cases {
+        let r = c.result.as_ref().unwrap();
+        assert!(r.thesis.stable, "{}", c.case.name);
+        let h = r.thesis.hold.unwrap();
+        assert!(
+            h.line_ptp() <= 0.005,
+            "{}: 2A {}",
+            c.case.name,
+            h.line_ptp()
+        );
+        assert!(r.step_down.unwrap().ok && r.step_top.unwrap().ok && r.contact.unwrap().ok);
+    }
+    // The recommendation has the lowest worst case among the qualifying candidates.
+    assert!(
+        res.iter()
+            .filter(|r| r.qualifies())
+            .all(|r| r.worst_rmse() >= best.worst_rmse())
+    );
     // The thesis controller hunts and the baseline fails the step: both flagged.
     assert!(res[0].candidate.name == "ZN PID+I ARMAX(2)" && res[0].metrics.hunting());
+    assert!(!res[0].qualifies());
     assert!(
         res.iter()
             .filter(|r| r.candidate.baseline)
-            .all(|r| !r.metrics.step_ok())
+            .all(|r| !r.metrics.step_ok() && !r.qualifies())
     );
 }
 

@@ -222,6 +222,7 @@ fn when_no_candidate_qualifies_session_report_and_c_say_not_verified() {
     for c in &mut v.candidates {
         if let Some(h) = &mut c.metrics.hold {
             h.hunting = true;
+            h.amp_y = 0.05;
         }
     }
     v.recommended = softpid::sim::recommend(&v.candidates);

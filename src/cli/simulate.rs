@@ -294,7 +294,10 @@ pub fn robust_table(cands: &[crate::sim::CandidateResult]) -> String {
             cell(nominal_pass, Some(c.metrics.after_first_flip.rmse))
         );
         for i in 0..cases.len() {
-            let v = r.cases.get(i).map_or("—".to_string(), |x| cell(x.passes(), x.rmse()));
+            let v = r
+                .cases
+                .get(i)
+                .map_or("—".to_string(), |x| cell(x.passes(), x.rmse()));
             let _ = write!(s, " {v:>9}");
         }
         let _ = writeln!(

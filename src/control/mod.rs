@@ -32,8 +32,8 @@ pub mod ultimate;
 pub mod unitcircle;
 
 pub use crate::poly::{C64, Poly};
-pub use feedforward::{FeedForward, InverseMap};
 pub use analysis::{ClosedLoopPole, ErrorConstants, LoopAnalysis};
+pub use feedforward::{FeedForward, InverseMap};
 pub use margins::Margins;
 pub use pid::{AntiWindup, Derivative, Integrator, Pid, PidConfig};
 pub use rlocus::{LocusGain, LocusProblem, RootLocus};

@@ -43,7 +43,7 @@ pub mod friction;
 mod integrate;
 
 pub use finger::{
-    Actuation, DEFAULT_MAP_RANGE, Environment, FingerDef, FingerError, Joints, LastLink, Links, Measurement,
-    Orientation, PerJoint, SOMO_FINGER_TOML, Tip, TipInertia,
+    Actuation, DEFAULT_MAP_RANGE, Environment, FingerDef, FingerError, Joints, LastLink, Links,
+    Measurement, Orientation, PerJoint, SOMO_FINGER_TOML, Tip, TipInertia,
 };
 pub use integrate::{DIVERGED_ANGLE, DIVERGED_CLAMP_STEPS, Finger, OdeMethod, SimSettings};

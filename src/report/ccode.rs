@@ -91,6 +91,27 @@ pub fn c_source(cfg: &PidConfig, name: &str) -> String {
             d(cfg.dead_band)
         );
     }
+    if let Some(ff) = &cfg.feed_forward {
+        let _ = writeln!(
+            o,
+            " * Reference feed-forward (two-degree-of-freedom PID): u = u_ff + feedback, with"
+        );
+        let _ = writeln!(
+            o,
+            " * u_ff = map^-1(rho) + {}*sign(rho_k - rho_(k-1)), rho the reference rate-limited",
+            d(ff.coulomb)
+        );
+        let _ = writeln!(
+            o,
+            " * to {} cm/s, map^-1 the inverse static map tabulated below ({} nodes, cubic",
+            d(ff.rate_limit),
+            ff.map.v.len()
+        );
+        let _ = writeln!(
+            o,
+            " * Hermite, linear beyond the table). Start with softpid_pid_bumpless_at(&s, u0, r0, e0)."
+        );
+    }
     let _ = writeln!(o, " *");
     let _ = writeln!(
         o,
@@ -148,6 +169,32 @@ pub fn c_source(cfg: &PidConfig, name: &str) -> String {
     if cfg.dead_band > 0.0 {
         let _ = writeln!(o, "#define SOFTPID_DEAD_BAND {}", d(cfg.dead_band));
     }
+    if let Some(ff) = &cfg.feed_forward {
+        let n = ff.map.v.len();
+        let _ = writeln!(o, "#define SOFTPID_FF_N {n} /* nodes of the inverse map */");
+        let _ = writeln!(
+            o,
+            "#define SOFTPID_FF_COULOMB {} /* Coulomb term, input units */",
+            d(ff.coulomb)
+        );
+        let _ = writeln!(
+            o,
+            "#define SOFTPID_FF_RATE {} /* reference rate limit, cm/s */",
+            d(ff.rate_limit)
+        );
+        for (name, what, xs) in [
+            ("softpid_ff_v", "map outputs v_i, cm", &ff.map.v),
+            ("softpid_ff_u", "inputs u_i = map^-1(v_i)", &ff.map.u),
+            ("softpid_ff_s", "slopes du/dv at the nodes", &ff.map.slope),
+        ] {
+            let vals: Vec<String> = xs.iter().map(|x| d(*x)).collect();
+            let _ = writeln!(
+                o,
+                "static const double {name}[SOFTPID_FF_N] = {{ /* {what} */\n    {}\n}};",
+                vals.join(",\n    ")
+            );
+        }
+    }
     o.push_str(
         "
 typedef struct {
@@ -156,6 +203,8 @@ typedef struct {
     double x_prev; /* previous PID input */
     double d_prev; /* previous derivative output */
     double bias;   /* output offset (bumpless start) */
+    double r_ff;   /* rate-limited reference of the feed-forward */
+    int r_ff_set;  /* r_ff holds a value */
 } softpid_pid_state;
 
 typedef struct {
@@ -168,7 +217,39 @@ typedef struct {
 ",
     );
     // eval(e, integrate)
-    o.push_str("static softpid_pid_eval_t softpid_pid_eval(const softpid_pid_state *s, double e, int integrate)\n{\n");
+    if cfg.feed_forward.is_some() {
+        o.push_str(
+            "/* u = map^-1(v): cubic Hermite between the nodes, linear beyond the table. */
+static double softpid_ff_map(double v)
+{
+    int i = 0;
+    double h, t, t2, t3;
+    if (v <= softpid_ff_v[0]) return softpid_ff_u[0] + softpid_ff_s[0] * (v - softpid_ff_v[0]);
+    if (v >= softpid_ff_v[SOFTPID_FF_N - 1])
+        return softpid_ff_u[SOFTPID_FF_N - 1]
+            + softpid_ff_s[SOFTPID_FF_N - 1] * (v - softpid_ff_v[SOFTPID_FF_N - 1]);
+    while (i + 1 < SOFTPID_FF_N && softpid_ff_v[i + 1] <= v) i++;
+    h = softpid_ff_v[i + 1] - softpid_ff_v[i];
+    t = (v - softpid_ff_v[i]) / h;
+    t2 = t * t;
+    t3 = t * t * t;
+    return (2.0 * t3 - 3.0 * t2 + 1.0) * softpid_ff_u[i]
+        + (t3 - 2.0 * t2 + t) * h * softpid_ff_s[i]
+        + (-2.0 * t3 + 3.0 * t2) * softpid_ff_u[i + 1]
+        + (t3 - t2) * h * softpid_ff_s[i + 1];
+}
+
+/* u_ff at the rate-limited reference rho moving by drho. */
+static double softpid_ff(double rho, double drho)
+{
+    double sgn = drho > 0.0 ? 1.0 : (drho < 0.0 ? -1.0 : 0.0);
+    return softpid_ff_map(rho) + SOFTPID_FF_COULOMB * sgn;
+}
+
+",
+        );
+    }
+    o.push_str("static softpid_pid_eval_t softpid_pid_eval(const softpid_pid_state *s, double e, int integrate, double ff)\n{\n");
     o.push_str("    softpid_pid_eval_t v;\n");
     if cfg.extra_integrator {
         o.push_str("    v.x = s->w;\n");
@@ -194,7 +275,7 @@ typedef struct {
         ),
     }
     o.push_str(
-        "    v.u_lin = s->bias + SOFTPID_KP * v.x + SOFTPID_KI * v.i_now + SOFTPID_KD * v.d;\n",
+        "    v.u_lin = s->bias + SOFTPID_KP * v.x + SOFTPID_KI * v.i_now + SOFTPID_KD * v.d + ff;\n",
     );
     o.push_str("    return v;\n}\n\n");
     // limit
@@ -213,6 +294,8 @@ void softpid_pid_init(softpid_pid_state *s)
     s->x_prev = 0.0;
     s->d_prev = 0.0;
     s->bias = 0.0;
+    s->r_ff = 0.0;
+    s->r_ff_set = 0;
 }
 
 /* Bumpless start: the next softpid_pid_step with error e0 returns exactly u0. */
@@ -225,16 +308,47 @@ void softpid_pid_bumpless(softpid_pid_state *s, double u0, double e0)
     if !cfg.extra_integrator {
         o.push_str("    s->x_prev = e0;\n");
     }
-    o.push_str("    v = softpid_pid_eval(s, e0, 1);\n    s->bias = u0 - v.u_lin;\n}\n\n");
+    o.push_str("    v = softpid_pid_eval(s, e0, 1, 0.0);\n    s->bias = u0 - v.u_lin;\n}\n\n");
+    if cfg.feed_forward.is_some() {
+        o.push_str(
+            "/* Bumpless start at reference r0: the next softpid_pid_step with r0 and error e0
+   returns exactly u0, the feed-forward included. */
+void softpid_pid_bumpless_at(softpid_pid_state *s, double u0, double r0, double e0)
+{
+    softpid_pid_bumpless(s, u0 - softpid_ff(r0, 0.0), e0);
+    s->r_ff = r0;
+    s->r_ff_set = 1;
+}
+
+",
+        );
+    }
     // step
     o.push_str("/* One sample: u_k from r_k and y_k (e_k = r_k - y_k). */\ndouble softpid_pid_step(softpid_pid_state *s, double r, double y)\n{\n");
     o.push_str("    double e = r - y;\n");
+    if cfg.feed_forward.is_some() {
+        o.push_str(
+            "    double prev = s->r_ff_set ? s->r_ff : r;
+    double lim = SOFTPID_FF_RATE * SOFTPID_TS;
+    double dr = r - prev;
+    double rho, ff;
+    if (dr < -lim) dr = -lim;
+    if (dr > lim) dr = lim;
+    rho = prev + dr;
+    ff = softpid_ff(rho, rho - prev);
+    s->r_ff = rho;
+    s->r_ff_set = 1;
+",
+        );
+    } else {
+        o.push_str("    const double ff = 0.0;\n");
+    }
     if cfg.dead_band > 0.0 {
         o.push_str("    int integrate = !(fabs(e) < SOFTPID_DEAD_BAND);\n");
     } else {
         o.push_str("    int integrate = 1;\n");
     }
-    o.push_str("    softpid_pid_eval_t v = softpid_pid_eval(s, e, integrate);\n");
+    o.push_str("    softpid_pid_eval_t v = softpid_pid_eval(s, e, integrate, ff);\n");
     o.push_str("    double u = softpid_pid_limit(v.u_lin);\n");
     o.push_str("    double i_next, w_next;\n");
     if cfg.limits.is_some() && cfg.anti_windup == AntiWindup::Clamping {
@@ -252,7 +366,7 @@ void softpid_pid_bumpless(softpid_pid_state *s, double u0, double e0)
             "    if (integrate && u != v.u_lin && e * (v.u_lin - u) * {} > 0.0) {{",
             d(dir)
         );
-        o.push_str("        integrate = 0;\n        v = softpid_pid_eval(s, e, 0);\n        u = softpid_pid_limit(v.u_lin);\n    }\n");
+        o.push_str("        integrate = 0;\n        v = softpid_pid_eval(s, e, 0, ff);\n        u = softpid_pid_limit(v.u_lin);\n    }\n");
     }
     o.push_str("    i_next = v.i_now;\n");
     if cfg.integrator == Integrator::ForwardEuler {

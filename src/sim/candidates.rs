@@ -56,13 +56,15 @@ use serde::{Deserialize, Serialize};
 
 use super::evaluate::{Evaluation, FingerSetup};
 use super::metrics::RunMetrics;
-use super::qualify::{CaseResult, PlantResult, complete, qualification_set, run_cases, worst_case_rmse};
+use super::qualify::{
+    CaseResult, PlantResult, complete, qualification_set, run_cases, worst_case_rmse,
+};
 use super::reference::Scenario;
 use super::{CandidateError, SimError};
 use crate::control::design::rule_design;
 use crate::control::margins::max_sensitivity;
-use crate::control::optimise::{OptimiseOptions, optimise};
 use crate::control::migo::{MS_MAX, migo};
+use crate::control::optimise::{OptimiseOptions, optimise};
 use crate::control::{FeedForward, Gains, Pid, PidConfig, Tf, TuningRule};
 use crate::experiment::{Dataset, PrbsDesign, run_design};
 use crate::ident::{ArxSpec, FitOptions, Model};
@@ -550,11 +552,28 @@ pub fn qualify_robust(
         ra.total_cmp(&rb).then(a.cmp(&b))
     });
     let total = order.len();
+    // The nominal completions (contact, the two further steps) are independent: all of them
+    // at once, in parallel, in a fixed order.
+    let completed: Vec<Result<PlantResult, SimError>> = order
+        .par_iter()
+        .map(|&i| {
+            if cancelled() {
+                return Err(SimError::Cancelled);
+            }
+            let r = &results[i];
+            complete(
+                setup,
+                &Pid::new(r.candidate.config.clone())?,
+                r.metrics.clone(),
+            )
+        })
+        .collect();
     let mut best: Option<f64> = None;
-    for (done, &i) in order.iter().enumerate() {
+    for (done, (&i, nominal)) in order.iter().zip(completed).enumerate() {
         if cancelled() {
             return Err(SimError::Cancelled);
         }
+        let nominal = nominal?;
         let r = &results[i];
         let nominal_rmse = r.metrics.after_first_flip.rmse;
         let mut robust = RobustResult {
@@ -570,9 +589,9 @@ pub fn qualify_robust(
             robust.not_run = Some(format!(
                 "not run on the plant cases: its nominal ramp RMSE {nominal_rmse:.5} cm is already at or above the best worst case {b:.5} cm"
             ));
+            robust.nominal = Some(nominal);
         } else {
             let pid = Pid::new(r.candidate.config.clone())?;
-            let nominal = complete(setup, &pid, r.metrics.clone())?;
             if nominal.passes() {
                 robust.cases = run_cases(setup, &pid, &cases, true, cancelled)?;
                 robust.worst_rmse = worst_case_rmse(nominal_rmse, &robust.cases);

@@ -22,8 +22,8 @@
 pub mod candidates;
 pub mod evaluate;
 pub mod metrics;
-pub mod qualify;
 mod model_plant;
+pub mod qualify;
 pub mod reference;
 pub mod runner;
 pub mod sweep;
@@ -32,7 +32,9 @@ pub use candidates::{
     Candidate, CandidateModels, CandidateResult, Verdict, Verification, recommend, verify,
 };
 pub use evaluate::{Evaluation, FingerSetup, simulate_model};
-pub use metrics::{HUNT_2A, HoldCheck, QUALIFY_2A, RunMetrics, StepCheck, WindowMetrics, run_metrics};
+pub use metrics::{
+    HUNT_2A, HoldCheck, QUALIFY_2A, RunMetrics, StepCheck, WindowMetrics, run_metrics,
+};
 pub use model_plant::{ModelPlant, ModelPlantError};
 pub use reference::{Reference, Scenario, Windows};
 pub use runner::{

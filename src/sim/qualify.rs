@@ -260,7 +260,11 @@ pub fn run_plant(setup: &FingerSetup, pid: &Pid) -> Result<PlantResult, SimError
 }
 
 /// Runs 2 and 3 of the module header, given the thesis run's metrics (run 1).
-pub fn complete(setup: &FingerSetup, pid: &Pid, thesis: RunMetrics) -> Result<PlantResult, SimError> {
+pub fn complete(
+    setup: &FingerSetup,
+    pid: &Pid,
+    thesis: RunMetrics,
+) -> Result<PlantResult, SimError> {
     let r0 = setup.rest_delta_r()?;
     let ts = pid.config().ts;
     // Contact, then the step down.
@@ -281,12 +285,7 @@ pub fn complete(setup: &FingerSetup, pid: &Pid, thesis: RunMetrics) -> Result<Pl
     let k_contact = (CONTACT_AT / ts).round() as usize;
     let base = setup.def.environment.tip_force;
     opts.tip_force = Some((k_contact, [base[0], base[1] + force]));
-    let trace = run_loop(
-        setup.at_rest()?,
-        pid.clone(),
-        contact_sc.samples(ts),
-        opts,
-    )?;
+    let trace = run_loop(setup.at_rest()?, pid.clone(), contact_sc.samples(ts), opts)?;
     let cm = super::metrics::run_metrics(&trace, &contact_sc);
     let contact = Some(contact_check(&trace, &contact_sc, force, k_contact));
     let step_down = if cm.stable { cm.step } else { None };
