@@ -22,7 +22,11 @@ pub fn controller_summary(g: &crate::control::PidConfig) -> String {
             "no extra integrator"
         },
         g.derivative.describe()
-    )
+    ) + if g.feed_forward.is_some() {
+        "  + reference feed-forward"
+    } else {
+        ""
+    }
 }
 
 /// Headers of the order table's columns after the order itself (each front end draws the

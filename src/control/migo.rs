@@ -7,11 +7,12 @@
 //!
 //! Search (deterministic): the structure (ts, discretisations) comes from a template;
 //! kp_max is the largest feasible kp with a vanishing ki (10⁻⁶, bisection), kd_max the
-//! largest feasible kd with kp = 0 and that ki; kp runs over 17 points of [0, kp_max] and,
-//! for a PID, kd over 9 points of [0, kd_max); at each the
-//! largest feasible ki is found by doubling then bisection (40 steps, relative 1e-9·ki);
-//! the best grid point is refined by golden-section search in kp (30 steps) between its
-//! grid neighbours. Feasibility is [`robust_check`](super::robust::robust_check) on the set.
+//! largest feasible kd with kp = 0 and that ki; kp runs over 9 points of [0, kp_max] and,
+//! for a PID, kd over 6 points of [0, kd_max); at each the largest feasible ki is found by
+//! bracketing from the previous grid point's value (×2 / ÷2 steps) then bisection to a
+//! relative 10⁻⁴; the best grid point is refined by golden-section search in kp (12 steps)
+//! between its grid neighbours. Feasibility is [`robust_check`](super::robust::robust_check)
+//! on the set.
 
 use super::ControlError;
 use super::pid::{Pid, PidConfig};
@@ -39,27 +40,41 @@ fn feasible(template: &PidConfig, g: Gains, plants: &[Tf], ms_max: f64) -> bool 
     }
 }
 
-/// Largest t in [0, ∞) with `ok(t)` (assumed monotone), `ok(0)` true; by doubling from
-/// `start` then 40 bisection steps; capped at 1e9.
-fn largest(ok: &dyn Fn(f64) -> bool, start: f64) -> f64 {
-    let mut lo = 0.0;
-    let mut hi = start;
-    while ok(hi) {
-        lo = hi;
-        hi *= 2.0;
-        if hi > 1e9 {
-            return lo;
+/// Largest t in [0, ∞) with `ok(t)` (assumed monotone), `ok(0)` true, to a relative `tol`:
+/// a bracket from `start` (doubling up while feasible, halving down while not), then
+/// bisection; capped at 1e9.
+fn largest(ok: &dyn Fn(f64) -> bool, start: f64, tol: f64) -> f64 {
+    let (mut lo, mut hi);
+    if ok(start) {
+        lo = start;
+        hi = 2.0 * start;
+        while ok(hi) {
+            lo = hi;
+            hi *= 2.0;
+            if hi > 1e9 {
+                return lo;
+            }
+        }
+    } else {
+        hi = start;
+        lo = 0.5 * start;
+        while !ok(lo) {
+            hi = lo;
+            lo *= 0.5;
+            if lo < 1e-12 {
+                return 0.0;
+            }
         }
     }
-    for _ in 0..40 {
+    for _ in 0..60 {
+        if hi - lo <= tol * hi {
+            break;
+        }
         let mid = 0.5 * (lo + hi);
         if ok(mid) {
             lo = mid;
         } else {
             hi = mid;
-        }
-        if hi - lo <= 1e-9 * hi {
-            break;
         }
     }
     lo
@@ -92,20 +107,25 @@ pub fn migo(
             why: "no integral controller meets the Ms bound on every model",
         });
     }
+    let hint = std::cell::Cell::new(1.0_f64);
     let ki_of = |kp: f64, kd: f64| -> f64 {
         if !ok(g(kp, ki_probe, kd)) {
             return 0.0;
         }
-        largest(&|ki| ki <= ki_probe || ok(g(kp, ki, kd)), 1.0)
+        let ki = largest(&|ki| ki <= ki_probe || ok(g(kp, ki, kd)), hint.get(), 1e-4);
+        if ki > ki_probe {
+            hint.set(ki);
+        }
+        ki
     };
-    let kp_max = largest(&|kp| kp == 0.0 || ok(g(kp, ki_probe, 0.0)), 0.1);
+    let kp_max = largest(&|kp| kp == 0.0 || ok(g(kp, ki_probe, 0.0)), 0.1, 1e-4);
     let kd_max = if derivative {
-        largest(&|kd| kd == 0.0 || ok(g(0.0, ki_probe, kd)), 1e-3)
+        largest(&|kd| kd == 0.0 || ok(g(0.0, ki_probe, kd)), 1e-3, 1e-4)
     } else {
         0.0
     };
-    let n_kp = 17;
-    let n_kd = if derivative { 9 } else { 1 };
+    let n_kp = 9;
+    let n_kd = if derivative { 6 } else { 1 };
     let mut best = (0.0, 0.0, ki_of(0.0, 0.0), 0usize);
     for j in 0..n_kd {
         let kd = kd_max * j as f64 / n_kd.max(2) as f64;
@@ -128,7 +148,7 @@ pub fn migo(
     let mut c = b - phi * (b - a);
     let mut d = a + phi * (b - a);
     let (mut fc, mut fd) = (ki_of(c, kd), ki_of(d, kd));
-    for _ in 0..30 {
+    for _ in 0..12 {
         if fc > fd {
             b = d;
             d = c;

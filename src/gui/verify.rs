@@ -96,6 +96,9 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
             c.candidate.name,
             crate::app::text::controller_summary(g)
         ));
+        if let Some(r) = c.robust_summary() {
+            ui.label(r);
+        }
         ui.label(RichText::new(format!("verdict: {}", verdict.text())).color(
             if verdict.qualifies {
                 color::OUTPUT
@@ -118,8 +121,9 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
                         "candidate (click to adopt)",
                         "design model",
                         "RMSE after 1st flip (cm)",
-                        "hold p-p (cm)",
-                        "hunting (Hz)",
+                        "worst case (cm)",
+                        "hold 2A (cm)",
+                        "oscillation (Hz)",
                         "step",
                         "verdict",
                     ] {
@@ -149,9 +153,10 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
                         for cell in [
                             c.candidate.model.clone(),
                             widgets::fmt(Some(m.after_first_flip.rmse), 4),
-                            widgets::fmt(m.hold_ptp(), 4),
+                            c.worst_cell(),
+                            widgets::fmt(m.hold.map(|h| h.line_ptp()), 4),
                             m.hold
-                                .filter(|_| m.hunting())
+                                .filter(|_| !m.holds_still())
                                 .map_or("—".to_string(), |h| format!("{:.2}", h.freq_y_hz)),
                             if m.step_ok() { "ok" } else { "fails" }.to_string(),
                         ] {

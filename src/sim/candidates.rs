@@ -17,9 +17,9 @@
 //!   finger sticks during the ramp, which is where most of its ramp error on the plant comes
 //!   from (the model does not know the friction).
 //! * **robust PI / PID** (type 1) on the recommended model: MIGO ([`crate::control::migo`]),
-//!   the largest ki with Ms ≤ [`MS_MAX`] = 1.6 on the recommended model *and* its order-table
-//!   neighbours (so no identified model calls them unstable), forward-Euler integrator,
-//!   backward derivative;
+//!   the largest ki with Ms ≤ [`MS_MAX`] = 1.6 (PI) or each of [`ROBUST_MS`] (PID) on the
+//!   recommended model *and* its order-table neighbours (so no identified model calls them
+//!   unstable), forward-Euler integrator, backward derivative;
 //! * the same two with the finger's **reference feed-forward** (two-degree-of-freedom PID,
 //!   [`crate::control::feedforward`]): u = m⁻¹(r) + u_c·sign(ṙ) + C·e, so the integrator no
 //!   longer supplies the ramp nor climbs through the friction band at each flip, and the
@@ -186,6 +186,42 @@ impl CandidateResult {
     /// Both stages passed (see the module header).
     pub fn qualifies(&self) -> bool {
         self.passes_nominal() && self.robust.as_ref().is_some_and(RobustResult::passes)
+    }
+
+    /// The worst-case ramp RMSE as a table cell (cm, 4 decimals), "—" when the candidate
+    /// was not run on the plant cases.
+    pub fn worst_cell(&self) -> String {
+        match &self.robust {
+            Some(r) if !r.cases.is_empty() => format!("{:.4}", r.worst_rmse),
+            _ => "—".to_string(),
+        }
+    }
+
+    /// The robust qualification in one line: the worst case and each plant case's ramp RMSE
+    /// (cm) or FAIL, or why the cases were not run; `None` before stage 2.
+    pub fn robust_summary(&self) -> Option<String> {
+        let r = self.robust.as_ref()?;
+        if r.cases.is_empty() {
+            return Some(format!(
+                "plant cases: {}",
+                r.not_run.as_deref().unwrap_or("not run")
+            ));
+        }
+        let cells: Vec<String> = r
+            .cases
+            .iter()
+            .map(|x| match (x.passes(), x.rmse()) {
+                (true, Some(v)) => format!("{} {v:.4}", x.case.name),
+                _ => format!("{} FAIL", x.case.name),
+            })
+            .collect();
+        Some(format!(
+            "worst case {:.4} cm over {} of {} plant cases: {}",
+            r.worst_rmse,
+            r.cases.len(),
+            r.n_cases,
+            cells.join(" · ")
+        ))
     }
 
     /// The worst-case ramp RMSE when stage 2 ran, else the nominal one (cm).
@@ -429,9 +465,9 @@ pub fn default_candidates(
     let ts = rec.model.ts;
     let template = PidConfig::new(0.0, 0.0, 0.0, ts);
     let mut robust_rows = Vec::new();
-    let specs: Vec<(&str, f64, bool)> = ROBUST_MS
-        .iter()
-        .flat_map(|&ms| [("PI", ms, false), ("PID", ms, true)])
+    // PI at the usual bound (a tighter one only slows it further); PID at every bound.
+    let specs: Vec<(&str, f64, bool)> = std::iter::once(("PI", MS_MAX, false))
+        .chain(ROBUST_MS.iter().map(|&ms| ("PID", ms, true)))
         .collect();
     let designs: Vec<_> = specs
         .par_iter()
@@ -552,60 +588,74 @@ pub fn qualify_robust(
         ra.total_cmp(&rb).then(a.cmp(&b))
     });
     let total = order.len();
-    // The nominal completions (contact, the two further steps) are independent: all of them
-    // at once, in parallel, in a fixed order.
-    let completed: Vec<Result<PlantResult, SimError>> = order
-        .par_iter()
-        .map(|&i| {
-            if cancelled() {
-                return Err(SimError::Cancelled);
-            }
-            let r = &results[i];
-            complete(
-                setup,
-                &Pid::new(r.candidate.config.clone())?,
-                r.metrics.clone(),
-            )
-        })
-        .collect();
+    // Pairs in order: the nominal completions (contact, the two further steps) of a pair run
+    // side by side, for the members the best worst case so far does not already rule out;
+    // every decision depends on results only, never on timing.
     let mut best: Option<f64> = None;
-    for (done, (&i, nominal)) in order.iter().zip(completed).enumerate() {
+    let mut done = 0;
+    let nominal_rmses: Vec<f64> = results
+        .iter()
+        .map(|r| r.metrics.after_first_flip.rmse)
+        .collect();
+    let rmse = |i: usize| nominal_rmses[i];
+    for pair in order.chunks(2) {
         if cancelled() {
             return Err(SimError::Cancelled);
         }
-        let nominal = nominal?;
-        let r = &results[i];
-        let nominal_rmse = r.metrics.after_first_flip.rmse;
-        let mut robust = RobustResult {
-            nominal: None,
-            cases: Vec::new(),
-            n_cases: cases.len(),
-            not_run: None,
-            worst_rmse: nominal_rmse,
-        };
-        if let Some(b) = best
-            && nominal_rmse >= b
-        {
-            robust.not_run = Some(format!(
-                "not run on the plant cases: its nominal ramp RMSE {nominal_rmse:.5} cm is already at or above the best worst case {b:.5} cm"
-            ));
-            robust.nominal = Some(nominal);
-        } else {
-            let pid = Pid::new(r.candidate.config.clone())?;
-            if nominal.passes() {
-                robust.cases = run_cases(setup, &pid, &cases, true, cancelled)?;
-                robust.worst_rmse = worst_case_rmse(nominal_rmse, &robust.cases);
-            } else {
-                robust.not_run =
-                    Some("not run on the plant cases: it fails on the nominal finger".into());
+        let ruled_out = |i: usize, best: Option<f64>| best.is_some_and(|b| rmse(i) >= b);
+        let completed: Vec<Option<Result<PlantResult, SimError>>> = pair
+            .par_iter()
+            .map(|&i| {
+                (!ruled_out(i, best)).then(|| {
+                    let r = &results[i];
+                    complete(
+                        setup,
+                        &Pid::new(r.candidate.config.clone())?,
+                        r.metrics.clone(),
+                    )
+                })
+            })
+            .collect();
+        for (&i, nominal) in pair.iter().zip(completed) {
+            let nominal = nominal.transpose()?;
+            let nominal_rmse = rmse(i);
+            let mut robust = RobustResult {
+                nominal: None,
+                cases: Vec::new(),
+                n_cases: cases.len(),
+                not_run: None,
+                worst_rmse: nominal_rmse,
+            };
+            match (best, nominal) {
+                (Some(b), nominal) if nominal_rmse >= b => {
+                    robust.not_run = Some(format!(
+                        "not run on the plant cases: its nominal ramp RMSE {nominal_rmse:.5} cm is already at or above the best worst case {b:.5} cm"
+                    ));
+                    robust.nominal = nominal;
+                }
+                (_, Some(nominal)) => {
+                    if nominal.passes() {
+                        let pid = Pid::new(results[i].candidate.config.clone())?;
+                        robust.cases = run_cases(setup, &pid, &cases, true, cancelled)?;
+                        robust.worst_rmse = worst_case_rmse(nominal_rmse, &robust.cases);
+                    } else {
+                        robust.not_run = Some(
+                            "not run on the plant cases: it fails on the nominal finger".into(),
+                        );
+                    }
+                    robust.nominal = Some(nominal);
+                    if robust.passes() {
+                        best = Some(best.map_or(robust.worst_rmse, |b| b.min(robust.worst_rmse)));
+                    }
+                }
+                // Ruled out before its completion by a best worst case that can only have
+                // fallen since, so the first arm took it: unreachable.
+                (_, None) => {}
             }
-            robust.nominal = Some(nominal);
-            if robust.passes() {
-                best = Some(best.map_or(robust.worst_rmse, |b: f64| b.min(robust.worst_rmse)));
-            }
+            results[i].robust = Some(robust);
+            done += 1;
+            progress(done, total);
         }
-        results[i].robust = Some(robust);
-        progress(done + 1, total);
     }
     Ok(())
 }

@@ -102,7 +102,7 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) {
     p(
         b,
         format!(
-            "Each candidate ran on the nonlinear finger (rest ΔR {} cm at u₀ = {}, static gain {} cm per unit): the thesis ramp (0.1 cm/s, flips every 5 s, 30 s), a 10 s hold and a 0.25 cm step. A candidate qualifies when its loop is stable on its design model and on the finger, it does not hunt in the hold, and it survives the step; the recommended one has the lowest ramp RMSE after the first flip.",
+            "Each candidate ran on the nonlinear finger (rest ΔR {} cm at u₀ = {}, static gain {} cm per unit): the thesis ramp (0.1 cm/s, flips every 5 s, 30 s), a 10 s hold and a 0.25 cm step. A candidate qualifies when its loop is stable on its design model and on the recommended model, it ran stably on the finger, holds still in the hold (the hold's dominant line has 2A ≤ 0.005 cm, half the 0.01 cm hunting threshold), survives steps of +0.25 and −0.25 cm from the rest and +0.25 cm from the ramp's top, and recovers from a tip contact (a tip force that moves the finger 0.1 cm open-loop) to within 0.005 cm in 2 s — on the nominal finger and on every plant case: joint friction ×0.5 and ×2, stiffness ×0.85 and ×1.15, a 10 g tip mass, measurement noise 0.002 cm with two seeds, and the operating inputs u₀ = 20 and 35. The recommended one has the lowest worst-case ramp RMSE after the first flip (over the nominal finger and the noise-free cases).",
             fmt_num(v.rest_delta_r),
             fmt_num(s.simulation.settings.u0),
             fmt_num(v.static_gain)
@@ -126,9 +126,10 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) {
                 c.candidate.name.clone(),
                 c.candidate.model.clone(),
                 fmt_num(m.after_first_flip.rmse),
-                fmt_opt(m.hold_ptp()),
+                c.worst_cell(),
+                fmt_opt(m.hold.map(|h| h.line_ptp())),
                 m.hold
-                    .filter(|h| h.hunting)
+                    .filter(|h| !h.holds_still())
                     .map_or("—".into(), |h| format!("{:.2}", h.freq_y_hz)),
                 if m.step_ok() {
                     "ok".into()
@@ -147,15 +148,71 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) {
             "candidate",
             "design model",
             "ramp RMSE after 1st flip (cm)",
-            "hold p-p (cm)",
-            "hunting (Hz)",
+            "worst case (cm)",
+            "hold 2A (cm)",
+            "oscillation (Hz)",
             "step",
             "verdict",
         ],
         rows,
         None,
     );
+    robust_table(v, b);
     if !v.skipped.is_empty() {
         p(b, format!("Designs not made: {}.", v.skipped.join("; ")));
     }
+}
+
+/// The robust qualification per plant case: one row per candidate that ran the cases, the
+/// ramp RMSE after the first flip (cm) per plant when it passes there, FAIL when a check
+/// fails, — when not run; then the worst case.
+fn robust_table(v: &crate::sim::Verification, b: &mut Vec<Block>) {
+    let ran: Vec<&CandidateResult> = v
+        .candidates
+        .iter()
+        .filter(|c| c.robust.as_ref().is_some_and(|r| !r.cases.is_empty()))
+        .collect();
+    let Some(cases) = ran
+        .iter()
+        .filter_map(|c| c.robust.as_ref())
+        .max_by_key(|r| r.cases.len())
+        .map(|r| {
+            r.cases
+                .iter()
+                .map(|x| x.case.name.clone())
+                .collect::<Vec<_>>()
+        })
+    else {
+        return;
+    };
+    let mut header = vec!["candidate".to_string(), "nominal".to_string()];
+    header.extend(cases.iter().cloned());
+    header.push("worst case".into());
+    let rows: Vec<Vec<String>> = ran
+        .iter()
+        .filter_map(|c| c.robust.as_ref().map(|r| (c, r)))
+        .map(|(c, r)| {
+            let mut row = vec![
+                c.candidate.name.clone(),
+                fmt_num(c.metrics.after_first_flip.rmse),
+            ];
+            for i in 0..cases.len() {
+                row.push(match r.cases.get(i) {
+                    Some(x) if x.passes() => x.rmse().map_or("—".into(), fmt_num),
+                    Some(_) => "FAIL".into(),
+                    None => "—".into(),
+                });
+            }
+            row.push(fmt_num(r.worst_rmse));
+            row
+        })
+        .collect();
+    let cols: Vec<&str> = header.iter().map(String::as_str).collect();
+    table(
+        b,
+        "Robust qualification: ramp RMSE after the first flip (cm) per plant case (FAIL: a check fails there; —: not run, the cases stop at the first failing pair)",
+        &cols,
+        rows,
+        None,
+    );
 }

@@ -141,7 +141,7 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
             }
             let q = v.candidates.iter().filter(|c| c.qualifies()).count();
             info.push(Line::from(format!(
-                "{q} of {} qualify on the finger{}",
+                "{q} of {} qualify on the finger and every plant case{}",
                 v.candidates.len(),
                 if v.skipped.is_empty() {
                     String::new()
@@ -174,11 +174,11 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
                 Line::from("The plant verification").bold(),
                 Line::from(""),
                 Line::from(
-                    "Every candidate design (Ziegler–Nichols and Tyreus–Luyben PID + extra integrator on the model and its order-table neighbours, stiffened copies, the optimised and robust designs, the ARX baseline, each also with integrator dead-bands) and your Tune controller run on the nonlinear finger: the thesis ramp (0.1 cm/s, flips every 5 s), a 10 s hold and a 0.25 cm step.",
+                    "Every candidate design (Ziegler–Nichols and Tyreus–Luyben PID + extra integrator on the model and its order-table neighbours, stiffened copies, the optimised and robust designs, robust PI/PID (Ms ≤ 1.6, 1.4, 1.2 on the model and its neighbours) with and without the reference feed-forward, the ARX baseline) and your Tune controller run on the nonlinear finger: the thesis ramp (0.1 cm/s, flips every 5 s), a 10 s hold and a 0.25 cm step.",
                 ),
                 Line::from(""),
                 Line::from(
-                    "A candidate qualifies when it is stable on its design model and on the finger, does not hunt in the hold and survives the step; the recommended one (★) has the lowest ramp RMSE after the first flip. Enter on a row adopts it as the session's controller.",
+                    "A candidate qualifies when it is stable on its design model and on the finger, holds still in the hold (2A ≤ 0.005 cm), survives the steps (+0.25 and −0.25 cm from the rest, +0.25 cm from the ramp's top) and recovers from a tip contact — on the nominal finger and on every plant case (friction ×0.5/×2, stiffness ×0.85/×1.15, a 10 g tip mass, noise, u₀ = 20 and 35); the recommended one (★) has the lowest worst-case ramp RMSE after the first flip. Enter on a row adopts it as the session's controller.",
                 ),
                 Line::from(""),
                 Line::styled(app.adoption_line(), Style::new().fg(Color::Yellow)),
@@ -243,10 +243,11 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
                     Cell::from(c.candidate.name.clone()),
                     Cell::from(c.candidate.model.clone()),
                     rmse,
-                    Cell::from(f(m.hold_ptp(), 4)),
+                    Cell::from(c.worst_cell()),
+                    Cell::from(f(m.hold.map(|h| h.line_ptp()), 4)),
                     Cell::from(
                         m.hold
-                            .filter(|_| m.hunting())
+                            .filter(|_| !m.holds_still())
                             .map_or("—".to_string(), |h| format!("{:.2}", h.freq_y_hz)),
                     ),
                     Cell::from(if m.step_ok() { "ok" } else { "fails" }),
@@ -264,7 +265,8 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
             "candidate",
             "model",
             "RMSE*",
-            "hold pp",
+            "worst",
+            "2A",
             "hunt",
             "step",
             "verdict",
@@ -284,7 +286,8 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
             Constraint::Length(name_w),
             Constraint::Length(model_w),
             Constraint::Length(6),
-            Constraint::Length(7),
+            Constraint::Length(6),
+            Constraint::Length(6),
             Constraint::Length(4),
             Constraint::Length(5),
             Constraint::Fill(1),
@@ -316,6 +319,9 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
                 f(Some(c.metrics.main.rmse), 4)
             )));
             let verdict = c.verdict();
+            if let Some(r) = c.robust_summary() {
+                lines.push(Line::from(r));
+            }
             lines.push(Line::styled(
                 format!("verdict: {}", verdict.text()),
                 Style::new().fg(if verdict.qualifies {
