@@ -1,7 +1,9 @@
 //! Closed-loop benches (issue 5 targets): a 30 s closed loop on the SoMo finger (target ≥ 1000×
 //! real time, i.e. < 30 ms), the 5×5 robustness sweep (stiffness × tip mass, thesis scenario of
 //! 50 s each) on the rayon pool and on one thread (their ratio shows both cores at work), the
-//! candidate table on the thesis models, and `softpid run`'s whole pipeline (target < 5 s).
+//! candidate table on the thesis models, `softpid run`'s whole pipeline (target < 5 s), and the
+//! Tune screen's plant preview (30 s ramp + 10 s hold on the default finger with the controller
+//! of `sessions/example.json`, the default session with every step run: target ≤ 50 ms).
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -39,6 +41,24 @@ fn benches(c: &mut Criterion) {
 
     let mut grp = c.benchmark_group("sim");
     grp.sample_size(20);
+    // The Tune screen's plant preview: one run per edit of the controller, target ≤ 50 ms.
+    let example = softpid::session::Session::load(common::root().join("sessions/example.json"))
+        .expect("sessions/example.json")
+        .0;
+    let preview_setup = softpid::session::pipeline::finger_setup(&example);
+    let preview_pid = Pid::new(
+        example
+            .controller
+            .result
+            .as_ref()
+            .expect("the example's controller")
+            .pid
+            .clone(),
+    )
+    .expect("pid");
+    grp.bench_function("tune_plant_preview", |b| {
+        b.iter(|| black_box(preview_setup.plant_preview(&preview_pid).expect("preview")))
+    });
     grp.bench_function("closed_loop_30s_finger", |b| {
         b.iter(|| {
             let f = setup.at_rest().expect("finger");

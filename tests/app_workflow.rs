@@ -936,3 +936,124 @@ fn the_operating_input_is_one_simulate_field_checked_against_the_finger_range() 
         );
     }
 }
+
+/// The nominal finger's run of `cfg` as the Tune screen's plant preview makes it, computed here
+/// from the core: `FingerSetup::simulate` of the thesis ramp from the rest ΔR and a 10 s hold,
+/// no step, on the session's finger setup (finger, integration settings, Simulate's u₀).
+fn plant_truth(s: &Session, cfg: &softpid::control::PidConfig) -> softpid::sim::RunMetrics {
+    use softpid::sim::{Reference, Scenario};
+    let setup = softpid::session::pipeline::finger_setup(s);
+    let scenario = Scenario {
+        main: Reference::thesis_ramp(setup.rest_delta_r().unwrap()),
+        hold: 10.0,
+        step: None,
+        step_duration: 0.0,
+    };
+    let pid = softpid::control::Pid::new(cfg.clone()).unwrap();
+    setup.simulate(&pid, &scenario).unwrap().metrics
+}
+
+#[test]
+fn the_tune_step_previews_the_working_controller_on_the_finger_and_the_last_edit_wins() {
+    use softpid::app::JobKind;
+    use softpid::app::text::plant_preview;
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = App::with_session(
+        identified_session(),
+        None,
+        root().join("assets/fingers"),
+        tmp.path().join("sessions"),
+    );
+    a.autosave_enabled = false;
+    assert!(
+        a.plant_preview.is_none(),
+        "nothing runs before Tune is shown"
+    );
+    a.apply(Action::GoTo(Step::Tune));
+    assert!(a.plant_preview.as_ref().unwrap().running, "opening Tune");
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+
+    // A kp step starts the preview of the new controller at once, off the UI thread.
+    select(&mut a, FieldId::KP);
+    a.apply(Action::Adjust {
+        dir: -1,
+        coarse: true,
+    });
+    let cfg1 = a.tune.cfg.clone();
+    let p = a.plant_preview.as_ref().unwrap();
+    assert!(p.running && p.config == cfg1 && p.metrics.is_none());
+    assert!(a.busy());
+    assert!(
+        a.jobs.is_empty(),
+        "its own slot, not one of the user's jobs"
+    );
+    assert_eq!(plant_preview(&a).1, "plant: simulating…");
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    let p = a.plant_preview.as_ref().unwrap();
+    assert!(!p.running && p.error.is_none(), "{p:?}");
+    let m1 = p.metrics.clone().unwrap();
+    assert_eq!(m1, plant_truth(&a.session, &cfg1), "exactly the core's run");
+    let (_, line) = plant_preview(&a);
+    assert!(
+        line.starts_with(&format!(
+            "plant: ramp RMSE {:.5} cm · ",
+            m1.after_first_flip.rmse
+        )),
+        "{line}"
+    );
+    assert!(
+        line.ends_with(if m1.hunting() { "cm" } else { "no hunting" }),
+        "{line}"
+    );
+
+    // Two quick edits: the first run finishes unread and is superseded; only the last shows.
+    let kp1 = cfg1.kp;
+    a.apply(Action::SetField(FieldId::KP, format!("{}", 0.8 * kp1)));
+    let cfg2 = a.tune.cfg.clone();
+    std::thread::sleep(Duration::from_millis(300));
+    a.apply(Action::SetField(FieldId::KP, format!("{}", 0.7 * kp1)));
+    let cfg3 = a.tune.cfg.clone();
+    assert_ne!(cfg2, cfg3);
+    assert_eq!(a.plant_preview.as_ref().unwrap().config, cfg3);
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    let p = a.plant_preview.as_ref().unwrap();
+    assert_eq!(p.config, cfg3);
+    let m3 = p.metrics.clone().unwrap();
+    assert_eq!(m3, plant_truth(&a.session, &cfg3));
+    assert_ne!(m3, plant_truth(&a.session, &cfg2), "not the first edit's");
+
+    // A result that no longer fits (u₀ changed while it ran) is dropped and shown stale;
+    // back on Tune the preview runs again on the new u₀.
+    a.apply(Action::SetField(FieldId::KP, format!("{}", 0.75 * kp1)));
+    let cfg4 = a.tune.cfg.clone();
+    a.apply(Action::GoTo(Step::Simulate));
+    a.apply(Action::SetField(FieldId::SIM_U0, "28".into()));
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    let p = a.plant_preview.as_ref().unwrap();
+    assert!(!p.running && p.metrics.is_none(), "dropped: {p:?}");
+    assert!(plant_preview(&a).1.starts_with("plant: stale"));
+    a.apply(Action::GoTo(Step::Tune));
+    assert!(a.plant_preview.as_ref().unwrap().running);
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    let m4 = a.plant_preview.as_ref().unwrap().metrics.clone().unwrap();
+    assert_eq!(m4, plant_truth(&a.session, &cfg4));
+
+    // It neither blocks nor cancels the user's jobs, and Esc cancels theirs, not it.
+    a.apply(Action::GoTo(Step::Verify));
+    start_verification(&mut a);
+    a.apply(Action::GoTo(Step::Tune));
+    a.apply(Action::SetField(FieldId::KP, format!("{}", 0.9 * kp1)));
+    assert!(a.job(JobKind::Verify).is_some(), "the verification goes on");
+    assert!(a.plant_preview.as_ref().unwrap().running);
+    a.apply(Action::Cancel);
+    assert!(a.job(JobKind::Verify).is_none());
+    assert_eq!(a.status.text, "verification cancelled");
+    assert!(
+        a.plant_preview.as_ref().unwrap().running,
+        "Esc leaves the preview"
+    );
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    let cfg5 = a.tune.cfg.clone();
+    let m5 = a.plant_preview.as_ref().unwrap().metrics.clone().unwrap();
+    assert_eq!(m5, plant_truth(&a.session, &cfg5));
+}

@@ -7,7 +7,10 @@
 
 mod gui_common;
 
-use gui_common::{app_in, click, frames, harness, type_into};
+use std::time::Duration;
+
+use egui_kittest::kittest::Queryable;
+use gui_common::{app_in, click, frames, harness, settle, type_into};
 use softpid::app::{Action, Step};
 use softpid::ident::Model;
 
@@ -33,6 +36,18 @@ fn typing_kp_into_its_field_sets_the_gain() {
     assert_eq!(h.state().app.tune.method.to_string(), "manual");
     let r = h.state().app.session.controller.result.as_ref().unwrap();
     assert_eq!(r.pid.kp, 0.25);
+    // The plant preview of the typed controller runs in the background, then shows beside
+    // the model's ramp RMSE.
+    assert!(settle(&mut h, Duration::from_secs(60)));
+    let p = h.state().app.plant_preview.clone().unwrap();
+    assert_eq!(p.config, h.state().app.tune.cfg);
+    assert!(p.metrics.is_some(), "{p:?}");
+    let (_, line) = softpid::app::text::plant_preview(&h.state().app);
+    assert!(line.starts_with("plant: "), "{line}");
+    assert!(
+        h.query_by_label(&line).is_some(),
+        "no `{line}` on the Tune screen"
+    );
     // A value the app rejects leaves the gain alone and says why.
     type_into(&mut h, "kp", "abc");
     assert_eq!(h.state().app.tune.cfg.kp, 0.25);

@@ -1,7 +1,8 @@
 //! Closed loop on the SoMo finger with the thesis models (tests/data/reference/closedloop, identified on the
 //! PyBullet finger): the thesis controller hunts in the hold as on PyBullet, the baseline's
 //! ramp error is slope/(ki·g), the candidate choice qualifies on the plant, sweeps keep their
-//! order, and the hunting detector separates a limit cycle from measurement noise.
+//! order, the hunting detector separates a limit cycle from measurement noise, and the Tune
+//! screen's plant preview is the thesis run up to the end of the hold.
 #![allow(clippy::unwrap_used, missing_docs)]
 
 mod sim_common;
@@ -35,6 +36,34 @@ fn thesis_controller_tracks_the_ramp_but_hunts_in_the_hold_as_on_pybullet() {
     assert!(h.hunting);
     assert!((0.7..1.2).contains(&h.freq_y_hz), "{}", h.freq_y_hz);
     assert!(rel(h.amp_y, 0.044) < 0.2, "{}", h.amp_y);
+}
+
+/// The Tune screen's plant preview is the thesis scenario's run without its step part: the
+/// ramp and hold samples, so the ramp metrics and the hold check, are those of the full run.
+#[test]
+fn the_plant_preview_is_the_thesis_run_up_to_the_end_of_the_hold() {
+    let s = setup();
+    let m = model("armax2");
+    let g = zn_pid_extra(&m, "ARMAX(2)").unwrap();
+    let pid = Pid::new(PidConfig::thesis(g.kp, g.ki, g.kd, 0.01)).unwrap();
+    let full = s.simulate(&pid, &s.thesis_scenario().unwrap()).unwrap();
+    let preview = s.plant_preview(&pid).unwrap();
+    let rest = s.rest_delta_r().unwrap();
+    assert_eq!(
+        preview,
+        s.simulate(&pid, &softpid::sim::preview_scenario(rest))
+            .unwrap()
+    );
+    // 30 s ramp (k = 0 … 3000) and the 10 s hold, no step.
+    let n = preview.trace.samples.len();
+    assert_eq!(n, 3001 + 1000);
+    assert_eq!(preview.trace.samples[..], full.trace.samples[..n]);
+    assert_eq!(
+        preview.metrics.after_first_flip,
+        full.metrics.after_first_flip
+    );
+    assert_eq!(preview.metrics.hold, full.metrics.hold);
+    assert!(preview.metrics.step.is_none());
 }
 
 /// A type-1 loop (PI on the finger) follows a ramp of slope v with the error v/(ki·g), where

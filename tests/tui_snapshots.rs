@@ -69,6 +69,15 @@ fn every_screen_at_100x30_and_40x12() {
     a.apply(Action::Activate);
     select(&mut a, FieldId::RULE);
     a.apply(Action::Activate);
+    // The plant preview of the rule's controller runs in the background: shown once done.
+    assert!(a.wait_for_jobs(Duration::from_secs(120)));
+    assert!(
+        a.plant_preview
+            .as_ref()
+            .is_some_and(|p| p.metrics.is_some()),
+        "{:?}",
+        a.plant_preview
+    );
     insta::assert_snapshot!("tune", both(&a));
     a.apply(Action::GoTo(Step::Simulate));
     insta::assert_snapshot!("simulate", both(&a));

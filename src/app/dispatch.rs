@@ -1,7 +1,8 @@
 //! The dispatcher: [`App::apply`] routes an [`Action`] (modal states — a dialog, a prompt —
 //! take their keys first), and the job messages drained on [`Action::Tick`] are
 //! written back into the app's data. Field edits go to [`super::fields`]; everything a step
-//! does lives in that step's file.
+//! does lives in that step's file. After every action on the Tune step, the plant preview
+//! follows the working controller (`super::tune`'s preview: a new one starts when it changed).
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -11,6 +12,13 @@ use super::{Action, App, Dialog, JobEvent, JobKind, JobOutput, Level, Prompt, Pr
 impl App {
     /// Apply one action. Never blocks: long work is started as a job.
     pub fn apply(&mut self, action: Action) {
+        self.route(action);
+        if self.step == Step::Tune {
+            self.refresh_plant_preview();
+        }
+    }
+
+    fn route(&mut self, action: Action) {
         // Modal states take their keys first.
         if let Some(d) = self.dialog.clone() {
             match action {
@@ -199,15 +207,22 @@ impl App {
     /// drivers (tests, scripts); a front end calls [`Action::Tick`] from its event loop.
     pub fn wait_for_jobs(&mut self, timeout: Duration) -> bool {
         let end = std::time::Instant::now() + timeout;
-        while !self.jobs.is_empty() {
+        while self.busy() {
             let now = std::time::Instant::now();
             if now >= end {
                 return false;
             }
-            let ev = self.jobs[0].recv_timeout((end - now).min(Duration::from_millis(20)));
-            if let Some(ev) = ev {
-                let (id, kind) = (self.jobs[0].id, self.jobs[0].kind);
-                self.handle_event(id, kind, ev);
+            let wait = (end - now).min(Duration::from_millis(20));
+            if let Some(j) = self.jobs.first() {
+                let (id, kind) = (j.id, j.kind);
+                if let Some(ev) = j.recv_timeout(wait) {
+                    self.handle_event(id, kind, ev);
+                }
+            } else if let Some(j) = &self.preview_job {
+                let id = j.id;
+                if let Some(ev) = j.recv_timeout(wait) {
+                    self.preview_event(id, ev);
+                }
             }
             self.poll_jobs();
         }
@@ -223,6 +238,36 @@ impl App {
         }
         for (id, kind, ev) in evs {
             self.handle_event(id, kind, ev);
+        }
+        let preview: Vec<_> = self
+            .preview_job
+            .iter()
+            .flat_map(|j| j.drain().into_iter().map(|ev| (j.id, ev)))
+            .collect();
+        for (id, ev) in preview {
+            self.preview_event(id, ev);
+        }
+    }
+
+    /// A message of the plant preview's job `id` (ignored unless it is the current one).
+    fn preview_event(&mut self, id: u64, ev: JobEvent) {
+        if self.preview_job.as_ref().is_none_or(|j| j.id != id) {
+            return;
+        }
+        match ev {
+            JobEvent::Progress(..) | JobEvent::Partial(_) => {}
+            JobEvent::Done(JobOutput::PlantPreview(out)) => {
+                self.preview_job = None;
+                self.plant_preview_done(Ok(*out));
+            }
+            JobEvent::Done(_) => {
+                self.preview_job = None;
+                self.plant_preview_done(Err("the job returned something else".into()));
+            }
+            JobEvent::Failed(msg) => {
+                self.preview_job = None;
+                self.plant_preview_done(Err(msg));
+            }
         }
     }
 

@@ -48,6 +48,8 @@ pub enum JobOutput {
     Sim(SimOutput),
     /// The plant verification's candidate table.
     Verification(Box<crate::sim::Verification>),
+    /// The Tune step's plant preview of one controller.
+    PlantPreview(Box<super::tune::PreviewOutput>),
     /// Files were written (report, C source).
     Written(Vec<PathBuf>),
     /// The session was saved to this file; the number is the edit generation saved.
@@ -71,6 +73,8 @@ pub enum JobKind {
     Sweep,
     /// Saving or exporting files.
     Export,
+    /// The Tune step's plant preview (its own slot: see [`crate::app::tune`]'s preview).
+    PlantPreview,
 }
 
 impl JobKind {
@@ -84,6 +88,7 @@ impl JobKind {
             Self::Simulate => "simulation",
             Self::Sweep => "robustness sweep",
             Self::Export => "export",
+            Self::PlantPreview => "plant preview",
         }
     }
 }

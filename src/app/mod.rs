@@ -5,9 +5,10 @@
 //! Identify, Validate, Tune, Verify, Simulate, Report). A front end renders `&App` and turns
 //! keys or clicks into [`Action`]s fed to [`App::apply`], the only way state changes.
 //! Anything that may take longer than ~50 ms (the experiment, identification, the optimiser,
-//! the plant verification, the live simulation, sweeps, exports) runs on a worker thread
-//! ([`jobs`]) and reports progress over a channel that [`Action::Tick`] drains; results are
-//! written back into the app's data.
+//! the plant verification, the live simulation, sweeps, exports) and the Tune step's plant
+//! preview (a 40 s run on the finger after every edit) runs on a worker thread ([`jobs`])
+//! and reports progress over a channel that [`Action::Tick`] drains; results are written back
+//! into the app's data.
 //!
 //! One room per step: each step's file declares its fields (see [`fields`]), its actions and
 //! its refresh — [`finger`], [`experiment`], [`identify`], [`validate`], [`tune`],
@@ -49,7 +50,7 @@ pub use fields::{Field, FieldId, FieldKind};
 pub use finger::{FingerSettings, FingerView, Preset};
 pub use jobs::{JobCtx, JobEvent, JobKind, JobOutput, RunningJob, Waker};
 pub use simulate::{SimOutput, SimView, Speed};
-pub use tune::{GainSource, LocusPoint, TuneSettings, TuneView};
+pub use tune::{GainSource, LocusPoint, PlantPreview, TuneSettings, TuneView};
 pub use validate::ValidateView;
 
 /// The eight steps of the guided walk, in order.
@@ -164,11 +165,14 @@ pub struct App {
     pub tune_view: Option<TuneView>,
     /// Optimiser trade-off curve (Ms bound, model ramp RMSE).
     pub tradeoff: Vec<(f64, Option<f64>)>,
+    /// The Tune step's plant preview: the working controller on the nominal finger (None
+    /// until the Tune step first asks for it).
+    pub plant_preview: Option<PlantPreview>,
     /// Where the session is saved (None: not yet).
     pub session_path: Option<PathBuf>,
     /// Directory for sessions (`sessions/`).
     pub sessions_dir: PathBuf,
-    /// Running jobs.
+    /// Running jobs (one per kind; the plant preview has its own slot).
     pub jobs: Vec<RunningJob>,
     /// Files exported in this run (report, C controller), for the Report step.
     pub exports: Vec<String>,
@@ -176,6 +180,9 @@ pub struct App {
     pub generation: u64,
     /// Called by every job message (a front end's "redraw now"; none by default).
     pub waker: Waker,
+    /// The plant preview's job, apart from [`App::jobs`]: not listed with them, not cancelled
+    /// by Esc, never cancelling them.
+    preview_job: Option<RunningJob>,
     next_job: u64,
 }
 
@@ -252,12 +259,14 @@ impl App {
             tune: TuneSettings::default(),
             tune_view: None,
             tradeoff: Vec::new(),
+            plant_preview: None,
             session_path: path,
             sessions_dir,
             jobs: Vec::new(),
             exports: Vec::new(),
             generation: 0,
             waker: Waker::default(),
+            preview_job: None,
             next_job: 1,
         };
         app.load_session_state();
@@ -359,9 +368,9 @@ impl App {
         self.jobs.iter().find(|j| j.kind == kind)
     }
 
-    /// True while any job runs.
+    /// True while any job runs (the plant preview's too).
     pub fn busy(&self) -> bool {
-        !self.jobs.is_empty()
+        !self.jobs.is_empty() || self.preview_job.is_some()
     }
 
     /// Start a job (one per kind: a running job of the same kind is cancelled first).

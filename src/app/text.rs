@@ -1,9 +1,10 @@
 //! Display strings both front ends show the same way (one source of truth per table): the
 //! designed-versus-baseline metrics of the Simulate step, the robustness-sweep cells, the
-//! order table's settings line and the Report step's session summary. Values keep the units
-//! of docs/architecture.md §3 (ΔR and errors in cm, times in s); a missing or non-finite value is "—".
+//! order table's settings line, the Tune step's plant preview and the Report step's session
+//! summary. Values keep the units of docs/architecture.md §3 (ΔR and errors in cm, times in
+//! s); a missing or non-finite value is "—".
 
-use super::{App, ValidateView};
+use super::{App, Level, ValidateView};
 use crate::ident::order_table::{OrderRow, OrderTable};
 use crate::sim::metrics::RunMetrics;
 
@@ -187,6 +188,57 @@ pub fn table_settings(t: &OrderTable) -> String {
             .map(|v| format!(", validation {}..{}", v.start, v.end))
             .unwrap_or_default()
     )
+}
+
+/// The Tune step's plant-preview line and how to show it (warning when the finger hunts or
+/// diverges, error when the run failed): "plant: ramp RMSE 0.01813 cm · no hunting", "plant:
+/// ramp RMSE 0.01860 cm · hunts at 0.75 Hz, 2A 0.097 cm" (RMSE after the first flip in cm,
+/// the hold's dominant frequency in Hz and twice its amplitude in cm), "plant: simulating…",
+/// or why there is no result.
+pub fn plant_preview(app: &App) -> (Level, String) {
+    let Some(p) = &app.plant_preview else {
+        return (Level::Info, "plant: not simulated yet".into());
+    };
+    if !app.plant_preview_current() {
+        return (
+            Level::Warn,
+            "plant: stale (the controller or the finger changed since)".into(),
+        );
+    }
+    if p.running {
+        return (Level::Info, "plant: simulating…".into());
+    }
+    if let Some(e) = &p.error {
+        return (Level::Error, format!("plant: failed: {e}"));
+    }
+    let Some(m) = &p.metrics else {
+        return (Level::Warn, "plant: no result".into());
+    };
+    if !m.stable {
+        return (
+            Level::Warn,
+            format!("plant: DIVERGED at t = {} s", fmt_opt(m.diverged_at, 2)),
+        );
+    }
+    let rmse = fmt_opt(Some(m.after_first_flip.rmse), 5);
+    match m.hold {
+        Some(h) if h.hunting => (
+            Level::Warn,
+            format!(
+                "plant: ramp RMSE {rmse} cm · hunts at {} Hz, 2A {} cm",
+                fmt_opt(Some(h.freq_y_hz), 2),
+                fmt_opt(Some(2.0 * h.amp_y), 3)
+            ),
+        ),
+        Some(_) => (
+            Level::Info,
+            format!("plant: ramp RMSE {rmse} cm · no hunting"),
+        ),
+        None => (
+            Level::Info,
+            format!("plant: ramp RMSE {rmse} cm · no hold check"),
+        ),
+    }
 }
 
 /// The Report step's summary of the session, one string per item.

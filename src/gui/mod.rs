@@ -435,7 +435,7 @@ fn status_bar(ui: &mut egui::Ui, app: &App, out: &mut Vec<Action>) {
     ui.horizontal(|ui| {
         let color = match app.status.level {
             Level::Info => ui.visuals().text_color(),
-            Level::Warn => Color32::from_rgb(220, 170, 40),
+            Level::Warn => widgets::color::WARN,
             Level::Error => Color32::from_rgb(230, 80, 70),
         };
         ui.label(RichText::new(&app.status.text).color(color));

@@ -4,7 +4,10 @@
 //! sliders for kp, ki and kd; the root locus in
 //! the z-plane, where dragging a closed-loop pole (■) along its branch sets the varied gain
 //! K ([`Action::SetLocusGain`], as MATLAB's Control System Designer does); the loop analysis
-//! (ultimate point, margins, ramp error) and the model's step and ramp responses.
+//! (ultimate point, margins, ramp error), the plant preview beside the model's ramp RMSE (the
+//! nominal finger's ramp RMSE after the first flip in cm and its hunting verdict, run in the
+//! background after every change: [`crate::app::text::plant_preview`]) and the model's step
+//! and ramp responses.
 //!
 //! The locus view starts on the unit circle (|re|, |im| ≤ 1.3) and never rescales itself
 //! when the locus changes, so a drag never moves the plot under the pointer; the scroll
@@ -16,7 +19,7 @@ use egui_plot::{Legend, MarkerShape, Plot, PlotBounds, PlotPoint, Points};
 
 use super::identify::unit_circle;
 use super::widgets::{self, StepUi, color};
-use crate::app::{Action, FieldId, TuneView};
+use crate::app::{Action, FieldId, Level, TuneView};
 
 /// The ζ/ωn grid of the z-plane (drawing only, the same every frame).
 static ZETA_GRID: std::sync::LazyLock<Vec<Vec<(f64, f64)>>> =
@@ -151,6 +154,16 @@ fn analysis(ui: &mut egui::Ui, s: &StepUi<'_>, v: &TuneView) {
         f(v.ramp_ess, 5),
         f(v.ramp_rmse, 5)
     ));
+    let (level, plant) = crate::app::text::plant_preview(s.app);
+    match level {
+        Level::Info => {
+            ui.label(plant);
+        }
+        Level::Warn => {
+            ui.label(RichText::new(plant).color(color::WARN));
+        }
+        Level::Error => widgets::error_label(ui, &plant),
+    }
     let c = &s.app.tune.cfg;
     ui.label(format!(
         "kp {:.4}   ki {:.4}   kd {:.5}{}",

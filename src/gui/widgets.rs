@@ -19,6 +19,8 @@ pub mod color {
     pub const REFERENCE: Color32 = Color32::from_rgb(170, 170, 170);
     /// Errors and closed-loop poles.
     pub const ERROR: Color32 = Color32::from_rgb(230, 90, 80);
+    /// Warnings (the status line's, a hunting or diverging plant preview).
+    pub const WARN: Color32 = Color32::from_rgb(220, 170, 40);
     /// Second series (baseline, phase, spectra).
     pub const SECOND: Color32 = Color32::from_rgb(210, 110, 210);
     /// Control effort, zeros.

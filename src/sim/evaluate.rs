@@ -5,11 +5,16 @@
 //! its static map, g = (ΔR(u₀ + 2.5) − ΔR(u₀ − 2.5))/5 from two rest equilibria (at u₀ = 27.5:
 //! the PRBS levels 25 and 30). A type-1 loop with integral gain ki then tracks a ramp of slope v
 //! with the error v/(ki·g) (its Kv is ki·g), which is how the baseline is checked on the finger.
+//!
+//! The plant preview ([`FingerSetup::plant_preview`], the Tune screen's "plant truth") is the
+//! thesis ramp from the rest ΔR (30 s) and the 10 s hold, without the step check: 4001 samples
+//! at ts = 10 ms, scored like the thesis scenario (ramp RMSE after the first flip in cm, hunting
+//! in the hold).
 
 use serde::{Deserialize, Serialize};
 
 use super::metrics::{RunMetrics, run_metrics};
-use super::reference::Scenario;
+use super::reference::{Reference, Scenario};
 use super::runner::{LoopOptions, Trace, run_loop};
 use super::{ModelPlant, SimError};
 use crate::control::Pid;
@@ -18,6 +23,20 @@ use crate::plant::{Finger, FingerDef, SimSettings};
 
 /// The operating input of the thesis (the PRBS warm-up level).
 pub const DEFAULT_U0: f64 = 27.5;
+
+/// Length of the plant preview's hold after the thesis ramp, s (the thesis scenario's hold).
+pub const PREVIEW_HOLD: f64 = 10.0;
+
+/// The plant preview's scenario from `rest_delta_r` (cm): the thesis ramp, a
+/// [`PREVIEW_HOLD`] s hold at its last value, no step check.
+pub fn preview_scenario(rest_delta_r: f64) -> Scenario {
+    Scenario {
+        main: Reference::thesis_ramp(rest_delta_r),
+        hold: PREVIEW_HOLD,
+        step: None,
+        step_duration: 0.0,
+    }
+}
 
 /// A trace and its metrics.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -91,6 +110,13 @@ impl FingerSetup {
         )?;
         let metrics = run_metrics(&trace, scenario);
         Ok(Evaluation { trace, metrics })
+    }
+
+    /// The plant preview of `pid`: [`FingerSetup::simulate`] of [`preview_scenario`] from the
+    /// rest ΔR at u₀ (the thesis ramp and the hold, no step), so its ramp RMSE after the first
+    /// flip (cm) and its hold check are those of the plant verification's runs.
+    pub fn plant_preview(&self, pid: &Pid) -> Result<Evaluation, SimError> {
+        self.simulate(pid, &preview_scenario(self.rest_delta_r()?))
     }
 }
 

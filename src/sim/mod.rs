@@ -30,7 +30,7 @@ pub mod sweep;
 pub use candidates::{
     Candidate, CandidateModels, CandidateResult, Verdict, Verification, recommend, verify,
 };
-pub use evaluate::{Evaluation, FingerSetup, simulate_model};
+pub use evaluate::{Evaluation, FingerSetup, PREVIEW_HOLD, preview_scenario, simulate_model};
 pub use metrics::{HUNT_PTP, HoldCheck, RunMetrics, StepCheck, WindowMetrics, run_metrics};
 pub use model_plant::{ModelPlant, ModelPlantError};
 pub use reference::{Reference, Scenario, Windows};

@@ -8,8 +8,11 @@
 //! Every edit is validated (`PidConfig::validate`), analysed on the model ([`TuneView`],
 //! synchronously: under 2 ms) and written into the session with how the gains were obtained
 //! ([`GainSource`]); later steps become stale. The loop analysis is of the linear loop
-//! C(z)·G(z): limits, anti-windup and the dead-band act only in the simulation.
+//! C(z)·G(z): limits, anti-windup and the dead-band act only in the simulation. Beside it, the
+//! plant preview runs the working controller on the nominal finger in the background (thesis
+//! ramp and hold: ramp RMSE after the first flip in cm, hunting), see `preview`.
 
+mod preview;
 mod view;
 
 use super::fields::{Bounds, Choice, FieldDef, FieldId, Number, names};
@@ -18,6 +21,7 @@ use crate::control::{AntiWindup, Derivative, Gains, LocusGain, PidConfig, Tf, Tu
 use crate::ident::Model;
 use crate::session::{ControllerResult, TuningMethod};
 
+pub use preview::{PlantPreview, PreviewOutput};
 pub use view::{LOCUS_POINTS, LocusPoint, STEP_SECONDS, TuneView};
 
 /// Labels of the Tune and Verify steps' fields that messages and tests quote.

@@ -1,6 +1,8 @@
 //! Step 5, Tune: the z-plane root locus of the loop over the chosen gain (open-loop poles ×,
 //! zeros ○, closed-loop poles ●, on the ζ/ωn grid of [`super::ViewState`]), the loop
-//! analysis (stability, ultimate point ku/ωu/Pu, GM, PM in °, Ms, ramp error in cm), and the
+//! analysis (stability, ultimate point ku/ωu/Pu, GM, PM in °, Ms, ramp error in cm) with the
+//! plant preview beside the model's ramp RMSE (the nominal finger's ramp RMSE after the first
+//! flip in cm and its hunting verdict, [`crate::app::text::plant_preview`]), and the
 //! model's step and ramp responses (t in s, cm) or, after the optimiser, its trade-off curve
 //! of ramp RMSE (cm) over the Ms bound. Root locus and ultimate point: docs/architecture.md
 //! §3.9; PID gains §3.8.
@@ -16,7 +18,7 @@ use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 use super::chart::{draw_unit_circle, line_chart, unit_disc_bounds};
 use super::{ViewState, not_available};
 use crate::app::text::fmt_opt as f;
-use crate::app::{App, Step, TuneView};
+use crate::app::{App, Level, Step, TuneView};
 
 /// Draw the Tune step into `area`: the root locus, the loop analysis and the model responses.
 pub(super) fn render(app: &App, view: &ViewState, area: Rect, buf: &mut Buffer) {
@@ -73,8 +75,13 @@ pub(super) fn render(app: &App, view: &ViewState, area: Rect, buf: &mut Buffer) 
             f(m.and_then(|m| m.pm), 1),
             f(m.and_then(|m| m.ms), 3)
         )),
-        Line::from(format!("ramp e_ss {} cm", f(v.ramp_ess, 5))),
-        Line::from(format!("model ramp RMSE {} cm", f(v.ramp_rmse, 5))),
+        // The model's prediction, then the plant preview's truth right under it.
+        Line::from(format!(
+            "model ramp RMSE {} cm  e_ss {} cm",
+            f(v.ramp_rmse, 5),
+            f(v.ramp_ess, 5)
+        )),
+        plant_line(app),
         Line::from(format!("gains by {}", app.tune.method)),
     ];
     if let Some(note) = app.tune_adoption_note() {
@@ -91,7 +98,13 @@ pub(super) fn render(app: &App, view: &ViewState, area: Rect, buf: &mut Buffer) 
             .collect();
         lines.push(Line::from(format!("trade-off {}", t.join(" "))));
     }
-    let info_h = (lines.len() as u16 + 2).min(right.height);
+    // Rows the wrapped lines take inside the borders (the plant line may need two).
+    let inner_w = right.width.saturating_sub(2).max(1) as usize;
+    let rows: usize = lines
+        .iter()
+        .map(|l| l.width().div_ceil(inner_w).max(1))
+        .sum();
+    let info_h = (rows as u16).saturating_add(2).min(right.height);
     let [info_a, chart_a] =
         Layout::vertical([Constraint::Length(info_h), Constraint::Fill(1)]).areas(right);
     Paragraph::new(lines)
@@ -134,6 +147,16 @@ pub(super) fn render(app: &App, view: &ViewState, area: Rect, buf: &mut Buffer) 
             "cm",
         )
         .render(r_a, buf);
+    }
+}
+
+/// The plant preview's line, coloured by its level.
+fn plant_line(app: &App) -> Line<'static> {
+    let (level, text) = crate::app::text::plant_preview(app);
+    match level {
+        Level::Info => Line::from(text),
+        Level::Warn => Line::styled(text, Style::new().fg(Color::Yellow)),
+        Level::Error => Line::styled(text, Style::new().fg(Color::Red)),
     }
 }
 
