@@ -31,7 +31,7 @@ pub mod sweep;
 pub use candidates::{
     Candidate, CandidateModels, CandidateResult, Verdict, Verification, recommend, verify,
 };
-pub use evaluate::{Evaluation, FingerSetup, simulate_model};
+pub use evaluate::{Evaluation, FingerSetup, PREVIEW_HOLD, preview_scenario, simulate_model};
 pub use metrics::{
     HUNT_2A, HoldCheck, QUALIFY_2A, RunMetrics, StepCheck, WindowMetrics, run_metrics,
 };
