@@ -62,6 +62,9 @@ proptest! {
         set.limits = lim.filter(|(a, b)| a < b);
         set.integrator = [Integrator::ForwardEuler, Integrator::BackwardEuler, Integrator::Trapezoidal][integ as usize];
         set.derivative = [Derivative::Forward, Derivative::Backward, Derivative::Filtered { n }][deriv as usize];
+        // The forward derivative exists only with the extra integrator (whatever the example
+        // session's controller is).
+        set.extra_integrator |= set.derivative == Derivative::Forward;
         set.anti_windup = [AntiWindup::None, AntiWindup::Clamping, AntiWindup::BackCalculation { tt: n }][aw as usize];
         if !with_result {
             s.controller.result = None;

@@ -314,3 +314,32 @@ fn dominant_frequency_finds_a_hunting_sinusoid_and_matches_the_direct_dft() {
     assert!((a - direct).abs() < 1e-10, "{a} vs {direct}");
     assert!((a - 0.044).abs() < 0.004, "{a}");
 }
+
+#[test]
+fn tuning_on_the_plant_scores_strictly_better_than_its_qualified_start() {
+    let s = setup();
+    let models = thesis_models();
+    let ff = s.feed_forward().unwrap();
+    let (cands, _) = default_candidates(&models, Some(&ff));
+    let start = cands
+        .iter()
+        .find(|c| c.name.starts_with("robust PID Ms 1.4") && c.config.feed_forward.is_some())
+        .expect("the robust PID + FF design");
+    let set: Vec<softpid::control::Tf> = std::iter::once(&models.recommended)
+        .chain(models.neighbours.iter())
+        .map(|m| softpid::control::Tf::from_model(&m.model).unwrap())
+        .collect();
+    let t = softpid::sim::plant_tune::tune_on_plant(&s, &start.config, &set).unwrap();
+    // The start passes every check (a cost below the 1 cm penalty) and the search improves it.
+    assert!(t.start_cost < 0.01, "start cost {}", t.start_cost);
+    assert!(t.cost < t.start_cost, "{} !< {}", t.cost, t.start_cost);
+    assert_eq!(
+        softpid::sim::plant_tune::plant_cost(&s, &t.config, &set).unwrap(),
+        t.cost,
+        "the reported cost is the tuned design's"
+    );
+    assert!(
+        t.config.feed_forward.is_some()
+            && t.config.extra_integrator == start.config.extra_integrator
+    );
+}

@@ -258,9 +258,13 @@ fn walks_all_eight_steps_in_the_real_binary_saves_and_restores_the_terminal() {
         softpid::sim::candidates::USER_CANDIDATE
     );
     let r = sess.controller.result.clone().unwrap();
-    let zn = softpid::control::TuningRule::ZnPid
-        .gains(r.ultimate.unwrap().ku, r.ultimate.unwrap().pu.unwrap())
-        .unwrap();
+    // ZN on the thesis loop (P-only with the extra integrator) of the session's model: the
+    // adopted controller's own ultimate point is of its own structure.
+    let zn = softpid::sim::candidates::zn_pid_extra(
+        sess.identification.model.as_ref().unwrap(),
+        "model",
+    )
+    .unwrap();
     assert!(
         (user.candidate.config.kp - 1.1 * zn.kp).abs() < 1e-9 * zn.kp,
         "the Tune row has kp changed by the coarse step"

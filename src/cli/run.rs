@@ -41,6 +41,10 @@ pub struct Args {
     /// Print one JSON document on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Also tune the recommended design on the plant (Nelder–Mead on the worst-case ramp
+    /// RMSE over the finger and its plant cases; about 10 s more) and qualify the result.
+    #[arg(long)]
+    pub tune_on_plant: bool,
 }
 
 /// Run the subcommand.
@@ -49,6 +53,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let live = !args.json && std::io::stderr().is_terminal();
     let mut s = Session::default_scenario();
     s.finger.definition = def;
+    s.simulation.settings.tune_on_plant = args.tune_on_plant;
     s.finger.source = args
         .finger
         .as_ref()
@@ -259,6 +264,12 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
         println!(
             "baseline ramp error on the finger {m:.6} cm vs slope/(ki·g) = {p:.6} cm ({:+.2} %)",
             100.0 * (m - p) / p
+        );
+    }
+    if let Some(t) = &v.plant_tuning {
+        println!(
+            "plant tuning: worst-case ramp RMSE (nominal finger and noise-free plant cases, every check passed) {:.5} cm → {:.5} cm in {} evaluations (kp {:.4}, ki {:.4}, kd {:.4})",
+            t.start_cost, t.cost, t.evaluations, t.config.kp, t.config.ki, t.config.kd
         );
     }
     for sk in &v.skipped {

@@ -352,15 +352,21 @@ pub struct SimulationSettings {
     pub baseline_arx: Option<(usize, usize)>,
     /// Run the robustness sweep (stiffness, tip mass, friction, noise variations).
     pub robustness: bool,
+    /// The verification also tunes the recommended design on the plant (Nelder–Mead on the
+    /// worst-case ramp RMSE, `sim::plant_tune`; about 10 s more).
+    #[serde(default)]
+    pub tune_on_plant: bool,
 }
 
 impl Default for SimulationSettings {
-    /// u₀ = 27.5 (the PRBS warm-up level), ARX(2,2) baseline, robustness sweep on.
+    /// u₀ = 27.5 (the PRBS warm-up level), ARX(2,2) baseline, robustness sweep on, no
+    /// plant tuning.
     fn default() -> Self {
         Self {
             u0: crate::sim::evaluate::DEFAULT_U0,
             baseline_arx: Some((2, 2)),
             robustness: true,
+            tune_on_plant: false,
         }
     }
 }

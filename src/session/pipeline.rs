@@ -370,7 +370,8 @@ pub fn verify_with(
     let f = failed("verification");
     let models = candidate_models(s)?;
     let setup = finger_setup(s);
-    let mut v = crate::sim::verify(&setup, &models, user, progress, cancelled)
+    let tune_on_plant = s.simulation.settings.tune_on_plant;
+    let mut v = crate::sim::verify(&setup, &models, user, tune_on_plant, progress, cancelled)
         .map_err(|e| f(e.to_string()))?;
     for m in std::iter::once(&mut v.models.recommended)
         .chain(v.models.neighbours.iter_mut())
@@ -382,6 +383,16 @@ pub fn verify_with(
         finite::sanitise_metrics(&mut c.metrics);
         if let Some(m) = &mut c.model_metrics {
             finite::sanitise_metrics(m);
+        }
+        if let Some(r) = &mut c.robust {
+            if let Some(n) = &mut r.nominal {
+                finite::sanitise_metrics(&mut n.thesis);
+            }
+            for x in &mut r.cases {
+                if let Ok(p) = &mut x.result {
+                    finite::sanitise_metrics(&mut p.thesis);
+                }
+            }
         }
     }
     s.verification.result = Some(v);

@@ -680,7 +680,14 @@ pub struct Verification {
     pub rest_delta_r: f64,
     /// The finger's static gain there, cm per input unit.
     pub static_gain: f64,
+    /// The plant tuning of the recommended design, when asked for
+    /// ([`super::plant_tune`]); its result is a row of `candidates`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant_tuning: Option<super::plant_tune::PlantTuned>,
 }
+
+/// Name prefix of the plant-tuned row.
+pub const PLANT_TUNED: &str = "plant-tuned";
 
 impl Verification {
     /// The recommended candidate, if one qualifies.
@@ -705,11 +712,15 @@ impl Verification {
 
 /// Run the tournament: [`default_candidates`] on `models` plus `user` (the user's own
 /// controller, designed on `models.recommended`) as the last row, each on the finger and on
-/// its design model in `setup`'s thesis scenario, then [`recommend`].
+/// its design model in `setup`'s thesis scenario, then [`recommend`]. With `tune_on_plant`,
+/// the recommended design is then tuned on the plant ([`super::plant_tune`]) and the result,
+/// `plant-tuned …`, qualified like every candidate (inserted before the user's row) and the
+/// recommendation made again.
 pub fn verify(
     setup: &FingerSetup,
     models: &CandidateModels,
     user: Option<&PidConfig>,
+    tune_on_plant: bool,
     progress: &(dyn Fn(usize, usize) + Sync),
     cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Verification, SimError> {
@@ -733,7 +744,33 @@ pub fn verify(
         evaluate_cancellable(setup, models, &cands, &scenario, &stage1, cancelled)?;
     let stage2 = |d: usize, t: usize| progress(n + (d * n) / t.max(1), 2 * n);
     qualify_robust(setup, &mut candidates, &stage2, cancelled)?;
-    let recommended = recommend(&candidates);
+    let mut recommended = recommend(&candidates);
+    let mut plant_tuning = None;
+    if tune_on_plant && let Some(i) = recommended {
+        let start = candidates[i].candidate.clone();
+        let set: Vec<Tf> = std::iter::once(&models.recommended)
+            .chain(models.neighbours.iter())
+            .filter_map(|m| Tf::from_model(&m.model).ok())
+            .collect();
+        let tuned = super::plant_tune::tune_on_plant(setup, &start.config, &set)?;
+        let cand = Candidate {
+            name: format!("{PLANT_TUNED} {}", start.name),
+            model: start.model.clone(),
+            config: tuned.config.clone(),
+            baseline: false,
+        };
+        let mut row =
+            evaluate_cancellable(setup, models, &[cand], &scenario, &|_, _| {}, cancelled)?;
+        qualify_robust(setup, &mut row, &|_, _| {}, cancelled)?;
+        let at = if user.is_some() {
+            candidates.len() - 1
+        } else {
+            candidates.len()
+        };
+        candidates.splice(at..at, row);
+        recommended = recommend(&candidates);
+        plant_tuning = Some(tuned);
+    }
     Ok(Verification {
         models: models.clone(),
         candidates,
@@ -741,6 +778,7 @@ pub fn verify(
         skipped,
         rest_delta_r: setup.rest_delta_r()?,
         static_gain: setup.static_gain()?,
+        plant_tuning,
     })
 }
 

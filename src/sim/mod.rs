@@ -23,6 +23,7 @@ pub mod candidates;
 pub mod evaluate;
 pub mod metrics;
 mod model_plant;
+pub mod plant_tune;
 pub mod qualify;
 pub mod reference;
 pub mod runner;

@@ -319,9 +319,6 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
                 f(Some(c.metrics.main.rmse), 4)
             )));
             let verdict = c.verdict();
-            if let Some(r) = c.robust_summary() {
-                lines.push(Line::from(r));
-            }
             lines.push(Line::styled(
                 format!("verdict: {}", verdict.text()),
                 Style::new().fg(if verdict.qualifies {
@@ -345,6 +342,10 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
             })
             .add_modifier(Modifier::BOLD),
     ));
+    // The per-case results last: the least important line when the box is short.
+    if let Some(r) = shown.and_then(|c| c.robust_summary()) {
+        lines.push(Line::from(r));
+    }
     Paragraph::new(lines)
         .wrap(Wrap { trim: true })
         .block(Block::bordered().title(title))
