@@ -20,10 +20,11 @@
 //!   the largest ki with Ms ≤ [`MS_MAX`] = 1.6 (PI) or each of [`ROBUST_MS`] (PID) on the
 //!   recommended model *and* its order-table neighbours (so no identified model calls them
 //!   unstable), forward-Euler integrator, backward derivative;
-//! * the same two with the finger's **reference feed-forward** (two-degree-of-freedom PID,
+//! * the same with the finger's **reference feed-forward** (two-degree-of-freedom PID,
 //!   [`crate::control::feedforward`]): u = m⁻¹(r) + u_c·sign(ṙ) + C·e, so the integrator no
 //!   longer supplies the ramp nor climbs through the friction band at each flip, and the
-//!   gentle robust feedback only corrects the residual;
+//!   gentle robust feedback only corrects the residual; the most robust one (Ms 1.2) also
+//!   detuned, all gains ×0.5 and ×0.25 ([`DETUNE`]);
 //! * each rule design again with the integrator dead-bands [`DEAD_BANDS`] (the integrators stop
 //!   while |e| < dead-band: once the finger sticks close enough to the reference, nothing
 //!   winds up against the friction, which is what breaks the stick–slip limit cycle).
@@ -43,7 +44,8 @@
 //!    every plant case of [`super::qualify::qualification_set`] (stopping at the first failing
 //!    pair of cases). A survivor whose nominal RMSE is already at or above the best worst case
 //!    found so far cannot win (its worst case is at least its nominal RMSE) and is not run on
-//!    the cases; the table says so.
+//!    the cases, and one whose RMSE on a case reaches it stops there; the table says so (such
+//!    a row does not qualify: it was not run on every case).
 //!
 //! Choice ([`recommend`]): among the candidates that pass both stages, the lowest worst-case
 //! ramp RMSE ([`super::qualify::worst_case_rmse`]: after the first flip, over the nominal
@@ -83,6 +85,10 @@ pub const DEAD_BANDS: [f64; 2] = [0.001, 0.002];
 /// differ more from the identified models than the order table's neighbours do (a heavier or
 /// softer finger moves the lightly damped first mode).
 pub const ROBUST_MS: [f64; 3] = [MS_MAX, 1.4, 1.2];
+
+/// Gain factors of the detuned copies of the most robust PID with feed-forward (1 = as
+/// designed).
+pub const DETUNE: [f64; 3] = [1.0, 0.5, 0.25];
 
 /// A model with the name shown in the table (e.g. `ARMAX(2)`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -485,15 +491,31 @@ pub fn default_candidates(
                     baseline: false,
                 });
                 if let Some(ff) = ff {
-                    robust_rows.push(Candidate {
-                        name: format!("{name} + FF"),
-                        model: rec.name.clone(),
-                        config: PidConfig {
-                            feed_forward: Some(ff.clone()),
-                            ..cfg
-                        },
-                        baseline: false,
-                    });
+                    // The most robust PID is also offered detuned: with the feed-forward
+                    // carrying the reference, a gentler feedback still tracks, and it keeps a
+                    // margin on plants further from the identified models (a heavy tip on a
+                    // short finger).
+                    let scales: &[f64] = if label == "PID" && ms == ROBUST_MS[ROBUST_MS.len() - 1] {
+                        &DETUNE
+                    } else {
+                        &[1.0]
+                    };
+                    for &k in scales {
+                        let g = g.scaled(k);
+                        robust_rows.push(Candidate {
+                            name: if k == 1.0 {
+                                format!("{name} + FF")
+                            } else {
+                                format!("{name} + FF ×{k}")
+                            },
+                            model: rec.name.clone(),
+                            config: PidConfig {
+                                feed_forward: Some(ff.clone()),
+                                ..PidConfig::new(g.kp, g.ki, g.kd, ts)
+                            },
+                            baseline: false,
+                        });
+                    }
                 }
             }
             Err(e) => skipped.push(format!("robust {label} Ms {ms} {}: {e}", rec.name)),
@@ -636,8 +658,17 @@ pub fn qualify_robust(
                 (_, Some(nominal)) => {
                     if nominal.passes() {
                         let pid = Pid::new(results[i].candidate.config.clone())?;
-                        robust.cases = run_cases(setup, &pid, &cases, true, cancelled)?;
+                        robust.cases = run_cases(setup, &pid, &cases, true, best, cancelled)?;
                         robust.worst_rmse = worst_case_rmse(nominal_rmse, &robust.cases);
+                        if let Some(b) = best
+                            && robust.cases.len() < cases.len()
+                            && robust.cases.iter().all(CaseResult::passes)
+                        {
+                            robust.not_run = Some(format!(
+                                "the remaining plant cases not run: its worst case {:.5} cm already reaches the best worst case {b:.5} cm",
+                                robust.worst_rmse
+                            ));
+                        }
                     } else {
                         robust.not_run = Some(
                             "not run on the plant cases: it fails on the nominal finger".into(),

@@ -354,13 +354,16 @@ pub fn case_setup(setup: &FingerSetup, case: &PlantCase) -> Result<FingerSetup, 
 }
 
 /// Run `pid` on `cases` of `setup`, in chunks of two in parallel (in the order given), stopping
-/// after the first chunk with a failing case; the results of the cases run, in order. With
-/// `stop_at_failure` false every case runs.
+/// after the first chunk with a failing case, and (with `bound`) after the first chunk with a
+/// noise-free case whose ramp RMSE reaches `bound` (its worst case cannot be below it); the
+/// results of the cases run, in order. With `stop_at_failure` false and no bound every case
+/// runs.
 pub fn run_cases(
     setup: &FingerSetup,
     pid: &Pid,
     cases: &[PlantCase],
     stop_at_failure: bool,
+    bound: Option<f64>,
     cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<CaseResult>, SimError> {
     let mut out = Vec::with_capacity(cases.len());
@@ -378,8 +381,13 @@ pub fn run_cases(
             })
             .collect();
         let failed = rows.iter().any(|r| !r.passes());
+        let beaten = bound.is_some_and(|b| {
+            rows.iter()
+                .filter(|r| !r.case.noisy)
+                .any(|r| r.rmse().is_some_and(|v| v >= b))
+        });
         out.extend(rows);
-        if failed && stop_at_failure {
+        if (failed && stop_at_failure) || beaten {
             break;
         }
     }
