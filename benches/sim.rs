@@ -101,10 +101,21 @@ fn benches(c: &mut Criterion) {
             black_box(evaluate_candidates(&setup, &models, &cands, &sc, &|_, _| {}).expect("eval"))
         })
     });
-    // The whole `softpid run` (the session's steps with the plant verification): target ≤ 5 s.
+    // The whole `softpid run` (the session's steps with the plant verification and its robust
+    // qualification): target ≤ 5 s.
     grp.bench_function("run_session_default", |b| {
         b.iter(|| {
             let mut s = softpid::session::Session::default_scenario();
+            softpid::session::pipeline::run_all(&mut s).expect("pipeline");
+            black_box(s)
+        })
+    });
+    // `softpid run --tune-on-plant`: target ≤ 20 s.
+    grp.measurement_time(Duration::from_secs(120));
+    grp.bench_function("run_session_tune_on_plant", |b| {
+        b.iter(|| {
+            let mut s = softpid::session::Session::default_scenario();
+            s.simulation.settings.tune_on_plant = true;
             softpid::session::pipeline::run_all(&mut s).expect("pipeline");
             black_box(s)
         })

@@ -234,23 +234,48 @@ impl CaseResult {
 }
 
 /// The vertical tip force that moves `setup`'s finger at rest at its u₀ by
-/// −[`TIP_FORCE_OPEN_LOOP_CM`] (pushing it open), from the static equilibria with a unit
-/// force (linear in the force over this range to a few per cent).
+/// −[`TIP_FORCE_OPEN_LOOP_CM`] (pushing it open): the static equilibria (frictionless) with
+/// the force, solved for it by secant steps from the small-force slope to 10⁻⁶ cm.
 pub fn contact_force(setup: &FingerSetup) -> Result<f64, SimError> {
     let mut chain = Chain::new(&setup.def)?;
     let base = chain.tip_force;
     let r0 = chain.delta_r(&chain.equilibrium(setup.u0)?);
-    let probe = 0.01;
-    chain.tip_force = [base[0], base[1] + probe];
-    let r1 = chain.delta_r(&chain.equilibrium(setup.u0)?);
-    let per_unit = (r1 - r0) / probe;
-    if !(per_unit.is_finite() && per_unit.abs() > 1e-12) {
-        return Err(SimError::BadParameter(super::BadValue::new(
+    let mut moved = |f: f64| -> Result<f64, SimError> {
+        chain.tip_force = [base[0], base[1] + f];
+        Ok(chain.delta_r(&chain.equilibrium(setup.u0)?) - r0 + TIP_FORCE_OPEN_LOOP_CM)
+    };
+    let unresponsive = || {
+        SimError::BadParameter(super::BadValue::new(
             "environment.tip_force",
             "the finger's rest bending does not respond to a tip force".to_string(),
-        )));
+        ))
+    };
+    let probe = 0.01;
+    let (mut f0, mut g0) = (0.0, TIP_FORCE_OPEN_LOOP_CM);
+    let slope = (moved(probe)? - g0) / probe;
+    if !(slope.is_finite() && slope.abs() > 1e-12) {
+        return Err(unresponsive());
     }
-    Ok(-TIP_FORCE_OPEN_LOOP_CM / per_unit)
+    let mut f1 = -g0 / slope;
+    let mut g1 = moved(f1)?;
+    for _ in 0..30 {
+        if g1.abs() <= 1e-6 {
+            return Ok(f1);
+        }
+        let d = g1 - g0;
+        if !(d.is_finite() && d.abs() > 1e-15) {
+            break;
+        }
+        let f2 = f1 - g1 * (f1 - f0) / d;
+        (f0, g0) = (f1, g1);
+        f1 = f2;
+        g1 = moved(f1)?;
+    }
+    if g1.abs() <= 1e-3 {
+        Ok(f1)
+    } else {
+        Err(unresponsive())
+    }
 }
 
 /// Run the three runs of the module header on `setup` (its finger at its u₀) with `pid`.

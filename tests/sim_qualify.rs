@@ -1,0 +1,68 @@
+//! The robust qualification's parts: the plant cases, the contact's size, and the checks
+//! failing where they must (a proportional-only loop cannot recover from the contact).
+#![allow(clippy::unwrap_used, missing_docs)]
+
+use softpid::control::{Pid, PidConfig};
+use softpid::plant::FingerDef;
+use softpid::plant::chain::Chain;
+use softpid::sim::FingerSetup;
+use softpid::sim::qualify::{
+    TIP_FORCE_OPEN_LOOP_CM, contact_force, qualification_set, run_plant, worst_case_rmse,
+};
+
+#[test]
+fn the_qualification_set_holds_the_nine_plant_cases() {
+    let setup = FingerSetup::new(FingerDef::default_finger());
+    let names: Vec<String> = qualification_set(&setup)
+        .into_iter()
+        .map(|c| c.name)
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "tip mass 10 g",
+            "friction ×0.5",
+            "friction ×2",
+            "stiffness ×0.85",
+            "stiffness ×1.15",
+            "noise 0.002 cm, seed 1",
+            "noise 0.002 cm, seed 2",
+            "u₀ = 20",
+            "u₀ = 35"
+        ]
+    );
+    let noisy: Vec<bool> = qualification_set(&setup).iter().map(|c| c.noisy).collect();
+    assert_eq!(noisy.iter().filter(|n| **n).count(), 2);
+}
+
+#[test]
+fn the_contact_moves_the_resting_finger_by_0_1_cm_open_loop() {
+    let setup = FingerSetup::new(FingerDef::default_finger());
+    let f = contact_force(&setup).unwrap();
+    let mut chain = Chain::new(&setup.def).unwrap();
+    let r0 = chain.delta_r(&chain.equilibrium(setup.u0).unwrap());
+    chain.tip_force = [0.0, f];
+    let r1 = chain.delta_r(&chain.equilibrium(setup.u0).unwrap());
+    let moved = r1 - r0;
+    assert!(
+        (moved + TIP_FORCE_OPEN_LOOP_CM).abs() < 1e-5,
+        "the contact moves the rest bending by {moved} cm"
+    );
+}
+
+#[test]
+fn a_proportional_loop_fails_the_contact_and_the_worst_case_skips_noise() {
+    let setup = FingerSetup::new(FingerDef::default_finger());
+    // P only: a static error remains after the contact (and on the ramp).
+    let pid = Pid::new(PidConfig::new(2.0, 0.0, 0.0, 0.01)).unwrap();
+    let r = run_plant(&setup, &pid).unwrap();
+    let c = r.contact.unwrap();
+    assert!(!c.ok && c.max_error_after.unwrap() > 0.005, "{c:?}");
+    assert!(!r.passes());
+    assert!(
+        r.failures().iter().any(|f| f.contains("contact")),
+        "{:?}",
+        r.failures()
+    );
+    assert_eq!(worst_case_rmse(0.001, &[]), 0.001);
+}
