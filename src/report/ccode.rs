@@ -132,55 +132,55 @@ pub fn c_source(cfg: &PidConfig, name: &str) -> String {
     let _ = writeln!(o, " */");
     let _ = writeln!(o, "#include <math.h>");
     let _ = writeln!(o);
-    let _ = writeln!(o, "#define SOFTPID_TS {} /* sample time, s */", d(cfg.ts));
-    let _ = writeln!(
-        o,
-        "#define SOFTPID_KP {} /* proportional gain */",
-        d(cfg.kp)
-    );
-    let _ = writeln!(
-        o,
-        "#define SOFTPID_KI {} /* integral gain, 1/s */",
-        d(cfg.ki)
-    );
-    let _ = writeln!(
-        o,
-        "#define SOFTPID_KD {} /* derivative gain, s */",
-        d(cfg.kd)
-    );
-    if let Derivative::Filtered { n } = cfg.derivative {
+    // One `#define NAME value /* what */` line.
+    let define = |o: &mut String, name: &str, v: f64, what: &str| {
         let _ = writeln!(
             o,
-            "#define SOFTPID_N {} /* derivative filter coefficient, rad/s */",
-            d(n)
+            "#define {name} {}{}",
+            d(v),
+            if what.is_empty() {
+                String::new()
+            } else {
+                format!(" /* {what} */")
+            }
+        );
+    };
+    define(&mut o, "SOFTPID_TS", cfg.ts, "sample time, s");
+    define(&mut o, "SOFTPID_KP", cfg.kp, "proportional gain");
+    define(&mut o, "SOFTPID_KI", cfg.ki, "integral gain, 1/s");
+    define(&mut o, "SOFTPID_KD", cfg.kd, "derivative gain, s");
+    if let Derivative::Filtered { n } = cfg.derivative {
+        define(
+            &mut o,
+            "SOFTPID_N",
+            n,
+            "derivative filter coefficient, rad/s",
         );
     }
     if let Some((lo, hi)) = cfg.limits {
-        let _ = writeln!(o, "#define SOFTPID_U_MIN {}", d(lo));
-        let _ = writeln!(o, "#define SOFTPID_U_MAX {}", d(hi));
+        define(&mut o, "SOFTPID_U_MIN", lo, "");
+        define(&mut o, "SOFTPID_U_MAX", hi, "");
     }
     if let AntiWindup::BackCalculation { tt } = cfg.anti_windup {
-        let _ = writeln!(
-            o,
-            "#define SOFTPID_TT {} /* anti-windup tracking time, s */",
-            d(tt)
-        );
+        define(&mut o, "SOFTPID_TT", tt, "anti-windup tracking time, s");
     }
     if cfg.dead_band > 0.0 {
-        let _ = writeln!(o, "#define SOFTPID_DEAD_BAND {}", d(cfg.dead_band));
+        define(&mut o, "SOFTPID_DEAD_BAND", cfg.dead_band, "");
     }
     if let Some(ff) = &cfg.feed_forward {
         let n = ff.map.v.len();
         let _ = writeln!(o, "#define SOFTPID_FF_N {n} /* nodes of the inverse map */");
-        let _ = writeln!(
-            o,
-            "#define SOFTPID_FF_COULOMB {} /* Coulomb term, input units */",
-            d(ff.coulomb)
+        define(
+            &mut o,
+            "SOFTPID_FF_COULOMB",
+            ff.coulomb,
+            "Coulomb term, input units",
         );
-        let _ = writeln!(
-            o,
-            "#define SOFTPID_FF_RATE {} /* reference rate limit, cm/s */",
-            d(ff.rate_limit)
+        define(
+            &mut o,
+            "SOFTPID_FF_RATE",
+            ff.rate_limit,
+            "reference rate limit, cm/s",
         );
         for (name, what, xs) in [
             ("softpid_ff_v", "map outputs v_i, cm", &ff.map.v),
