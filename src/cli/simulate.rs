@@ -275,7 +275,7 @@ pub fn robust_table(cands: &[crate::sim::CandidateResult]) -> String {
     let mut s = String::from(
         "robust qualification (ramp RMSE after the first flip, cm; FAIL: a check fails there; —: not run)\n",
     );
-    let _ = write!(s, "{:<30} {:>9}", "controller", "nominal");
+    let _ = write!(s, "{:<38} {:>9}", "controller", "nominal");
     for c in &cases {
         let _ = write!(s, " {:>9}", c.chars().take(9).collect::<String>());
     }
@@ -289,8 +289,8 @@ pub fn robust_table(cands: &[crate::sim::CandidateResult]) -> String {
         let nominal_pass = r.nominal.as_ref().is_some_and(|n| n.passes());
         let _ = write!(
             s,
-            "{:<30} {:>9}",
-            c.candidate.name.chars().take(30).collect::<String>(),
+            "{:<38} {:>9}",
+            c.candidate.name.chars().take(38).collect::<String>(),
             cell(nominal_pass, Some(c.metrics.after_first_flip.rmse))
         );
         for i in 0..cases.len() {
