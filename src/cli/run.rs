@@ -142,6 +142,14 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
                     "model_loop_stable": c.model_loop_stable,
                     "qualifies": c.qualifies(),
                     "verdict": c.verdict().text(),
+                    "feed_forward": c.candidate.config.feed_forward.is_some(),
+                    "worst_rmse": c.robust.as_ref().filter(|r| !r.cases.is_empty()).map(|r| num(r.worst_rmse)),
+                    "plant_cases": c.robust.as_ref().map(|r| r.cases.iter().map(|x| json!({
+                        "name": x.case.name,
+                        "passes": x.passes(),
+                        "rmse_after_first_flip": x.rmse().map(num),
+                        "verdict": x.verdict(),
+                    })).collect::<Vec<_>>()),
                 })
             })
             .collect();
@@ -185,6 +193,12 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
                 "ramp_error_predicted": base_err.map(|e| num(e.1)),
             })),
             "candidates": cand,
+            "plant_tuning": v.plant_tuning.as_ref().map(|t| json!({
+                "start_cost": num(t.start_cost),
+                "cost": num(t.cost),
+                "evaluations": t.evaluations,
+                "gains": gains_json(&t.config),
+            })),
             "skipped": v.skipped,
             "timings": timings.iter().map(|(k, v)| json!({"stage": k, "seconds": num(*v)})).collect::<Vec<_>>(),
         });
