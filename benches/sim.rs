@@ -111,7 +111,7 @@ fn benches(c: &mut Criterion) {
         })
     });
     // `softpid run --tune-on-plant`: target ≤ 20 s.
-    grp.measurement_time(Duration::from_secs(120));
+    grp.measurement_time(Duration::from_secs(170));
     grp.bench_function("run_session_tune_on_plant", |b| {
         b.iter(|| {
             let mut s = softpid::session::Session::default_scenario();
