@@ -203,7 +203,7 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
         .map(|c| c.candidate.name.chars().count())
         .max()
         .unwrap_or(9)
-        .clamp(9, 34) as u16;
+        .clamp(9, 38) as u16;
     let model_w = v
         .candidates
         .iter()
