@@ -137,6 +137,14 @@ fn walks_every_step_to_an_exported_report_and_saves_the_session() {
     });
     assert!((a.tune.cfg.kp - 0.9 * kp0).abs() < 1e-9 * kp0);
     assert_eq!(a.tune.method.to_string(), "manual");
+    // The status line follows the hand edit (the rule's gains no longer stand there).
+    assert!(
+        a.status
+            .text
+            .starts_with(&format!("manual: kp {:.4}", a.tune.cfg.kp)),
+        "{}",
+        a.status.text
+    );
     select(&mut a, FieldId::ACCEPT_CONTROLLER);
     a.apply(Action::Activate);
     assert!(a.done[Step::Tune.index()]);

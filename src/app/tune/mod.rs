@@ -176,7 +176,12 @@ fn set_gains(app: &mut App, edit: impl FnOnce(&mut PidConfig)) -> Result<(), App
     edit(&mut cfg);
     let before = std::mem::replace(&mut app.tune.method, GainSource::Manual);
     app.try_controller(cfg, false)
-        .inspect_err(|_| app.tune.method = before)
+        .inspect_err(|_| app.tune.method = before)?;
+    // The status line follows the gains (a rule's line would otherwise stay after a hand edit).
+    let c = &app.tune.cfg;
+    let text = format!("manual: kp {:.4}, ki {:.4}, kd {:.5}", c.kp, c.ki, c.kd);
+    app.say(Level::Info, text);
+    Ok(())
 }
 
 /// One of the nonlinear parts (filter N, dead-band, limits, anti-windup, Tt) changed: the

@@ -95,7 +95,7 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<(), ReportError
     figure(
         b,
         "fig-bode.svg",
-        "Bode plot of the model G(e^{jωTs}) up to the Nyquist frequency π/Ts.",
+        "Bode plot of the model's frequency response G(z) on the unit circle, z = exp(jωTs), up to the Nyquist frequency π/Ts.",
         &Figure {
             title: "Model frequency response".into(),
             panels: bode_panels(&[("G", &g)], m.ts),
