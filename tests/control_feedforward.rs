@@ -140,3 +140,52 @@ fn migo_gains_meet_the_ms_bound_on_every_model_and_more_integral_gain_would_not(
         );
     }
 }
+
+#[test]
+fn a_reference_step_is_fed_forward_as_a_ramp_at_the_rate_limit_with_the_coulomb_term() {
+    // Pure feed-forward (no feedback gains): u_k = m⁻¹(ρ_k) + u_c·sign(Δρ), m(u) = 0.05·u.
+    let ff = FeedForward {
+        map: InverseMap::from_map(0.0, 40.0, 5, |u| {
+            Ok::<_, std::convert::Infallible>(0.05 * u)
+        })
+        .unwrap(),
+        coulomb: 0.4,
+        rate_limit: 0.5,
+    };
+    let ts = 0.01;
+    let mut pid = Pid::new(PidConfig {
+        feed_forward: Some(ff),
+        ..PidConfig::new(0.0, 0.0, 0.0, ts)
+    })
+    .unwrap();
+    pid.reset_bumpless_at(20.0, 1.0, 0.0);
+    // At rest at r₀ = 1.0 cm: exactly u₀ (the map gives 20, no direction).
+    assert!((pid.step(1.0, 1.0) - 20.0).abs() < 1e-12);
+    // A 0.25 cm step: ρ rises 0.005 cm per sample for 50 samples, then holds.
+    let u: Vec<f64> = (0..60).map(|_| pid.step(1.25, 1.0)).collect();
+    for (k, uk) in u.iter().enumerate().take(50) {
+        let rho = 1.0 + 0.005 * (k + 1) as f64;
+        assert!((uk - (rho / 0.05 + 0.4)).abs() < 1e-9, "sample {k}: {uk}");
+    }
+    assert!(
+        (u[55] - 25.0).abs() < 1e-9,
+        "held at the new reference: {}",
+        u[55]
+    );
+    // A bad table is refused by the controller with the field named.
+    let bad = FeedForward {
+        map: InverseMap {
+            v: vec![0.0, 0.0],
+            u: vec![0.0, 1.0],
+            slope: vec![1.0, 1.0],
+        },
+        coulomb: 0.0,
+        rate_limit: 0.5,
+    };
+    let err = Pid::new(PidConfig {
+        feed_forward: Some(bad),
+        ..PidConfig::new(1.0, 1.0, 0.0, ts)
+    })
+    .unwrap_err();
+    assert!(err.to_string().contains("feed_forward.map.v"), "{err}");
+}

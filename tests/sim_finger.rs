@@ -325,10 +325,8 @@ fn tuning_on_the_plant_scores_strictly_better_than_its_qualified_start() {
         .iter()
         .find(|c| c.name.starts_with("robust PID Ms 1.4") && c.config.feed_forward.is_some())
         .expect("the robust PID + FF design");
-    let set: Vec<softpid::control::Tf> = std::iter::once(&models.recommended)
-        .chain(models.neighbours.iter())
-        .map(|m| softpid::control::Tf::from_model(&m.model).unwrap())
-        .collect();
+    let set = models.design_set();
+    assert_eq!(set.len(), 1 + models.neighbours.len());
     let t = softpid::sim::plant_tune::tune_on_plant(&s, &start.config, &set).unwrap();
     // The start passes every check (a cost below the 1 cm penalty) and the search improves it.
     assert!(t.start_cost < 0.01, "start cost {}", t.start_cost);

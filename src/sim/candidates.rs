@@ -111,6 +111,15 @@ pub struct CandidateModels {
 }
 
 impl CandidateModels {
+    /// The transfer functions of the recommended model and its neighbours: the set the
+    /// robust designs must hold on (a model that has none is left out).
+    pub fn design_set(&self) -> Vec<Tf> {
+        std::iter::once(&self.recommended)
+            .chain(self.neighbours.iter())
+            .filter_map(|m| Tf::from_model(&m.model).ok())
+            .collect()
+    }
+
     /// The model called `name` (recommended, a neighbour or the baseline).
     pub fn find(&self, name: &str) -> Option<&Model> {
         std::iter::once(&self.recommended)
@@ -464,10 +473,7 @@ pub fn default_candidates(
         Err(e) => skipped.push(format!("optimised {}: {e}", rec.name)),
     }
     // Robust type-1 designs (MIGO) on the recommended model and its neighbours.
-    let set: Vec<Tf> = std::iter::once(rec)
-        .chain(models.neighbours.iter())
-        .filter_map(|m| Tf::from_model(&m.model).ok())
-        .collect();
+    let set = models.design_set();
     let ts = rec.model.ts;
     let template = PidConfig::new(0.0, 0.0, 0.0, ts);
     let mut robust_rows = Vec::new();
@@ -779,11 +785,7 @@ pub fn verify(
     let mut plant_tuning = None;
     if tune_on_plant && let Some(i) = recommended {
         let start = candidates[i].candidate.clone();
-        let set: Vec<Tf> = std::iter::once(&models.recommended)
-            .chain(models.neighbours.iter())
-            .filter_map(|m| Tf::from_model(&m.model).ok())
-            .collect();
-        let tuned = super::plant_tune::tune_on_plant(setup, &start.config, &set)?;
+        let tuned = super::plant_tune::tune_on_plant(setup, &start.config, &models.design_set())?;
         let cand = Candidate {
             name: format!("{PLANT_TUNED} {}", start.name),
             model: start.model.clone(),
@@ -848,40 +850,7 @@ impl CandidateResult {
         if self.session_model_stable == Some(false) && self.model_loop_stable != Some(false) {
             reasons.push("unstable on the recommended model (the loop Tune analyses)".to_string());
         }
-        if !m.stable {
-            reasons.push(match m.diverged_at {
-                Some(t) => format!("diverged at t = {t:.1} s"),
-                None => "diverged".to_string(),
-            });
-        }
-        if let Some(h) = m.hold
-            && !h.holds_still()
-        {
-            reasons.push(if h.hunting {
-                format!(
-                    "hunts at {:.2} Hz in the hold, 2A {:.4} cm",
-                    h.freq_y_hz,
-                    h.line_ptp()
-                )
-            } else {
-                format!(
-                    "oscillates at {:.2} Hz in the hold, 2A {:.4} cm (over the {} cm margin)",
-                    h.freq_y_hz,
-                    h.line_ptp(),
-                    super::QUALIFY_2A
-                )
-            });
-        }
-        if m.stable && !m.step_ok() {
-            reasons.push(match m.step {
-                Some(st) if st.diverged => "diverges after the 0.25 cm step".to_string(),
-                Some(st) => format!(
-                    "fails the 0.25 cm step (max |e| {:.4} cm over its last 5 s)",
-                    st.max_abs_error_end
-                ),
-                None => "fails the step".to_string(),
-            });
-        }
+        reasons.extend(m.failure_clauses("0.25 cm step"));
         if reasons.is_empty()
             && let Some(r) = &self.robust
         {

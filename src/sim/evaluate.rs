@@ -72,6 +72,19 @@ impl FingerSetup {
         }
     }
 
+    /// This setup with `FingerDef::set` overrides `(key, TOML value)` applied to its finger
+    /// (a variation of it; the settings and u₀ kept).
+    pub fn with_overrides(&self, overrides: &[(String, String)]) -> Result<Self, SimError> {
+        let mut def = self.def.clone();
+        for (k, v) in overrides {
+            def.set(k, v)?;
+        }
+        Ok(Self {
+            def,
+            ..self.clone()
+        })
+    }
+
     /// The finger at rest at u₀.
     pub fn at_rest(&self) -> Result<Finger, SimError> {
         Ok(Finger::at_rest(&self.def, &self.settings, self.u0)?)

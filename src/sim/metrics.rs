@@ -98,6 +98,22 @@ impl HoldCheck {
     pub fn holds_still(&self) -> bool {
         self.line_ptp() <= QUALIFY_2A
     }
+
+    /// The verdict clause when it does not hold still: "hunts at 0.75 Hz in the hold, 2A
+    /// 0.1117 cm", or "oscillates … (over the 0.005 cm margin)" below the hunting threshold.
+    pub fn failure_clause(&self) -> Option<String> {
+        if self.holds_still() {
+            return None;
+        }
+        let (f, a) = (self.freq_y_hz, self.line_ptp());
+        Some(if self.hunting {
+            format!("hunts at {f:.2} Hz in the hold, 2A {a:.4} cm")
+        } else {
+            format!(
+                "oscillates at {f:.2} Hz in the hold, 2A {a:.4} cm (over the {QUALIFY_2A} cm margin)"
+            )
+        })
+    }
 }
 
 /// Outcome of the reference step after the hold.
@@ -116,6 +132,20 @@ pub struct StepCheck {
     pub diverged: bool,
     /// Survived (see the module header).
     pub ok: bool,
+}
+
+impl StepCheck {
+    /// The verdict clause when the step named `name` (e.g. "0.25 cm step") is not survived.
+    pub fn failure_clause(&self, name: &str) -> Option<String> {
+        match self {
+            s if s.ok => None,
+            s if s.diverged => Some(format!("diverges after the {name}")),
+            s => Some(format!(
+                "fails the {name} (max |e| {:.4} cm over its last 5 s)",
+                s.max_abs_error_end
+            )),
+        }
+    }
 }
 
 /// Everything measured on one run of a scenario.
@@ -156,6 +186,24 @@ impl RunMetrics {
     /// True when the hold showed hunting (2A ≥ [`HUNT_2A`]).
     pub fn hunting(&self) -> bool {
         self.hold.is_some_and(|h| h.hunting)
+    }
+
+    /// The verdict clauses of this run's own checks, in order: divergence, the hold (when it
+    /// does not hold still) and, when the run was stable, its step (named `step`); empty when
+    /// it passes them all.
+    pub fn failure_clauses(&self, step: &str) -> Vec<String> {
+        let mut r = Vec::new();
+        if !self.stable {
+            r.push(match self.diverged_at {
+                Some(t) => format!("diverged at t = {t:.1} s"),
+                None => "diverged".to_string(),
+            });
+        }
+        r.extend(self.hold.and_then(|h| h.failure_clause()));
+        if self.stable {
+            r.extend(self.step.and_then(|s| s.failure_clause(step)));
+        }
+        r
     }
 
     /// True when the hold stayed within the qualification margin (2A ≤ [`QUALIFY_2A`]), or

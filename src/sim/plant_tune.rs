@@ -24,6 +24,7 @@ use super::SimError;
 use super::evaluate::FingerSetup;
 use super::qualify::{case_setup, qualification_set, run_plant};
 use crate::control::optimise::nelder_mead;
+use crate::control::robust::robust_check;
 use crate::control::{Pid, PidConfig, Tf};
 
 /// Nelder–Mead iterations of the plant tuning.
@@ -45,11 +46,7 @@ pub struct PlantTuned {
 /// The cost of `cfg` (module header) on `setup`'s finger and the noise-free cases.
 pub fn plant_cost(setup: &FingerSetup, cfg: &PidConfig, models: &[Tf]) -> Result<f64, SimError> {
     let pid = Pid::new(cfg.clone())?;
-    let mut feasible = models.iter().all(|g| {
-        pid.tf()
-            .and_then(|c| c.series(g))
-            .is_ok_and(|l| crate::poly::roots::is_schur_stable(&(l.den() + l.num())))
-    });
+    let mut feasible = robust_check(&pid, models).is_ok_and(|r| r.n_stable == r.n_models);
     let cases: Vec<_> = qualification_set(setup)
         .into_iter()
         .filter(|c| !c.noisy)

@@ -65,10 +65,7 @@ pub struct PlantCase {
 /// The qualification set of the module header for `setup`'s finger.
 pub fn qualification_set(setup: &FingerSetup) -> Vec<PlantCase> {
     let n = setup.def.links.count;
-    let list = |v: Vec<f64>, s: f64| {
-        let parts: Vec<String> = v.iter().map(|x| format!("{}", x * s)).collect();
-        format!("[{}]", parts.join(", "))
-    };
+    let list = |v: Vec<f64>, s: f64| super::sweep::scaled_list(&v, s);
     let fr = setup.def.joints.friction.expand(n);
     let k = setup.def.joints.stiffness.expand(n);
     let case = |name: String, o: Vec<(&str, String)>, noisy| PlantCase {
@@ -147,39 +144,16 @@ pub struct PlantResult {
 impl PlantResult {
     /// Every reason it fails, one short clause each (empty: it passes).
     pub fn failures(&self) -> Vec<String> {
-        let m = &self.thesis;
-        let mut r = Vec::new();
-        if !m.stable {
-            r.push(match m.diverged_at {
-                Some(t) => format!("diverged at t = {t:.1} s"),
-                None => "diverged".into(),
-            });
+        let mut r = self.thesis.failure_clauses("+0.25 cm step from the rest");
+        for (s, name) in [
+            (self.step_down, "−0.25 cm step from the rest"),
+            (self.step_top, "+0.25 cm step from the ramp's top"),
+        ] {
+            match s {
+                Some(s) => r.extend(s.failure_clause(name)),
+                None => r.push(format!("the {name} did not run")),
+            }
         }
-        if let Some(h) = m.hold
-            && !h.holds_still()
-        {
-            let what = if h.hunting { "hunts" } else { "oscillates" };
-            r.push(format!(
-                "{what} at {:.2} Hz in the hold, 2A {:.4} cm (> {} cm)",
-                h.freq_y_hz,
-                h.line_ptp(),
-                super::QUALIFY_2A
-            ));
-        }
-        let step = |s: Option<StepCheck>, name: &str, r: &mut Vec<String>| match s {
-            Some(s) if s.ok => {}
-            Some(s) if s.diverged => r.push(format!("diverges after the {name}")),
-            Some(s) => r.push(format!(
-                "fails the {name} (max |e| {:.4} cm over its last 5 s)",
-                s.max_abs_error_end
-            )),
-            None => r.push(format!("the {name} did not run")),
-        };
-        if m.stable {
-            step(m.step, "+0.25 cm step from the rest", &mut r);
-        }
-        step(self.step_down, "−0.25 cm step from the rest", &mut r);
-        step(self.step_top, "+0.25 cm step from the ramp's top", &mut r);
         match self.contact {
             Some(c) if c.ok => {}
             Some(ContactCheck {
@@ -367,14 +341,9 @@ fn contact_check(trace: &Trace, sc: &Scenario, force: f64, k_contact: usize) -> 
 
 /// `setup` changed by `case` (its overrides and operating input).
 pub fn case_setup(setup: &FingerSetup, case: &PlantCase) -> Result<FingerSetup, SimError> {
-    let mut def = setup.def.clone();
-    for (k, v) in &case.overrides {
-        def.set(k, v)?;
-    }
     Ok(FingerSetup {
-        def,
-        settings: setup.settings.clone(),
         u0: case.u0.unwrap_or(setup.u0),
+        ..setup.with_overrides(&case.overrides)?
     })
 }
 

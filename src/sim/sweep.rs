@@ -53,7 +53,7 @@ impl Variation {
 }
 
 /// A per-joint value list scaled by `s` as a TOML array.
-fn scaled_list(v: &[f64], s: f64) -> String {
+pub(super) fn scaled_list(v: &[f64], s: f64) -> String {
     let parts: Vec<String> = v.iter().map(|x| format!("{}", x * s)).collect();
     format!("[{}]", parts.join(", "))
 }
@@ -131,14 +131,7 @@ pub fn sweep(
         .par_iter()
         .map(|var| {
             let result = (|| -> Result<RunMetrics, SimError> {
-                let mut def = setup.def.clone();
-                for (k, v) in &var.overrides {
-                    def.set(k, v)?;
-                }
-                let s = FingerSetup {
-                    def,
-                    ..setup.clone()
-                };
+                let s = setup.with_overrides(&var.overrides)?;
                 let shift = s.rest_delta_r()? - nominal;
                 Ok(s.simulate(pid, &scenario.shifted(shift))?.metrics)
             })()
