@@ -45,7 +45,13 @@ fn every_screen_at_100x30_and_40x12() {
         PathBuf::from("no-such-dir/sessions"),
     );
     a.autosave_enabled = false;
-    let both = |a: &App| format!("{}\n{}", render(a, 100, 30), render(a, 40, 12));
+    let both = |a: &App| {
+        [(80, 24), (120, 40), (100, 30), (40, 12)]
+            .iter()
+            .map(|&(w, h)| render(a, w, h))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
     insta::assert_snapshot!("finger", both(&a));
     select(&mut a, FieldId::USE_FINGER);
     a.apply(Action::Activate);

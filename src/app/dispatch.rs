@@ -287,6 +287,9 @@ impl App {
             }
             JobEvent::Failed(msg) => {
                 self.jobs.remove(pos);
+                if kind == JobKind::Simulate {
+                    self.restore_last_run();
+                }
                 self.say(Level::Error, format!("{} failed: {msg}", kind.name()));
             }
         }
@@ -329,15 +332,11 @@ impl App {
                 }
                 self.session.identification.order_table = Some(*t);
                 self.model_chosen(n, *m);
-                let why = self
-                    .session
-                    .identification
-                    .order_table
-                    .as_ref()
-                    .and_then(|t| t.recommended.as_ref())
-                    .map(|r| r.reason.clone())
-                    .unwrap_or_default();
-                self.say(Level::Info, format!("recommended order {n}: {why}"));
+                // The reason is long: it is shown whole in the step's summary box.
+                self.say(
+                    Level::Info,
+                    format!("identified: recommended order {n} ★, chosen (the reason is in the order selection box)"),
+                );
             }
             (JobKind::Identify, JobOutput::Model(n, m)) => self.model_chosen(n, *m),
             (JobKind::Verify, JobOutput::Verification(v)) => self.verification_done(*v),

@@ -556,6 +556,7 @@ impl App {
                 .as_ref()
                 .map_or(0, |t| t.rows.len()),
             Step::Verify => self.candidate_count(),
+            Step::Simulate => self.sim.sweep.len(),
             _ => 0,
         };
         self.field_count(step) + rows
@@ -699,6 +700,7 @@ impl App {
             match self.step {
                 Step::Identify => self.activate_order_row(sel - start),
                 Step::Verify => self.activate_candidate_row(sel - start),
+                Step::Simulate => self.activate_sweep_row(sel - start),
                 _ => {}
             }
             return;

@@ -158,6 +158,8 @@ pub struct App {
     pub validate_view: Option<ValidateView>,
     /// The Simulate step (live run, baseline, sweep).
     pub sim: SimView,
+    /// The last complete run while a restart runs (back on Esc or a failure; None otherwise).
+    pub(crate) sim_last: Option<Box<SimView>>,
     /// Tune inputs (the working copy of the controller; written into the session on every
     /// change).
     pub tune: TuneSettings,
@@ -256,6 +258,7 @@ impl App {
             chosen_order: None,
             validate_view: None,
             sim: SimView::default(),
+            sim_last: None,
             tune: TuneSettings::default(),
             tune_view: None,
             tradeoff: Vec::new(),
@@ -328,6 +331,7 @@ impl App {
             .as_ref()
             .map(SimView::of_result)
             .unwrap_or_default();
+        self.sim_last = None;
         self.dataset_view = s
             .experiment
             .dataset
@@ -396,6 +400,9 @@ impl App {
         if let Some(i) = self.jobs.iter().position(|j| j.kind == kind) {
             self.jobs[i].cancel();
             self.jobs.remove(i);
+            if kind == JobKind::Simulate {
+                self.restore_last_run();
+            }
             return true;
         }
         false

@@ -210,6 +210,8 @@ pub struct SimView {
     pub baseline_y: Vec<(f64, f64)>,
     /// Baseline (t, e).
     pub baseline_e: Vec<(f64, f64)>,
+    /// Baseline (t, u).
+    pub baseline_u: Vec<(f64, f64)>,
     /// Why the baseline is missing.
     pub baseline_error: Option<String>,
     /// Robustness sweep rows.
@@ -254,6 +256,10 @@ impl App {
         let setup = self.finger_setup();
         let snapshot = self.session.clone();
         let keep_speed = self.sim.speed;
+        // The last complete run is kept until the new one ends (Esc brings it back).
+        if self.sim.metrics.is_some() {
+            self.sim_last = Some(Box::new(self.sim.clone()));
+        }
         self.sim = SimView {
             speed: keep_speed,
             baseline_on: self.sim.baseline_on,
@@ -343,6 +349,55 @@ impl App {
         });
     }
 
+    /// Index of the first sweep row in the Simulate list.
+    pub fn sweep_rows_start(&self) -> usize {
+        self.field_count(Step::Simulate)
+    }
+
+    /// The robustness-sweep row selected in the Simulate list (None: a field is selected).
+    pub fn selected_sweep_row(&self) -> Option<usize> {
+        self.selected[Step::Simulate.index()]
+            .checked_sub(self.sweep_rows_start())
+            .filter(|i| *i < self.sim.sweep.len())
+    }
+
+    /// Enter on sweep row `i`: the row in words on the status line.
+    pub(crate) fn activate_sweep_row(&mut self, i: usize) {
+        let Some(row) = self.sim.sweep.get(i) else {
+            return;
+        };
+        let text = match &row.result {
+            Ok(m) => {
+                let c = super::text::sweep_cells(m);
+                format!(
+                    "{}: stable {}, RMSE* {} cm after the 1st flip, hold ptp {} cm, hunting {}, step {}",
+                    row.variation.name, c[0], c[1], c[2], c[3], c[4]
+                )
+            }
+            Err(e) => format!("{}: {e}", row.variation.name),
+        };
+        self.say(Level::Info, text);
+    }
+
+    /// The live view shows a finished run made before the controller, the finger or the
+    /// operating point changed (the step lost its ✓): drawn, but marked stale.
+    pub fn sim_stale(&self) -> bool {
+        self.sim.metrics.is_some()
+            && !self.done[Step::Simulate.index()]
+            && self.job(JobKind::Simulate).is_none()
+    }
+
+    /// A restart was cancelled or failed: the last complete run comes back (speed and the
+    /// overlay as they are now, the sweep kept).
+    pub(crate) fn restore_last_run(&mut self) {
+        if let Some(mut last) = self.sim_last.take() {
+            last.speed = self.sim.speed;
+            last.baseline_on = self.sim.baseline_on;
+            last.sweep = std::mem::take(&mut self.sim.sweep);
+            self.sim = *last;
+        }
+    }
+
     /// Write the control word (speed, pause) of the running simulation.
     pub(crate) fn sim_control(&mut self) {
         let word = self.sim.speed.code() | if self.sim.paused { PAUSED } else { 0 };
@@ -372,10 +427,12 @@ impl App {
                 let ev = b.evaluation;
                 self.sim.baseline_y = ev.trace.samples.iter().map(|x| (x.t, x.y)).collect();
                 self.sim.baseline_e = ev.trace.samples.iter().map(|x| (x.t, x.e)).collect();
+                self.sim.baseline_u = ev.trace.samples.iter().map(|x| (x.t, x.u)).collect();
                 self.sim.baseline = Some(ev);
             }
             SimOutput::BaselineFailed(e) => self.sim.baseline_error = Some(e),
             SimOutput::End(mut r, status) => {
+                self.sim_last = None;
                 let stable = r.controller.metrics.stable;
                 self.sim.metrics = Some(r.controller.metrics.clone());
                 self.sim.status = Some(status);
@@ -454,6 +511,9 @@ impl SimView {
                 .unwrap_or_default(),
             baseline_e: b
                 .map(|e| e.trace.samples.iter().map(|x| (x.t, x.e)).collect())
+                .unwrap_or_default(),
+            baseline_u: b
+                .map(|e| e.trace.samples.iter().map(|x| (x.t, x.u)).collect())
                 .unwrap_or_default(),
             baseline: b.cloned(),
             sweep: r

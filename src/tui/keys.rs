@@ -104,9 +104,13 @@ pub fn map_mouse(app: &App, m: MouseEvent, width: u16, height: u16) -> Option<Ac
         let i = m.row.checked_sub(l.fields.y + 1)? as usize;
         return (i < app.fields(app.step).len()).then_some(Action::Select(i));
     }
-    // Rows of the order table (header at the second line of its box).
-    if app.step == Step::Identify && inside(l.content) {
-        let i = m.row.checked_sub(l.content.y + 2)? as usize;
+    // Rows of the order table (scrolled as drawn).
+    if app.step == Step::Identify {
+        let (rows, first) = view::identify_table_rows(&l, app)?;
+        if !inside(rows) {
+            return None;
+        }
+        let i = first + (m.row - rows.y) as usize;
         let start = app.identify_rows_start();
         return (start + i < app.list_len(Step::Identify)).then_some(Action::Select(start + i));
     }

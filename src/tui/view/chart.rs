@@ -1,6 +1,6 @@
 //! Chart helpers shared by the step views: a line chart with labelled axes over the data's
-//! range ([`line_chart`]), its axes, the time window of a scrolling plot ([`window`],
-//! [`fixed_x`]), the finger chain on a canvas ([`chain_canvas`]) and the unit circle of a
+//! range or a fixed one ([`line_chart`], labels chosen for the area it is drawn in, with
+//! digits enough to differ), the time window of a scrolling plot ([`window`]), the finger chain on a canvas ([`chain_canvas`]) and the unit circle of a
 //! z-plane canvas ([`unit_disc_bounds`], [`draw_unit_circle`]). Points are
 //! (x, y) in the signals' units (docs/architecture.md §3.1: t in s, u in actuation units, ΔR
 //! and the chain in cm).
@@ -15,13 +15,47 @@ use ratatui::widgets::{Axis, Block, Chart, Dataset, GraphType, Widget};
 
 use crate::app::geometry::bounds;
 
-/// Three labels (low, middle, high) of an axis from `lo` to `hi` with `prec` decimals.
-fn axis_labels(lo: f64, hi: f64, prec: usize) -> Vec<Line<'static>> {
-    vec![
-        Line::from(format!("{lo:.prec$}")),
-        Line::from(format!("{:.prec$}", 0.5 * (lo + hi))),
-        Line::from(format!("{hi:.prec$}")),
-    ]
+/// The labels of an axis from `lo` to `hi` at `count` evenly spaced points (1 to 3), with at
+/// least `prec` decimals and as many more (up to 6) as it takes for neighbours to differ
+/// (a span of 0.002 at 0.01 is labelled 0.010 / 0.011 / 0.012, never 0.01 / 0.01 / 0.01).
+fn axis_labels(lo: f64, hi: f64, prec: usize, count: usize) -> Vec<String> {
+    let at = |i: usize| match count {
+        0 | 1 => lo,
+        _ => lo + (hi - lo) * i as f64 / (count - 1) as f64,
+    };
+    let fmt = |p: usize| -> Vec<String> {
+        (0..count.max(1))
+            .map(|i| {
+                let s = format!("{:.p$}", at(i));
+                // "-0.000" reads as a sign error.
+                if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
+                    s[1..].to_string()
+                } else {
+                    s
+                }
+            })
+            .collect()
+    };
+    let mut p = prec;
+    let mut labels = fmt(p);
+    while p < 6 && labels.windows(2).any(|w| w[0] == w[1]) {
+        p += 1;
+        labels = fmt(p);
+    }
+    labels
+}
+
+/// How many labels (3, 2 or 1) of about `label_w` characters fit along `length` cells
+/// (a space between neighbours).
+fn label_count(length: u16, label_w: usize) -> usize {
+    let l = length as usize;
+    if l >= 3 * (label_w + 1) {
+        3
+    } else if l >= 2 * (label_w + 1) {
+        2
+    } else {
+        1
+    }
 }
 
 /// Min and max of the y values of several series, padded by 5 % (at least ±tiny).
@@ -65,56 +99,151 @@ pub(super) fn window(pts: &[(f64, f64)], t0: f64, t1: f64) -> &[(f64, f64)] {
     &pts[a..b.max(a)]
 }
 
+/// A line chart of named series with labelled axes, as a widget: the axes' ranges come from
+/// the data unless fixed ([`LineChart::x_range`], [`LineChart::y_range`]), and the labels
+/// are chosen when it is drawn, for the area it gets (as many as fit, with digits enough to
+/// differ).
+pub(super) struct LineChart<'a> {
+    title: Line<'a>,
+    series: Vec<Series<'a>>,
+    /// Series drawn as sparse dots (a second controller over the first, told apart by style).
+    dotted: Vec<Series<'a>>,
+    shade: Option<&'a [(f64, f64)]>,
+    x_title: &'a str,
+    y_title: &'a str,
+    x: Option<[f64; 2]>,
+    y: Option<[f64; 2]>,
+    border: Style,
+}
+
 /// A line chart of `series` (name, points, colour) with labelled axes.
 pub(super) fn line_chart<'a>(
-    title: &'a str,
+    title: impl Into<Line<'a>>,
     series: Vec<Series<'a>>,
     shade: Option<&'a [(f64, f64)]>,
     x_title: &'a str,
     y_title: &'a str,
-) -> Chart<'a> {
-    let sets: Vec<&[(f64, f64)]> = series.iter().map(|s| s.1).collect();
-    let xr = x_range(&sets);
-    let yr = y_range(&sets);
-    let mut ds = Vec::new();
-    if let Some(s) = shade {
-        ds.push(
-            Dataset::default()
-                .marker(Marker::Braille)
-                .graph_type(GraphType::Bar)
-                .style(Style::new().fg(Color::DarkGray))
-                .data(s),
-        );
+) -> LineChart<'a> {
+    LineChart {
+        title: title.into(),
+        series,
+        dotted: Vec::new(),
+        shade,
+        x_title,
+        y_title,
+        x: None,
+        y: None,
+        border: Style::new(),
     }
-    for (name, pts, c) in series {
-        ds.push(
-            Dataset::default()
-                .name(name)
-                .marker(Marker::Braille)
-                .graph_type(GraphType::Line)
-                .style(Style::new().fg(c))
-                .data(pts),
-        );
-    }
-    Chart::new(ds)
-        .block(Block::bordered().title(title))
-        .x_axis(axis(x_title, xr, 1))
-        .y_axis(axis(y_title, yr, 3))
-        .legend_position(Some(ratatui::widgets::LegendPosition::TopRight))
 }
 
-/// Fix the x range of a chart (for the scrolling live window).
-pub(super) fn fixed_x(c: Chart<'_>, t0: f64, t1: f64) -> Chart<'_> {
-    c.x_axis(axis("t s", [t0, t1], 1))
+impl<'a> LineChart<'a> {
+    /// Fix the x range (the scrolling live window, or the whole record).
+    pub(super) fn x_range(mut self, r: [f64; 2]) -> Self {
+        self.x = Some(r);
+        self
+    }
+
+    /// Fix the y range (points outside are clipped).
+    pub(super) fn y_range(mut self, r: [f64; 2]) -> Self {
+        self.y = Some(r);
+        self
+    }
+
+    /// Add a series drawn as dots (every few samples), distinct from the solid lines.
+    pub(super) fn dotted(mut self, s: Series<'a>) -> Self {
+        self.dotted.push(s);
+        self
+    }
+
+    /// Style of the border and title (a stale result is drawn in yellow).
+    pub(super) fn border_style(mut self, s: Style) -> Self {
+        self.border = s;
+        self
+    }
 }
 
-/// A grey axis titled `title` over `bounds`, labelled at its ends and middle with `prec`
-/// decimals.
-fn axis(title: &str, bounds: [f64; 2], prec: usize) -> Axis<'_> {
+/// The y range of the points of `sets` (padded by 5 %).
+pub(super) fn data_y_range(sets: &[&[(f64, f64)]]) -> [f64; 2] {
+    y_range(sets)
+}
+
+impl Widget for LineChart<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let sets: Vec<&[(f64, f64)]> = self.series.iter().map(|s| s.1).collect();
+        let xr = self.x.unwrap_or_else(|| x_range(&sets));
+        let yr = self.y.unwrap_or_else(|| {
+            let mut all = sets.clone();
+            all.extend(self.dotted.iter().map(|s| s.1));
+            y_range(&all)
+        });
+        // Y labels first: their width takes from the x axis.
+        let rows = area.height.saturating_sub(3);
+        let y_probe = axis_labels(yr[0], yr[1], 3, 3);
+        let y_w = y_probe.iter().map(|l| l.chars().count()).max().unwrap_or(1);
+        let y_labels = axis_labels(yr[0], yr[1], 3, label_count(rows * 2, 1).max(2));
+        let cols = area.width.saturating_sub(3 + y_w as u16);
+        let x_probe = axis_labels(xr[0], xr[1], 1, 3);
+        let x_w = x_probe.iter().map(|l| l.chars().count()).max().unwrap_or(1);
+        let x_labels = axis_labels(xr[0], xr[1], 1, label_count(cols, x_w));
+        // Sparse dots: about one per two cells across.
+        let dotted: Vec<(Series, Vec<(f64, f64)>)> = self
+            .dotted
+            .iter()
+            .map(|s| {
+                let step = (s.1.len() / (cols as usize / 2).max(1)).max(1);
+                (*s, s.1.iter().step_by(step).copied().collect())
+            })
+            .collect();
+        let mut ds = Vec::new();
+        if let Some(s) = self.shade {
+            ds.push(
+                Dataset::default()
+                    .marker(Marker::Braille)
+                    .graph_type(GraphType::Bar)
+                    .style(Style::new().fg(Color::DarkGray))
+                    .data(s),
+            );
+        }
+        for (name, pts, c) in &self.series {
+            ds.push(
+                Dataset::default()
+                    .name(*name)
+                    .marker(Marker::Braille)
+                    .graph_type(GraphType::Line)
+                    .style(Style::new().fg(*c))
+                    .data(pts),
+            );
+        }
+        for ((name, _, c), pts) in &dotted {
+            ds.push(
+                Dataset::default()
+                    .name(format!("{name} (dots)"))
+                    .marker(Marker::Dot)
+                    .graph_type(GraphType::Scatter)
+                    .style(Style::new().fg(*c))
+                    .data(pts),
+            );
+        }
+        Chart::new(ds)
+            .block(
+                Block::bordered()
+                    .title(self.title)
+                    .border_style(self.border),
+            )
+            .x_axis(axis(self.x_title, xr, x_labels))
+            .y_axis(axis(self.y_title, yr, y_labels))
+            .legend_position(Some(ratatui::widgets::LegendPosition::TopRight))
+            .render(area, buf);
+    }
+}
+
+/// A grey axis titled `title` over `bounds` with `labels` spread along it.
+fn axis(title: &str, bounds: [f64; 2], labels: Vec<String>) -> Axis<'_> {
     Axis::default()
         .title(title)
         .bounds(bounds)
-        .labels(axis_labels(bounds[0], bounds[1], prec))
+        .labels(labels.into_iter().map(Line::from).collect::<Vec<_>>())
         .style(Style::new().fg(Color::Gray))
 }
 
@@ -185,6 +314,21 @@ mod tests {
         let (xb, yb) = unit_disc_bounds(Rect::new(0, 0, 12, 12), 1.0);
         assert_eq!(xb, [-1.0, 1.0]);
         assert!((yb[1] - 2.0).abs() < 1e-12 && yb[0] == -yb[1]);
+    }
+
+    #[test]
+    fn axis_labels_get_digits_until_neighbours_differ() {
+        assert_eq!(axis_labels(0.0100, 0.0120, 3, 3), ["0.010", "0.011", "0.012"]);
+        assert_eq!(axis_labels(0.0100, 0.0102, 3, 3), ["0.0100", "0.0101", "0.0102"]);
+        assert_eq!(axis_labels(0.0, 15.3, 1, 2), ["0.0", "15.3"]);
+        assert_eq!(axis_labels(-0.0001, 1.0, 3, 1), ["0.000"]);
+    }
+
+    #[test]
+    fn label_count_drops_the_middle_label_when_three_do_not_fit() {
+        assert_eq!(label_count(30, 4), 3);
+        assert_eq!(label_count(12, 4), 2);
+        assert_eq!(label_count(5, 4), 1);
     }
 
     #[test]

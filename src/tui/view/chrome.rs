@@ -53,13 +53,8 @@ pub(super) fn sidebar(app: &App, area: Rect, buf: &mut Buffer) {
         .render(area, buf);
 }
 
-/// The status line: the message left, the running jobs, `[modified]` and the help hint right.
-pub(super) fn status(app: &App, area: Rect, buf: &mut Buffer) {
-    let color = match app.status.level {
-        Level::Info => Color::White,
-        Level::Warn => Color::Yellow,
-        Level::Error => Color::Red,
-    };
+/// The right part of the status line: the running jobs, `[modified]`, the help hint.
+fn status_right(app: &App) -> String {
     let mut right = String::new();
     for j in &app.jobs {
         right.push_str(&format!(" {} {:>3.0}% ", j.kind.name(), 100.0 * j.progress));
@@ -68,6 +63,29 @@ pub(super) fn status(app: &App, area: Rect, buf: &mut Buffer) {
         right.push_str(" [modified]");
     }
     right.push_str(" ?:help ");
+    right
+}
+
+/// Rows of the status line on a terminal `width` wide: 2 when the message does not fit
+/// beside the right part on one (it wraps instead of being cut), else 1.
+pub(super) fn status_height(app: &App, width: u16) -> u16 {
+    let room = (width as usize).saturating_sub(status_right(app).chars().count());
+    if app.status.text.chars().count() > room {
+        2
+    } else {
+        1
+    }
+}
+
+/// The status line: the message left (wrapped on two rows when long), the running jobs,
+/// `[modified]` and the help hint right.
+pub(super) fn status(app: &App, area: Rect, buf: &mut Buffer) {
+    let color = match app.status.level {
+        Level::Info => Color::White,
+        Level::Warn => Color::Yellow,
+        Level::Error => Color::Red,
+    };
+    let right = status_right(app);
     let rw = (right.chars().count() as u16).min(area.width);
     let [left_a, right_a] =
         Layout::horizontal([Constraint::Fill(1), Constraint::Length(rw)]).areas(area);
@@ -75,12 +93,48 @@ pub(super) fn status(app: &App, area: Rect, buf: &mut Buffer) {
         app.status.text.clone(),
         Style::new().fg(color),
     ))
+    .wrap(ratatui::widgets::Wrap { trim: true })
     .render(left_a, buf);
     Paragraph::new(Line::styled(
         right,
         Style::new().fg(Color::Black).bg(Color::Gray),
     ))
     .render(right_a, buf);
+}
+
+/// `s` cut to `w` characters with a closing "…" when longer (a table cell whose whole text is
+/// elsewhere on screen).
+pub(super) fn ellipsis(s: &str, w: usize) -> String {
+    if s.chars().count() <= w {
+        return s.to_string();
+    }
+    let mut out: String = s.chars().take(w.saturating_sub(1)).collect();
+    out.push('…');
+    out
+}
+
+/// First row shown of a table of `n` rows when `visible` fit: `target` (the selected row,
+/// else the recommended one) stays on screen, centred once the table scrolls.
+pub(super) fn scroll_offset(target: Option<usize>, n: usize, visible: usize) -> usize {
+    if visible == 0 || n <= visible {
+        return 0;
+    }
+    target
+        .unwrap_or(0)
+        .saturating_sub(visible / 2)
+        .min(n - visible)
+}
+
+/// The "k of n" position of a table's selection (`sel`, 0-based) for its title, with the
+/// rows shown (`first`, `visible`) when it scrolls: "3 of 8 orders" or "rows 4–6 of 8 orders".
+pub(super) fn position(sel: Option<usize>, n: usize, first: usize, visible: usize, what: &str) -> String {
+    match sel {
+        Some(i) if i < n => format!("{} of {n} {what}", i + 1),
+        _ if n > visible && visible > 0 => {
+            format!("rows {}–{} of {n} {what}", first + 1, (first + visible).min(n))
+        }
+        _ => format!("{n} {what}"),
+    }
 }
 
 /// The current step's field list, scrolled so the selection stays visible.

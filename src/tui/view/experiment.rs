@@ -42,7 +42,7 @@ pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
         let y: &[(f64, f64)] = &app.dataset_view.y;
         let title_u = format!("input u ({} samples, warm-up {} shaded)", d.len(), w);
         line_chart(
-            &title_u,
+            title_u,
             vec![("u", u, Color::Cyan)],
             Some(&app.dataset_view.shade_u),
             "t s",

@@ -31,6 +31,7 @@ use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 use crate::app::{App, Step};
 
 pub use state::ViewState;
+pub use identify::identify_table_rows;
 pub use verify::verify_table_rows;
 
 /// Smallest usable terminal width.
@@ -64,7 +65,10 @@ pub fn layout(area: Rect, app: &App) -> Option<Areas> {
     if area.width < MIN_WIDTH || area.height < MIN_HEIGHT {
         return None;
     }
-    let [body, status] = Layout::vertical([Constraint::Fill(1), Constraint::Length(1)]).areas(area);
+    // The status line takes a second row when its message would be cut on one.
+    let status_h = chrome::status_height(app, area.width);
+    let [body, status] =
+        Layout::vertical([Constraint::Fill(1), Constraint::Length(status_h)]).areas(area);
     // "▶2 Experiment ✓" is 15 characters: 17 with the border, so every ✓ shows.
     let side_w = if area.width >= 70 { 17 } else { 6 };
     let [sidebar, main] =
@@ -96,6 +100,18 @@ pub fn layout(area: Rect, app: &App) -> Option<Areas> {
     if n_fields == 0 {
         return areas(Rect::default(), main, Rect::default());
     }
+    // Narrow terminals stack the field list above the plots: as tall as its fields (at most
+    // 60 % of the height), so a step with few fields leaves the room to its plots and tables.
+    // With the order table (Identify), at most 40 %: the list scrolls to its selection.
+    let share = if app.step == Step::Identify && app.session.identification.order_table.is_some() {
+        2
+    } else {
+        3
+    };
+    let stacked = || {
+        let h = (n_fields + 2).min(main.height * share / 5).max(3);
+        Layout::vertical([Constraint::Length(h), Constraint::Fill(1)]).areas::<2>(main)
+    };
     if top && main.width >= 66 {
         let h = (n_fields + 2).max(5).min(main.height / 2);
         let [t, c] = Layout::vertical([Constraint::Length(h), Constraint::Fill(1)]).areas(main);
@@ -113,8 +129,7 @@ pub fn layout(area: Rect, app: &App) -> Option<Areas> {
             Layout::horizontal([Constraint::Length(FIELDS_WIDTH), Constraint::Fill(1)]).areas(main);
         (f, c)
     } else {
-        let [f, c] =
-            Layout::vertical([Constraint::Percentage(60), Constraint::Fill(1)]).areas(main);
+        let [f, c] = stacked();
         (f, c)
     };
     areas(fields, content, Rect::default())

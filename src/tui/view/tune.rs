@@ -112,8 +112,12 @@ pub(super) fn render(app: &App, view: &ViewState, area: Rect, buf: &mut Buffer) 
         .block(Block::bordered().title("loop analysis"))
         .render(info_a, buf);
     if chart_a.height >= 4 {
-        let [s_a, r_a] =
-            Layout::horizontal([Constraint::Percentage(40), Constraint::Fill(1)]).areas(chart_a);
+        // Side by side where both get room for their axis labels, else one above the other.
+        let [s_a, r_a] = if chart_a.width >= 50 || chart_a.height < 10 {
+            Layout::horizontal([Constraint::Percentage(40), Constraint::Fill(1)]).areas(chart_a)
+        } else {
+            Layout::vertical([Constraint::Percentage(50), Constraint::Fill(1)]).areas(chart_a)
+        };
         let curve: Vec<(f64, f64)> = app
             .tradeoff
             .iter()
@@ -166,11 +170,9 @@ fn locus(app: &App, view: &ViewState, v: &TuneView, area: Rect, buf: &mut Buffer
     let grid = &view.zeta_grid;
     let cl = v.closed_loop_poles();
     let stable = v.analysis.as_ref().is_some_and(|a| a.stable);
-    let title = format!(
-        "root locus: {} (K = {:.4})",
-        app.tune.locus_gain.name(),
-        v.locus_k
-    );
+    // Short enough for a narrow canvas: which gain the locus varies is the first field.
+    let _ = app;
+    let title = format!("root locus, K = {:.4}", v.locus_k);
     Canvas::default()
         .block(Block::bordered().title(title))
         .marker(Marker::Braille)

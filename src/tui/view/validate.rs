@@ -21,7 +21,7 @@ use crate::app::{App, Step};
 pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
     let (Some(v), Some(m)) = (&app.validate_view, &app.session.identification.model) else {
         not_available(
-            area.union(aside),
+            area,
             buf,
             Step::Validate,
             "No model yet: run the identification in step 3.",

@@ -10,7 +10,7 @@ use ratatui::style::{Color, Modifier, Style, Stylize};
 use ratatui::text::Line;
 use ratatui::widgets::{Block, Cell, Paragraph, Row, Table, Widget, Wrap};
 
-use super::chrome::{header_style, job_gauge, row_style};
+use super::chrome::{ellipsis, header_style, job_gauge, position, row_style, scroll_offset};
 use super::{Areas, not_available};
 use crate::app::text::fmt_opt as f;
 use crate::app::{App, JobKind, Step};
@@ -68,9 +68,6 @@ fn verify_areas(content: Rect, aside: Rect, app: &App) -> VerifyAreas {
 /// First candidate shown when `visible` rows fit: the selected row (or, with a field
 /// selected, the recommended one) stays on screen, centred once the table scrolls.
 fn verify_offset(app: &App, n: usize, visible: usize) -> usize {
-    if visible == 0 || n <= visible {
-        return 0;
-    }
     let target = app.selected_candidate().or_else(|| {
         app.session
             .verification
@@ -78,10 +75,7 @@ fn verify_offset(app: &App, n: usize, visible: usize) -> usize {
             .as_ref()
             .and_then(|v| v.recommended)
     });
-    target
-        .unwrap_or(0)
-        .saturating_sub(visible / 2)
-        .min(n - visible)
+    scroll_offset(target, n, visible)
 }
 
 /// The rows of the Verify step's candidate table on screen (inside its border, below the
@@ -105,7 +99,7 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
     let s = &app.session;
     if s.identification.model.is_none() || s.experiment.dataset.is_none() {
         not_available(
-            area.union(aside),
+            area,
             buf,
             Step::Verify,
             "No model yet: run the experiment (step 2), identify a model (step 3) and tune (step 5); then every candidate runs on the finger here.",
@@ -211,6 +205,18 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
         .max()
         .unwrap_or(5)
         .clamp(5, 12) as u16;
+    // The verdict column takes what the others leave (border, marks and spacing included).
+    let fixed: u16 = if narrow {
+        2 + 6 + 3
+    } else {
+        2 + name_w + model_w + 6 + 6 + 6 + 4 + 5 + 8
+    };
+    let verdict_w = if narrow {
+        // name and verdict share the rest 2:1.
+        (a.table.width.saturating_sub(2 + fixed) / 3) as usize
+    } else {
+        a.table.width.saturating_sub(2 + fixed) as usize
+    };
     let rows: Vec<Row> = v
         .candidates
         .iter()
@@ -228,7 +234,9 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
             } else {
                 Style::new().fg(Color::Red)
             };
-            let verdict_cell = Cell::from(verdict.text()).style(verdict_style);
+            // Cut with "…" where the column ends: the box below has the selected row whole.
+            let verdict_cell =
+                Cell::from(ellipsis(&verdict.text(), verdict_w)).style(verdict_style);
             let rmse = Cell::from(f(Some(m.after_first_flip.rmse), 4));
             let cells = if narrow {
                 vec![
@@ -293,10 +301,7 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
             Constraint::Fill(1),
         ]
     };
-    let pos = match sel {
-        Some(i) => format!("{} of {n} candidates", i + 1),
-        None => format!("{n} candidates"),
-    };
+    let pos = position(sel, n, first, visible, "candidates");
     Table::new(rows, widths)
         .header(header)
         .column_spacing(1)
