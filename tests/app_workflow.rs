@@ -52,7 +52,7 @@ fn experiment_and_identify(a: &mut App, duration: Option<&str>, max_order: &str)
 
 fn type_into(a: &mut App, text: &str) {
     let p = a.prompt.as_mut().unwrap();
-    p.buffer.clear();
+    p.set_text("");
     for c in text.chars() {
         a.apply(Action::Input(c));
     }
@@ -1064,4 +1064,305 @@ fn the_tune_step_previews_the_working_controller_on_the_finger_and_the_last_edit
     let cfg5 = a.tune.cfg.clone();
     let m5 = a.plant_preview.as_ref().unwrap().metrics.clone().unwrap();
     assert_eq!(m5, plant_truth(&a.session, &cfg5));
+}
+
+#[test]
+fn finger_refusals_name_the_field_as_the_screen_does_and_say_what_it_takes() {
+    use softpid::plant::PerJoint;
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    let refused = |a: &mut App, id: FieldId, text: &str| {
+        let before = a.session.finger.definition.clone();
+        a.apply(Action::SetField(id, text.into()));
+        assert_eq!(a.session.finger.definition, before, "{text} was applied");
+        let msg = a.status.text.clone();
+        for leak in ["--set", "untagged", "variant", "joints.", "links.", "usize"] {
+            assert!(!msg.contains(leak), "`{leak}` in: {msg}");
+        }
+        msg
+    };
+    assert_eq!(
+        refused(&mut a, FieldId::FRICTION, "abc"),
+        "friction: `abc` is not a number; give one value for every joint or a list of 10 values"
+    );
+    assert_eq!(
+        refused(&mut a, FieldId::FRICTION, "0.1, 0.2"),
+        "friction: 2 values for 10 joints; give one value for every joint or a list of 10 values"
+    );
+    assert_eq!(
+        refused(&mut a, FieldId::FRICTION, "-1"),
+        "friction: expected a number ≥ 0, found -1"
+    );
+    assert_eq!(
+        refused(&mut a, FieldId::LINKS, "500"),
+        "links N: expected a whole number in [1, 200], found 500"
+    );
+    assert_eq!(
+        refused(&mut a, FieldId::STIFFNESS, "0"),
+        "stiffness k: expected a number > 0, found 0"
+    );
+    assert_eq!(
+        refused(&mut a, FieldId::MASS, "heavy"),
+        "link mass: `heavy` is not a number; give a number > 0"
+    );
+    assert_eq!(
+        refused(&mut a, FieldId::GRAVITY, ""),
+        "gravity: no value given; give a number ≥ 0"
+    );
+
+    // One value per joint is taken as a list; the prompt opens on it, ←/→ scale it.
+    let list = "0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1";
+    a.apply(Action::SetField(FieldId::FRICTION, format!("[{list}]")));
+    assert_eq!(
+        a.session.finger.definition.joints.friction,
+        PerJoint::Each(vec![0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0])
+    );
+    assert_eq!(a.status.text, format!("friction = {list}"));
+    let row = a
+        .fields(Step::Finger)
+        .into_iter()
+        .find(|f| f.id == FieldId::FRICTION)
+        .unwrap();
+    assert_eq!(row.raw, list);
+    assert_eq!(
+        refused(
+            &mut a,
+            FieldId::FRICTION,
+            "0.1, 0.2, x, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1"
+        ),
+        "friction: `x` is not a number; give one value for every joint or a list of 10 values"
+    );
+    assert_eq!(
+        refused(
+            &mut a,
+            FieldId::FRICTION,
+            "0.1 0.2 0.3 0.4 0.5 0.6 0.7 0.8 0.9 -1"
+        ),
+        "friction: expected a number ≥ 0, found -1 at joint 10"
+    );
+    // A list that would not fit the new number of links: says which and what to do.
+    assert_eq!(
+        refused(&mut a, FieldId::LINKS, "5"),
+        "links N: friction is a list of 10 values, one per joint; give it one value or a list of 5 first"
+    );
+    select(&mut a, FieldId::FRICTION);
+    a.apply(Action::Adjust {
+        dir: 1,
+        coarse: true,
+    });
+    let PerJoint::Each(v) = &a.session.finger.definition.joints.friction else {
+        panic!("the list became one value");
+    };
+    assert!((v[9] / v[0] - 10.0).abs() < 1e-9, "{v:?}");
+    assert!((v[0] - 0.11).abs() < 1e-9, "{v:?}");
+    a.apply(Action::SetField(FieldId::FRICTION, "0.3".into()));
+    assert_eq!(
+        a.session.finger.definition.joints.friction,
+        PerJoint::All(0.3)
+    );
+    a.apply(Action::SetField(FieldId::LINKS, "5".into()));
+    assert_eq!(a.session.finger.definition.links.count, 5);
+    assert_eq!(a.status.text, "links N = 5");
+    assert_eq!(
+        refused(&mut a, FieldId::STIFFNESS, "abc"),
+        "stiffness k: `abc` is not a number; give one value for every joint or a list of 5 values"
+    );
+}
+
+#[test]
+fn save_and_quit_writes_the_file_then_quits_and_a_failed_save_does_not_quit() {
+    let tmp = tempfile::tempdir().unwrap();
+    // No file yet: the Save-as prompt first; the app quits once the file is written.
+    let mut a = app_in(tmp.path());
+    a.apply(Action::SetField(FieldId::STIFFNESS, "150".into()));
+    a.apply(Action::Quit);
+    assert_eq!(a.dialog, Some(Dialog::ConfirmQuit));
+    a.apply(Action::SaveAndQuit);
+    assert!(a.dialog.is_none());
+    assert_eq!(
+        a.prompt.as_ref().map(|p| &p.target),
+        Some(&softpid::app::PromptTarget::SaveAs)
+    );
+    assert!(!a.should_quit);
+    let file = tmp.path().join("sessions/quit.json");
+    type_into(&mut a, file.to_str().unwrap());
+    assert!(a.wait_for_jobs(Duration::from_secs(30)));
+    assert!(a.should_quit, "{:?}", a.status);
+    assert!(!a.dirty);
+    let (s, _) = Session::load(&file).unwrap();
+    assert_eq!(
+        s.finger.definition.joints.stiffness,
+        softpid::plant::PerJoint::All(150.0)
+    );
+
+    // With a file: saved there, then quits.
+    let mut b = app_in(tmp.path());
+    b.apply(Action::GoTo(Step::Report));
+    select(&mut b, FieldId::OPEN);
+    b.apply(Action::Activate);
+    type_into(&mut b, file.to_str().unwrap());
+    b.apply(Action::SetField(FieldId::STIFFNESS, "160".into()));
+    b.apply(Action::Quit);
+    b.apply(Action::SaveAndQuit);
+    assert!(b.prompt.is_none());
+    assert!(b.wait_for_jobs(Duration::from_secs(30)));
+    assert!(b.should_quit, "{:?}", b.status);
+    let (s, _) = Session::load(&file).unwrap();
+    assert_eq!(
+        s.finger.definition.joints.stiffness,
+        softpid::plant::PerJoint::All(160.0)
+    );
+
+    // A save that fails does not quit, and says why.
+    let mut c = app_in(tmp.path());
+    let blocker = tmp.path().join("not-a-folder");
+    std::fs::write(&blocker, "x").unwrap();
+    c.session_path = Some(blocker.join("s.json"));
+    c.apply(Action::SetField(FieldId::STIFFNESS, "170".into()));
+    c.apply(Action::Quit);
+    c.apply(Action::SaveAndQuit);
+    assert!(c.wait_for_jobs(Duration::from_secs(30)));
+    assert!(!c.should_quit);
+    assert!(c.dirty);
+    assert!(
+        c.status.text.contains("cannot save") && c.status.text.ends_with("; not quitting"),
+        "{}",
+        c.status.text
+    );
+    // Cancelling the Save-as prompt does not quit either.
+    let mut d = app_in(tmp.path());
+    d.apply(Action::SetField(FieldId::STIFFNESS, "170".into()));
+    d.apply(Action::Quit);
+    d.apply(Action::SaveAndQuit);
+    d.apply(Action::Cancel);
+    assert!(d.prompt.is_none());
+    assert!(!d.should_quit);
+    assert_eq!(d.status.text, "not saved, not quitting");
+    // … and a later save does not quit by surprise.
+    d.apply(Action::Save);
+    type_into(&mut d, tmp.path().join("sessions/d.json").to_str().unwrap());
+    assert!(d.wait_for_jobs(Duration::from_secs(30)));
+    assert!(!d.should_quit);
+}
+
+#[test]
+fn a_reopened_session_shows_the_report_done_and_the_optimisers_trade_off() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.apply(Action::UseModel(Box::new(model())));
+    a.apply(Action::GoTo(Step::Tune));
+    select(&mut a, FieldId::OPTIMISE);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(120)));
+    assert_eq!(a.tradeoff.len(), 5, "{:?}", a.status);
+    assert_eq!(a.session.controller.tradeoff.len(), 5);
+    // Save, then export the C controller: the session's file records the export.
+    a.apply(Action::GoTo(Step::Report));
+    let file = tmp.path().join("sessions/reopen.json");
+    select(&mut a, FieldId::SAVE_AS);
+    a.apply(Action::Activate);
+    type_into(&mut a, file.to_str().unwrap());
+    assert!(a.wait_for_jobs(Duration::from_secs(30)));
+    let c_file = tmp.path().join("pid.c");
+    select(&mut a, FieldId::EXPORT_C);
+    a.apply(Action::Activate);
+    type_into(&mut a, c_file.to_str().unwrap());
+    assert!(a.wait_for_jobs(Duration::from_secs(30)));
+    assert!(c_file.is_file(), "{:?}", a.status);
+    assert!(a.done[Step::Report.index()]);
+    assert!(
+        !a.dirty,
+        "the file was re-saved with the export: nothing to ask at quit"
+    );
+    let (s, w) = Session::load(&file).unwrap();
+    assert!(w.is_empty(), "{w:?}");
+    assert_eq!(s.report.exported, vec![c_file.display().to_string()]);
+    assert_eq!(s.controller.tradeoff, a.session.controller.tradeoff);
+    assert_eq!(s, a.session, "the file is the session in memory");
+
+    // Reopened: Report ✓, the exported file listed, the trade-off curve back in Tune.
+    let mut b = app_in(tmp.path());
+    b.apply(Action::GoTo(Step::Report));
+    select(&mut b, FieldId::OPEN);
+    b.apply(Action::Activate);
+    type_into(&mut b, file.to_str().unwrap());
+    assert!(b.done[Step::Report.index()], "{:?}", b.status);
+    assert_eq!(b.exports, vec![c_file.display().to_string()]);
+    assert_eq!(b.tradeoff, a.tradeoff);
+    assert!(!b.dirty);
+    let screen = {
+        let mut t = ratatui::Terminal::new(ratatui::backend::TestBackend::new(100, 30)).unwrap();
+        t.draw(|f| f.render_widget(&b, f.area())).unwrap();
+        format!("{}", t.backend())
+    };
+    assert!(screen.contains("8 Report ✓"), "{screen}");
+    b.apply(Action::GoTo(Step::Tune));
+    let screen = {
+        let mut t = ratatui::Terminal::new(ratatui::backend::TestBackend::new(100, 30)).unwrap();
+        t.draw(|f| f.render_widget(&b, f.area())).unwrap();
+        format!("{}", t.backend())
+    };
+    assert!(screen.contains("trade-off"), "{screen}");
+
+    // An edit makes the export stale: the ✓ goes, and the record with it.
+    b.apply(Action::SetField(
+        FieldId::KP,
+        format!("{}", 1.1 * b.tune.cfg.kp),
+    ));
+    assert!(!b.done[Step::Report.index()]);
+    assert!(b.session.report.exported.is_empty());
+
+    // A session without the new sections (an older file) opens with neither.
+    let (old, w) = Session::load(root().join("sessions/example.json")).unwrap();
+    assert!(w.is_empty());
+    assert!(old.controller.tradeoff.is_empty() && old.report.exported.is_empty());
+    let c = App::with_session(
+        old,
+        None,
+        root().join("assets/fingers"),
+        tmp.path().join("sessions"),
+    );
+    assert!(!c.done[Step::Report.index()]);
+    assert!(c.tradeoff.is_empty());
+}
+
+#[test]
+fn experiment_refusals_name_the_fields_by_their_labels() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = app_in(tmp.path());
+    a.apply(Action::GoTo(Step::Experiment));
+    let design = a.session.experiment.design.clone();
+    let refused = |a: &mut App, id: FieldId, text: &str| {
+        a.apply(Action::SetField(id, text.into()));
+        assert_eq!(a.session.experiment.design, design, "{text} was applied");
+        a.status.text.clone()
+    };
+    assert_eq!(
+        refused(&mut a, FieldId::LOW, "30"),
+        "low level: expected a number below the high level 30, found 30"
+    );
+    assert_eq!(
+        refused(&mut a, FieldId::HIGH, "20"),
+        "high level: expected a number above the low level 25, found 20"
+    );
+    assert_eq!(
+        refused(&mut a, FieldId::DURATION, "0.015"),
+        "duration: 0.015 s is not a whole multiple of the sample time 0.01 s"
+    );
+    assert_eq!(
+        refused(&mut a, FieldId::HOLD, "abc"),
+        "hold: `abc` is not a number; give a number > 0"
+    );
+    a.apply(Action::SetField(FieldId::KIND, "mls".into()));
+    assert_eq!(
+        refused_mls(&mut a, "40"),
+        "register n: 40 must be between 2 and 31"
+    );
+}
+
+fn refused_mls(a: &mut App, text: &str) -> String {
+    let before = a.session.experiment.design.clone();
+    a.apply(Action::SetField(FieldId::SEED_OR_REGISTER, text.into()));
+    assert_eq!(a.session.experiment.design, before);
+    a.status.text.clone()
 }

@@ -301,6 +301,26 @@ fn bad_finger_input_exits_2_naming_the_field_or_file() {
     );
     rejects(&["--set", "joints.stiffness=-5"], &["joints.stiffness"]);
     rejects(&["--set", "links.nonsense=1"], &["nonsense"]);
+    // An untagged value (one number or a list per joint) is refused in words, never with
+    // serde's "did not match any variant of untagged enum".
+    let dir = tempfile::tempdir().unwrap();
+    let o = softpid(
+        &["--set", "joints.friction=abc", "--out", "x.csv"],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains(
+            "--set joints.friction: expected one number for every joint or a list of 10 numbers (links.count), found `abc`"
+        ),
+        "{e}"
+    );
+    assert!(!e.contains("untagged") && !e.contains("variant"), "{e}");
+    rejects(
+        &["--set", "environment.orientation=[1, 2]"],
+        &["--set environment.orientation", "an angle in degrees"],
+    );
 }
 
 #[test]

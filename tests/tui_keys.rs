@@ -223,3 +223,247 @@ fn digits_go_to_all_eight_steps_and_a_click_on_a_candidate_row_selects_it() {
         assert!(format!("{}", t.backend()).contains("Verify"), "{w}×{h}");
     }
 }
+
+fn ctrl(c: char) -> KeyEvent {
+    KeyEvent::new(KeyCode::Char(c), KeyModifiers::CONTROL)
+}
+
+/// Press `k` as the terminal UI does: map it, apply the action.
+fn press(a: &mut App, k: KeyEvent) {
+    if let Some(action) = map_key(a, k) {
+        a.apply(action);
+    }
+}
+
+fn type_keys(a: &mut App, text: &str) {
+    for c in text.chars() {
+        press(a, key(KeyCode::Char(c)));
+    }
+}
+
+fn buffer(a: &App) -> String {
+    a.prompt.as_ref().unwrap().buffer.clone()
+}
+
+fn select_field(a: &mut App, id: softpid::app::FieldId) {
+    let i = a.fields(a.step).iter().position(|f| f.id == id).unwrap();
+    a.apply(Action::Select(i));
+}
+
+#[test]
+fn typing_after_e_replaces_the_old_value_and_the_prompt_edits_as_a_shell_line() {
+    use softpid::app::FieldId;
+    let mut a = app();
+    select_field(&mut a, FieldId::GRAVITY);
+    // `e` opens the prompt on the old value, selected: typing replaces it (not `196.29.8`).
+    press(&mut a, key(KeyCode::Char('e')));
+    assert_eq!(buffer(&a), "196.2");
+    assert!(a.prompt.as_ref().unwrap().selected);
+    type_keys(&mut a, "9.8");
+    assert_eq!(buffer(&a), "9.8");
+    press(&mut a, key(KeyCode::Enter));
+    assert_eq!(a.session.finger.definition.environment.gravity, 9.8);
+
+    // A cursor key first deselects and keeps the old value for editing.
+    press(&mut a, key(KeyCode::Char('e')));
+    press(&mut a, key(KeyCode::End));
+    type_keys(&mut a, "1");
+    assert_eq!(buffer(&a), "9.81");
+    press(&mut a, key(KeyCode::Home));
+    type_keys(&mut a, "1");
+    assert_eq!(buffer(&a), "19.81");
+    press(&mut a, key(KeyCode::Delete));
+    assert_eq!(buffer(&a), "1.81");
+    press(&mut a, ctrl('e'));
+    press(&mut a, key(KeyCode::Backspace));
+    assert_eq!(buffer(&a), "1.8");
+    press(&mut a, ctrl('a'));
+    press(&mut a, ctrl('k'));
+    assert_eq!(buffer(&a), "");
+    type_keys(&mut a, "12.5");
+    press(&mut a, key(KeyCode::Left));
+    press(&mut a, key(KeyCode::Left));
+    // Ctrl-U deletes everything before the cursor.
+    press(&mut a, ctrl('u'));
+    assert_eq!(buffer(&a), ".5");
+    assert_eq!(a.prompt.as_ref().unwrap().cursor(), 0);
+    press(&mut a, key(KeyCode::End));
+    press(&mut a, ctrl('u'));
+    assert_eq!(buffer(&a), "", "Ctrl-U at the end clears the line");
+    type_keys(&mut a, "20");
+    press(&mut a, key(KeyCode::Enter));
+    assert_eq!(a.session.finger.definition.environment.gravity, 20.0);
+
+    // Backspace (or Ctrl-U) on the selected old value deletes all of it.
+    press(&mut a, key(KeyCode::Char('e')));
+    press(&mut a, key(KeyCode::Backspace));
+    assert_eq!(buffer(&a), "");
+    press(&mut a, key(KeyCode::Esc));
+    assert!(a.prompt.is_none());
+    assert_eq!(a.session.finger.definition.environment.gravity, 20.0);
+
+    // Ctrl-W deletes the word before the cursor, back to a space or a `/`.
+    select_field(&mut a, FieldId::FRICTION);
+    press(&mut a, key(KeyCode::Char('e')));
+    press(&mut a, ctrl('u'));
+    assert_eq!(buffer(&a), "", "Ctrl-U on the selection clears it");
+    type_keys(&mut a, "sessions/old/run.json");
+    press(&mut a, ctrl('w'));
+    assert_eq!(buffer(&a), "sessions/old/");
+    press(&mut a, ctrl('w'));
+    assert_eq!(buffer(&a), "sessions/");
+    type_keys(&mut a, "0.1 0.2");
+    press(&mut a, ctrl('w'));
+    assert_eq!(buffer(&a), "sessions/0.1 ");
+    press(&mut a, ctrl('w'));
+    press(&mut a, ctrl('w'));
+    assert_eq!(buffer(&a), "");
+    press(&mut a, ctrl('w'));
+    assert_eq!(buffer(&a), "", "nothing left: no panic");
+    press(&mut a, key(KeyCode::Left));
+    press(&mut a, key(KeyCode::Delete));
+    press(&mut a, key(KeyCode::Backspace));
+    // Multi-byte text: the cursor counts characters.
+    type_keys(&mut a, "ΔR→x");
+    press(&mut a, key(KeyCode::Left));
+    press(&mut a, key(KeyCode::Backspace));
+    assert_eq!(buffer(&a), "ΔRx");
+    press(&mut a, key(KeyCode::Esc));
+}
+
+/// The style of the cell at column `col` of `row`.
+fn style_at(t: &Terminal<TestBackend>, row: u16, col: u16) -> ratatui::style::Style {
+    t.backend().buffer()[(col, row)].style()
+}
+
+fn find(t: &Terminal<TestBackend>, text: &str) -> Option<(u16, u16)> {
+    let b = t.backend().buffer();
+    for y in 0..b.area.height {
+        let line: String = (0..b.area.width).map(|x| b[(x, y)].symbol()).collect();
+        if let Some(byte) = line.find(text) {
+            let col = line[..byte].chars().count() as u16;
+            return Some((col, y));
+        }
+    }
+    None
+}
+
+#[test]
+fn the_prompt_draws_the_selected_old_value_and_the_cursor() {
+    use ratatui::style::Color;
+    use softpid::app::FieldId;
+    let mut a = app();
+    select_field(&mut a, FieldId::GRAVITY);
+    press(&mut a, key(KeyCode::Char('e')));
+    let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
+    t.draw(|f| f.render_widget(&a, f.area())).unwrap();
+    // The prompt's line (the field list shows `196.20`).
+    let (x, y) = find(&t, "196.2 ").unwrap();
+    assert_eq!(style_at(&t, y, x).bg, Some(Color::Cyan), "selected");
+    assert_eq!(style_at(&t, y, x + 4).bg, Some(Color::Cyan));
+    assert_eq!(style_at(&t, y, x + 5).bg, Some(Color::Yellow), "cursor");
+    assert!(format!("{}", t.backend()).contains("type to replace"));
+    // ← deselects: the cursor is on the first character, the rest plain.
+    press(&mut a, key(KeyCode::Left));
+    t.draw(|f| f.render_widget(&a, f.area())).unwrap();
+    let (x, y) = find(&t, "196.2 ").unwrap();
+    assert_eq!(style_at(&t, y, x).bg, Some(Color::Yellow), "cursor on `1`");
+    assert_ne!(style_at(&t, y, x + 1).bg, Some(Color::Cyan));
+    // A line longer than the box scrolls to keep the cursor in view.
+    press(&mut a, key(KeyCode::End));
+    type_keys(&mut a, &"7".repeat(120));
+    type_keys(&mut a, "END");
+    t.draw(|f| f.render_widget(&a, f.area())).unwrap();
+    let (x, y) = find(&t, "END").unwrap();
+    assert_eq!(style_at(&t, y, x + 3).bg, Some(Color::Yellow));
+    for (w, h) in [(40, 12), (60, 16)] {
+        let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
+        t.draw(|f| f.render_widget(&a, f.area())).unwrap();
+        assert!(format!("{}", t.backend()).contains("END"), "{w}×{h}");
+    }
+}
+
+#[test]
+fn the_open_prompt_picks_a_listed_session_with_arrows_and_tab() {
+    use softpid::app::FieldId;
+    use softpid::session::Session;
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("sessions");
+    for name in ["alpha", "beta", "gamma"] {
+        let mut s = Session::default_scenario();
+        s.name = name.into();
+        s.save(dir.join(format!("{name}.json"))).unwrap();
+    }
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let mut a = App::with_assets(root.join("assets/fingers"), dir.clone());
+    a.autosave_enabled = false;
+    a.apply(Action::GoTo(Step::Report));
+    select_field(&mut a, FieldId::OPEN);
+    press(&mut a, key(KeyCode::Enter));
+    assert_eq!(a.session_files.len(), 3);
+    let file = |n: &str| dir.join(format!("{n}.json")).display().to_string();
+    // ↓ picks the first, then the next; ↑ the previous; Tab / Shift-Tab too, wrapping.
+    assert_eq!(map_key(&a, key(KeyCode::Tab)), Some(Action::Down));
+    press(&mut a, key(KeyCode::Down));
+    assert_eq!(buffer(&a), file("alpha"));
+    press(&mut a, key(KeyCode::Down));
+    assert_eq!(buffer(&a), file("beta"));
+    press(&mut a, key(KeyCode::Up));
+    assert_eq!(buffer(&a), file("alpha"));
+    press(&mut a, key(KeyCode::BackTab));
+    assert_eq!(buffer(&a), file("gamma"), "wraps to the last");
+    press(&mut a, key(KeyCode::Tab));
+    assert_eq!(buffer(&a), file("alpha"), "wraps to the first");
+    press(&mut a, key(KeyCode::Tab));
+    assert_eq!(buffer(&a), file("beta"));
+    // The picked one is marked in the listing.
+    let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
+    t.draw(|f| f.render_widget(&a, f.area())).unwrap();
+    let screen = format!("{}", t.backend());
+    assert!(screen.contains("▸ "), "{screen}");
+    let marked = screen.lines().find(|l| l.contains("▸ ")).unwrap();
+    assert!(marked.contains("beta.json"), "{marked}");
+    assert!(screen.contains("↑↓ Tab pick"), "{screen}");
+    // Enter opens the picked one.
+    press(&mut a, key(KeyCode::Enter));
+    assert!(a.prompt.is_none());
+    assert_eq!(a.session.name, "beta", "{:?}", a.status);
+    assert_eq!(
+        a.session_path.as_deref(),
+        Some(dir.join("beta.json").as_path())
+    );
+
+    // Typing a name still works: after the offered folder, or over a picked file.
+    select_field(&mut a, FieldId::OPEN);
+    press(&mut a, key(KeyCode::Enter));
+    assert_eq!(buffer(&a), format!("{}/", dir.display()));
+    type_keys(&mut a, "gamma.json");
+    press(&mut a, key(KeyCode::Enter));
+    assert_eq!(a.session.name, "gamma", "{:?}", a.status);
+    select_field(&mut a, FieldId::OPEN);
+    press(&mut a, key(KeyCode::Enter));
+    press(&mut a, key(KeyCode::Down));
+    press(&mut a, ctrl('w'));
+    type_keys(&mut a, "beta.json");
+    press(&mut a, key(KeyCode::Enter));
+    assert_eq!(a.session.name, "beta", "{:?}", a.status);
+}
+
+#[test]
+fn the_quit_question_offers_save_and_quit() {
+    let mut a = app();
+    a.dirty = true;
+    a.apply(Action::Quit);
+    assert_eq!(
+        map_key(&a, key(KeyCode::Char('s'))),
+        Some(Action::SaveAndQuit)
+    );
+    let mut t = Terminal::new(TestBackend::new(40, 12)).unwrap();
+    t.draw(|f| f.render_widget(&a, f.area())).unwrap();
+    let screen = format!("{}", t.backend());
+    assert!(screen.contains("s save and quit"), "{screen}");
+    // Not in the recovery question.
+    let mut b = app();
+    b.dialog = Some(softpid::app::Dialog::Recover(PathBuf::from("x.json")));
+    assert_eq!(map_key(&b, key(KeyCode::Char('s'))), None);
+}

@@ -1,6 +1,7 @@
 //! What a front end can ask of the app ([`Action`]), and what the app shows besides the
-//! steps: the status line ([`Status`]), a text prompt ([`Prompt`]) and a yes/no
-//! [`Dialog`].
+//! steps: the status line ([`Status`]), a one-line text prompt ([`Prompt`], edited as a
+//! shell line: [`LineEdit`], see [`super::line`]) and a yes/no [`Dialog`] (the quit
+//! question also offers "save and quit").
 //!
 //! Actions carry no units of their own: a typed value is text in the field's units (see
 //! [`super::fields`]), a root-locus gain K is dimensionless or the varied gain's unit.
@@ -19,11 +20,13 @@ pub enum Action {
     NextStep,
     /// Previous step (wraps).
     PrevStep,
-    /// Move the selection up (previous field or table row).
+    /// Move the selection up (previous field or table row; in the Open and Save-as
+    /// prompts, the previous listed session file).
     Up,
-    /// Move the selection down.
+    /// Move the selection down (in the Open and Save-as prompts, the next listed file).
     Down,
-    /// Select the field or table row at this position of the current screen's list.
+    /// Select the field or table row at this position of the current screen's list (in the
+    /// Open and Save-as prompts, the listed session file at this position).
     Select(usize),
     /// Change the selected field by one step: `dir` = ±1, `coarse` for a 10× step.
     Adjust {
@@ -37,10 +40,13 @@ pub enum Action {
     Activate,
     /// Start typing a value for the selected field.
     Edit,
-    /// A typed character for the open prompt.
+    /// A typed character for the open prompt: inserted at the cursor, or replacing the
+    /// selected old value.
     Input(char),
-    /// Delete the last typed character.
+    /// Delete the character before the cursor (or the selected old value).
     Backspace,
+    /// Move the cursor of the open prompt or delete part of its text, as in a shell line.
+    EditLine(LineEdit),
     /// Esc: close the prompt, help or dialog, or cancel the running job.
     Cancel,
     /// Set a field from text, as if typed (rejected with a message when invalid).
@@ -49,6 +55,9 @@ pub enum Action {
     Save,
     /// Quit (asks first when there are unsaved changes).
     Quit,
+    /// Save the session, then quit once it is written (the quit question's third answer);
+    /// a failed save does not quit and says why.
+    SaveAndQuit,
     /// Answer the open yes/no dialog.
     Confirm(bool),
     /// Use this model for the Tune step (e.g. loaded from a model file).
@@ -117,12 +126,39 @@ pub struct Prompt {
     pub title: String,
     /// Typed text.
     pub buffer: String,
+    /// The cursor, in characters from the start of [`Prompt::buffer`] (clamped to its
+    /// length wherever it is used, so a front end may replace the text freely).
+    pub cursor: usize,
+    /// The whole text is selected (a field's old value when the prompt opens): the first
+    /// typed character replaces it, a deleting key removes it, a cursor key deselects it.
+    pub selected: bool,
+}
+
+/// One editing key of a prompt, as in a shell line (readline's emacs keys).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LineEdit {
+    /// ← : one character left.
+    Left,
+    /// → : one character right.
+    Right,
+    /// Home, Ctrl-A: to the start.
+    Home,
+    /// End, Ctrl-E: to the end.
+    End,
+    /// Delete: the character under the cursor.
+    Delete,
+    /// Ctrl-U: everything before the cursor.
+    KillToStart,
+    /// Ctrl-K: everything from the cursor on.
+    KillToEnd,
+    /// Ctrl-W: the word before the cursor (back to a space or `/`).
+    KillWord,
 }
 
 /// A yes/no dialog.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Dialog {
-    /// Quit with unsaved changes?
+    /// Quit with unsaved changes? (Also offers [`Action::SaveAndQuit`].)
     ConfirmQuit,
     /// Recover the session from this autosave or recovery file?
     Recover(PathBuf),

@@ -3,11 +3,21 @@
 //! written back into the app's data. Field edits go to [`super::fields`]; everything a step
 //! does lives in that step's file. After every action on the Tune step, the plant preview
 //! follows the working controller (`super::tune`'s preview: a new one starts when it changed).
+//!
+//! In a prompt, typed characters and [`super::LineEdit`] keys edit its line
+//! ([`super::line`]); in the Open and Save-as prompts ↑/↓ (and [`Action::Select`]) pick a
+//! listed session file into the line. "Save and quit" ([`Action::SaveAndQuit`], the quit
+//! question's third answer) quits when its save job reports the file written; a failed or
+//! cancelled save, or a cancelled Save-as prompt, does not quit and says why.
 
 use std::path::PathBuf;
 use std::time::Duration;
 
-use super::{Action, App, Dialog, JobEvent, JobKind, JobOutput, Level, Prompt, PromptTarget, Step};
+use super::report::Pick;
+use super::{
+    Action, App, Dialog, JobEvent, JobKind, JobOutput, Level, Prompt, PromptTarget, SaveThenQuit,
+    Step,
+};
 
 impl App {
     /// Apply one action. Never blocks: long work is started as a job.
@@ -24,28 +34,24 @@ impl App {
             match action {
                 Action::Confirm(yes) => self.answer(d, yes),
                 Action::Cancel => self.answer(d, false),
+                Action::SaveAndQuit if d == Dialog::ConfirmQuit => {
+                    self.dialog = None;
+                    self.save_and_quit();
+                }
                 Action::Tick => self.poll_jobs(),
                 _ => {}
             }
             return;
         }
-        if self.prompt.is_some() {
+        if let Some(p) = self.prompt.as_mut() {
             match action {
-                Action::Input(c) => {
-                    if let Some(p) = &mut self.prompt {
-                        p.buffer.push(c);
-                    }
-                }
-                Action::Backspace => {
-                    if let Some(p) = &mut self.prompt {
-                        p.buffer.pop();
-                    }
-                }
-                Action::PromptText(text) => {
-                    if let Some(p) = &mut self.prompt {
-                        p.buffer = text;
-                    }
-                }
+                Action::Input(c) => p.insert(c),
+                Action::Backspace => p.backspace(),
+                Action::EditLine(e) => p.edit(e),
+                Action::PromptText(text) => p.set_text(text),
+                Action::Up => self.pick_listed(Pick::Previous),
+                Action::Down => self.pick_listed(Pick::Next),
+                Action::Select(i) => self.pick_listed(Pick::At(i)),
                 Action::Activate => {
                     if let Some(p) = self.prompt.take() {
                         self.submit_prompt(p);
@@ -53,7 +59,12 @@ impl App {
                 }
                 Action::Cancel => {
                     self.prompt = None;
-                    self.say(Level::Info, "cancelled");
+                    if self.save_then_quit == SaveThenQuit::AwaitingPath {
+                        self.save_then_quit = SaveThenQuit::No;
+                        self.say(Level::Info, "not saved, not quitting");
+                    } else {
+                        self.say(Level::Info, "cancelled");
+                    }
                 }
                 Action::Tick => self.poll_jobs(),
                 _ => {}
@@ -103,7 +114,11 @@ impl App {
                     self.say(Level::Error, e.to_string());
                 }
             }
-            Action::Input(_) | Action::Backspace | Action::Confirm(_) | Action::PromptText(_) => {}
+            Action::Input(_)
+            | Action::Backspace
+            | Action::EditLine(_)
+            | Action::Confirm(_)
+            | Action::PromptText(_) => {}
             Action::SetLocusGain(k) => {
                 if let Err(e) = self.set_locus_gain(k) {
                     self.say(Level::Error, e.to_string());
@@ -113,10 +128,16 @@ impl App {
                 let kind = self.jobs.last().map(|j| j.kind);
                 if let Some(k) = kind {
                     self.cancel_job(k);
-                    self.say(Level::Warn, format!("{} cancelled", k.name()));
+                    if k == JobKind::Export && matches!(self.save_then_quit, SaveThenQuit::Job(_)) {
+                        self.save_then_quit = SaveThenQuit::No;
+                        self.say(Level::Warn, "save cancelled: not quitting");
+                    } else {
+                        self.say(Level::Warn, format!("{} cancelled", k.name()));
+                    }
                 }
             }
             Action::Save => self.save(),
+            Action::SaveAndQuit => self.save_and_quit(),
             Action::Quit => {
                 if self.dirty {
                     self.dialog = Some(Dialog::ConfirmQuit);
@@ -192,9 +213,17 @@ impl App {
             PromptTarget::ImportCsv => self.import_csv(&text),
             PromptTarget::SaveAs => {
                 if text.is_empty() {
-                    self.say(Level::Error, "no file given");
+                    if self.save_then_quit == SaveThenQuit::AwaitingPath {
+                        self.save_then_quit = SaveThenQuit::No;
+                        self.say(Level::Error, "no file given: not saved, not quitting");
+                    } else {
+                        self.say(Level::Error, "no file given");
+                    }
                 } else {
                     self.save_to(PathBuf::from(text));
+                    if self.save_then_quit == SaveThenQuit::AwaitingPath {
+                        self.await_save_then_quit();
+                    }
                 }
             }
             PromptTarget::Open => self.open(&text),
@@ -283,11 +312,28 @@ impl App {
             JobEvent::Partial(out) => self.job_output(kind, out, false),
             JobEvent::Done(out) => {
                 self.jobs.remove(pos);
+                let saved = matches!(out, JobOutput::Saved(..));
                 self.job_output(kind, out, true);
+                if self.save_then_quit == SaveThenQuit::Job(id) {
+                    self.save_then_quit = SaveThenQuit::No;
+                    if saved && !self.dirty {
+                        self.should_quit = true;
+                    } else {
+                        self.say(
+                            Level::Warn,
+                            "the session changed while it was saved: not quitting",
+                        );
+                    }
+                }
             }
             JobEvent::Failed(msg) => {
                 self.jobs.remove(pos);
-                self.say(Level::Error, format!("{} failed: {msg}", kind.name()));
+                if self.save_then_quit == SaveThenQuit::Job(id) {
+                    self.save_then_quit = SaveThenQuit::No;
+                    self.say(Level::Error, format!("{msg}; not quitting"));
+                } else {
+                    self.say(Level::Error, format!("{} failed: {msg}", kind.name()));
+                }
             }
         }
     }
@@ -314,7 +360,7 @@ impl App {
                 self.tune.cfg.ki = gains.ki;
                 self.tune.cfg.kd = gains.kd;
                 self.tune.method = super::GainSource::Optimise;
-                self.tradeoff = tradeoff;
+                self.set_tradeoff(tradeoff);
                 self.refresh_tune(false);
                 self.invalidate_from(Step::Tune);
                 self.say(
@@ -342,10 +388,15 @@ impl App {
             (JobKind::Identify, JobOutput::Model(n, m)) => self.model_chosen(n, *m),
             (JobKind::Verify, JobOutput::Verification(v)) => self.verification_done(*v),
             (JobKind::Simulate | JobKind::Sweep, JobOutput::Sim(o)) => self.sim_output(o),
-            (_, JobOutput::Written(files)) => {
+            (_, JobOutput::Written(files, resaved)) => {
                 let shown: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
                 self.say(Level::Info, format!("written {}", shown.join(", ")));
-                self.exports.extend(shown);
+                for f in &shown {
+                    if !self.exports.contains(f) {
+                        self.exports.push(f.clone());
+                    }
+                }
+                self.exports_written(&shown, resaved);
                 self.done[Step::Report.index()] = true;
             }
             (_, JobOutput::Saved(p, generation)) => {

@@ -3,14 +3,16 @@
 //! spectrum in dB, design warnings), running it on the finger as a job, or importing a
 //! dataset CSV instead.
 //!
-//! An edit goes through `PrbsDesign::validate`; the hold must be a whole multiple of the
-//! sample time. Choosing an MLS sets the duration to one period of the sequence. Every later
+//! An edit goes through `PrbsDesign::validate`, its refusals reworded for the screen (the
+//! fields by their labels, `low level`, not the struct's `low`); the hold must be a whole
+//! multiple of the sample time. Choosing an MLS sets the duration to one period of the sequence. Every later
 //! step is stale after an edit.
 
 use super::fields::{Bounds, Choice, FieldDef, FieldId, Number, names};
 use super::{App, AppError, JobKind, JobOutput, Level, Prompt, PromptTarget, Step};
 use crate::experiment::{
-    CheckParams, Dataset, DesignWarning, PrbsDesign, PrbsKind, Spectrum, check_design, welch,
+    CheckParams, Dataset, DesignError, DesignWarning, PrbsDesign, PrbsKind, Spectrum, check_design,
+    welch,
 };
 
 /// The Experiment step's derived view (the design preview).
@@ -87,11 +89,76 @@ impl FieldId {
     pub const IMPORT_CSV: FieldId = FieldId::new("experiment.import");
 }
 
-/// The design with one change, validated, then in use.
-fn edit_design(app: &mut App, edit: impl FnOnce(&mut PrbsDesign)) -> Result<(), AppError> {
+/// The label of a design field (as [`DesignError`] names it) on the screen.
+fn design_label(field: &str) -> &str {
+    match field {
+        "low" => "low level",
+        "high" => "high level",
+        "warmup" => "warm-up",
+        "warmup_level" => "warm-up level",
+        "ts" => "sample time",
+        "register_length" => "register n",
+        other => other,
+    }
+}
+
+/// A design refusal in the screen's words, for an edit of the design field `edited` (the
+/// field machinery puts its label in front; another field is named by its label).
+fn design_refusal(e: DesignError, edited: &str) -> AppError {
+    let named = |field: &str, value: String| {
+        if field == edited {
+            value
+        } else {
+            format!("{} = {value}", design_label(field))
+        }
+    };
+    AppError::rejected(match e {
+        DesignError::NotFinite { field, value } => {
+            format!(
+                "{} is not a finite number",
+                named(field, format!("{value}"))
+            )
+        }
+        DesignError::NotPositive { field, value } => {
+            format!("{} must be positive", named(field, format!("{value} s")))
+        }
+        DesignError::Negative { field, value } => {
+            format!(
+                "{} must not be negative",
+                named(field, format!("{value} s"))
+            )
+        }
+        DesignError::NotMultipleOfTs { field, value, ts } => format!(
+            "{} is not a whole multiple of the sample time {ts} s",
+            named(field, format!("{value} s"))
+        ),
+        DesignError::LevelsNotOrdered { low, high } => match edited {
+            "low" => format!("expected a number below the high level {high}, found {low}"),
+            "high" => format!("expected a number above the low level {low}, found {high}"),
+            _ => format!("the low level {low} must be below the high level {high}"),
+        },
+        DesignError::RegisterLength(n) => {
+            format!(
+                "{} must be between 2 and 31",
+                named("register_length", format!("{n}"))
+            )
+        }
+        DesignError::TooManySamples { samples, max } => format!(
+            "the design would have {samples} samples; at most {max} are allowed (shorten the duration)"
+        ),
+    })
+}
+
+/// The design with one change to the field `edited` (as [`DesignError`] names it),
+/// validated, then in use.
+fn edit_design(
+    app: &mut App,
+    edited: &str,
+    edit: impl FnOnce(&mut PrbsDesign),
+) -> Result<(), AppError> {
     let mut d = app.session.experiment.design.clone();
     edit(&mut d);
-    d.validate()?;
+    d.validate().map_err(|e| design_refusal(e, edited))?;
     app.session.experiment.design = d;
     app.refresh_experiment();
     app.invalidate_from(Step::Experiment);
@@ -106,7 +173,7 @@ macro_rules! design_number {
             $label,
             Number::new(
                 |a| Some(a.session.experiment.design.$field),
-                |a, v| edit_design(a, |d| d.$field = v),
+                |a, v| edit_design(a, stringify!($field), |d| d.$field = v),
             )
             .bounds($bounds)
             .linear(0.5, 5.0)
@@ -130,7 +197,7 @@ pub(super) static FIELDS: &[FieldDef] = &[
             },
             |a, i| {
                 let seed = a.session.experiment.design.seed().unwrap_or(1);
-                edit_design(a, |d| {
+                edit_design(a, "kind", |d| {
                     d.kind = if i == 0 {
                         PrbsKind::Random { seed }
                     } else {
@@ -164,7 +231,7 @@ pub(super) static FIELDS: &[FieldDef] = &[
                         "{v} s is not a whole multiple of the sample time {ts} s"
                     )));
                 }
-                edit_design(a, |d| d.hold = k * ts)
+                edit_design(a, "hold", |d| d.hold = k * ts)
             },
         )
         .bounds(Bounds::above(0.0))
@@ -204,7 +271,7 @@ pub(super) static FIELDS: &[FieldDef] = &[
                 })
             },
             |a, v| {
-                edit_design(a, |d| match &mut d.kind {
+                edit_design(a, "register_length", |d| match &mut d.kind {
                     PrbsKind::Random { seed } => *seed = v as u64,
                     PrbsKind::Mls { register_length } => {
                         *register_length = v as u32;
@@ -227,11 +294,11 @@ pub(super) static FIELDS: &[FieldDef] = &[
         Ok(())
     }),
     FieldDef::button(FieldId::IMPORT_CSV, "[ Import CSV… ]", |a| {
-        a.prompt = Some(Prompt {
-            target: PromptTarget::ImportCsv,
-            title: "import dataset CSV (path):".into(),
-            buffer: String::new(),
-        });
+        a.prompt = Some(Prompt::new(
+            PromptTarget::ImportCsv,
+            "import dataset CSV (path):",
+            "",
+        ));
         Ok(())
     }),
 ];

@@ -14,7 +14,10 @@
 //! units (SoMo's, world scale X; see README "Fingers"), PRBS levels in actuation units and
 //! times in s, PID gains of the parallel form. A value that does not parse, is out of its
 //! bounds, or that the core rejects is never applied: the setter's [`AppError`] names the
-//! field.
+//! field by its label and says what the field takes ("hold: `abc` is not a number; give a
+//! number > 0"). Typing opens a prompt with the old value selected, so the first typed
+//! character replaces it ([`super::Prompt::preselected`]). A number may take typed text of
+//! its own besides one number ([`Number::text`]: the finger's per-joint lists).
 
 use super::{App, AppError, Level, Prompt, PromptTarget, Step};
 
@@ -118,7 +121,8 @@ impl Bounds {
         }
     }
 
-    fn admits(&self, v: f64) -> bool {
+    /// `v` is one of the values.
+    pub fn admits(&self, v: f64) -> bool {
         let above_min = if self.min_exclusive {
             v > self.min
         } else {
@@ -128,7 +132,7 @@ impl Bounds {
     }
 
     /// "a whole number ≥ 1", "a number in [0.1, 1]", "a number > 0", …
-    fn describe(&self) -> String {
+    pub fn describe(&self) -> String {
         let what = if self.whole {
             "a whole number"
         } else {
@@ -161,6 +165,9 @@ impl Bounds {
 
 /// What a button (or a choice's Enter) runs.
 pub type Run = fn(&mut App) -> Result<(), AppError>;
+
+/// Stores a number field's typed text itself (see [`Number::text`]).
+pub type SetText = fn(&mut App, &str) -> Result<(), AppError>;
 
 /// What one ←/→ press does to a number.
 #[derive(Debug, Clone, Copy)]
@@ -219,6 +226,11 @@ pub struct Number {
     pub unit: &'static str,
     /// Why the field does not apply now (`None`: it does).
     pub inactive: fn(&App) -> Option<String>,
+    /// Typed text is parsed and stored by this instead of as one number within the bounds
+    /// (the finger's per-joint values: one number or a list); `None`: one number.
+    pub text: Option<SetText>,
+    /// The text the typing prompt opens with (`None`: the value at full precision).
+    pub raw: Option<fn(&App) -> Option<String>>,
 }
 
 impl Number {
@@ -240,7 +252,17 @@ impl Number {
             prec: 2,
             unit: "",
             inactive: always_applies,
+            text: None,
+            raw: None,
         }
+    }
+
+    /// Typed text is stored by `set_text` (which checks it itself), and the prompt opens
+    /// with `raw`'s text.
+    pub const fn text(mut self, set_text: SetText, raw: fn(&App) -> Option<String>) -> Self {
+        self.text = Some(set_text);
+        self.raw = Some(raw);
+        self
     }
 
     /// Values the field takes.
@@ -456,7 +478,8 @@ impl FieldDef {
                     } else {
                         format!("{v:.p$} {}", n.unit)
                     };
-                    (shown, format!("{v}"))
+                    let raw = n.raw.and_then(|f| f(app)).unwrap_or_else(|| format!("{v}"));
+                    (shown, raw)
                 }
                 None => ("—".into(), String::new()),
             },
@@ -505,14 +528,29 @@ pub fn field_def(id: FieldId) -> Option<&'static FieldDef> {
         .find(|d| d.id == id)
 }
 
-fn parse_number(text: &str) -> Result<f64, AppError> {
-    let v: f64 = text
-        .trim()
+/// One number, within `bounds`; the refusal says what the field takes.
+fn parse_number(text: &str, bounds: &Bounds) -> Result<f64, AppError> {
+    let t = text.trim();
+    let allowed = if *bounds == Bounds::ANY {
+        String::new()
+    } else {
+        format!("; give {}", bounds.describe())
+    };
+    if t.is_empty() {
+        return Err(AppError::rejected(format!("no value given{allowed}")));
+    }
+    let v: f64 = t
         .parse()
-        .map_err(|_| AppError::rejected(format!("`{text}` is not a number")))?;
+        .map_err(|_| AppError::rejected(format!("`{t}` is not a number{allowed}")))?;
     if !v.is_finite() {
         return Err(AppError::rejected(format!(
-            "`{text}` is not a finite number"
+            "`{t}` is not a finite number{allowed}"
+        )));
+    }
+    if !bounds.admits(v) {
+        return Err(AppError::rejected(format!(
+            "expected {}, found {t}",
+            bounds.describe()
         )));
     }
     Ok(v)
@@ -632,17 +670,10 @@ impl App {
                 if let Some(why) = (n.inactive)(self) {
                     return Err(AppError::Rejected(why));
                 }
-                parse_number(text).and_then(|v| {
-                    if n.bounds.admits(v) {
-                        (n.set)(self, v)
-                    } else {
-                        Err(AppError::rejected(format!(
-                            "expected {}, found {}",
-                            n.bounds.describe(),
-                            text.trim()
-                        )))
-                    }
-                })
+                match n.text {
+                    Some(set_text) => set_text(self, text),
+                    None => parse_number(text, &n.bounds).and_then(|v| (n.set)(self, v)),
+                }
             }
             Editor::Choice(c) => {
                 let t = text.trim();
@@ -673,11 +704,11 @@ impl App {
             return;
         }
         let row = def.row(self);
-        self.prompt = Some(Prompt {
-            target: PromptTarget::Field(def.id),
-            title: format!("{} =", row.label),
-            buffer: row.raw,
-        });
+        self.prompt = Some(Prompt::preselected(
+            PromptTarget::Field(def.id),
+            format!("{} =", row.label),
+            row.raw,
+        ));
     }
 
     /// Start typing a value for the selected field (numbers only).

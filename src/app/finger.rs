@@ -3,16 +3,19 @@
 //! static map (ΔR in cm at equilibrium against u) and modal frequencies (Hz).
 //!
 //! Finger fields are in the definition's simulation units (SoMo's, world scale X; see README
-//! "Fingers"): stiffness and friction per joint (one value for all joints; the mean is shown
-//! for per-joint lists), masses in kg, noise std in cm. An edit goes through
-//! `FingerDef::set` (the same validation as a TOML file), then every later step is stale.
+//! "Fingers"): stiffness and friction per joint (one value for all joints, or a list of one
+//! per joint typed as `0.3, 0.4, …`; the mean is shown for a list, and ←/→ scale the whole
+//! list), masses in kg, noise std in cm. An edit goes through `FingerDef::set` (the same
+//! validation as a TOML file), then every later step is stale. Its refusals are reworded for
+//! the screen: the field is named by its label (`friction`, not `joints.friction`) and the
+//! sentence says what the field takes, never the CLI's `--set` wording.
 
 use std::path::PathBuf;
 
 use super::fields::{Bounds, FieldDef, FieldId, Number};
 use super::{App, AppError, Level, Step, geometry};
 use crate::plant::chain::Chain;
-use crate::plant::{FingerDef, PerJoint};
+use crate::plant::{FingerDef, FingerError, PerJoint};
 
 /// One finger definition the Finger step offers.
 #[derive(Debug, Clone, PartialEq)]
@@ -72,6 +75,35 @@ impl FieldId {
     pub const USE_FINGER: FieldId = FieldId::new("finger.use");
 }
 
+/// Labels of the Finger step's fields (also how their refusals name them).
+const LINKS_LABEL: &str = "links N";
+const STIFFNESS_LABEL: &str = "stiffness k";
+const MASS_LABEL: &str = "link mass";
+const FRICTION_LABEL: &str = "friction";
+const GRAVITY_LABEL: &str = "gravity";
+const TIP_MASS_LABEL: &str = "tip mass";
+const NOISE_LABEL: &str = "noise std";
+
+/// The definition's keys the Finger step edits, with their labels.
+const KEYS: &[(&str, &str)] = &[
+    ("links.count", LINKS_LABEL),
+    ("joints.stiffness", STIFFNESS_LABEL),
+    ("links.mass", MASS_LABEL),
+    ("joints.friction", FRICTION_LABEL),
+    ("environment.gravity", GRAVITY_LABEL),
+    ("tip.mass", TIP_MASS_LABEL),
+    ("measurement.noise_std", NOISE_LABEL),
+];
+
+/// How a refusal names the definition's `key`: its label when the step shows it, else the
+/// key as the definition file spells it.
+fn name_of_key(key: &str) -> String {
+    KEYS.iter().find(|(k, _)| *k == key).map_or_else(
+        || format!("`{key}` of the definition"),
+        |(_, l)| (*l).to_string(),
+    )
+}
+
 fn per_joint(p: &PerJoint) -> f64 {
     match p {
         PerJoint::All(v) => *v,
@@ -79,14 +111,189 @@ fn per_joint(p: &PerJoint) -> f64 {
     }
 }
 
-/// Set one key of the finger definition (`FingerDef::set`, the TOML file's validation).
+/// The per-joint value as typed text: one number, or the list `a, b, …`.
+fn per_joint_text(p: &PerJoint) -> String {
+    match p {
+        PerJoint::All(v) => format!("{v}"),
+        PerJoint::Each(v) => v
+            .iter()
+            .map(|x| format!("{x}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+    }
+}
+
+/// A per-joint value as a TOML value.
+fn per_joint_toml(values: &[f64]) -> String {
+    match values {
+        [v] => format!("{v:?}"),
+        _ => format!(
+            "[{}]",
+            values
+                .iter()
+                .map(|v| format!("{v:?}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+/// A finger refusal reworded for the field that edits `key`: the definition's dotted names
+/// become the labels the screen shows (the caller's field adds its own label in front).
+fn refusal(e: FingerError, key: &str, def: &FingerDef) -> AppError {
+    match e {
+        FingerError::Field { field, msg, .. } => {
+            let (base, joint) = match field.split_once('[') {
+                Some((b, rest)) => (
+                    b.to_string(),
+                    rest.trim_end_matches(']').parse::<usize>().ok(),
+                ),
+                None => (field.clone(), None),
+            };
+            let is_list = |k: &str| {
+                let j = &def.joints;
+                let p = match k {
+                    "joints.stiffness" => &j.stiffness,
+                    "joints.friction" => &j.friction,
+                    "joints.neutral_angle" => &j.neutral_angle,
+                    "joints.viscous_damping" => &j.viscous_damping,
+                    _ => return false,
+                };
+                matches!(p, PerJoint::Each(_))
+            };
+            let at = match joint {
+                Some(i) if is_list(&base) => format!(" at joint {}", i + 1),
+                _ => String::new(),
+            };
+            if base == key {
+                AppError::rejected(format!("{msg}{at}"))
+            } else {
+                AppError::rejected(format!("{}{at}: {msg}", name_of_key(&base)))
+            }
+        }
+        FingerError::Override { msg, .. } => AppError::rejected(msg),
+        e => AppError::from(e),
+    }
+}
+
+/// Set one key of the finger definition (`FingerDef::set`, the TOML file's validation) to a
+/// TOML value; refusals are worded for the screen.
 fn set_key(app: &mut App, key: &str, value: String) -> Result<(), AppError> {
     let mut def = app.session.finger.definition.clone();
-    def.set(key, &value)?;
+    if let Err(e) = def.set(key, &value) {
+        return Err(refusal(e, key, &def));
+    }
     app.session.finger.definition = def;
     app.finger_changed();
-    app.say(Level::Info, format!("{key} = {value}"));
+    app.say(Level::Info, format!("{} = {value}", name_of_key(key)));
     Ok(())
+}
+
+/// Store a per-joint value (one for every joint, or one per joint); the status line shows
+/// it as typed (`friction = 0.1, 0.2, …`).
+fn set_per_joint(app: &mut App, key: &str, values: &[f64]) -> Result<(), AppError> {
+    set_key(app, key, per_joint_toml(values))?;
+    let shown = values
+        .iter()
+        .map(|v| format!("{v}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    app.say(Level::Info, format!("{} = {shown}", name_of_key(key)));
+    Ok(())
+}
+
+/// ←/→ on a per-joint value (`joints.stiffness` or `joints.friction`): one value is set; a
+/// list is scaled to the new mean, so it keeps its shape.
+fn step_per_joint(app: &mut App, key: &str, v: f64) -> Result<(), AppError> {
+    let j = &app.session.finger.definition.joints;
+    let cur = if key == "joints.stiffness" {
+        &j.stiffness
+    } else {
+        &j.friction
+    };
+    let mean = per_joint(cur);
+    let values = match cur {
+        PerJoint::Each(list) if mean != 0.0 => list.iter().map(|x| x * v / mean).collect(),
+        _ => vec![v],
+    };
+    set_per_joint(app, key, &values)
+}
+
+/// Typed text of a per-joint field: one value for every joint, or a list of one per joint
+/// (`0.3, 0.4, …`, brackets optional), each within `bounds`.
+fn type_per_joint(app: &mut App, key: &str, text: &str, bounds: Bounds) -> Result<(), AppError> {
+    let n = app.session.finger.definition.links.count;
+    let allowed = format!("give one value for every joint or a list of {n} values");
+    let t = text.trim();
+    let inner = t
+        .strip_prefix('[')
+        .and_then(|x| x.strip_suffix(']'))
+        .unwrap_or(t);
+    let items: Vec<&str> = inner
+        .split(|c: char| c == ',' || c == ';' || c.is_whitespace())
+        .filter(|s| !s.is_empty())
+        .collect();
+    if items.is_empty() {
+        return Err(AppError::rejected(format!("no value given; {allowed}")));
+    }
+    let mut values = Vec::with_capacity(items.len());
+    for it in &items {
+        let v: f64 = it
+            .parse()
+            .map_err(|_| AppError::rejected(format!("`{it}` is not a number; {allowed}")))?;
+        if !v.is_finite() {
+            return Err(AppError::rejected(format!(
+                "`{it}` is not a finite number; {allowed}"
+            )));
+        }
+        values.push(v);
+    }
+    if values.len() != 1 && values.len() != n {
+        return Err(AppError::rejected(format!(
+            "{} values for {n} joints; {allowed}",
+            values.len()
+        )));
+    }
+    for (i, v) in values.iter().enumerate() {
+        if !bounds.admits(*v) {
+            let at = if values.len() == 1 {
+                String::new()
+            } else {
+                format!(" at joint {}", i + 1)
+            };
+            return Err(AppError::rejected(format!(
+                "expected {}, found {v}{at}",
+                bounds.describe()
+            )));
+        }
+    }
+    set_per_joint(app, key, &values)
+}
+
+/// The bounds of the stiffness and friction fields (also checked per joint of a list).
+const STIFFNESS_BOUNDS: Bounds = Bounds::above(0.0);
+const FRICTION_BOUNDS: Bounds = Bounds::at_least(0.0);
+
+/// The number of links: refused first when a per-joint list would no longer fit.
+fn set_links(app: &mut App, n: usize) -> Result<(), AppError> {
+    let j = &app.session.finger.definition.joints;
+    for (key, p) in [
+        ("joints.stiffness", &j.stiffness),
+        ("joints.friction", &j.friction),
+        ("joints.neutral_angle", &j.neutral_angle),
+        ("joints.viscous_damping", &j.viscous_damping),
+    ] {
+        if let PerJoint::Each(list) = p
+            && list.len() != n
+        {
+            return Err(AppError::rejected(format!(
+                "{} is a list of {} values, one per joint; give it one value or a list of {n} first",
+                name_of_key(key),
+                list.len()
+            )));
+        }
+    }
+    set_key(app, "links.count", format!("{n}"))
 }
 
 /// The Finger step's fields.
@@ -102,52 +309,64 @@ pub(super) static FIELDS: &[FieldDef] = &[
     ),
     FieldDef::number(
         FieldId::LINKS,
-        "links N",
+        LINKS_LABEL,
         Number::new(
             |a| Some(a.session.finger.definition.links.count as f64),
-            |a, v| set_key(a, "links.count", format!("{}", v as i64)),
+            |a, v| set_links(a, v as usize),
         )
-        .bounds(Bounds::whole(1.0, f64::INFINITY))
+        .bounds(Bounds::whole(1.0, 200.0))
         .linear(1.0, 5.0)
         .prec(0),
     ),
     FieldDef::number(
         FieldId::STIFFNESS,
-        "stiffness k",
+        STIFFNESS_LABEL,
         Number::new(
             |a| Some(per_joint(&a.session.finger.definition.joints.stiffness)),
-            |a, v| set_key(a, "joints.stiffness", format!("{v:?}")),
+            |a, v| step_per_joint(a, "joints.stiffness", v),
         )
-        .bounds(Bounds::at_least(0.0))
+        .text(
+            |a, t| type_per_joint(a, "joints.stiffness", t, STIFFNESS_BOUNDS),
+            |a| {
+                Some(per_joint_text(
+                    &a.session.finger.definition.joints.stiffness,
+                ))
+            },
+        )
+        .bounds(STIFFNESS_BOUNDS)
         .relative(1.0)
         .prec(3),
     ),
     FieldDef::number(
         FieldId::MASS,
-        "link mass",
+        MASS_LABEL,
         Number::new(
             |a| Some(a.session.finger.definition.links.mass),
             |a, v| set_key(a, "links.mass", format!("{v:?}")),
         )
-        .bounds(Bounds::at_least(0.0))
+        .bounds(Bounds::above(0.0))
         .relative(0.001)
         .prec(4)
         .unit("kg"),
     ),
     FieldDef::number(
         FieldId::FRICTION,
-        "friction",
+        FRICTION_LABEL,
         Number::new(
             |a| Some(per_joint(&a.session.finger.definition.joints.friction)),
-            |a, v| set_key(a, "joints.friction", format!("{v:?}")),
+            |a, v| step_per_joint(a, "joints.friction", v),
         )
-        .bounds(Bounds::at_least(0.0))
+        .text(
+            |a, t| type_per_joint(a, "joints.friction", t, FRICTION_BOUNDS),
+            |a| Some(per_joint_text(&a.session.finger.definition.joints.friction)),
+        )
+        .bounds(FRICTION_BOUNDS)
         .relative(0.01)
         .prec(3),
     ),
     FieldDef::number(
         FieldId::GRAVITY,
-        "gravity",
+        GRAVITY_LABEL,
         Number::new(
             |a| Some(a.session.finger.definition.environment.gravity),
             |a, v| set_key(a, "environment.gravity", format!("{v:?}")),
@@ -157,7 +376,7 @@ pub(super) static FIELDS: &[FieldDef] = &[
     ),
     FieldDef::number(
         FieldId::TIP_MASS,
-        "tip mass",
+        TIP_MASS_LABEL,
         Number::new(
             |a| Some(a.session.finger.definition.tip.mass),
             |a, v| set_key(a, "tip.mass", format!("{v:?}")),
@@ -169,7 +388,7 @@ pub(super) static FIELDS: &[FieldDef] = &[
     ),
     FieldDef::number(
         FieldId::NOISE,
-        "noise std",
+        NOISE_LABEL,
         Number::new(
             |a| Some(a.session.finger.definition.measurement.noise_std),
             |a, v| set_key(a, "measurement.noise_std", format!("{v:?}")),

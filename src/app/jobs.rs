@@ -50,8 +50,9 @@ pub enum JobOutput {
     Verification(Box<crate::sim::Verification>),
     /// The Tune step's plant preview of one controller.
     PlantPreview(Box<super::tune::PreviewOutput>),
-    /// Files were written (report, C source).
-    Written(Vec<PathBuf>),
+    /// Files were written (report, C source); and, when the session's file was up to date,
+    /// that file re-saved with the export recorded, and the edit generation saved.
+    Written(Vec<PathBuf>, Option<(PathBuf, u64)>),
     /// The session was saved to this file; the number is the edit generation saved.
     Saved(PathBuf, u64),
 }

@@ -13,7 +13,8 @@
 //! One room per step: each step's file declares its fields (see [`fields`]), its actions and
 //! its refresh — [`finger`], [`experiment`], [`identify`], [`validate`], [`tune`],
 //! [`verify`], [`simulate`], [`report`]; [`action`] holds what front ends send, `dispatch`
-//! routes actions and job messages, [`error`] the one error type.
+//! routes actions and job messages, [`error`] the one error type, [`line`] the prompt's
+//! one-line editor.
 //!
 //! Units follow docs/architecture.md §3: ts in s, u in actuation units, y = ΔR in cm, gains of the
 //! parallel PID C(z) = kp + ki·Ts/(z−1) + kd·(z−1)/Ts. No UI toolkit types appear here.
@@ -27,6 +28,7 @@ pub mod finger;
 pub mod geometry;
 pub mod identify;
 pub mod jobs;
+pub mod line;
 pub mod report;
 pub mod simulate;
 pub mod text;
@@ -43,7 +45,7 @@ use crate::session::{Autosave, Session, TuningMethod};
 /// File name of the autosave (and crash-recovery) file inside the sessions folder.
 pub const AUTOSAVE_FILE: &str = ".autosave.json";
 
-pub use action::{Action, Dialog, Level, Prompt, PromptTarget, Status};
+pub use action::{Action, Dialog, Level, LineEdit, Prompt, PromptTarget, Status};
 pub use error::AppError;
 pub use experiment::{DatasetView, ExperimentView};
 pub use fields::{Field, FieldId, FieldKind};
@@ -163,7 +165,8 @@ pub struct App {
     pub tune: TuneSettings,
     /// Tune view (None without a model).
     pub tune_view: Option<TuneView>,
-    /// Optimiser trade-off curve (Ms bound, model ramp RMSE).
+    /// Optimiser trade-off curve (Ms bound, model ramp RMSE), as stored in the session's
+    /// `controller.tradeoff` (rebuilt from it when a session opens).
     pub tradeoff: Vec<(f64, Option<f64>)>,
     /// The Tune step's plant preview: the working controller on the nominal finger (None
     /// until the Tune step first asks for it).
@@ -174,7 +177,8 @@ pub struct App {
     pub sessions_dir: PathBuf,
     /// Running jobs (one per kind; the plant preview has its own slot).
     pub jobs: Vec<RunningJob>,
-    /// Files exported in this run (report, C controller), for the Report step.
+    /// Files exported (report, C controller), for the Report step: those of this run, after
+    /// those the opened session records (`report.exported`).
     pub exports: Vec<String>,
     /// Counts edits, so a save that finishes after a later edit leaves the app dirty.
     pub generation: u64,
@@ -183,7 +187,20 @@ pub struct App {
     /// The plant preview's job, apart from [`App::jobs`]: not listed with them, not cancelled
     /// by Esc, never cancelling them.
     preview_job: Option<RunningJob>,
+    /// Quit once this save is written ("save and quit").
+    save_then_quit: SaveThenQuit,
     next_job: u64,
+}
+
+/// Where a "save and quit" stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum SaveThenQuit {
+    /// Not asked for.
+    No,
+    /// The Save-as prompt is open (the session has no file yet).
+    AwaitingPath,
+    /// The save job with this id runs.
+    Job(u64),
 }
 
 impl App {
@@ -267,6 +284,7 @@ impl App {
             generation: 0,
             waker: Waker::default(),
             preview_job: None,
+            save_then_quit: SaveThenQuit::No,
             next_job: 1,
         };
         app.load_session_state();
@@ -322,6 +340,15 @@ impl App {
         self.done[Step::Validate.index()] = s.identification.model.is_some();
         self.done[Step::Tune.index()] = ctl.result.as_ref().is_some_and(|r| r.stable);
         self.done[Step::Simulate.index()] = s.simulation.result.is_some();
+        // Report: the session records files exported from it as it is.
+        self.done[Step::Report.index()] = !s.report.exported.is_empty();
+        self.exports = s.report.exported.clone();
+        self.tradeoff = s
+            .controller
+            .tradeoff
+            .iter()
+            .map(|p| (p.ms_max, p.ramp_rmse))
+            .collect();
         self.sim = s
             .simulation
             .result
@@ -417,6 +444,8 @@ impl App {
             // The adoption's verdict was about the finger the table ran on.
             self.session.verification.adopted = None;
         }
+        // Files exported before the edit no longer show the session.
+        self.session.report.exported.clear();
         self.dirty = true;
         self.generation += 1;
     }

@@ -4,13 +4,18 @@
 //!
 //! Files go through [`crate::session`] (atomic write, `.bak`, validated load). Saving runs
 //! as a background job on a snapshot of the session; opening and the autosave are a few
-//! milliseconds of JSON and run inline.
+//! milliseconds of JSON and run inline. "Save and quit" saves, then quits once the file is
+//! written (see `dispatch`).
+//!
+//! An export is recorded in the session (`report.exported`, cleared by any later edit), so a
+//! reopened session shows the Report step's ✓ and its exported files; when the session's file
+//! is up to date, the export job re-saves it with the record, so it stays up to date.
 
 use std::path::{Path, PathBuf};
 
 use super::fields::{FieldDef, FieldId};
-use super::{App, AppError, Dialog, JobKind, JobOutput, Level, Prompt, PromptTarget};
-use crate::session::Session;
+use super::{App, AppError, Dialog, JobKind, JobOutput, Level, Prompt, PromptTarget, SaveThenQuit};
+use crate::session::{ReportStep, Session};
 
 impl FieldId {
     /// Button: save the session.
@@ -40,25 +45,65 @@ pub(super) static FIELDS: &[FieldDef] = &[
         Ok(())
     }),
     FieldDef::button(FieldId::EXPORT_REPORT, "[ Export report… ]", |a| {
-        a.prompt = Some(Prompt {
-            target: PromptTarget::ExportReport,
-            title: "export the report into folder:".into(),
-            buffer: "report".into(),
-        });
+        a.prompt = Some(Prompt::new(
+            PromptTarget::ExportReport,
+            "export the report into folder:",
+            "report",
+        ));
         Ok(())
     }),
     FieldDef::button(FieldId::EXPORT_C, "[ Export C controller… ]", |a| {
         if a.session.controller.result.is_none() {
             return Err(AppError::NotReady("no controller yet: tune one in step 5"));
         }
-        a.prompt = Some(Prompt {
-            target: PromptTarget::ExportC,
-            title: "export the C controller to file:".into(),
-            buffer: "softpid_controller.c".into(),
-        });
+        a.prompt = Some(Prompt::new(
+            PromptTarget::ExportC,
+            "export the C controller to file:",
+            "softpid_controller.c",
+        ));
         Ok(())
     }),
 ];
+
+/// Which listed session file a prompt's ↑/↓ (or a click) picks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Pick {
+    /// The one after the current (the first when none is current).
+    Next,
+    /// The one before the current (the last when none is current).
+    Previous,
+    /// This position of the list.
+    At(usize),
+}
+
+/// Add `files` (as shown) to the session's record of exports, each once.
+fn record_exports(report: &mut ReportStep, files: &[String]) {
+    for f in files {
+        if !report.exported.contains(f) {
+            report.exported.push(f.clone());
+        }
+    }
+}
+
+/// In an export job: save `snapshot` with `files` recorded to `resave`'s file, if any.
+fn resave_with_exports(
+    mut snapshot: Session,
+    files: &[PathBuf],
+    resave: Option<(PathBuf, u64)>,
+) -> Result<Option<(PathBuf, u64)>, AppError> {
+    let Some((path, generation)) = resave else {
+        return Ok(None);
+    };
+    let shown: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
+    record_exports(&mut snapshot.report, &shown);
+    snapshot.save(&path).map_err(|e| {
+        AppError::failed(
+            format!("written, but cannot record it in {}", path.display()),
+            e,
+        )
+    })?;
+    Ok(Some((path, generation)))
+}
 
 impl App {
     /// Save now: to the session's file, or ask for a path when it has none.
@@ -76,21 +121,86 @@ impl App {
             crate::session::store::file_stem(&self.session.name)
         ));
         self.refresh_session_files();
-        self.prompt = Some(Prompt {
-            target: PromptTarget::SaveAs,
-            title: "save session as (path):".into(),
-            buffer: default.display().to_string(),
-        });
+        self.prompt = Some(Prompt::new(
+            PromptTarget::SaveAs,
+            "save session as (path):",
+            default.display().to_string(),
+        ));
     }
 
     /// Open the Open prompt (the sessions folder is listed beside it).
     pub(crate) fn prompt_open(&mut self) {
         self.refresh_session_files();
-        self.prompt = Some(Prompt {
-            target: PromptTarget::Open,
-            title: "open session (path):".into(),
-            buffer: self.sessions_dir.display().to_string() + "/",
-        });
+        self.prompt = Some(Prompt::new(
+            PromptTarget::Open,
+            "open session (path):",
+            self.sessions_dir.display().to_string() + "/",
+        ));
+    }
+
+    /// Save, then quit once the file is written: to the session's file, or after the
+    /// Save-as prompt when it has none.
+    pub(crate) fn save_and_quit(&mut self) {
+        self.save();
+        if self
+            .prompt
+            .as_ref()
+            .is_some_and(|p| p.target == PromptTarget::SaveAs)
+        {
+            self.save_then_quit = SaveThenQuit::AwaitingPath;
+            self.say(
+                Level::Info,
+                "save the session as (path); softpid quits once it is written",
+            );
+        } else {
+            self.await_save_then_quit();
+        }
+    }
+
+    /// The save job just started: quit when it reports the file written.
+    pub(crate) fn await_save_then_quit(&mut self) {
+        self.save_then_quit = match self.job(JobKind::Export) {
+            Some(j) => SaveThenQuit::Job(j.id),
+            None => SaveThenQuit::No,
+        };
+        if let SaveThenQuit::Job(_) = self.save_then_quit {
+            self.say(Level::Info, "saving, then quitting…");
+        }
+    }
+
+    /// Put the listed session file `pick` (of [`App::session_files`]) into the Open or
+    /// Save-as prompt's line; other prompts ignore it. The file the line names is the
+    /// current one: the next and previous wrap around the list.
+    pub(crate) fn pick_listed(&mut self, pick: Pick) {
+        let n = self.session_files.len();
+        let Some(p) = self.prompt.as_mut() else {
+            return;
+        };
+        if n == 0 || !matches!(p.target, PromptTarget::Open | PromptTarget::SaveAs) {
+            return;
+        }
+        let cur = self
+            .session_files
+            .iter()
+            .position(|f| f.display().to_string() == p.buffer);
+        let i = match pick {
+            Pick::Next => cur.map_or(0, |i| (i + 1) % n),
+            Pick::Previous => cur.map_or(n - 1, |i| (i + n - 1) % n),
+            Pick::At(i) if i < n => i,
+            Pick::At(_) => return,
+        };
+        p.set_text(self.session_files[i].display().to_string());
+    }
+
+    /// The listed session file the open prompt's line names (for the front ends' listing).
+    pub fn picked_session_file(&self) -> Option<usize> {
+        let p = self.prompt.as_ref()?;
+        if !matches!(p.target, PromptTarget::Open | PromptTarget::SaveAs) {
+            return None;
+        }
+        self.session_files
+            .iter()
+            .position(|f| f.display().to_string() == p.buffer)
     }
 
     /// Save a snapshot of the session to `path` in the background.
@@ -114,6 +224,7 @@ impl App {
             self.say(Level::Error, "no folder given");
             return;
         }
+        let resave = self.resave_after_export();
         let snapshot = self.session.clone();
         self.spawn(JobKind::Export, 0, move |ctx| {
             ctx.progress(0.1, "rendering the report");
@@ -121,8 +232,31 @@ impl App {
                 .map_err(|e| AppError::failed("cannot export the report", e))?;
             let mut files = vec![w.html, w.markdown];
             files.extend(w.c_source);
-            Ok(JobOutput::Written(files))
+            let resaved = resave_with_exports(snapshot, &files, resave)?;
+            Ok(JobOutput::Written(files, resaved))
         });
+    }
+
+    /// Where the export job re-saves the session with its record (the session's file and
+    /// the edit generation), when that file is up to date; the session is touched first, so
+    /// the file and the session in memory stay equal.
+    fn resave_after_export(&mut self) -> Option<(PathBuf, u64)> {
+        let path = self.session_path.clone().filter(|_| !self.dirty)?;
+        self.session.touch();
+        Some((path, self.generation))
+    }
+
+    /// An export job wrote `files` (as shown): the session records them; it stays clean
+    /// when the job re-saved its file at the current generation (`resaved`).
+    pub(crate) fn exports_written(&mut self, files: &[String], resaved: Option<(PathBuf, u64)>) {
+        record_exports(&mut self.session.report, files);
+        let saved = resaved.is_some_and(|(p, g)| {
+            g == self.generation && self.session_path.as_deref() == Some(p.as_path())
+        });
+        if !saved {
+            self.dirty = true;
+            self.generation += 1;
+        }
     }
 
     /// Export the controller as a C source file.
@@ -135,11 +269,18 @@ impl App {
             self.say(Level::Error, "no file given");
             return;
         }
+        let resave = self.resave_after_export();
+        let snapshot = resave.as_ref().map(|_| self.session.clone());
         self.spawn(JobKind::Export, 0, move |_| {
             crate::fsio::write_atomic(&file, src.as_bytes()).map_err(|e| {
                 AppError::failed(format!("cannot write {}", file.display()), e.source)
             })?;
-            Ok(JobOutput::Written(vec![file]))
+            let files = vec![file];
+            let resaved = match snapshot {
+                Some(s) => resave_with_exports(s, &files, resave)?,
+                None => None,
+            };
+            Ok(JobOutput::Written(files, resaved))
         });
     }
 

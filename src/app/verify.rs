@@ -159,7 +159,7 @@ impl App {
             // gains (so a model change does not re-tune it away).
             self.tune.cfg = r.pid.clone();
             self.tune.method = GainSource::Manual;
-            self.tradeoff.clear();
+            self.set_tradeoff(Vec::new());
             self.refresh_tune(true);
             self.done[Step::Tune.index()] = self
                 .session

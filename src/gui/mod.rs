@@ -499,6 +499,16 @@ fn modals(
                 if ui.button("Yes").clicked() {
                     out.push(Action::Confirm(true));
                 }
+                if *d == Dialog::ConfirmQuit
+                    && ui
+                        .button("Save and quit")
+                        .on_hover_text(
+                            "save the session (asking for a path the first time), then quit",
+                        )
+                        .clicked()
+                {
+                    out.push(Action::SaveAndQuit);
+                }
                 if ui.button("No").clicked() {
                     out.push(Action::Confirm(false));
                 }
@@ -516,11 +526,35 @@ fn modals(
             });
             let enter = r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
             if p.target == PromptTarget::Open && !app.session_files.is_empty() {
-                ui.label("sessions found:");
-                for f in &app.session_files {
+                ui.label("sessions found (click one, or ↑ ↓ outside the text box):");
+                for (i, f) in app.session_files.iter().enumerate() {
                     let name = f.display().to_string();
                     if ui.selectable_label(*text == name, &name).clicked() {
                         *text = name;
+                        out.push(Action::Select(i));
+                    }
+                }
+                // ↑ / ↓ while the text box does not have the focus walk the list.
+                if !r.has_focus() {
+                    let (up, down) = ui.input_mut(|i| {
+                        (
+                            i.consume_key(egui::Modifiers::NONE, egui::Key::ArrowUp),
+                            i.consume_key(egui::Modifiers::NONE, egui::Key::ArrowDown),
+                        )
+                    });
+                    let n = app.session_files.len();
+                    let cur = app
+                        .session_files
+                        .iter()
+                        .position(|f| f.display().to_string() == *text);
+                    let next = match (up, down) {
+                        (true, false) => Some(cur.map_or(n - 1, |i| (i + n - 1) % n)),
+                        (false, true) => Some(cur.map_or(0, |i| (i + 1) % n)),
+                        _ => None,
+                    };
+                    if let Some(i) = next {
+                        *text = app.session_files[i].display().to_string();
+                        out.push(Action::Select(i));
                     }
                 }
             }
@@ -603,5 +637,9 @@ pub const HELP: &[(&str, &str)] = &[
         "save, save as, open, export the report and the C controller",
     ),
     ("Ctrl+S", "save the session"),
+    (
+        "quitting",
+        "with unsaved changes: Yes quits, Save and quit saves first (a failed save does not quit), No stays",
+    ),
     ("Esc", "close a prompt or dialog; cancel the running job"),
 ];

@@ -398,6 +398,29 @@ impl FingerDef {
                 .ok_or_else(|| bad("empty value".to_string()))?,
             Err(_) => toml::Value::String(value.to_string()),
         };
+        // The untagged values (per-joint numbers, the orientation) are checked here, so the
+        // refusal says what they take instead of serde's "did not match any variant".
+        let number = |v: &toml::Value| matches!(v, toml::Value::Integer(_) | toml::Value::Float(_));
+        let per_joint = matches!(
+            key,
+            "joints.stiffness"
+                | "joints.neutral_angle"
+                | "joints.friction"
+                | "joints.viscous_damping"
+        );
+        if per_joint
+            && !(number(&parsed) || parsed.as_array().is_some_and(|a| a.iter().all(number)))
+        {
+            return Err(bad(format!(
+                "expected one number for every joint or a list of {} numbers (links.count), found `{value}`",
+                self.links.count
+            )));
+        }
+        if key == "environment.orientation" && !(number(&parsed) || parsed.is_str()) {
+            return Err(bad(format!(
+                "expected \"horizontal\", \"up\", \"down\" or an angle in degrees, found `{value}`"
+            )));
+        }
         let mut root = toml::Value::try_from(&*self).map_err(|e| bad(format!("internal: {e}")))?;
         let parts: Vec<&str> = key.split('.').collect();
         if parts.iter().any(|p| p.is_empty()) {
@@ -420,7 +443,7 @@ impl FingerDef {
         }
         let def: Self = root
             .try_into()
-            .map_err(|e: toml::de::Error| bad(one_line(&e.to_string())))?;
+            .map_err(|e: toml::de::Error| bad(plain_serde(&one_line(&e.to_string()))))?;
         def.validate("--set")?;
         *self = def;
         Ok(())
@@ -565,6 +588,25 @@ impl FingerDef {
 }
 
 /// Collapse a multi-line parser message into one line.
+/// A serde message in words: Rust type names and serde's untagged-enum wording become what
+/// the value should be.
+fn plain_serde(msg: &str) -> String {
+    if msg.contains("untagged enum") {
+        return "the value has the wrong type".to_string();
+    }
+    let mut m = msg.to_string();
+    for (from, to) in [
+        ("expected usize", "expected a whole number ≥ 0"),
+        ("expected u64", "expected a whole number ≥ 0"),
+        ("expected u32", "expected a whole number ≥ 0"),
+        ("expected f64", "expected a number"),
+        ("expected a boolean", "expected true or false"),
+    ] {
+        m = m.replace(from, to);
+    }
+    m
+}
+
 fn one_line(s: &str) -> String {
     s.split('\n')
         .map(str::trim)
@@ -636,6 +678,37 @@ mod tests {
         assert!(f.set("links.count", "0").is_err());
         assert!(f.set("links.colour", "3").is_err());
         assert!(f.set("environment.orientation", "sideways").is_err());
+    }
+
+    #[test]
+    fn untagged_values_are_refused_in_words() {
+        let mut f = FingerDef::default_finger();
+        let e = f.set("joints.friction", "abc").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "--set joints.friction: expected one number for every joint or a list of 10 numbers (links.count), found `abc`"
+        );
+        let e = f
+            .set("joints.stiffness", "[1, \"x\"]")
+            .unwrap_err()
+            .to_string();
+        assert!(!e.contains("untagged"), "{e}");
+        let e = f
+            .set("environment.orientation", "[1, 2]")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("an angle in degrees") && !e.contains("untagged"),
+            "{e}"
+        );
+        let e = f.set("links.count", "\"many\"").unwrap_err().to_string();
+        assert!(!e.contains("usize"), "{e}");
+        f.set(
+            "joints.friction",
+            "[0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1]",
+        )
+        .unwrap();
+        assert_eq!(f.joints.friction.at(9), Some(1.0));
     }
 
     #[test]

@@ -7,7 +7,8 @@
 //! tuning method, the gains and the loop analysis, the plant verification (the candidate
 //! table on the finger and which controller was adopted, and why), the closed-loop simulation on the finger
 //! (settings, the controller's and the baseline's traces and metrics, the robustness sweep),
-//! notes, timestamps and the softpid version that wrote the file.
+//! the optimiser's trade-off curve and the files exported from the session (so a reopened
+//! session shows them), notes, timestamps and the softpid version that wrote the file.
 //!
 //! File format (schema version [`SCHEMA_VERSION`]):
 //!
@@ -102,6 +103,9 @@ pub struct Session {
     /// The closed loop on the nonlinear finger: settings and results.
     #[serde(default)]
     pub simulation: SimulationStep,
+    /// What was exported from the session as it is (written only when something was).
+    #[serde(default, skip_serializing_if = "ReportStep::is_empty")]
+    pub report: ReportStep,
 }
 
 /// Creation and modification times, RFC 3339 in UTC (`2026-12-12T09:30:00Z`); `None` in
@@ -302,6 +306,35 @@ pub struct ControllerStep {
     pub settings: ControllerSettings,
     /// The tuned controller, once tuned.
     pub result: Option<ControllerResult>,
+    /// The optimiser's trade-off curve on the model, when the app's optimiser computed one
+    /// (written only when not empty).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tradeoff: Vec<TradeoffPoint>,
+}
+
+/// One point of the optimiser's trade-off curve: the best model ramp RMSE under an Ms bound.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TradeoffPoint {
+    /// The bound on the peak sensitivity Ms.
+    pub ms_max: f64,
+    /// The optimised model ramp RMSE in cm; `None` when no stable gains meet the bound.
+    pub ramp_rmse: Option<f64>,
+}
+
+/// The Report step: the files exported from the session as it is now (an edit of any step
+/// clears the list: those files no longer show this session).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ReportStep {
+    /// The files written (report HTML and Markdown, C source), as given.
+    #[serde(default)]
+    pub exported: Vec<String>,
+}
+
+impl ReportStep {
+    /// Nothing exported.
+    pub fn is_empty(&self) -> bool {
+        self.exported.is_empty()
+    }
 }
 
 /// How the session's controller was chosen from the verification table.
@@ -447,6 +480,7 @@ impl Session {
             controller: ControllerStep::default(),
             verification: VerificationStep::default(),
             simulation: SimulationStep::default(),
+            report: ReportStep::default(),
         }
     }
 

@@ -456,6 +456,8 @@ pub fn adopt(s: &mut Session, choice: Option<usize>) -> Result<(), StepError> {
     };
     s.controller.settings = ControllerSettings::of_config(&c.candidate.config);
     tune(s)?;
+    // The optimiser's trade-off was for the Tune step's controller structure.
+    s.controller.tradeoff.clear();
     s.verification.adopted = Some(adoption);
     Ok(())
 }

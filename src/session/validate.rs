@@ -25,6 +25,8 @@ pub const MAX_DELAY: usize = 10_000;
 pub const MAX_TRIALS: usize = 1_000;
 /// Longest name, notes or path, in bytes.
 pub const MAX_TEXT: usize = 1 << 20;
+/// Most points of the optimiser's trade-off curve, and most exported files recorded.
+pub const MAX_LIST: usize = 1_000;
 
 /// The checker: the file name for messages.
 struct Check<'a> {
@@ -163,7 +165,18 @@ pub fn session(s: &Session, file: &str) -> Result<(), SessionError> {
     if let Some(r) = &s.controller.result {
         controller_result(&c, "controller.result", r)?;
     }
+    tradeoff(&c, "controller.tradeoff", &s.controller.tradeoff)?;
     simulation(&c, "simulation", &s.simulation)?;
+    let exported = &s.report.exported;
+    if exported.len() > MAX_LIST {
+        return Err(c.err(
+            "report.exported",
+            format!("{} files, more than the {MAX_LIST} allowed", exported.len()),
+        ));
+    }
+    for (i, f) in exported.iter().enumerate() {
+        c.text(&format!("report.exported[{i}]"), f)?;
+    }
     // Every other number (result tables, traces): finite, so the file can be read back.
     super::finite::check(s).map_err(|e| c.err(e.path, e.msg))
 }
@@ -532,6 +545,22 @@ fn pid_config(c: &Check<'_>, at: &str, p: &PidConfig) -> R {
         p.dead_band,
     )?;
     p.validate().map_err(|e| c.err(at, e.to_string()))
+}
+
+fn tradeoff(c: &Check<'_>, at: &str, points: &[super::TradeoffPoint]) -> R {
+    if points.len() > MAX_LIST {
+        return Err(c.err(
+            at,
+            format!("{} points, more than the {MAX_LIST} allowed", points.len()),
+        ));
+    }
+    for (i, p) in points.iter().enumerate() {
+        c.positive(&format!("{at}[{i}].ms_max"), p.ms_max)?;
+        if let Some(r) = p.ramp_rmse {
+            c.nonneg(&format!("{at}[{i}].ramp_rmse"), r)?;
+        }
+    }
+    Ok(())
 }
 
 fn controller_result(c: &Check<'_>, at: &str, r: &ControllerResult) -> R {

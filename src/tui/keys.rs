@@ -1,13 +1,15 @@
 //! Key and mouse bindings: terminal events → [`Action`]s, depending only on which modal
 //! state (prompt, dialog) the app is in; [`help_key`] opens and closes the help overlay, view
-//! state of the terminal UI. [`help_lines`] lists every key of a screen.
+//! state of the terminal UI. [`help_lines`] lists every key of a screen, [`PROMPT_KEYS`] the
+//! keys of a prompt (a shell line: ← → Home End, Ctrl-A/E/U/K/W, Backspace, Delete; ↑ ↓ Tab
+//! pick a listed session file).
 
 use ratatui::crossterm::event::{
     KeyCode, KeyEvent, KeyModifiers, MouseButton, MouseEvent, MouseEventKind,
 };
 
 use super::view;
-use crate::app::{Action, App, Step};
+use crate::app::{Action, App, Dialog, LineEdit, Step};
 
 /// Whether the help overlay is open after key `k`, when the key opens or closes it (`?`
 /// opens it outside prompts and dialogs; `?`, Esc or Enter close it). While it is open the
@@ -30,21 +32,18 @@ pub fn map_key(app: &App, k: KeyEvent) -> Option<Action> {
     if ctrl && k.code == KeyCode::Char('c') {
         return Some(Action::Quit);
     }
-    if app.dialog.is_some() {
+    if let Some(d) = &app.dialog {
         return match k.code {
             KeyCode::Char('y') | KeyCode::Char('Y') | KeyCode::Enter => Some(Action::Confirm(true)),
             KeyCode::Char('n') | KeyCode::Char('N') | KeyCode::Esc => Some(Action::Confirm(false)),
+            KeyCode::Char('s') | KeyCode::Char('S') if *d == Dialog::ConfirmQuit => {
+                Some(Action::SaveAndQuit)
+            }
             _ => None,
         };
     }
     if app.prompt.is_some() {
-        return match k.code {
-            KeyCode::Enter => Some(Action::Activate),
-            KeyCode::Esc => Some(Action::Cancel),
-            KeyCode::Backspace => Some(Action::Backspace),
-            KeyCode::Char(c) => Some(Action::Input(c)),
-            _ => None,
-        };
+        return prompt_key(k);
     }
     let shift = k.modifiers.contains(KeyModifiers::SHIFT);
     Some(match k.code {
@@ -81,6 +80,68 @@ pub fn map_key(app: &App, k: KeyEvent) -> Option<Action> {
         _ => return None,
     })
 }
+
+/// A key in a prompt: a shell line's editing keys; ↑ ↓ Tab Shift-Tab pick a listed file.
+fn prompt_key(k: KeyEvent) -> Option<Action> {
+    let ctrl = k.modifiers.contains(KeyModifiers::CONTROL);
+    let edit = |e| Some(Action::EditLine(e));
+    match k.code {
+        KeyCode::Enter => Some(Action::Activate),
+        KeyCode::Esc => Some(Action::Cancel),
+        KeyCode::Backspace => Some(Action::Backspace),
+        KeyCode::Delete => edit(LineEdit::Delete),
+        KeyCode::Left => edit(LineEdit::Left),
+        KeyCode::Right => edit(LineEdit::Right),
+        KeyCode::Home => edit(LineEdit::Home),
+        KeyCode::End => edit(LineEdit::End),
+        KeyCode::Up | KeyCode::BackTab => Some(Action::Up),
+        KeyCode::Down | KeyCode::Tab => Some(Action::Down),
+        KeyCode::Char(c) if ctrl => match c.to_ascii_lowercase() {
+            'a' => edit(LineEdit::Home),
+            'e' => edit(LineEdit::End),
+            'b' => edit(LineEdit::Left),
+            'f' => edit(LineEdit::Right),
+            'd' => edit(LineEdit::Delete),
+            'h' => Some(Action::Backspace),
+            'u' => edit(LineEdit::KillToStart),
+            'k' => edit(LineEdit::KillToEnd),
+            'w' => edit(LineEdit::KillWord),
+            _ => None,
+        },
+        KeyCode::Char(c) => Some(Action::Input(c)),
+        _ => None,
+    }
+}
+
+/// The keys of a prompt, for the help overlay and the README.
+pub const PROMPT_KEYS: &[(&str, &str)] = &[
+    (
+        "typing",
+        "replaces the selected old value, else inserts at the cursor",
+    ),
+    (
+        "← →  Ctrl-B Ctrl-F",
+        "move the cursor (a first ← → keeps the old value)",
+    ),
+    ("Home End  Ctrl-A Ctrl-E", "to the start / end of the line"),
+    (
+        "Backspace  Delete  Ctrl-D",
+        "delete before / under the cursor",
+    ),
+    (
+        "Ctrl-U  Ctrl-K",
+        "delete to the start / to the end of the line",
+    ),
+    (
+        "Ctrl-W",
+        "delete the word before the cursor (back to a space or /)",
+    ),
+    (
+        "↑ ↓  Tab Shift-Tab",
+        "Open / Save as: pick a listed session file",
+    ),
+    ("Enter  Esc", "confirm / cancel"),
+];
 
 /// The action of a mouse event on a `width`×`height` terminal: a left click on a step of the
 /// sidebar goes there; a click on a row of the field list, the order table or the candidate
@@ -138,11 +199,12 @@ pub fn help_lines(step: Step) -> Vec<(&'static str, &'static str)> {
             "Enter",
             "run button / cycle choice / type a number / confirm",
         ),
-        ("e", "type a value for the selected number"),
+        ("e", "type a new value for the selected number"),
         ("Esc", "close prompt or help; cancel the running job"),
         ("s", "save the session"),
         ("?", "this help"),
-        ("q  Ctrl-C", "quit (asks when there are unsaved changes)"),
+        ("q  Ctrl-C", "quit (asks: y, s save and quit, n stay)"),
+        ("in a prompt", "shell keys: ← → Home End Ctrl-U/W/K"),
         ("mouse", "click a step or a field to select it"),
     ];
     match step {

@@ -654,6 +654,8 @@ impl App {
     pub fn use_model(&mut self, m: Model) {
         self.tune.cfg.ts = m.ts;
         self.session.identification.model = Some(m);
+        // The optimiser's trade-off was on the previous model.
+        self.set_tradeoff(Vec::new());
         self.tune_view = None;
         self.refresh_tune(true);
         let c = &self.tune.cfg;
@@ -697,6 +699,16 @@ impl App {
             keep,
         ));
         self.store_controller();
+    }
+
+    /// The optimiser's trade-off curve (Ms bound, model ramp RMSE): into the session
+    /// (`controller.tradeoff`) and the Tune view.
+    pub(crate) fn set_tradeoff(&mut self, curve: Vec<(f64, Option<f64>)>) {
+        self.session.controller.tradeoff = curve
+            .iter()
+            .map(|&(ms_max, ramp_rmse)| crate::session::TradeoffPoint { ms_max, ramp_rmse })
+            .collect();
+        self.tradeoff = curve;
     }
 
     /// Start the optimiser job from the current gains (or Ziegler–Nichols when all zero).

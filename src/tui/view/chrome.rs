@@ -1,7 +1,10 @@
 //! The screen's chrome around the step views: the stepper sidebar (✓ done, ▶ current), the
 //! status line (message, running jobs with their progress, `[modified]`), the current step's
 //! field list (label and value, the selection kept in view), and the overlays drawn on top:
-//! the key help, a prompt being typed, a yes/no dialog. Also the pieces the step views share:
+//! the key help, a prompt being typed (its cursor drawn as a yellow block, a selected old
+//! value reversed, the line scrolled to keep the cursor in view; Open and Save as list the
+//! session files, the picked one marked ▸), the quit question (y / s save and quit / n) or
+//! another yes/no dialog. Also the pieces the step views share:
 //! a job's progress gauge and the header and row styles of their tables.
 
 use ratatui::buffer::Buffer;
@@ -11,7 +14,7 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Clear, Gauge, Paragraph, Widget};
 
 use super::super::keys::help_lines;
-use crate::app::{App, Dialog, FieldKind, Level, PromptTarget, RunningJob, Step};
+use crate::app::{App, Dialog, FieldKind, Level, Prompt, PromptTarget, RunningJob, Step};
 
 /// The stepper: every step with ✓ when done, the current one highlighted (numbers only when
 /// narrow).
@@ -165,16 +168,52 @@ fn centered(area: Rect, w: u16, h: u16) -> Rect {
     )
 }
 
+/// The style of a prompt's selected old value.
+pub(super) fn selection_style() -> Style {
+    Style::new().fg(Color::Black).bg(Color::Cyan)
+}
+
+/// The style of the character under a prompt's cursor.
+pub(super) fn cursor_style() -> Style {
+    Style::new().fg(Color::Black).bg(Color::Yellow)
+}
+
+/// A prompt's line in `width` columns: the text scrolled so the cursor shows, the selection
+/// reversed, the character under the cursor (a space at the end) in the cursor's style.
+fn prompt_line(p: &Prompt, width: usize) -> Line<'static> {
+    let chars: Vec<char> = p.buffer.chars().collect();
+    let cursor = p.cursor();
+    let width = width.max(1);
+    // The cursor is one more column at the end.
+    let first = (cursor + 1).saturating_sub(width);
+    let shown = |r: std::ops::Range<usize>| -> String {
+        chars[r.start.min(chars.len())..r.end.min(chars.len())]
+            .iter()
+            .collect()
+    };
+    let end = (first + width).min(chars.len());
+    if p.selected {
+        return Line::from(vec![
+            Span::styled(shown(first..end), selection_style()),
+            Span::styled(" ", cursor_style()),
+        ]);
+    }
+    let under = chars.get(cursor).map_or(" ".to_string(), |c| c.to_string());
+    Line::from(vec![
+        Span::raw(shown(first..cursor)),
+        Span::styled(under, cursor_style()),
+        Span::raw(shown(cursor + 1..end.max(cursor + 1))),
+    ])
+}
+
 /// The open prompt, if any: what is being typed and, for Open/Save as, the session files.
 pub(super) fn prompt(app: &App, area: Rect, buf: &mut Buffer) {
     let Some(p) = &app.prompt else {
         return;
     };
     let listing = matches!(p.target, PromptTarget::Open | PromptTarget::SaveAs);
-    let mut lines = vec![Line::from(vec![
-        Span::raw(p.buffer.clone()),
-        Span::raw("█").fg(Color::Yellow),
-    ])];
+    let w = area.width.saturating_sub(8).min(70);
+    let mut lines = vec![prompt_line(p, w.saturating_sub(2) as usize)];
     if listing {
         lines.push(Line::styled(
             format!("in {}:", app.sessions_dir.display()),
@@ -186,18 +225,33 @@ pub(super) fn prompt(app: &App, area: Rect, buf: &mut Buffer) {
                 Style::new().fg(Color::Gray),
             ));
         }
-        for f in &app.session_files {
-            lines.push(Line::from(format!("  {}", f.display())));
+        let picked = app.picked_session_file();
+        for (i, f) in app.session_files.iter().enumerate() {
+            if picked == Some(i) {
+                lines.push(Line::styled(
+                    format!("▸ {}", f.display()),
+                    Style::new().fg(Color::Black).bg(Color::Yellow),
+                ));
+            } else {
+                lines.push(Line::from(format!("  {}", f.display())));
+            }
         }
     }
+    let hint = if listing && !app.session_files.is_empty() {
+        "↑↓ Tab pick · Enter confirm · Esc cancel"
+    } else if p.selected {
+        "type to replace · ← → edit · Enter confirm · Esc cancel"
+    } else {
+        "Enter confirm · Esc cancel"
+    };
     let h = (lines.len() as u16 + 2).min(area.height);
-    let r = centered(area, area.width.saturating_sub(8).min(70), h);
+    let r = centered(area, w, h);
     Clear.render(r, buf);
     Paragraph::new(lines)
         .block(
             Block::bordered()
                 .title(p.title.clone())
-                .title_bottom("Enter confirm · Esc cancel")
+                .title_bottom(hint)
                 .border_style(Style::new().fg(Color::Yellow)),
         )
         .render(r, buf);
@@ -208,13 +262,17 @@ pub(super) fn dialog(app: &App, area: Rect, buf: &mut Buffer) {
     let Some(d) = &app.dialog else {
         return;
     };
-    let text = match d {
-        Dialog::ConfirmQuit => "Unsaved changes. Quit anyway? (y/n)".to_string(),
-        Dialog::Recover(p) => format!("Recover the session from {}? (y/n)", p.display()),
+    let lines: Vec<String> = match d {
+        Dialog::ConfirmQuit => vec![
+            "Unsaved changes. Quit anyway?".to_string(),
+            "y quit · s save and quit · n stay".to_string(),
+        ],
+        Dialog::Recover(p) => vec![format!("Recover the session from {}? (y/n)", p.display())],
     };
-    let r = centered(area, (text.chars().count() as u16 + 4).min(area.width), 3);
+    let w = lines.iter().map(|l| l.chars().count()).max().unwrap_or(0) as u16 + 4;
+    let r = centered(area, w.min(area.width), lines.len() as u16 + 2);
     Clear.render(r, buf);
-    Paragraph::new(text)
+    Paragraph::new(lines.into_iter().map(Line::from).collect::<Vec<_>>())
         .alignment(Alignment::Center)
         .block(Block::bordered().border_style(Style::new().fg(Color::Yellow)))
         .render(r, buf);
