@@ -1,6 +1,7 @@
-//! Snapshot tests of every screen on ratatui's `TestBackend` at 100×30 and at the smallest
-//! supported size 40×12, plus the help overlay, a prompt, the quit dialog and the
-//! "terminal too small" message. The walk is the default scenario with fixed seeds (PRBS
+//! Snapshot tests of every screen on ratatui's `TestBackend` at 80×24, 120×40, 100×30 and
+//! the smallest supported size 40×12, plus the help overlay, a prompt, the quit dialog and the
+//! "terminal too small" message; and explicit checks that the Identify reason and every label
+//! of the Tune analysis are whole at 80×24 and 120×40 (a snapshot records whatever is cut). The walk is the default scenario with fixed seeds (PRBS
 //! seed 1 and its neighbours as trials), so the screens are deterministic. After an
 //! intended change: `cargo insta review` (or `INSTA_UPDATE=always cargo test --test
 //! tui_snapshots`) and commit the `.snap` files.
@@ -29,6 +30,41 @@ fn render_help(app: &App, w: u16, h: u16) -> String {
     format!("{}", t.backend())
 }
 
+/// The text inside the bordered box titled `title` on a rendered `screen` (as `render`
+/// returns it), rows joined and whitespace collapsed: what a reader of the box gets, wrapped
+/// or not. Panics naming the box when it is not on screen.
+fn box_text(screen: &str, title: &str) -> String {
+    let rows: Vec<Vec<char>> = screen
+        .lines()
+        .map(|l| l.trim_matches('"').chars().collect())
+        .collect();
+    let t: Vec<char> = title.chars().collect();
+    let (r, c) = rows
+        .iter()
+        .enumerate()
+        .find_map(|(r, row)| {
+            (0..row.len())
+                .find(|&c| row[c..].starts_with(&t))
+                .map(|c| (r, c))
+        })
+        .unwrap_or_else(|| panic!("no box titled {title:?} on\n{screen}"));
+    let left = (0..=c).rev().find(|&x| rows[r][x] == '┌').unwrap();
+    let right = (c..rows[r].len()).find(|&x| rows[r][x] == '┐').unwrap();
+    let bottom = (r + 1..rows.len())
+        .find(|&y| rows[y].get(left) == Some(&'└'))
+        .unwrap();
+    let inner: Vec<String> = rows[r + 1..bottom]
+        .iter()
+        .map(|row| row[left + 1..right].iter().collect())
+        .collect();
+    flat(&inner.join(" "))
+}
+
+/// Whitespace runs collapsed to one space.
+fn flat(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
 fn select(a: &mut App, id: FieldId) {
     let i = a.fields(a.step).iter().position(|f| f.id == id).unwrap();
     a.apply(Action::Select(i));
@@ -37,7 +73,7 @@ fn select(a: &mut App, id: FieldId) {
 /// The default scenario walked through Experiment, Identify (orders 1–4, 2 trials), Tune
 /// (Ziegler–Nichols) and, last, Verify, with a snapshot of every screen on the way.
 #[test]
-fn every_screen_at_100x30_and_40x12() {
+fn every_screen_at_80x24_120x40_100x30_and_40x12_with_the_long_labels_whole() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     // A sessions folder that does not exist: nothing is listed, nothing written.
     let mut a = App::with_assets(
@@ -69,6 +105,25 @@ fn every_screen_at_100x30_and_40x12() {
     assert!(a.wait_for_jobs(Duration::from_secs(300)));
     assert!(a.session.identification.model.is_some(), "{:?}", a.status);
     insta::assert_snapshot!("identify_table", both(&a));
+    // The recommendation's reason whole at both sizes (a snapshot records whatever is cut).
+    let reason = a
+        .session
+        .identification
+        .order_table
+        .as_ref()
+        .unwrap()
+        .recommended
+        .as_ref()
+        .unwrap()
+        .reason
+        .clone();
+    for (w, h) in [(80, 24), (120, 40)] {
+        let b = box_text(&render(&a, w, h), "order selection");
+        assert!(
+            b.contains(&flat(&reason)),
+            "the reason is cut at {w}×{h}: {b}\nreason: {reason}"
+        );
+    }
     a.apply(Action::GoTo(Step::Validate));
     insta::assert_snapshot!("validate", both(&a));
     select(&mut a, FieldId::ACCEPT_MODEL);
@@ -85,6 +140,41 @@ fn every_screen_at_100x30_and_40x12() {
         a.plant_preview
     );
     insta::assert_snapshot!("tune", both(&a));
+    // Every label of the loop analysis whole at both sizes.
+    {
+        use softpid::app::text::fmt_opt as f;
+        let v = a.tune_view.as_ref().unwrap();
+        let u = v.ultimate.as_ref();
+        let m = v.analysis.as_ref().map(|x| &x.margins);
+        let want = [
+            "closed loop stable loop type 2".to_string(),
+            format!(
+                "ku {} ωu {} rad/s Pu {} s",
+                f(u.map(|u| u.ku), 4),
+                f(u.map(|u| u.wu), 3),
+                f(u.and_then(|u| u.pu), 4)
+            ),
+            format!(
+                "GM {} PM {}° Ms {}",
+                f(m.and_then(|m| m.gm), 3),
+                f(m.and_then(|m| m.pm), 1),
+                f(m.and_then(|m| m.ms), 3)
+            ),
+            format!(
+                "model ramp RMSE {} cm e_ss {} cm",
+                f(v.ramp_rmse, 5),
+                f(v.ramp_ess, 5)
+            ),
+            flat(&softpid::app::text::plant_preview(&a).1),
+            "gains by zn".to_string(),
+        ];
+        for (w, h) in [(80, 24), (120, 40)] {
+            let b = box_text(&render(&a, w, h), "loop analysis");
+            for l in &want {
+                assert!(b.contains(l.as_str()), "`{l}` is cut at {w}×{h}: {b}");
+            }
+        }
+    }
     a.apply(Action::GoTo(Step::Simulate));
     insta::assert_snapshot!("simulate", both(&a));
     a.apply(Action::CycleSpeed);

@@ -1,12 +1,15 @@
-//! End to end: the real `softpid` binary in a tmux pane (100×30). Starts it, walks the eight
-//! steps with `send-keys` (running the experiment and the identification, applying
-//! Ziegler–Nichols and changing a gain, running the plant verification and adopting the
-//! recommended candidate, running the live simulation), saves, exports the report, quits;
-//! asserts on `capture-pane` text at each step, on the saved session file and the exported C
-//! controller, and that the terminal is back to normal after quitting (alternate screen off,
-//! the shell's output visible).
+//! End to end: the real `softpid` binary in a tmux pane, at 80×24 and at 120×40. Each walk
+//! starts it, walks the eight steps with `send-keys` (running the experiment and the
+//! identification, applying Ziegler–Nichols and changing a gain, running the plant
+//! verification and adopting the recommended candidate, running the live simulation), saves,
+//! exports the report, quits; asserts on `capture-pane` text at each step, on the saved session
+//! file and the exported C controller, and that the terminal is back to normal after quitting
+//! (alternate screen off, the shell's output visible). A third test fits eight orders at 80×24
+//! and walks the selection to the last row of the order table: it stays on screen, with its
+//! "k of n", and Enter chooses it.
 //!
-//! Needs tmux (`.ci/run` installs it); without it the test prints why and passes.
+//! Needs tmux (`.ci/run` installs it): without it the tests fail under `CI` and say why;
+//! elsewhere they print why and pass.
 #![allow(clippy::unwrap_used)]
 
 mod common;
@@ -20,6 +23,41 @@ struct Tmux {
 }
 
 impl Tmux {
+    /// The binary started in a fresh tmux server (its own socket) in a `w`×`h` pane, in the
+    /// folder `dir`; None (after saying why) when tmux is missing outside CI.
+    fn start(dir: &Path, w: u16, h: u16) -> Option<Tmux> {
+        if !common::tool_present_or_skip(
+            Command::new("tmux").arg("-V").output().is_ok(),
+            "tmux",
+            "the end-to-end terminal test did not run (apt-get install tmux)",
+        ) {
+            return None;
+        }
+        let bin = env!("CARGO_BIN_EXE_softpid");
+        let t = Tmux {
+            socket: format!("softpid-e2e-{}-{w}x{h}", std::process::id()),
+        };
+        let cmd = format!(
+            "cd {} && {bin}; echo SOFTPID-EXITED:$?; sleep 60",
+            dir.display()
+        );
+        let (ws, hs) = (w.to_string(), h.to_string());
+        t.run(&[
+            "new-session",
+            "-d",
+            "-s",
+            "e2e",
+            "-x",
+            &ws,
+            "-y",
+            &hs,
+            "-e",
+            "TERM=xterm-256color",
+            &cmd,
+        ]);
+        Some(t)
+    }
+
     fn run(&self, args: &[&str]) -> String {
         let out = Command::new("tmux")
             .arg("-L")
@@ -46,7 +84,7 @@ impl Tmux {
         let end = Instant::now() + Duration::from_secs(secs);
         loop {
             let s = self.screen();
-            if s.contains(text) {
+            if has(&s, text) {
                 return s;
             }
             if Instant::now() > end {
@@ -65,52 +103,53 @@ impl Drop for Tmux {
     }
 }
 
+/// The screen with rows joined where the status line or a box wrapped them: every run of
+/// whitespace (line breaks included) becomes one space, borders dropped.
+fn flat(screen: &str) -> String {
+    screen
+        .replace(['│', '┌', '┐', '└', '┘', '─'], " ")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// `text` is on `screen`, as drawn or wrapped across rows.
+fn has(screen: &str, text: &str) -> bool {
+    screen.contains(text) || flat(screen).contains(&flat(text))
+}
+
 fn repeat(k: &'static str, n: usize) -> Vec<&'static str> {
     vec![k; n]
 }
 
 #[test]
-fn walks_all_eight_steps_in_the_real_binary_saves_and_restores_the_terminal() {
-    if !common::tool_present_or_skip(
-        Command::new("tmux").arg("-V").output().is_ok(),
-        "tmux",
-        "the end-to-end terminal test did not run (apt-get install tmux)",
-    ) {
-        return;
-    }
+fn walks_all_eight_steps_at_80x24_saves_and_restores_the_terminal() {
+    walk(80, 24);
+}
+
+#[test]
+fn walks_all_eight_steps_at_120x40_saves_and_restores_the_terminal() {
+    walk(120, 40);
+}
+
+/// The whole walk in a `w`×`h` pane. Checks read the screen as a person would; texts that
+/// wrap on a narrow screen are read from [`flat`].
+fn walk(w: u16, h: u16) {
     let tmp = tempfile::tempdir().unwrap();
-    let bin = env!("CARGO_BIN_EXE_softpid");
-    let t = Tmux {
-        socket: format!("softpid-e2e-{}", std::process::id()),
+    let Some(t) = Tmux::start(tmp.path(), w, h) else {
+        return;
     };
-    let cmd = format!(
-        "cd {} && {bin}; echo SOFTPID-EXITED:$?; sleep 60",
-        tmp.path().display()
-    );
-    t.run(&[
-        "new-session",
-        "-d",
-        "-s",
-        "e2e",
-        "-x",
-        "100",
-        "-y",
-        "30",
-        "-e",
-        "TERM=xterm-256color",
-        &cmd,
-    ]);
 
     // 1 Finger.
     let s = t.wait_for("Use this finger", 20);
-    assert!(s.contains("chain at rest"), "{s}");
-    assert!(s.contains("▶1 Finger"), "{s}");
+    assert!(has(&s, "chain at rest"), "{s}");
+    assert!(has(&s, "▶1 Finger"), "{s}");
     // The help overlay (the terminal UI's own view state) takes the keys until Esc.
     t.keys(&["?"]);
     t.wait_for("keys — Finger (Esc closes)", 10);
     t.keys(&["Tab"]);
     let s = t.wait_for("keys — Finger", 10);
-    assert!(s.contains("▶1 Finger"), "Tab went past the overlay: {s}");
+    assert!(has(&s, "▶1 Finger"), "Tab went past the overlay: {s}");
     t.keys(&["Escape"]);
     let end = Instant::now() + Duration::from_secs(10);
     while t.screen().contains("keys — Finger") {
@@ -122,11 +161,11 @@ fn walks_all_eight_steps_in_the_real_binary_saves_and_restores_the_terminal() {
 
     // 2 Experiment: run it.
     let s = t.wait_for("▶2 Experiment", 10);
-    assert!(s.contains("design preview"), "{s}");
+    assert!(has(&s, "design preview"), "{s}");
     t.keys(&repeat("Down", 8));
     t.keys(&["Enter"]);
     let s = t.wait_for("experiment done", 60);
-    assert!(s.contains("warm-up 250 shaded"), "{s}");
+    assert!(has(&s, "warm-up 250 shaded"), "{s}");
 
     // 3 Identify: orders up to 3, one trial; run.
     t.keys(&["Tab"]);
@@ -135,20 +174,20 @@ fn walks_all_eight_steps_in_the_real_binary_saves_and_restores_the_terminal() {
     t.keys(&["Down", "Down", "Enter", "BSpace", "1", "Enter"]);
     t.keys(&["Down", "Down", "Down", "Enter"]);
     let s = t.wait_for("recommended n =", 120);
-    assert!(s.contains("order table"), "{s}");
-    assert!(s.contains("★"), "{s}");
+    assert!(has(&s, "order table"), "{s}");
+    assert!(has(&s, "★"), "{s}");
 
     // 4 Validate: accept the model.
     t.keys(&["Tab"]);
     let s = t.wait_for("▶4 Validate", 10);
-    assert!(s.contains("fresh data"), "{s}");
-    assert!(s.contains("residual ACF"), "{s}");
+    assert!(has(&s, "fresh data"), "{s}");
+    assert!(has(&s, "residual ACF"), "{s}");
     t.keys(&["Enter"]);
 
     // 5 Tune: it opens on the rule's design (Ziegler–Nichols), not on zero gains.
     let s = t.wait_for("▶5 Tune", 10);
-    assert!(s.contains("root locus"), "{s}");
-    assert!(s.contains("closed loop stable"), "{s}");
+    assert!(has(&s, "root locus"), "{s}");
+    assert!(has(&s, "closed loop stable"), "{s}");
     for gain in ["kp", "ki", "kd"] {
         let line = s
             .lines()
@@ -168,30 +207,35 @@ fn walks_all_eight_steps_in_the_real_binary_saves_and_restores_the_terminal() {
     // Re-apply the rule, then kp up by a coarse step.
     t.keys(&repeat("Down", 6));
     t.keys(&["Enter"]);
-    let s = t.wait_for("gains by zn", 10);
-    assert!(s.contains("closed loop stable"), "{s}");
+    let s = t.wait_for("zn: kp", 10);
+    assert!(has(&s, "closed loop stable"), "{s}");
     t.keys(&repeat("Up", 5));
     t.keys(&["L"]);
-    let s = t.wait_for("gains by manual", 10);
-    assert!(s.contains("loop type 2"), "{s}");
+    let s = t.wait_for("manual: kp", 10);
+    assert!(has(&s, "loop type 2"), "{s}");
 
     // 6 Verify: every candidate and the Tune controller on the finger; the recommended row
     // is selected when the table arrives, and Enter on it adopts it.
     t.keys(&["Tab"]);
     let s = t.wait_for("▶6 Verify", 10);
-    assert!(s.contains("[ Run verification on the finger ]"), "{s}");
+    assert!(has(&s, "[ Run verification on the finger ]"), "{s}");
     t.keys(&["Enter"]);
     let s = t.wait_for("verified ", 180);
-    assert!(s.contains("candidates ("), "the table: {s}");
-    assert!(s.contains("★"), "a recommended row: {s}");
-    assert!(s.contains("NOT VERIFIED"), "nothing adopted yet: {s}");
+    assert!(has(&s, "candidates ("), "the table: {s}");
+    assert!(has(&s, "★"), "a recommended row: {s}");
+    assert!(
+        has(&s, "Enter adopts the selected row"),
+        "nothing adopted yet: {s}"
+    );
     t.keys(&["Enter"]);
     let s = t.wait_for("adopted ", 10);
     assert!(
         s.contains("★✔"),
         "the recommended row is the adopted one: {s}"
     );
-    assert!(s.contains("(recommended), verified"), "{s}");
+    if w >= 100 {
+        assert!(has(&s, "(recommended), verified"), "{s}");
+    }
 
     // 7 Simulate: live at 1×, pause, then max speed to the end, baseline on.
     t.keys(&["Tab"]);
@@ -201,33 +245,36 @@ fn walks_all_eight_steps_in_the_real_binary_saves_and_restores_the_terminal() {
     t.keys(&["Space"]);
     t.wait_for("[ Resume ]", 10);
     let s = t.wait_for("paused", 10);
-    assert!(s.contains("ramp tracking on the finger"), "{s}");
+    assert!(has(&s, "ramp tracking on the finger"), "{s}");
     t.keys(&["x", "x", "Space", "b"]);
     let s = t.wait_for("simulation finished", 60);
-    assert!(s.contains("baseline"), "{s}");
-    assert!(s.contains("RMSE"), "{s}");
+    assert!(has(&s, "baseline"), "{s}");
+    assert!(
+        has(&s, "ramp RMSE* "),
+        "the verdict in the status line: {s}"
+    );
 
     // 8 Report: save (the prompt offers sessions/NAME.json), then export the report into
     // the folder the prompt offers (report/).
     t.keys(&["Tab"]);
     let s = t.wait_for("▶8 Report", 10);
-    assert!(s.contains("not saved yet"), "{s}");
+    assert!(has(&s, "not saved yet"), "{s}");
     t.keys(&["s"]);
     t.wait_for("save session as", 10);
     t.keys(&["Enter"]);
     let s = t.wait_for("session saved to", 20);
-    assert!(s.contains("sessions/thesis.json"), "{s}");
+    assert!(has(&s, "sessions/thesis.json"), "{s}");
     t.keys(&repeat("Down", 3));
     t.keys(&["Enter"]);
     t.wait_for("export the report into folder", 10);
     t.keys(&["Enter"]);
     let s = t.wait_for("written ", 60);
-    assert!(s.contains("report.html"), "{s}");
+    assert!(has(&s, "report.html"), "{s}");
 
     // Quit: nothing unsaved, so no question; the shell gets the terminal back.
     t.keys(&["q"]);
     let s = t.wait_for("SOFTPID-EXITED:0", 10);
-    assert!(!s.contains("▶"), "the UI is gone after quitting:\n{s}");
+    assert!(!has(&s, "▶"), "the UI is gone after quitting:\n{s}");
     assert_eq!(
         t.run(&["display-message", "-p", "-t", "e2e", "#{alternate_on}"])
             .trim(),
@@ -286,4 +333,58 @@ fn walks_all_eight_steps_in_the_real_binary_saves_and_restores_the_terminal() {
         !Path::new(&tmp.path().join("sessions/.autosave.json")).exists(),
         "clean quit removes the autosave"
     );
+}
+
+#[test]
+fn at_80x24_the_selected_last_row_of_an_eight_order_table_stays_on_screen_and_enter_chooses_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let Some(t) = Tmux::start(tmp.path(), 80, 24) else {
+        return;
+    };
+    t.wait_for("Use this finger", 20);
+    t.keys(&repeat("Down", 9));
+    t.keys(&["Enter"]);
+    t.wait_for("▶2 Experiment", 10);
+    t.keys(&repeat("Down", 8));
+    t.keys(&["Enter"]);
+    t.wait_for("experiment done", 60);
+    // Identify: orders 1 to 8, one trial.
+    t.keys(&["Tab"]);
+    t.wait_for("▶3 Identify", 10);
+    t.keys(&["Down", "Down", "Enter", "BSpace", "8", "Enter"]);
+    t.keys(&["Down", "Down", "Enter", "BSpace", "1", "Enter"]);
+    t.keys(&["Down", "Down", "Down", "Enter"]);
+    let s = t.wait_for("recommended n =", 300);
+    assert!(
+        has(&s, "of 8 orders"),
+        "the table says where the selection is: {s}"
+    );
+    // Past the fields (8) to the last of the eight rows, and beyond: it stops there.
+    t.keys(&repeat("Down", 20));
+    let s = t.wait_for("8 of 8 orders", 10);
+    let row = s
+        .lines()
+        .find(|l| l.contains("8/8/8/1"))
+        .unwrap_or_else(|| panic!("the selected row (order 8) is not on screen:\n{s}"));
+    assert!(
+        row.split('│').nth(3).is_some_and(|c| c
+            .trim_start()
+            .trim_start_matches(['★', '✔'])
+            .trim_start()
+            .starts_with('8')),
+        "the row of order 8 is drawn in the table: `{row}`"
+    );
+    // Enter chooses it: marked ✔ and said on the status line.
+    t.keys(&["Enter"]);
+    let s = t.wait_for("model of order 8 chosen", 20);
+    let row = s.lines().find(|l| l.contains("8/8/8/1")).unwrap();
+    assert!(row.contains("✔8"), "the chosen row is marked: `{row}`");
+    t.keys(&["q"]);
+    let s = t.wait_for("quit", 10);
+    assert!(
+        has(&s, "save and quit"),
+        "the quit question offers saving: {s}"
+    );
+    t.keys(&["y"]);
+    t.wait_for("SOFTPID-EXITED:0", 10);
 }

@@ -451,7 +451,22 @@ impl App {
                         RunOutcome::Diverged { t, .. } => {
                             format!("simulation diverged at t = {t:.2} s")
                         }
-                        _ => "simulation finished".to_string(),
+                        // The verdict in words, for screens too narrow for the metrics table.
+                        _ => {
+                            let m = self.sim.metrics.as_ref();
+                            let clauses = m
+                                .map(|m| m.failure_clauses("0.25 cm step"))
+                                .unwrap_or_default();
+                            format!(
+                                "simulation finished: ramp RMSE* {} cm after the 1st flip; {}",
+                                super::text::fmt_opt(m.map(|m| m.after_first_flip.rmse), 4),
+                                if clauses.is_empty() {
+                                    "holds still, survives the 0.25 cm step".to_string()
+                                } else {
+                                    clauses.join("; ")
+                                }
+                            )
+                        }
                     },
                 );
             }

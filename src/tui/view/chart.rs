@@ -318,8 +318,14 @@ mod tests {
 
     #[test]
     fn axis_labels_get_digits_until_neighbours_differ() {
-        assert_eq!(axis_labels(0.0100, 0.0120, 3, 3), ["0.010", "0.011", "0.012"]);
-        assert_eq!(axis_labels(0.0100, 0.0102, 3, 3), ["0.0100", "0.0101", "0.0102"]);
+        assert_eq!(
+            axis_labels(0.0100, 0.0120, 3, 3),
+            ["0.010", "0.011", "0.012"]
+        );
+        assert_eq!(
+            axis_labels(0.0100, 0.0102, 3, 3),
+            ["0.0100", "0.0101", "0.0102"]
+        );
         assert_eq!(axis_labels(0.0, 15.3, 1, 2), ["0.0", "15.3"]);
         assert_eq!(axis_labels(-0.0001, 1.0, 3, 1), ["0.000"]);
     }

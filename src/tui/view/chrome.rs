@@ -130,11 +130,21 @@ pub(super) fn scroll_offset(target: Option<usize>, n: usize, visible: usize) -> 
 
 /// The "k of n" position of a table's selection (`sel`, 0-based) for its title, with the
 /// rows shown (`first`, `visible`) when it scrolls: "3 of 8 orders" or "rows 4–6 of 8 orders".
-pub(super) fn position(sel: Option<usize>, n: usize, first: usize, visible: usize, what: &str) -> String {
+pub(super) fn position(
+    sel: Option<usize>,
+    n: usize,
+    first: usize,
+    visible: usize,
+    what: &str,
+) -> String {
     match sel {
         Some(i) if i < n => format!("{} of {n} {what}", i + 1),
         _ if n > visible && visible > 0 => {
-            format!("rows {}–{} of {n} {what}", first + 1, (first + visible).min(n))
+            format!(
+                "rows {}–{} of {n} {what}",
+                first + 1,
+                (first + visible).min(n)
+            )
         }
         _ => format!("{n} {what}"),
     }

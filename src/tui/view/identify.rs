@@ -10,9 +10,9 @@ use ratatui::style::{Color, Style};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Cell, Paragraph, Row, Table, Widget, Wrap};
 
+use super::Areas;
 use super::chrome::{header_style, position, row_style, scroll_offset};
 use crate::app::text;
-use super::Areas;
 use crate::app::{App, JobKind, Step};
 
 /// Rows a paragraph of `lines` takes word-wrapped into `width` columns (greedy, as ratatui's
@@ -119,12 +119,18 @@ fn summary(app: &App, narrow: bool) -> Vec<Line<'static>> {
 
 /// Where the summary and the order table go inside `area` (the summary in `aside` when it
 /// is not empty, else above the table: whole, the table keeping its header and three rows).
-fn areas(area: Rect, aside: Rect, info: &[Line]) -> (Rect, Rect) {
+/// On narrow screens the summary drops its last lines (the table's settings; the report and
+/// `softpid identify` print them) rather than cut the reason.
+fn areas(area: Rect, aside: Rect, info: &mut Vec<Line>) -> (Rect, Rect) {
     if aside.width > 0 {
         return (aside, area);
     }
-    let want = wrapped_rows(info, area.width.saturating_sub(2)) + 2;
-    let h = want.min(area.height.saturating_sub(6)).max(3.min(area.height));
+    let cap = area.height.saturating_sub(6);
+    let rows = |info: &[Line]| wrapped_rows(info, area.width.saturating_sub(2)) + 2;
+    while info.len() > 1 && rows(info) > cap {
+        info.pop();
+    }
+    let h = rows(info).min(cap).max(3.min(area.height));
     let [a, b] = Layout::vertical([Constraint::Length(h), Constraint::Fill(1)]).areas(area);
     (a, b)
 }
@@ -140,15 +146,19 @@ fn selected_row(app: &App, n: usize) -> Option<usize> {
 fn first_row(app: &App, t: &crate::ident::order_table::OrderTable, visible: usize) -> usize {
     let rec = t.recommended.as_ref().map(|r| r.n);
     let rec_row = t.rows.iter().position(|r| Some(r.n) == rec);
-    scroll_offset(selected_row(app, t.rows.len()).or(rec_row), t.rows.len(), visible)
+    scroll_offset(
+        selected_row(app, t.rows.len()).or(rec_row),
+        t.rows.len(),
+        visible,
+    )
 }
 
 /// The rows of the order table on screen (inside its border, below the header) and the index
 /// of the first order shown; None without a table or room.
 pub fn identify_table_rows(l: &Areas, app: &App) -> Option<(Rect, usize)> {
     let t = app.session.identification.order_table.as_ref()?;
-    let info = summary(app, l.aside.width == 0);
-    let (_, table) = areas(l.content, l.aside, &info);
+    let mut info = summary(app, l.aside.width == 0);
+    let (_, table) = areas(l.content, l.aside, &mut info);
     if table.height < 4 || table.width < 3 {
         return None;
     }
@@ -160,8 +170,8 @@ pub fn identify_table_rows(l: &Areas, app: &App) -> Option<(Rect, usize)> {
 /// the table when `aside` is empty).
 pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
     let narrow = aside.width == 0;
-    let info = summary(app, narrow);
-    let (info_area, table_area) = areas(area, aside, &info);
+    let mut info = summary(app, narrow);
+    let (info_area, table_area) = areas(area, aside, &mut info);
     Paragraph::new(info)
         .wrap(Wrap { trim: true })
         .block(Block::bordered().title("order selection"))
@@ -183,17 +193,20 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
         .take(visible)
         .map(|(i, r)| {
             let mut mark = String::from(if Some(r.n) == rec { "★" } else { " " });
-            mark.push(if app.chosen_order == Some(r.n) { '✔' } else { ' ' });
+            mark.push(if app.chosen_order == Some(r.n) {
+                '✔'
+            } else {
+                ' '
+            });
             let cells = text::order_cells(r);
             let cells = std::iter::once(Cell::from(format!("{mark}{}", r.n)))
                 .chain(cols.iter().map(|c| Cell::from(cells[c.0].clone())));
             Row::new(cells).style(row_style(Some(r.n) == rec, sel == Some(i)))
         })
         .collect();
-    let header = Row::new(
-        std::iter::once("n").chain(cols.iter().map(|c| text::ORDER_COLUMNS[c.0])),
-    )
-    .style(header_style());
+    let header =
+        Row::new(std::iter::once("n").chain(cols.iter().map(|c| text::ORDER_COLUMNS[c.0])))
+            .style(header_style());
     let widths: Vec<Constraint> = std::iter::once(Constraint::Length(4))
         .chain(cols.iter().map(|c| {
             if c.0 == 10 {
@@ -205,7 +218,7 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
         .collect();
     let pos = position(sel, n, first, visible, "orders");
     let title = if narrow {
-        format!("{pos} (★ recommended, ✔ chosen)")
+        format!("order table, {pos} (★ recommended, ✔ chosen)")
     } else {
         format!(
             "order table, {pos} ({:?}; ★ recommended, ✔ chosen; picks: trials choosing it by AIC/BIC/FPE/val fit)",

@@ -30,8 +30,8 @@ use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
 use crate::app::{App, Step};
 
-pub use state::ViewState;
 pub use identify::identify_table_rows;
+pub use state::ViewState;
 pub use verify::verify_table_rows;
 
 /// Smallest usable terminal width.
@@ -100,16 +100,11 @@ pub fn layout(area: Rect, app: &App) -> Option<Areas> {
     if n_fields == 0 {
         return areas(Rect::default(), main, Rect::default());
     }
-    // Narrow terminals stack the field list above the plots: as tall as its fields (at most
-    // 60 % of the height), so a step with few fields leaves the room to its plots and tables.
-    // With the order table (Identify), at most 40 %: the list scrolls to its selection.
-    let share = if app.step == Step::Identify && app.session.identification.order_table.is_some() {
-        2
-    } else {
-        3
-    };
+    // Narrow terminals stack the field list above the plots: as tall as its fields, at most
+    // 40 % of the height (the list scrolls to its selection), so the plots and tables keep
+    // the room their labels need.
     let stacked = || {
-        let h = (n_fields + 2).min(main.height * share / 5).max(3);
+        let h = (n_fields + 2).min(main.height * 2 / 5).max(3);
         Layout::vertical([Constraint::Length(h), Constraint::Fill(1)]).areas::<2>(main)
     };
     if top && main.width >= 66 {

@@ -44,7 +44,7 @@ pub(super) fn render(app: &App, view: &ViewState, area: Rect, buf: &mut Buffer) 
             Layout::vertical([Constraint::Percentage(50), Constraint::Fill(1)]).areas(area);
         (a, b)
     };
-    locus(app, view, v, locus_a, buf);
+    locus(view, v, locus_a, buf);
     let an = v.analysis.as_ref();
     let m = an.map(|a| &a.margins);
     let u = v.ultimate.as_ref();
@@ -165,13 +165,12 @@ fn plant_line(app: &App) -> Line<'static> {
 }
 
 /// The z-plane root locus of `v` on the unit circle and the ζ/ωn grid, squared to the cells.
-fn locus(app: &App, view: &ViewState, v: &TuneView, area: Rect, buf: &mut Buffer) {
+fn locus(view: &ViewState, v: &TuneView, area: Rect, buf: &mut Buffer) {
     let (xb, yb) = unit_disc_bounds(area, 1.25);
     let grid = &view.zeta_grid;
     let cl = v.closed_loop_poles();
     let stable = v.analysis.as_ref().is_some_and(|a| a.stable);
     // Short enough for a narrow canvas: which gain the locus varies is the first field.
-    let _ = app;
     let title = format!("root locus, K = {:.4}", v.locus_k);
     Canvas::default()
         .block(Block::bordered().title(title))
