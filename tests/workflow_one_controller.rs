@@ -138,7 +138,7 @@ fn run_session_report_and_c_carry_the_recommended_candidate() {
         "no selection section"
     );
     assert!(md.contains(&format!(
-        "Chosen controller: {name} (the recommended candidate"
+        "Chosen controller: {name} (recommended: it qualifies on the plant"
     )));
     assert!(md.contains(&format!(
         "Gains kp = {kp}, ki = {ki}, kd = {kd} (exact), dead-band {dead_band} cm"

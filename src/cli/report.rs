@@ -1,5 +1,7 @@
 //! `softpid report SESSION.json --out DIR`: render a session to `DIR/report.html`,
-//! `DIR/report.md`, the SVG figures and `DIR/softpid_controller.c` (docs/architecture.md §5).
+//! `DIR/report.md`, the SVG figures, `DIR/softpid_controller.c` and the MATLAB and
+//! python-control exports `DIR/softpid_controller.m`, `DIR/softpid_controller.py`
+//! (docs/architecture.md §5).
 //!
 //! A session that does not load exits 2 with the loader's sentence, which names the file and
 //! the JSON path of the bad field; load warnings (unknown fields) go to stderr.
@@ -30,6 +32,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let mut files = vec![written.html, written.markdown];
     files.extend(written.figures);
     files.extend(written.c_source);
+    files.extend(written.exports);
     for f in &files {
         if writeln!(out, "wrote {}", f.display()).is_err() {
             break;

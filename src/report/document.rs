@@ -63,6 +63,11 @@ pub struct Report {
     pub blocks: Vec<Block>,
     /// The controller as C, when the session has a tuned controller.
     pub c_source: Option<String>,
+    /// The model and controller as MATLAB lines (`softpid_controller.m`), when the session
+    /// has a model.
+    pub matlab: Option<String>,
+    /// The same as python-control lines (`softpid_controller.py`).
+    pub python: Option<String>,
 }
 
 /// An output format: how each kind of [`Block`] is written. [`Report::write_to`] walks the

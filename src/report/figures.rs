@@ -71,6 +71,13 @@ pub struct Panel {
     pub hlines: Vec<(f64, usize)>,
     /// Vertical reference lines (x value, colour).
     pub vlines: Vec<(f64, usize)>,
+    /// Fixed x range (data units); `None`: fitted to the data. Lines are clipped at its
+    /// edges and markers outside it are not drawn.
+    pub x_range: Option<(f64, f64)>,
+    /// Fixed y range (data units); `None`: fitted to the data.
+    pub y_range: Option<(f64, f64)>,
+    /// Title drawn above the panel (empty: none).
+    pub title: String,
 }
 
 impl Panel {
@@ -84,7 +91,16 @@ impl Panel {
             series: Vec::new(),
             hlines: Vec::new(),
             vlines: Vec::new(),
+            x_range: None,
+            y_range: None,
+            title: String::new(),
         }
+    }
+
+    /// The same panel with a title above it.
+    pub fn titled(mut self, title: &str) -> Self {
+        self.title = title.into();
+        self
     }
 
     /// Add a series.
@@ -94,17 +110,20 @@ impl Panel {
     }
 }
 
-/// A figure: a title, stacked panels and a size in px.
+/// A figure: a title, panels on a grid of `columns` columns (filled row by row) and a size
+/// in px.
 #[derive(Debug, Clone)]
 pub struct Figure {
     /// Title drawn at the top.
     pub title: String,
-    /// Panels, top to bottom.
+    /// Panels, row by row (top to bottom with one column).
     pub panels: Vec<Panel>,
     /// Width, px.
     pub width: u32,
-    /// Height of one panel, px.
+    /// Height of one row of panels, px.
     pub panel_height: u32,
+    /// Panels per row (0 and 1: stacked).
+    pub columns: usize,
 }
 
 const PALETTE: [RGBColor; 6] = [
@@ -185,8 +204,8 @@ where
         .iter()
         .flat_map(|s| s.points.iter().map(|q| q.1))
         .chain(p.hlines.iter().map(|v| v.0));
-    let (mut x0, mut x1) = range(xs).unwrap_or((0.0, 1.0));
-    let (mut y0, mut y1) = range(ys).unwrap_or((0.0, 1.0));
+    let (mut x0, mut x1) = p.x_range.or_else(|| range(xs)).unwrap_or((0.0, 1.0));
+    let (mut y0, mut y1) = p.y_range.or_else(|| range(ys)).unwrap_or((0.0, 1.0));
     if p.equal {
         let (w, h) = area.dim_in_pixel();
         let (pw, ph) = (
@@ -206,7 +225,7 @@ where
     let mut b = ChartBuilder::on(area);
     b.margin(8).x_label_area_size(42).y_label_area_size(64);
     if !top.is_empty() {
-        b.caption(top, ("sans-serif", 17));
+        b.caption(top, ("sans-serif", 15));
     }
     let mut chart = b.build_cartesian_2d(x0..x1, y0..y1).map_err(e)?;
     let xf = |v: &f64| if p.x_log { log_tick(*v) } else { tick(*v) };
@@ -245,21 +264,37 @@ where
             ))
             .map_err(e)?;
     }
+    let bx = (x0, x1, y0, y1);
+    let inside = |q: &(f64, f64)| {
+        q.0.is_finite() && q.1.is_finite() && q.0 >= x0 && q.0 <= x1 && q.1 >= y0 && q.1 <= y1
+    };
     let mut legend = false;
     for s in &p.series {
         let c = color(s.color);
-        let pts = s
-            .points
-            .iter()
-            .copied()
-            .filter(|q| q.0.is_finite() && q.1.is_finite());
+        let pts = s.points.iter().copied().filter(inside);
         let anno = match s.style {
-            Style::Line => chart
-                .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-                .map_err(e)?,
-            Style::Dashed => chart
-                .draw_series(DashedLineSeries::new(pts, 8, 5, c.stroke_width(2)))
-                .map_err(e)?,
+            Style::Line | Style::Dashed => {
+                // One polyline per run of finite points, cut at the panel's edges.
+                let runs = polylines(&s.points, bx);
+                let mut last = None;
+                for run in runs {
+                    last = Some(if s.style == Style::Line {
+                        chart
+                            .draw_series(LineSeries::new(run, c.stroke_width(2)))
+                            .map_err(e)?
+                    } else {
+                        chart
+                            .draw_series(DashedLineSeries::new(run, 8, 5, c.stroke_width(2)))
+                            .map_err(e)?
+                    });
+                }
+                match last {
+                    Some(a) => a,
+                    None => chart
+                        .draw_series(LineSeries::new(std::iter::empty(), c.stroke_width(2)))
+                        .map_err(e)?,
+                }
+            }
             Style::Cross => chart
                 .draw_series(pts.map(|q| Cross::new(q, 6, c.stroke_width(2))))
                 .map_err(e)?,
@@ -301,9 +336,78 @@ where
     Ok(())
 }
 
+/// The polylines of `points` inside the box (x0, x1, y0, y1): a non-finite point breaks the
+/// line, and each segment is clipped to the box (Liang–Barsky), so a line that leaves the box
+/// ends at its edge and a new one starts where it comes back.
+fn polylines(
+    points: &[(f64, f64)],
+    (x0, x1, y0, y1): (f64, f64, f64, f64),
+) -> Vec<Vec<(f64, f64)>> {
+    let clip = |a: (f64, f64), b: (f64, f64)| -> Option<((f64, f64), (f64, f64))> {
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for (p, q) in [
+            (-dx, a.0 - x0),
+            (dx, x1 - a.0),
+            (-dy, a.1 - y0),
+            (dy, y1 - a.1),
+        ] {
+            if p == 0.0 {
+                if q < 0.0 {
+                    return None;
+                }
+            } else {
+                let r = q / p;
+                if p < 0.0 {
+                    t0 = t0.max(r);
+                } else {
+                    t1 = t1.min(r);
+                }
+            }
+        }
+        (t0 <= t1).then_some((
+            (a.0 + t0 * dx, a.1 + t0 * dy),
+            (a.0 + t1 * dx, a.1 + t1 * dy),
+        ))
+    };
+    let fin = |q: &(f64, f64)| q.0.is_finite() && q.1.is_finite();
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    let mut flush = |cur: &mut Vec<(f64, f64)>| {
+        if cur.len() > 1 {
+            out.push(std::mem::take(cur));
+        } else {
+            cur.clear();
+        }
+    };
+    for w in points.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if !(fin(&a) && fin(&b)) {
+            flush(&mut cur);
+            continue;
+        }
+        match clip(a, b) {
+            Some((ca, cb)) => {
+                if cur.last() != Some(&ca) {
+                    flush(&mut cur);
+                    cur.push(ca);
+                }
+                cur.push(cb);
+                if cb != b {
+                    flush(&mut cur);
+                }
+            }
+            None => flush(&mut cur),
+        }
+    }
+    flush(&mut cur);
+    out
+}
+
 /// Render a figure to an SVG document.
 pub fn render(f: &Figure) -> Result<String, String> {
-    let n = f.panels.len().max(1);
+    let cols = f.columns.max(1);
+    let n = f.panels.len().max(1).div_ceil(cols);
     let height = f.panel_height * n as u32 + 30;
     let mut buf = String::new();
     {
@@ -314,9 +418,9 @@ pub fn render(f: &Figure) -> Result<String, String> {
         root.draw_text(&f.title, &style, (f.width as i32 / 2, 6))
             .map_err(|e| e.to_string())?;
         let body = root.margin(30, 0, 0, 0);
-        let areas = body.split_evenly((n, 1));
+        let areas = body.split_evenly((n, cols));
         for (p, a) in f.panels.iter().zip(&areas) {
-            draw_panel(a, p, "")?;
+            draw_panel(a, p, &p.title)?;
         }
         root.present().map_err(|e| e.to_string())?;
     }

@@ -1,6 +1,8 @@
 //! Reports: a session rendered as `report.html` (self-contained: inline SVG and CSS, no
-//! network), `report.md` with the same content, one SVG file per figure, and the controller
-//! as ready-to-paste C (`softpid_controller.c`).
+//! network, no scripts), `report.md` with the same content, one SVG file per figure, the
+//! controller as ready-to-paste C (`softpid_controller.c`, [`ccode`]) and the model and
+//! controller as MATLAB and python-control lines (`softpid_controller.m`,
+//! `softpid_controller.py`, [`exports`]), which the report also shows.
 //!
 //! The report is built once as a list of [`Block`]s (headings, paragraphs, tables, figures,
 //! code; [`document`]) by one file per section (`sections/`: overview, finger, experiment,
@@ -26,6 +28,7 @@ use crate::session::Session;
 
 pub mod ccode;
 pub mod document;
+pub mod exports;
 pub mod figures;
 pub mod html;
 pub mod markdown;
@@ -35,6 +38,7 @@ mod text;
 pub use document::{Block, Report, Table};
 pub use html::to_html;
 pub use markdown::to_markdown;
+pub use sections::verdict::sentence as verdict;
 
 /// Errors writing a report.
 #[derive(Debug, Error)]
@@ -67,6 +71,8 @@ pub struct Written {
     pub figures: Vec<PathBuf>,
     /// `DIR/softpid_controller.c`, when there is a controller.
     pub c_source: Option<PathBuf>,
+    /// `DIR/softpid_controller.m` and `DIR/softpid_controller.py`, when there is a model.
+    pub exports: Vec<PathBuf>,
 }
 
 /// Build the report of a session (validated first).
@@ -80,16 +86,22 @@ pub fn render(s: &Session) -> Result<Report, ReportError> {
     sections::identification::section(s, &mut b)?;
     sections::selection::section(s, &mut b);
     let c_source = sections::controller::section(s, &mut b)?;
+    let matlab = exports::matlab_script(s);
+    let python = exports::python_script(s);
+    sections::controller::exports_section(matlab.as_deref(), python.as_deref(), &mut b);
     sections::simulation::section(s, &mut b)?;
     Ok(Report {
         title,
         blocks: b,
         c_source,
+        matlab,
+        python,
     })
 }
 
-/// Render `s` and write `report.html`, `report.md`, the SVG figures and
-/// `softpid_controller.c` into `dir` (created if missing), each file atomically
+/// Render `s` and write `report.html`, `report.md`, the SVG figures,
+/// `softpid_controller.c`, `softpid_controller.m` and `softpid_controller.py` into `dir`
+/// (created if missing), each file atomically
 /// ([`crate::fsio::write_atomic`]).
 pub fn write_report(s: &Session, dir: &Path) -> Result<Written, ReportError> {
     let r = render(s)?;
@@ -115,10 +127,18 @@ pub fn write_report(s: &Session, dir: &Path) -> Result<Written, ReportError> {
         Some(src) => Some(put("softpid_controller.c", src)?),
         None => None,
     };
+    let mut exports = Vec::new();
+    if let Some(m) = &r.matlab {
+        exports.push(put("softpid_controller.m", m)?);
+    }
+    if let Some(py) = &r.python {
+        exports.push(put("softpid_controller.py", py)?);
+    }
     Ok(Written {
         html: put("report.html", &to_html(&r))?,
         markdown: put("report.md", &to_markdown(&r))?,
         figures: figs,
         c_source,
+        exports,
     })
 }

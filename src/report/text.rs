@@ -1,7 +1,10 @@
 //! How numbers and polynomials read in the report: six significant decimals with trailing
 //! zeros trimmed, scientific notation outside 10⁻⁴ ≤ |v| < 10⁶, `—` for an absent or
 //! non-finite value; polynomials in z (highest power first) and in q⁻¹ (ascending delay)
-//! with true minus signs.
+//! with true minus signs. For tables and sentences with a chosen precision: [`fmt_fixed`]
+//! (d decimals, e.g. AIC to 0.1) and [`fmt_sig`] (n significant digits, e.g. 0.00040 cm),
+//! and [`fmt_sci`] (n significant digits in scientific notation, e.g. FPE), all with a true
+//! minus sign (U+2212).
 
 use std::fmt::Write as _;
 
@@ -78,4 +81,60 @@ pub(crate) fn poly_q(c: &[f64], shift: usize) -> String {
         }
     }
     if s.is_empty() { "0".into() } else { s }
+}
+
+/// `v` with `d` decimals and a true minus sign (`—` when not finite): `fmt_fixed(-5355.08, 1)`
+/// is "−5355.1".
+pub(crate) fn fmt_fixed(v: f64, d: usize) -> String {
+    if !v.is_finite() {
+        return "—".into();
+    }
+    let s = format!("{:.*}", d, v.abs());
+    // −0.0 and values that round to zero read without a sign.
+    if v < 0.0 && s.bytes().any(|c| (b'1'..=b'9').contains(&c)) {
+        format!("−{s}")
+    } else {
+        s
+    }
+}
+
+/// `v` with `n` ≥ 1 significant digits, trailing zeros kept (0.0004 → "0.00040" with n = 2),
+/// scientific notation ("6.56e−5") below 10⁻⁴ and from 10⁶, a true minus sign; `—` when not
+/// finite.
+pub(crate) fn fmt_sig(v: f64, n: usize) -> String {
+    if !v.is_finite() {
+        return "—".into();
+    }
+    let n = n.max(1);
+    let a = v.abs();
+    if a == 0.0 {
+        return "0".into();
+    }
+    let sign = if v < 0.0 { "−" } else { "" };
+    if !(1e-4..1e6).contains(&a) {
+        let s = format!("{:.*e}", n - 1, a).replace("e-", "e−");
+        return format!("{sign}{s}");
+    }
+    // Decimals so that n significant digits show (after rounding, which may add a digit).
+    let mag = a.log10().floor() as i32;
+    let mut d = (n as i32 - 1 - mag).max(0) as usize;
+    let r = format!("{:.*}", d, a);
+    if let Ok(x) = r.parse::<f64>()
+        && x != 0.0
+        && (x.log10().floor() as i32) > mag
+        && d > 0
+    {
+        d -= 1;
+    }
+    format!("{sign}{:.*}", d, a)
+}
+
+/// `v` in scientific notation with `n` ≥ 1 significant digits and true minus signs
+/// (6.5633e-5 → "6.56e−5" with n = 3); `—` when not finite.
+pub(crate) fn fmt_sci(v: f64, n: usize) -> String {
+    if !v.is_finite() {
+        return "—".into();
+    }
+    let s = format!("{:.*e}", n.max(1) - 1, v.abs()).replace("e-", "e−");
+    if v < 0.0 { format!("−{s}") } else { s }
 }

@@ -20,6 +20,30 @@ use crate::session::{Session, TuningMethod};
 
 use super::bode_panels;
 
+/// The zoom window of the root locus near z = 1: the box around z = 1 and the closed-loop
+/// poles within 0.45 of it (the slow, dominant ones; the nearest one when none is that
+/// close), with a quarter of its extent as margin (x range, y range).
+fn zoom_box(poles: &[(f64, f64)]) -> ((f64, f64), (f64, f64)) {
+    let d = |q: &(f64, f64)| (q.0 - 1.0).hypot(q.1);
+    let mut near: Vec<(f64, f64)> = poles.iter().copied().filter(|q| d(q) <= 0.45).collect();
+    if near.is_empty()
+        && let Some(q) = poles
+            .iter()
+            .copied()
+            .filter(|q| q.0.is_finite() && q.1.is_finite())
+            .min_by(|a, b| d(a).total_cmp(&d(b)))
+    {
+        near.push(q);
+    }
+    near.push((1.0, 0.0));
+    let x0 = near.iter().map(|q| q.0).fold(f64::INFINITY, f64::min);
+    let x1 = near.iter().map(|q| q.0).fold(f64::NEG_INFINITY, f64::max);
+    let ym = near.iter().map(|q| q.1.abs()).fold(0.0, f64::max);
+    let ext = (x1 - x0).max(2.0 * ym).clamp(0.02, 1.0);
+    let pad = 0.25 * ext;
+    ((x0 - pad, x1 + pad), (-(ym + pad), ym + pad))
+}
+
 /// The controller section; returns the C source when the session has a controller.
 pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<Option<String>, ReportError> {
     h(b, "Controller");
@@ -177,62 +201,81 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<Option<String>,
     let locus = lp
         .adaptive_locus(&AdaptiveOptions::up_to(k_max))
         .map_err(render_err)?;
-    let mut rl = Panel::new("real part", "imaginary part").with(figures::unit_circle(5));
-    for (i, br) in locus.branches.iter().enumerate() {
-        let pts: Vec<(f64, f64)> = br.iter().map(|z| (z.re, z.im)).collect();
-        rl.series.push(Series::line(
-            if i == 0 {
-                "locus, K from 0 to the limit"
-            } else {
-                ""
-            },
-            pts,
-            0,
-        ));
-    }
     let opoles = l.poles().map_err(render_err)?;
     let ozeros = l.zeros().map_err(render_err)?;
-    rl.series.push(
-        Series::line(
-            "open-loop poles",
-            opoles.iter().map(|z| (z.re, z.im)).collect(),
-            5,
-        )
-        .styled(Style::Cross),
-    );
-    rl.series.push(
-        Series::line(
-            "open-loop zeros",
-            ozeros.iter().map(|z| (z.re, z.im)).collect(),
-            5,
-        )
-        .styled(Style::Circle),
-    );
-    rl.series.push(
-        Series::line(
-            "chosen closed-loop poles (K = 1)",
-            r.closed_loop_poles.iter().map(|q| (q[0], q[1])).collect(),
-            1,
-        )
-        .styled(Style::Dot),
-    );
-    rl.equal = true;
-    // Keep the view on the interesting region.
-    rl.series
-        .iter_mut()
-        .for_each(|s| s.points.retain(|q| q.0.abs() <= 3.0 && q.1.abs() <= 3.0));
+    let cl: Vec<(f64, f64)> = r.closed_loop_poles.iter().map(|q| (q[0], q[1])).collect();
+    let locus_panel = |legend: bool| -> Panel {
+        let lab = |t: &'static str| if legend { t } else { "" };
+        let mut rl = Panel::new("real part", "imaginary part").with(figures::unit_circle(5));
+        rl.series[0].label = lab("unit circle").into();
+        for (i, br) in locus.branches.iter().enumerate() {
+            // One line per branch, in the order of the gain.
+            let pts: Vec<(f64, f64)> = br.iter().map(|z| (z.re, z.im)).collect();
+            rl.series.push(Series::line(
+                if i == 0 {
+                    lab("locus, K from 0 to the limit")
+                } else {
+                    ""
+                },
+                pts,
+                0,
+            ));
+        }
+        rl.series.push(
+            Series::line(
+                lab("open-loop poles"),
+                opoles.iter().map(|z| (z.re, z.im)).collect(),
+                5,
+            )
+            .styled(Style::Cross),
+        );
+        rl.series.push(
+            Series::line(
+                lab("open-loop zeros"),
+                ozeros.iter().map(|z| (z.re, z.im)).collect(),
+                5,
+            )
+            .styled(Style::Circle),
+        );
+        rl.series
+            .push(Series::line(lab("closed-loop poles (K = 1)"), cl.clone(), 1).styled(Style::Dot));
+        rl.equal = true;
+        rl
+    };
+    // Whole z-plane: the unit circle and what lies within |Re|, |Im| ≤ 1.5.
+    let mut whole = locus_panel(true).titled("whole z-plane");
+    let fit = |v: f64| v.clamp(-1.5, 1.5);
+    let (mut lo, mut hi) = ((-1.05f64, -1.05f64), (1.05f64, 1.05f64));
+    for s in &whole.series {
+        for q in &s.points {
+            if q.0.is_finite() && q.1.is_finite() {
+                lo = (lo.0.min(fit(q.0)), lo.1.min(fit(q.1)));
+                hi = (hi.0.max(fit(q.0)), hi.1.max(fit(q.1)));
+            }
+        }
+    }
+    whole.x_range = Some((lo.0, hi.0));
+    // Room above the circle for the legend.
+    whole.y_range = Some((lo.1, hi.1 + 0.8));
+    let (zx, zy) = zoom_box(&cl);
+    let mut zoom = locus_panel(false).titled("zoom near z = 1 (dominant poles)");
+    zoom.x_range = Some(zx);
+    zoom.y_range = Some(zy);
     figure(
         b,
         "fig-rlocus.svg",
         &format!(
-            "Root locus of 1 + K·L(z) for the overall gain K from 0 to {} (K = 1 is the design), with the chosen closed-loop poles and the unit circle.",
-            fmt_num(k_max)
+            "Root locus of 1 + K·L(z) for the overall gain K from 0 to {} (K = 1 is the design): the whole z-plane with the unit circle (left) and the region near z = 1 where the slow, dominant closed-loop poles lie (right; real {} to {}). Lines: the locus branches; ×: open-loop poles; ○: open-loop zeros; ●: the closed-loop poles of the design.",
+            fmt_num(k_max),
+            fmt_num(zx.0),
+            fmt_num(zx.1)
         ),
         &Figure {
             title: "Root locus".into(),
-            panels: vec![rl],
-            width: 620,
-            panel_height: 560,
+            panels: vec![whole, zoom],
+            width: 900,
+            panel_height: 470,
+            columns: 2,
         },
     )?;
     figure(
@@ -244,6 +287,7 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<Option<String>,
             panels: bode_panels(&[("G", &g), ("C", &c), ("L = C·G", l)], m.ts),
             width: 820,
             panel_height: 260,
+            columns: 1,
         },
     )?;
     // Present exactly when the stored loop is stable.
@@ -267,6 +311,7 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<Option<String>,
                 panels: vec![ps],
                 width: 820,
                 panel_height: 300,
+                columns: 1,
             },
         )?;
         let rr = &resp.ramp_r;
@@ -303,6 +348,7 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<Option<String>,
                 panels: vec![pr, pe],
                 width: 820,
                 panel_height: 260,
+                columns: 1,
             },
         )?;
     } else {
@@ -322,4 +368,29 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<Option<String>,
         text: src.clone(),
     });
     Ok(Some(src))
+}
+
+/// "Exports": the MATLAB and python-control lines of [`crate::report::exports`], as written
+/// to `softpid_controller.m` and `softpid_controller.py`.
+pub(crate) fn exports_section(matlab: Option<&str>, python: Option<&str>, b: &mut Vec<Block>) {
+    if matlab.is_none() && python.is_none() {
+        return;
+    }
+    h3(b, "MATLAB and python-control");
+    p(
+        b,
+        "The model and the controller's linear part, to paste into MATLAB (System Identification and Control System Toolboxes; softpid_controller.m next to this report) or Python (python-control; softpid_controller.py). The transfer function C(z) is exactly the linear controller the C file implements (the extra integrator and the derivative filter included); the comments name what is not linear.",
+    );
+    if let Some(m) = matlab {
+        b.push(Block::Code {
+            lang: "matlab".into(),
+            text: m.trim_end().into(),
+        });
+    }
+    if let Some(py) = python {
+        b.push(Block::Code {
+            lang: "python".into(),
+            text: py.trim_end().into(),
+        });
+    }
 }

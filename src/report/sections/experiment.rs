@@ -62,6 +62,7 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<(), ReportError
             panels: vec![pu, py],
             width: 820,
             panel_height: 260,
+            columns: 1,
         },
     )?;
     let sp = welch(&ds.u[w..], ds.ts, None).map_err(render_err)?;
@@ -92,6 +93,7 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<(), ReportError
             ],
             width: 820,
             panel_height: 300,
+            columns: 1,
         },
     )?;
     Ok(())

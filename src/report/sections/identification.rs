@@ -11,7 +11,7 @@ use crate::ident::validation;
 use crate::report::ReportError;
 use crate::report::document::{Block, figure, h, h3, p, render_err, table};
 use crate::report::figures::{self, Figure, Panel, Series, Style};
-use crate::report::text::{fmt_num, poly_q};
+use crate::report::text::{fmt_fixed, fmt_num, fmt_sci, fmt_sig, poly_q};
 use crate::session::Session;
 
 use super::bode_panels;
@@ -23,8 +23,8 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<(), ReportError
     p(
         b,
         format!(
-            "{:?} models (nc {}) of orders {} to {}, delay {}, {} trial(s), {}, {} % of the record after the warm-up for estimation, the rest for validation; order {}.",
-            st.structure,
+            "{} models (nc {}) of orders {} to {}, delay {}, {} trial(s), {}, {} % of the record after the warm-up for estimation, the rest for validation; order {}.",
+            st.structure.name().to_uppercase(),
             match st.nc_mode {
                 NcMode::Equal => "= n",
                 NcMode::One => "= 1",
@@ -48,7 +48,7 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<(), ReportError
         ),
     );
     match &s.identification.order_table {
-        Some(t) => order_table_section(t, b)?,
+        Some(t) => order_table_section(t, s.identification.model.as_ref(), b)?,
         None => p(b, "The order table has not been computed in this session."),
     }
     let Some(m) = &s.identification.model else {
@@ -59,8 +59,8 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<(), ReportError
     b.push(Block::Code {
         lang: "text".into(),
         text: format!(
-            "{:?}  na = {}, nb = {}, nc = {}, nk = {}, ts = {} s, noise variance λ = {}\nA(q) = {}\nB(q) = {}\nC(q) = {}",
-            m.structure,
+            "{}  na = {}, nb = {}, nc = {}, nk = {}, ts = {} s, noise variance λ = {}\nA(q) = {}\nB(q) = {}\nC(q) = {}",
+            m.structure.name().to_uppercase(),
             m.na(),
             m.nb(),
             m.nc(),
@@ -90,6 +90,7 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<(), ReportError
             panels: vec![pzp],
             width: 560,
             panel_height: 500,
+            columns: 1,
         },
     )?;
     figure(
@@ -101,6 +102,7 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<(), ReportError
             panels: bode_panels(&[("G", &g)], m.ts),
             width: 820,
             panel_height: 260,
+            columns: 1,
         },
     )?;
     if let Some(ds) = &s.experiment.dataset {
@@ -150,32 +152,57 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<(), ReportError
                 panels: vec![pa],
                 width: 820,
                 panel_height: 300,
+                columns: 1,
             },
         )?;
     }
     Ok(())
 }
 
-fn order_table_section(t: &OrderTable, b: &mut Vec<Block>) -> Result<(), ReportError> {
+/// The order table: one row per order, ★ on the recommended order and ✔ on the order of the
+/// session's model (the highlighted row); AIC and BIC to 0.1, FPE (cm², scientific) and RMSE
+/// (cm) to three significant digits, fits in % to 0.1.
+fn order_table_section(
+    t: &OrderTable,
+    model: Option<&crate::ident::Model>,
+    b: &mut Vec<Block>,
+) -> Result<(), ReportError> {
     h3(b, "Order table");
-    let stat = |s: &Option<Stat>| s.map_or("—".to_string(), |v| fmt_num(v.mean));
-    let marked = t
+    let stat =
+        |s: &Option<Stat>, f: &dyn Fn(f64) -> String| s.map_or("—".to_string(), |v| f(v.mean));
+    let fixed1 = |v: f64| fmt_fixed(v, 1);
+    let sig3 = |v: f64| fmt_sig(v, 3);
+    let recommended = t
         .recommended
         .as_ref()
         .and_then(|r| t.rows.iter().position(|row| row.n == r.n));
+    let chosen = model.and_then(|m| {
+        t.rows
+            .iter()
+            .position(|r| (r.na, r.nb, r.nc, r.nk) == (m.na(), m.nb(), m.nc(), m.nk))
+    });
     let rows: Vec<Vec<String>> = t
         .rows
         .iter()
-        .map(|r| {
+        .enumerate()
+        .map(|(i, r)| {
+            let mut mark = String::new();
+            if recommended == Some(i) {
+                mark.push('★');
+            }
+            if chosen == Some(i) {
+                mark.push('✔');
+            }
             vec![
+                mark,
                 r.n.to_string(),
                 format!("[{} {} {} {}]", r.na, r.nb, r.nc, r.nk),
-                stat(&r.aic),
-                stat(&r.bic),
-                stat(&r.fpe),
-                stat(&r.rmse),
-                stat(&r.fit),
-                stat(&r.val_fit),
+                stat(&r.aic, &fixed1),
+                stat(&r.bic, &fixed1),
+                stat(&r.fpe, &|v| fmt_sci(v, 3)),
+                stat(&r.rmse, &sig3),
+                stat(&r.fit, &fixed1),
+                stat(&r.val_fit, &fixed1),
                 if r.stable { "yes".into() } else { "no".into() },
                 r.cancellations.to_string(),
                 if r.white { "yes".into() } else { "no".into() },
@@ -185,8 +212,8 @@ fn order_table_section(t: &OrderTable, b: &mut Vec<Block>) -> Result<(), ReportE
     table(
         b,
         &format!(
-            "{:?} orders over {} trial(s), estimation rows {}..{}{}, {}; the marked row is recommended",
-            t.structure,
+            "{} orders over {} trial(s), estimation rows {}..{}{}, {} (★ recommended, ✔ the order of the session's model, highlighted)",
+            t.structure.name().to_uppercase(),
             t.trials,
             t.estimation.start,
             t.estimation.end,
@@ -201,21 +228,31 @@ fn order_table_section(t: &OrderTable, b: &mut Vec<Block>) -> Result<(), ReportE
             }
         ),
         &[
+            "",
             "n",
             "[na nb nc nk]",
             "AIC",
             "BIC",
-            "FPE",
+            "FPE (cm²)",
             "RMSE (cm)",
             "fit %",
             "val. fit %",
             "stable",
-            "cancellations",
+            "near cancel.",
             "white",
         ],
         rows,
-        marked,
+        chosen.or(recommended),
     );
+    if chosen.is_some() && chosen != recommended {
+        p(
+            b,
+            format!(
+                "The session's model has the order n = {}, chosen by the user (✔); the recommended order is marked ★.",
+                chosen.map_or(0, |i| t.rows[i].n)
+            ),
+        );
+    }
     if let Some(r) = &t.recommended {
         p(b, format!("Recommended order n = {}: {}", r.n, r.reason));
     }
@@ -250,6 +287,7 @@ fn order_table_section(t: &OrderTable, b: &mut Vec<Block>) -> Result<(), ReportE
             panels: vec![crit, fit],
             width: 820,
             panel_height: 250,
+            columns: 1,
         },
     )?;
     Ok(())

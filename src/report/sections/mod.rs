@@ -1,5 +1,5 @@
-//! The report's sections, one file each, in the order they appear: [`overview`],
-//! [`finger`], [`experiment`], [`identification`], [`selection`], [`controller`],
+//! The report's sections, one file each, in the order they appear: [`overview`] (with the
+//! [`verdict`] after its first paragraph), [`finger`], [`experiment`], [`identification`], [`selection`], [`controller`],
 //! [`simulation`]. Each appends the [`Block`](crate::report::Block)s of its step to the document and renders what
 //! the session holds; a step that has not run gets a sentence saying so.
 //!
@@ -16,6 +16,7 @@ pub(crate) mod identification;
 pub(crate) mod overview;
 pub(crate) mod selection;
 pub(crate) mod simulation;
+pub(crate) mod verdict;
 
 fn log_grid(w0: f64, w1: f64, n: usize) -> Vec<f64> {
     (0..n)

@@ -5,39 +5,8 @@
 
 use crate::report::document::{Block, h, p, table};
 use crate::report::text::{fmt_num, fmt_opt};
-use crate::session::{AdoptionKind, Session};
+use crate::session::Session;
 use crate::sim::CandidateResult;
-
-/// The verdict of a candidate's plant run in words, with its figures.
-fn plant_verdict(c: &CandidateResult) -> String {
-    let m = &c.metrics;
-    let v = c.verdict();
-    let hold = m.hold.map_or("no hold result".to_string(), |h| {
-        if h.hunting {
-            format!(
-                "hunts at {:.2} Hz, {} cm peak-to-peak",
-                h.freq_y_hz,
-                fmt_num(h.ptp_y)
-            )
-        } else {
-            format!("no hunting (hold peak-to-peak {} cm)", fmt_num(h.ptp_y))
-        }
-    });
-    let step = if m.step_ok() {
-        "survives the 0.25 cm step"
-    } else {
-        "fails the 0.25 cm step"
-    };
-    format!(
-        "tracks the ramp at {} cm RMSE after the first flip; {hold}; {step}: {}",
-        fmt_num(m.after_first_flip.rmse),
-        if v.qualifies {
-            "qualifies".to_string()
-        } else {
-            format!("not recommended ({})", v.text())
-        }
-    )
-}
 
 /// "Controller selection": the candidate table on the plant, the verdicts in words, which
 /// controller the session carries and how it was chosen, the thesis ZN design beside it.
@@ -54,29 +23,11 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) {
     let chosen = adopted
         .and_then(|a| a.candidate)
         .and_then(|i| v.candidates.get(i));
-    let how = match adopted.map(|a| a.kind) {
-        Some(AdoptionKind::Recommended) => {
-            "the recommended candidate: qualified on the plant, the lowest ramp RMSE after the first flip"
-        }
-        Some(AdoptionKind::ChosenByUser) => "chosen by the user from the table",
-        Some(AdoptionKind::NoneQualified) => {
-            "none qualified: the tuned design is kept, NOT VERIFIED"
-        }
-        None => "not adopted yet: the controller is the Tune step's own",
-    };
-    let mut verdict = match (chosen, adopted) {
-        (Some(c), _) => format!(
-            "Chosen controller: {} ({how}); {}.",
-            c.candidate.name,
-            plant_verdict(c)
-        ),
-        (None, Some(a)) => format!("Chosen controller: {} ({how}): {}.", a.name, a.verdict),
-        (None, None) => format!("Chosen controller: {how}."),
-    };
+    let mut verdict = super::verdict::sentence(s);
     if let Some(c) = chosen {
         let g = &c.candidate.config;
         verdict.push_str(&format!(
-            " Gains kp = {}, ki = {}, kd = {} (exact), dead-band {} cm, {}.",
+            " Gains kp = {}, ki = {}, kd = {} (exact), dead-band {} cm, {}{}.",
             g.kp,
             g.ki,
             g.kd,
@@ -85,6 +36,11 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) {
                 "with the extra integrator"
             } else {
                 "without the extra integrator"
+            },
+            if g.feed_forward.is_some() {
+                ", with the reference feed-forward"
+            } else {
+                ""
             }
         ));
     }
@@ -95,7 +51,7 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) {
             format!(
                 "The thesis design, {}: {}.",
                 zn.candidate.name,
-                plant_verdict(zn)
+                super::verdict::candidate_clauses(zn)
             ),
         );
     }

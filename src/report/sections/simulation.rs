@@ -145,17 +145,55 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<(), ReportError
             panels: panels(win.main),
             width: 820,
             panel_height: 240,
+            columns: 1,
         },
     )?;
+    // Hold and step: one column per controller, each on its own scales, so a baseline that
+    // fails the step does not flatten the controller's residual oscillation.
+    let w = (win.hold.0, win.step.1);
+    let own =
+        |tr: &crate::sim::Trace, who: &str, c: usize| -> [Panel; 3] {
+            let mut py = Panel::new("time t (s)", "tip bending ΔR (cm)").titled(who);
+            py.series
+                .push(Series::line("reference r", pick(tr, w, &|q| q.r), 5).styled(Style::Dashed));
+            py.series
+                .push(Series::line("output y", pick(tr, w, &|q| q.y), c));
+            let mut pe = Panel::new("time t (s)", "error e = r − y (cm)").with(Series::line(
+                "",
+                pick(tr, w, &|q| q.e),
+                c,
+            ));
+            pe.hlines.push((0.0, 5));
+            let pu = Panel::new("time t (s)", "control signal u (actuation units)")
+                .with(Series::line("", pick(tr, w, &|q| q.u), c));
+            [py, pe, pu]
+        };
+    let [cy, ce, cu] = own(&r.controller.trace, "the session's controller", 0);
+    let (panels_hs, columns, caption) = match &r.baseline {
+        Some(bl) => {
+            let [by, be, bu] = own(&bl.evaluation.trace, "the baseline (ZN PI on ARX)", 1);
+            (
+                vec![cy, by, ce, be, cu, bu],
+                2,
+                "After the ramp: the hold (hunting check: residual oscillation under dry friction) and the reference step (survival check); the session's controller (left) and the baseline (right), each on its own scales: reference and output (top), error (middle), control signal (bottom).",
+            )
+        }
+        None => (
+            vec![cy, ce, cu],
+            1,
+            "After the ramp: the hold (hunting check: residual oscillation under dry friction) and the reference step (survival check): reference and output (top), error (middle), control signal (bottom).",
+        ),
+    };
     figure(
         b,
         "fig-checks.svg",
-        "After the ramp: the hold (hunting check: residual oscillation under dry friction) and the reference step (survival check), controller against the baseline.",
+        caption,
         &Figure {
             title: "Hold and step on the finger".into(),
-            panels: panels((win.hold.0, win.step.1)),
-            width: 820,
-            panel_height: 240,
+            panels: panels_hs,
+            width: if columns == 2 { 900 } else { 820 },
+            panel_height: 230,
+            columns,
         },
     )?;
     if !r.robustness.is_empty() {
