@@ -212,7 +212,7 @@ fn order_table_section(
     table(
         b,
         &format!(
-            "{} orders over {} trial(s), estimation rows {}..{}{}, {} (★ recommended, ✔ the order of the session's model, highlighted)",
+            "{} orders over {} trial(s), estimation rows {}..{}{}, {} (★ recommended, ✔ the order of the session's model, highlighted; cancel.: near pole–zero cancellations; white: residuals white at 99 %)",
             t.structure.name().to_uppercase(),
             t.trials,
             t.estimation.start,
@@ -238,7 +238,7 @@ fn order_table_section(
             "fit %",
             "val. fit %",
             "stable",
-            "near cancel.",
+            "cancel.",
             "white",
         ],
         rows,

@@ -129,7 +129,7 @@ pub fn sentence(s: &Session) -> String {
             out
         }
         (Some(a), None) => format!(
-            "No candidate qualified on the plant: the session carries the tuned design ({}), NOT VERIFIED — {}.",
+            "Chosen controller: {} (none qualified: the tuned design is kept, NOT VERIFIED on the plant) — {}.",
             a.name, a.verdict
         ),
         (None, _) => {
