@@ -62,9 +62,10 @@ pub fn show_identify(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
                 for (i, r) in t.rows.iter().enumerate() {
                     let chosen = app.chosen_order == Some(r.n);
                     let mark = if Some(r.n) == rec { " *" } else { "" };
+                    let chosen_mark = if chosen { " (chosen)" } else { "" };
                     let row = ui.selectable_label(
                         chosen || start + i == sel,
-                        format!("order {}{mark}", r.n),
+                        format!("order {}{mark}{chosen_mark}", r.n),
                     );
                     if row.clicked() {
                         s.activate(start + i);
@@ -76,7 +77,7 @@ pub fn show_identify(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
                 }
             });
         ui.label(
-            "* recommended; picks: trials choosing the order by AIC / BIC / FPE / validation fit",
+            "* recommended, (chosen) the session's model; picks: trials choosing the order by AIC / BIC / FPE / validation fit",
         );
     });
 }

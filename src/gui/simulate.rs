@@ -75,6 +75,14 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
         v.samples.len().max(v.y.len()),
         v.total.max(v.y.len())
     ));
+    if app.sim_stale() {
+        ui.label(
+            egui::RichText::new(
+                "STALE: the controller or the finger changed since this run — Run ▶ again",
+            )
+            .color(egui::Color32::YELLOW),
+        );
+    }
     let base = v.baseline_on && !v.baseline_y.is_empty();
     let sweep_h = if v.sweep.is_empty() { 0.0 } else { 170.0 };
     let h = (ui.available_height() - sweep_h - 12.0).max(180.0);
@@ -82,23 +90,24 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
         widgets::line("reference r", &v.r, color::REFERENCE),
         widgets::line("ΔR", &v.y, color::INPUT),
     ];
+    // The baseline dashed: told apart from the designed controller's line where they overlap.
+    let dashed = |name: &str, pts: &[(f64, f64)]| {
+        widgets::line(name, pts, color::SECOND).style(egui_plot::LineStyle::dashed_loose())
+    };
     if base {
-        tracking.push(widgets::line("baseline ΔR", &v.baseline_y, color::SECOND));
+        tracking.push(dashed("baseline ΔR", &v.baseline_y));
     }
     timed(ui, "softpid-sim-track", 0.45 * h, t_end, "cm", tracking);
     let mut err = vec![widgets::line("error e = r − ΔR", &v.e, color::ERROR)];
     if base {
-        err.push(widgets::line("baseline e", &v.baseline_e, color::SECOND));
+        err.push(dashed("baseline e", &v.baseline_e));
     }
     timed(ui, "softpid-sim-error", 0.28 * h, t_end, "cm", err);
-    timed(
-        ui,
-        "softpid-sim-u",
-        0.27 * h - 8.0,
-        t_end,
-        "u",
-        vec![widgets::line("control u", &v.u, color::THIRD)],
-    );
+    let mut u = vec![widgets::line("control u", &v.u, color::THIRD)];
+    if base {
+        u.push(dashed("baseline u", &v.baseline_u));
+    }
+    timed(ui, "softpid-sim-u", 0.27 * h - 8.0, t_end, "u", u);
     if !v.sweep.is_empty() {
         sweep(ui, s);
     }
