@@ -10,7 +10,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use softpid::app::{Action, App, Dialog, FieldId, Step};
+use softpid::app::{Action, App, Dialog, FieldId, JobKind, Step};
 use softpid::ident::Model;
 use softpid::session::Session;
 
@@ -1365,4 +1365,77 @@ fn refused_mls(a: &mut App, text: &str) -> String {
     a.apply(Action::SetField(FieldId::SEED_OR_REGISTER, text.into()));
     assert_eq!(a.session.experiment.design, before);
     a.status.text.clone()
+}
+
+#[test]
+fn esc_during_a_restart_keeps_the_last_run_an_edit_marks_it_stale_and_sweep_rows_are_selectable() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = verify_app(tmp.path());
+    a.apply(Action::GoTo(Step::Simulate));
+    a.apply(Action::CycleSpeed);
+    a.apply(Action::CycleSpeed);
+    select(&mut a, FieldId::SIM_RUN);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(120)));
+    let first = a.sim.samples.clone();
+    let metrics = a.sim.metrics.clone().unwrap();
+    assert_eq!(first.len(), a.sim.total, "a complete run");
+    assert!(!a.sim_stale());
+    assert!(
+        a.status
+            .text
+            .starts_with("simulation finished: ramp RMSE* "),
+        "the verdict in words: {}",
+        a.status.text
+    );
+
+    // Restart, then Esc before it ends: the finished run comes back whole.
+    select(&mut a, FieldId::SIM_RESTART);
+    a.apply(Action::Activate);
+    assert!(a.job(JobKind::Simulate).is_some());
+    assert!(
+        a.sim.metrics.is_none(),
+        "the restart clears the view while it runs"
+    );
+    a.apply(Action::Cancel);
+    assert!(a.job(JobKind::Simulate).is_none());
+    assert_eq!(a.sim.samples, first, "Esc keeps the last complete run");
+    assert_eq!(a.sim.metrics.as_ref(), Some(&metrics));
+    assert_eq!(a.sim.speed, softpid::app::Speed::Max);
+    assert!(a.done[Step::Simulate.index()]);
+
+    // Editing the controller: the run stays drawn, marked stale; a new run clears the mark.
+    a.apply(Action::GoTo(Step::Tune));
+    a.apply(Action::SetField(
+        FieldId::KP,
+        format!("{}", 1.1 * a.tune.cfg.kp),
+    ));
+    assert!(!a.done[Step::Simulate.index()]);
+    assert!(a.sim_stale(), "a run of the old gains is stale");
+    a.apply(Action::GoTo(Step::Simulate));
+    select(&mut a, FieldId::SIM_RUN);
+    a.apply(Action::Activate);
+    assert!(!a.sim_stale(), "not stale while the new run runs");
+    assert!(a.wait_for_jobs(Duration::from_secs(120)));
+    assert!(!a.sim_stale());
+    assert_ne!(a.sim.samples, first, "the new gains' run");
+
+    // The sweep's rows follow the fields: ↓ walks into them, Enter says the row in words.
+    select(&mut a, FieldId::SIM_SWEEP);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(300)));
+    let n = a.sim.sweep.len();
+    assert!(n >= 2, "{:?}", a.status);
+    assert_eq!(a.list_len(Step::Simulate), a.sweep_rows_start() + n);
+    for _ in 0..a.list_len(Step::Simulate) + 3 {
+        a.apply(Action::Down);
+    }
+    assert_eq!(a.selected_sweep_row(), Some(n - 1), "stops on the last row");
+    a.apply(Action::Activate);
+    let last = &a.sim.sweep[n - 1].variation.name;
+    assert!(
+        a.status.text.starts_with(&format!("{last}: ")),
+        "{}",
+        a.status.text
+    );
 }

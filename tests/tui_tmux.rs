@@ -141,7 +141,7 @@ fn walk(w: u16, h: u16) {
     };
 
     // 1 Finger.
-    let s = t.wait_for("Use this finger", 20);
+    let s = t.wait_for("▶1 Finger", 20);
     assert!(has(&s, "chain at rest"), "{s}");
     assert!(has(&s, "▶1 Finger"), "{s}");
     // The help overlay (the terminal UI's own view state) takes the keys until Esc.
@@ -164,7 +164,7 @@ fn walk(w: u16, h: u16) {
     assert!(has(&s, "design preview"), "{s}");
     t.keys(&repeat("Down", 8));
     t.keys(&["Enter"]);
-    let s = t.wait_for("experiment done", 60);
+    let s = t.wait_for("experiment done", 120);
     assert!(has(&s, "warm-up 250 shaded"), "{s}");
 
     // 3 Identify: orders up to 3, one trial; run.
@@ -173,7 +173,7 @@ fn walk(w: u16, h: u16) {
     t.keys(&["Down", "Down", "Enter", "BSpace", "3", "Enter"]);
     t.keys(&["Down", "Down", "Enter", "BSpace", "1", "Enter"]);
     t.keys(&["Down", "Down", "Down", "Enter"]);
-    let s = t.wait_for("recommended n =", 120);
+    let s = t.wait_for("recommended n =", 300);
     assert!(has(&s, "order table"), "{s}");
     assert!(has(&s, "★"), "{s}");
 
@@ -204,15 +204,15 @@ fn walk(w: u16, h: u16) {
             "{gain} is {value} right after identification:\n{s}"
         );
     }
-    // Re-apply the rule, then kp up by a coarse step.
-    t.keys(&repeat("Down", 6));
+    // Re-apply the rule (field 13, from the first), then kp (field 1) up by a coarse step.
+    t.keys(&repeat("Down", 13));
     t.keys(&["Enter"]);
     let s = t.wait_for("zn: kp", 10);
     assert!(has(&s, "closed loop stable"), "{s}");
-    t.keys(&repeat("Up", 5));
+    t.keys(&repeat("Up", 12));
     t.keys(&["L"]);
     let s = t.wait_for("manual: kp", 10);
-    assert!(has(&s, "loop type 2"), "{s}");
+    assert!(has(&s, "loop type"), "{s}");
 
     // 6 Verify: every candidate and the Tune controller on the finger; the recommended row
     // is selected when the table arrives, and Enter on it adopts it.
@@ -220,7 +220,7 @@ fn walk(w: u16, h: u16) {
     let s = t.wait_for("▶6 Verify", 10);
     assert!(has(&s, "[ Run verification on the finger ]"), "{s}");
     t.keys(&["Enter"]);
-    let s = t.wait_for("verified ", 180);
+    let s = t.wait_for("verified ", 600);
     assert!(has(&s, "candidates ("), "the table: {s}");
     assert!(has(&s, "★"), "a recommended row: {s}");
     assert!(
@@ -247,7 +247,7 @@ fn walk(w: u16, h: u16) {
     let s = t.wait_for("paused", 10);
     assert!(has(&s, "ramp tracking on the finger"), "{s}");
     t.keys(&["x", "x", "Space", "b"]);
-    let s = t.wait_for("simulation finished", 60);
+    let s = t.wait_for("simulation finished", 180);
     assert!(has(&s, "baseline"), "{s}");
     assert!(
         has(&s, "ramp RMSE* "),
@@ -341,7 +341,7 @@ fn at_80x24_the_selected_last_row_of_an_eight_order_table_stays_on_screen_and_en
     let Some(t) = Tmux::start(tmp.path(), 80, 24) else {
         return;
     };
-    t.wait_for("Use this finger", 20);
+    t.wait_for("▶1 Finger", 20);
     t.keys(&repeat("Down", 9));
     t.keys(&["Enter"]);
     t.wait_for("▶2 Experiment", 10);

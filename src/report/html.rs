@@ -17,7 +17,7 @@ fn esc(s: &str) -> String {
 
 const CSS: &str = "body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;max-width:900px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}
 h1{border-bottom:2px solid #1f77b4;padding-bottom:.2em}h2{margin-top:2em;border-bottom:1px solid #ddd}
-table{border-collapse:collapse;margin:1em 0;font-size:.9em}th,td{border:1px solid #ccc;padding:.2em .45em;text-align:left;vertical-align:top}.nw{white-space:nowrap}td.w{min-width:14em}th{font-weight:600}
+.tw{max-width:100%;overflow-x:auto}table{border-collapse:collapse;margin:1em 0;font-size:.9em}th,td{border:1px solid #ccc;padding:.2em .45em;text-align:left;vertical-align:top}.nw{white-space:nowrap}td.w{min-width:14em}th{font-weight:600}
 th{background:#f0f4f8}tr.marked td{background:#fff4c2;font-weight:600}caption{caption-side:top;font-weight:600;text-align:left;padding:.3em 0}
 figure{margin:1.5em 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}figcaption{font-size:.92em;color:#444}
 pre{background:#f6f8fa;padding:.8em;overflow-x:auto;font-size:.85em;border:1px solid #e1e4e8}";
@@ -55,7 +55,7 @@ impl Writer for Html {
         let o = &mut self.0;
         let _ = writeln!(
             o,
-            "<table>\n<caption>{}</caption>\n<tr>{}</tr>",
+            "<div class=\"tw\"><table>\n<caption>{}</caption>\n<tr>{}</tr>",
             esc(&t.caption),
             t.head
                 .iter()
@@ -76,7 +76,7 @@ impl Writer for Html {
                 o,
                 "<tr{cls}>{}</tr>",
                 row.iter()
-                    .map(|c| if c.chars().count() <= 24 {
+                    .map(|c| if c.chars().count() <= 12 {
                         format!("<td class=\"nw\">{}</td>", esc(c))
                     } else {
                         format!("<td class=\"w\">{}</td>", esc(c))
@@ -84,7 +84,7 @@ impl Writer for Html {
                     .collect::<String>()
             );
         }
-        o.push_str("</table>\n");
+        o.push_str("</table></div>\n");
     }
 
     fn figure(&mut self, file: &str, caption: &str, svg: &str) {

@@ -4,7 +4,7 @@
 //! Ziegler–Nichols design beside it.
 
 use crate::report::document::{Block, h, p, table};
-use crate::report::text::{fmt_num, fmt_opt};
+use crate::report::text::fmt_num;
 use crate::session::Session;
 use crate::sim::CandidateResult;
 
@@ -83,7 +83,9 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) {
                 c.candidate.model.clone(),
                 fmt_num(m.after_first_flip.rmse),
                 c.worst_cell(),
-                fmt_opt(m.hold.map(|h| h.line_ptp())),
+                // 2A to 0.1 µm: the threshold is 0.005 cm; round-off residue reads as 0.0000.
+                m.hold
+                    .map_or("—".into(), |h| format!("{:.4}", h.line_ptp())),
                 m.hold
                     .filter(|h| !h.holds_still())
                     .map_or("—".into(), |h| format!("{:.2}", h.freq_y_hz)),

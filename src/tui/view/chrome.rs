@@ -69,15 +69,39 @@ fn status_right(app: &App) -> String {
     right
 }
 
-/// Rows of the status line on a terminal `width` wide: 2 when the message does not fit
-/// beside the right part on one (it wraps instead of being cut), else 1.
-pub(super) fn status_height(app: &App, width: u16) -> u16 {
-    let room = (width as usize).saturating_sub(status_right(app).chars().count());
-    if app.status.text.chars().count() > room {
-        2
-    } else {
-        1
+/// Rows a paragraph of `lines` takes word-wrapped into `width` columns (greedy, as ratatui's
+/// `Wrap` breaks: at spaces, a word longer than the width split).
+pub(super) fn wrapped_rows(lines: &[Line], width: u16) -> u16 {
+    let w = width.max(1) as usize;
+    let mut rows = 0u16;
+    for l in lines {
+        let text: String = l.spans.iter().map(|s| s.content.as_ref()).collect();
+        let mut col = 0usize;
+        let mut n = 1u16;
+        for word in text.split(' ').filter(|x| !x.is_empty()) {
+            let len = word.chars().count();
+            let need = if col == 0 { len } else { col + 1 + len };
+            if need <= w {
+                col = need;
+            } else if len <= w {
+                n += 1;
+                col = len;
+            } else {
+                // Split across rows.
+                n += (if col == 0 { 0 } else { 1 }) + ((len - 1) / w) as u16;
+                col = (len - 1) % w + 1;
+            }
+        }
+        rows += n;
     }
+    rows
+}
+
+/// Rows of the status line on a terminal `width` wide: as many as the message takes wrapped
+/// beside the right part, at most 3 (it wraps instead of being cut).
+pub(super) fn status_height(app: &App, width: u16) -> u16 {
+    let room = width.saturating_sub(status_right(app).chars().count() as u16);
+    wrapped_rows(&[Line::from(app.status.text.as_str())], room).clamp(1, 3)
 }
 
 /// The status line: the message left (wrapped on two rows when long), the running jobs,

@@ -11,37 +11,9 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Cell, Paragraph, Row, Table, Widget, Wrap};
 
 use super::Areas;
-use super::chrome::{header_style, position, row_style, scroll_offset};
+use super::chrome::{header_style, position, row_style, scroll_offset, wrapped_rows};
 use crate::app::text;
 use crate::app::{App, JobKind, Step};
-
-/// Rows a paragraph of `lines` takes word-wrapped into `width` columns (greedy, as ratatui's
-/// `Wrap` breaks: at spaces, a word longer than the width split).
-pub(super) fn wrapped_rows(lines: &[Line], width: u16) -> u16 {
-    let w = width.max(1) as usize;
-    let mut rows = 0u16;
-    for l in lines {
-        let text: String = l.spans.iter().map(|s| s.content.as_ref()).collect();
-        let mut col = 0usize;
-        let mut n = 1u16;
-        for word in text.split(' ').filter(|x| !x.is_empty()) {
-            let len = word.chars().count();
-            let need = if col == 0 { len } else { col + 1 + len };
-            if need <= w {
-                col = need;
-            } else if len <= w {
-                n += 1;
-                col = len;
-            } else {
-                // Split across rows.
-                n += (if col == 0 { 0 } else { 1 }) + ((len - 1) / w) as u16;
-                col = (len - 1) % w + 1;
-            }
-        }
-        rows += n;
-    }
-    rows
-}
 
 /// Columns of the order table that fit `width` (inside the border): (index into
 /// [`text::ORDER_COLUMNS`], width), each as wide as its header or widest cell. Columns are
