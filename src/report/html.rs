@@ -17,7 +17,7 @@ fn esc(s: &str) -> String {
 
 const CSS: &str = "body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;max-width:900px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}
 h1{border-bottom:2px solid #1f77b4;padding-bottom:.2em}h2{margin-top:2em;border-bottom:1px solid #ddd}
-.tw{max-width:100%;overflow-x:auto}table{border-collapse:collapse;margin:1em 0;font-size:.9em}th,td{border:1px solid #ccc;padding:.2em .45em;text-align:left;vertical-align:top}.nw{white-space:nowrap}td.w{min-width:14em}th{font-weight:600}
+.tw{max-width:100%;overflow-x:auto}table{border-collapse:collapse;margin:1em 0;font-size:.9em}th,td{border:1px solid #ccc;padding:.2em .45em;text-align:left;vertical-align:top}.nw{white-space:nowrap}td.w{min-width:10em}th{font-weight:600}
 th{background:#f0f4f8}tr.marked td{background:#fff4c2;font-weight:600}caption{caption-side:top;font-weight:600;text-align:left;padding:.3em 0}
 figure{margin:1.5em 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}figcaption{font-size:.92em;color:#444}
 pre{background:#f6f8fa;padding:.8em;overflow-x:auto;font-size:.85em;border:1px solid #e1e4e8}";
