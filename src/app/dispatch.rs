@@ -381,7 +381,10 @@ impl App {
                 // The reason is long: it is shown whole in the step's summary box.
                 self.say(
                     Level::Info,
-                    format!("identified: recommended order {n} ★, chosen (the reason is in the order selection box)"),
+                    // No ★ here: the GUI's fonts draw the status line and have no such glyph.
+                    format!(
+                        "identified: recommended order {n}, chosen (the reason is in the order selection box)"
+                    ),
                 );
             }
             (JobKind::Identify, JobOutput::Model(n, m)) => self.model_chosen(n, *m),
