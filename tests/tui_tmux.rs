@@ -103,6 +103,25 @@ impl Drop for Tmux {
     }
 }
 
+/// From the start screen: the finger's [Use this finger], the experiment run, then Identify with
+/// orders up to `max_order` on one trial; the screen once the order table is in.
+fn experiment_and_identify(t: &Tmux, max_order: &str) -> String {
+    t.keys(&repeat("Down", 9));
+    t.keys(&["Enter"]);
+    let s = t.wait_for("▶2 Experiment", 10);
+    assert!(has(&s, "design preview"), "{s}");
+    t.keys(&repeat("Down", 8));
+    t.keys(&["Enter"]);
+    let s = t.wait_for("experiment done", 120);
+    assert!(has(&s, "warm-up 250 shaded"), "{s}");
+    t.keys(&["Tab"]);
+    t.wait_for("▶3 Identify", 10);
+    t.keys(&["Down", "Down", "Enter", "BSpace", max_order, "Enter"]);
+    t.keys(&["Down", "Down", "Enter", "BSpace", "1", "Enter"]);
+    t.keys(&["Down", "Down", "Down", "Enter"]);
+    t.wait_for("recommended n =", 300)
+}
+
 /// The screen with rows joined where the status line or a box wrapped them: every run of
 /// whitespace (line breaks included) becomes one space, borders dropped.
 fn flat(screen: &str) -> String {
@@ -156,24 +175,8 @@ fn walk(w: u16, h: u16) {
         assert!(Instant::now() < end, "Esc did not close the help overlay");
         std::thread::sleep(Duration::from_millis(50));
     }
-    t.keys(&repeat("Down", 9));
-    t.keys(&["Enter"]);
-
-    // 2 Experiment: run it.
-    let s = t.wait_for("▶2 Experiment", 10);
-    assert!(has(&s, "design preview"), "{s}");
-    t.keys(&repeat("Down", 8));
-    t.keys(&["Enter"]);
-    let s = t.wait_for("experiment done", 120);
-    assert!(has(&s, "warm-up 250 shaded"), "{s}");
-
-    // 3 Identify: orders up to 3, one trial; run.
-    t.keys(&["Tab"]);
-    t.wait_for("▶3 Identify", 10);
-    t.keys(&["Down", "Down", "Enter", "BSpace", "3", "Enter"]);
-    t.keys(&["Down", "Down", "Enter", "BSpace", "1", "Enter"]);
-    t.keys(&["Down", "Down", "Down", "Enter"]);
-    let s = t.wait_for("recommended n =", 300);
+    // 2 Experiment: run it; 3 Identify: orders up to 3, one trial.
+    let s = experiment_and_identify(&t, "3");
     assert!(has(&s, "order table"), "{s}");
     assert!(has(&s, "★"), "{s}");
 
@@ -342,19 +345,8 @@ fn at_80x24_the_selected_last_row_of_an_eight_order_table_stays_on_screen_and_en
         return;
     };
     t.wait_for("▶1 Finger", 20);
-    t.keys(&repeat("Down", 9));
-    t.keys(&["Enter"]);
-    t.wait_for("▶2 Experiment", 10);
-    t.keys(&repeat("Down", 8));
-    t.keys(&["Enter"]);
-    t.wait_for("experiment done", 60);
     // Identify: orders 1 to 8, one trial.
-    t.keys(&["Tab"]);
-    t.wait_for("▶3 Identify", 10);
-    t.keys(&["Down", "Down", "Enter", "BSpace", "8", "Enter"]);
-    t.keys(&["Down", "Down", "Enter", "BSpace", "1", "Enter"]);
-    t.keys(&["Down", "Down", "Down", "Enter"]);
-    let s = t.wait_for("recommended n =", 300);
+    let s = experiment_and_identify(&t, "8");
     assert!(
         has(&s, "of 8 orders"),
         "the table says where the selection is: {s}"

@@ -165,27 +165,18 @@ pub fn map_mouse(app: &App, m: MouseEvent, width: u16, height: u16) -> Option<Ac
         let i = m.row.checked_sub(l.fields.y + 1)? as usize;
         return (i < app.fields(app.step).len()).then_some(Action::Select(i));
     }
-    // Rows of the order table (scrolled as drawn).
-    if app.step == Step::Identify {
-        let (rows, first) = view::identify_table_rows(&l, app)?;
-        if !inside(rows) {
-            return None;
-        }
-        let i = first + (m.row - rows.y) as usize;
-        let start = app.identify_rows_start();
-        return (start + i < app.list_len(Step::Identify)).then_some(Action::Select(start + i));
+    // Rows of the order table or the candidate table (scrolled as drawn); the table's rows
+    // follow the step's fields in its list.
+    let (rows, first) = match app.step {
+        Step::Identify => view::identify_table_rows(&l, app)?,
+        Step::Verify => view::verify_table_rows(&l, app)?,
+        _ => return None,
+    };
+    if !inside(rows) {
+        return None;
     }
-    // Rows of the candidate table (scrolled as drawn).
-    if app.step == Step::Verify {
-        let (rows, first) = view::verify_table_rows(&l, app)?;
-        if !inside(rows) {
-            return None;
-        }
-        let i = first + (m.row - rows.y) as usize;
-        let start = app.verify_rows_start();
-        return (start + i < app.list_len(Step::Verify)).then_some(Action::Select(start + i));
-    }
-    None
+    let k = app.field_count(app.step) + first + (m.row - rows.y) as usize;
+    (k < app.list_len(app.step)).then_some(Action::Select(k))
 }
 
 /// Every key of `step` as (keys, what they do), for the help overlay and the README.

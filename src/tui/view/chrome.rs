@@ -78,8 +78,13 @@ pub(super) fn wrapped_rows(lines: &[Line], width: u16) -> u16 {
         let text: String = l.spans.iter().map(|s| s.content.as_ref()).collect();
         let mut col = 0usize;
         let mut n = 1u16;
-        for word in text.split(' ').filter(|x| !x.is_empty()) {
+        // Empty pieces are the extra spaces of a run ("a  b"): they take a column each, except
+        // at the start of a row, where the wrap trims them.
+        for word in text.split(' ') {
             let len = word.chars().count();
+            if len == 0 && col == 0 {
+                continue;
+            }
             let need = if col == 0 { len } else { col + 1 + len };
             if need <= w {
                 col = need;
@@ -389,5 +394,30 @@ pub(super) fn row_style(recommended: bool, selected: bool) -> Style {
         Style::new().fg(Color::Green).add_modifier(Modifier::BOLD)
     } else {
         Style::new()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrapped_rows_counts_word_wrap_with_space_runs_and_long_words() {
+        let rows = |s: &str, w| wrapped_rows(&[Line::from(s)], w);
+        assert_eq!(rows("closed loop stable   loop type 2", 32), 1);
+        // The three spaces count: 33 columns do not fit in 31.
+        assert_eq!(rows("closed loop stable   loop type 2", 31), 2);
+        assert_eq!(rows("abcdefghij", 4), 3);
+        assert_eq!(rows("", 10), 1);
+    }
+
+    #[test]
+    fn scroll_offset_keeps_the_target_on_screen_and_centred() {
+        assert_eq!(scroll_offset(Some(7), 8, 3), 5);
+        assert_eq!(scroll_offset(Some(4), 8, 3), 3);
+        assert_eq!(scroll_offset(Some(0), 8, 3), 0);
+        assert_eq!(scroll_offset(Some(5), 4, 10), 0);
+        assert_eq!(position(Some(7), 8, 5, 3, "orders"), "8 of 8 orders");
+        assert_eq!(position(None, 8, 5, 3, "orders"), "rows 6–8 of 8 orders");
     }
 }

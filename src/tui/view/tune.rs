@@ -16,6 +16,7 @@ use ratatui::widgets::canvas::{Canvas, Line as CLine, Points};
 use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
 use super::chart::{draw_unit_circle, line_chart, unit_disc_bounds};
+use super::chrome::wrapped_rows;
 use super::{ViewState, not_available};
 use crate::app::text::fmt_opt as f;
 use crate::app::{App, Level, Step, TuneView};
@@ -98,13 +99,9 @@ pub(super) fn render(app: &App, view: &ViewState, area: Rect, buf: &mut Buffer) 
             .collect();
         lines.push(Line::from(format!("trade-off {}", t.join(" "))));
     }
-    // Rows the wrapped lines take inside the borders (the plant line may need two).
-    let inner_w = right.width.saturating_sub(2).max(1) as usize;
-    let rows: usize = lines
-        .iter()
-        .map(|l| l.width().div_ceil(inner_w).max(1))
-        .sum();
-    let info_h = (rows as u16).saturating_add(2).min(right.height);
+    // Rows the word-wrapped lines take inside the borders (the plant line may need two).
+    let rows = wrapped_rows(&lines, right.width.saturating_sub(2));
+    let info_h = rows.saturating_add(2).min(right.height);
     let [info_a, chart_a] =
         Layout::vertical([Constraint::Length(info_h), Constraint::Fill(1)]).areas(right);
     Paragraph::new(lines)
