@@ -16,6 +16,8 @@
 //! * [`report`] — HTML/Markdown reports with SVG figures and the controller as C.
 //! * [`session`] — the user's whole work in one file: atomic save, validated load, migration.
 //! * `gui` (feature `gui`) — the egui desktop window on the same [`app`] core as [`tui`].
+//! * [`external`] — plant processes over the plant protocol (PyBullet/SoMo, a real finger):
+//!   the one module besides the front ends that starts processes.
 //! * [`fsio`] — the one atomic file write (temporary file, fsync, rename) every writer uses.
 //! * [`sim`] — closed-loop simulation on the finger or a model: references, metrics, hunting
 //!   and step checks, candidate selection, robustness sweeps.
@@ -30,6 +32,7 @@ pub mod app;
 pub mod cli;
 pub mod control;
 pub mod experiment;
+pub mod external;
 pub mod fsio;
 #[cfg(feature = "gui")]
 pub mod gui;

@@ -42,6 +42,9 @@ pub enum AppError {
     /// The finger simulation.
     #[error(transparent)]
     Plant(#[from] crate::plant::PlantError),
+    /// An external plant process (docs/architecture.md §3.9).
+    #[error(transparent)]
+    External(#[from] crate::external::ExternalError),
     /// The PRBS design.
     #[error(transparent)]
     Prbs(#[from] crate::experiment::DesignError),

@@ -204,6 +204,8 @@ pub struct SimView {
     pub metrics: Option<RunMetrics>,
     /// How the run ended.
     pub status: Option<RunOutcome>,
+    /// Why an external plant failed (with [`RunOutcome::Failed`]).
+    pub failure: Option<String>,
     /// The baseline's run.
     pub baseline: Option<Evaluation>,
     /// Baseline (t, y).
@@ -436,6 +438,7 @@ impl App {
                 let stable = r.controller.metrics.stable;
                 self.sim.metrics = Some(r.controller.metrics.clone());
                 self.sim.status = Some(status);
+                self.sim.failure = r.controller.trace.failure.clone();
                 r.robustness = robustness_rows(&self.sim.sweep);
                 // The session holds only finite numbers: a run whose metrics are not (an early
                 // divergence) is shown but not stored.
@@ -451,6 +454,10 @@ impl App {
                         RunOutcome::Diverged { t, .. } => {
                             format!("simulation diverged at t = {t:.2} s")
                         }
+                        RunOutcome::Failed { t, .. } => format!(
+                            "the external plant failed at t = {t:.2} s: {}",
+                            self.sim.failure.as_deref().unwrap_or("no reason given")
+                        ),
                         // The verdict in words, for screens too narrow for the metrics table.
                         _ => {
                             let m = self.sim.metrics.as_ref();

@@ -15,7 +15,9 @@ use crate::experiment::{
     self, CheckParams, Dataset, DesignError, PrbsDesign, PrbsKind, ReadOptions, check_design,
     input_stats,
 };
+use crate::external::{ExternalOptions, PlantSource, ProcessPlant};
 use crate::plant::{Finger, FingerDef, SimSettings};
+use std::time::Duration;
 
 /// Sequence kind of `--kind`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -105,6 +107,14 @@ pub struct Flags {
     /// Simulate with the fine reference setting (PyBullet's scheme at 0.1 ms; slower).
     #[arg(long)]
     pub fine: bool,
+    /// The plant: `finger` (the built-in simulation, default) or `exec:"COMMAND ARGS"`, a plant
+    /// process speaking the plant protocol (docs/architecture.md §3.9), e.g.
+    /// `exec:"python examples/plants/pybullet_finger.py"`.
+    #[arg(long, value_name = "finger|exec:CMD", default_value = "finger")]
+    pub plant: String,
+    /// Longest wait for each reply of an external plant, s.
+    #[arg(long, value_name = "S", default_value_t = 5.0)]
+    pub plant_timeout: f64,
     /// Output format; default from the --out extension (`.mat` → mat, otherwise csv).
     #[arg(long, value_enum)]
     pub format: Option<Format>,
@@ -245,12 +255,169 @@ fn warn(msg: impl std::fmt::Display) {
     eprintln!("warning: {msg}");
 }
 
+/// The `.partial` file beside `out` (`prbs.csv` → `prbs.partial.csv`), where a run that
+/// stopped early keeps its rows without touching `out`.
+pub fn partial_path(out: &Path) -> PathBuf {
+    let stem = out.file_stem().map_or_else(
+        || "dataset".to_string(),
+        |s| s.to_string_lossy().into_owned(),
+    );
+    let name = match out.extension() {
+        Some(e) => format!("{stem}.partial.{}", e.to_string_lossy()),
+        None => format!("{stem}.partial"),
+    };
+    out.with_file_name(name)
+}
+
+/// The external plant of `--plant exec:…`, started and checked against the run's sample time,
+/// or `None` for the built-in finger.
+pub fn external_plant(
+    plant: &str,
+    timeout: f64,
+    ts: f64,
+    safe: f64,
+) -> Result<Option<ProcessPlant>, CliError> {
+    let source = PlantSource::parse(plant).map_err(|e| CliError::bad(format!("--plant {e}")))?;
+    let PlantSource::Exec(cmd) = source else {
+        return Ok(None);
+    };
+    if !(timeout.is_finite() && timeout > 0.0) {
+        return Err(CliError::bad(format!(
+            "--plant-timeout {timeout}: give a positive number of seconds"
+        )));
+    }
+    let opts = ExternalOptions {
+        step_timeout: Duration::from_secs_f64(timeout),
+        echo_stderr: true,
+        ..ExternalOptions::default()
+    };
+    let p = ProcessPlant::spawn(&cmd, &opts, safe)?;
+    p.check_ts(ts)?;
+    Ok(Some(p))
+}
+
+/// Refuse finger-only flags on an external plant.
+fn finger_flags_unused(a: &Flags) -> Result<(), CliError> {
+    let used = [
+        ("--finger", a.finger.is_some()),
+        ("--set", !a.set.is_empty()),
+        ("--fine", a.fine),
+    ];
+    if let Some((flag, _)) = used.iter().find(|(_, on)| *on) {
+        return Err(CliError::bad(format!(
+            "{flag} applies to the built-in finger, not to --plant {}",
+            a.plant
+        )));
+    }
+    Ok(())
+}
+
+/// Write `data` in the chosen format.
+fn write(data: &Dataset, format: Format, out: &Path) -> Result<(), CliError> {
+    match format {
+        Format::Csv => experiment::write_csv(data, out),
+        Format::Mat => experiment::write_mat(data, out),
+    }?;
+    Ok(())
+}
+
+/// Run on an external plant: the design (or the replayed input) must lie in its declared
+/// input range; the plant starts from its initial state (`reset` with no rest input); a
+/// failure keeps the rows so far in the `.partial` file and exits 2.
+fn run_external(a: &Flags, format: Format) -> Result<Dataset, CliError> {
+    finger_flags_unused(a)?;
+    let (u, ts, recorded, design) = if let Some(path) = &a.input_from {
+        let opts = ReadOptions {
+            held_before: a.held_before,
+            ts: a.ts,
+            warmup_s: a.warmup,
+        };
+        let mut recorded = experiment::read_csv(path, &opts)?;
+        recorded.meta.source = path.display().to_string();
+        (recorded.u.clone(), recorded.ts, Some(recorded), None)
+    } else {
+        let design = design_from_args(a)?;
+        let params = CheckParams {
+            timescale_s: None,
+            model_order: Some(a.order),
+            input_range: None,
+        };
+        for w in check_design(&design, &params).map_err(|e| design_error(&e))? {
+            warn(w);
+        }
+        let u = design.samples().map_err(|e| design_error(&e))?;
+        (u, design.ts, None, Some(design))
+    };
+    let safe = u
+        .first()
+        .copied()
+        .unwrap_or(crate::sim::evaluate::DEFAULT_U0);
+    let Some(mut plant) = external_plant(&a.plant, a.plant_timeout, ts, safe)? else {
+        return Err(CliError::internal("external plant expected"));
+    };
+    let range = &plant.hello().input;
+    if let Some(s) = input_stats(&u, ts)
+        && (s.min < range.min || s.max > range.max)
+    {
+        return Err(CliError::bad(format!(
+            "the input spans [{}, {}], outside plant `{}`'s input range [{}, {}]: change the levels or the plant",
+            s.min,
+            s.max,
+            plant.name(),
+            range.min,
+            range.max
+        )));
+    }
+    plant.reset(None)?;
+    let name = plant.name().to_string();
+    let result = match (&recorded, &design) {
+        (Some(rec), _) => experiment::replay(&mut plant, rec, Some(&name), &mut |_, _| {}),
+        (None, Some(d)) => experiment::run_design(&mut plant, d, Some(&name)),
+        (None, None) => return Err(CliError::internal("no input to play")),
+    };
+    plant.close();
+    match result {
+        Ok(d) => {
+            if plant.clamped() > 0 {
+                warn(format!(
+                    "{} inputs were clamped to the plant's declared range or rate",
+                    plant.clamped()
+                ));
+            }
+            Ok(d)
+        }
+        Err(experiment::RunError::Plant {
+            source, partial, ..
+        }) => {
+            let kept = match partial {
+                Some(d) => {
+                    let path = partial_path(&a.out);
+                    write(&d, format, &path)?;
+                    format!(
+                        "; the {} rows recorded before it are in {} (marked partial)",
+                        d.len(),
+                        path.display()
+                    )
+                }
+                None => "; no row was recorded".to_string(),
+            };
+            Err(CliError::bad(format!("{source}{kept}")))
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<(), CliError> {
     let a = &*args.flags;
-    let (def, finger_name) = finger_from_args(a)?;
     let format = output_format(a);
     check_output(&a.out)?;
+    if a.plant.trim() != "finger" {
+        let data = run_external(a, format)?;
+        write(&data, format, &a.out)?;
+        return report_written(a, &data);
+    }
+    let (def, finger_name) = finger_from_args(a)?;
     let settings = if a.fine {
         SimSettings::fine()
     } else {
@@ -300,10 +467,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .map_err(CliError::internal)?
     };
 
-    match format {
-        Format::Csv => experiment::write_csv(&data, &a.out),
-        Format::Mat => experiment::write_mat(&data, &a.out),
-    }?;
+    write(&data, format, &a.out)?;
+    report_written(a, &data)
+}
+
+fn report_written(a: &Flags, data: &Dataset) -> Result<(), CliError> {
     let names: Vec<&str> = data.channels.iter().map(|c| c.name.as_str()).collect();
     println!(
         "wrote {}: {} rows ({} warm-up), ts = {} s, columns t,u,y{}{}",

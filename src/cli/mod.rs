@@ -15,6 +15,7 @@ use crate::app::AppError;
 pub mod experiment;
 pub mod gui;
 pub mod identify;
+pub mod plant;
 pub mod report;
 pub mod run;
 pub mod simulate;
@@ -52,6 +53,7 @@ from_core!(
     crate::session::SessionError,
     crate::plant::FingerError,
     crate::plant::PlantError,
+    crate::external::ExternalError,
     crate::experiment::DesignError,
     crate::experiment::RunError,
     crate::experiment::DatasetError,
@@ -136,6 +138,9 @@ pub enum Command {
     Simulate(simulate::Args),
     /// The whole pipeline, headless.
     Run(run::Args),
+    /// Serve the built-in finger or an identified model over the plant protocol (stdin/stdout),
+    /// for `--plant exec:` runs and tests of softpid's error handling.
+    Plant(plant::Args),
     /// Render a session to an HTML/Markdown report with figures.
     Report(report::Args),
 }
@@ -199,6 +204,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Some(Command::Tune(args)) => tune::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
         Some(Command::Run(args)) => run::run(args),
+        Some(Command::Plant(args)) => plant::run(args),
         Some(Command::Report(args)) => report::run(args),
     }
 }

@@ -18,7 +18,8 @@
 //!   [`Channel`] (e.g. joint angles `q1…qN` in rad) in file order.
 //! * Lines starting with `#` are comments. Before the header, `# key = value` comments carry
 //!   metadata that [`write_csv`] writes and [`read_csv`] restores: `ts`, `warmup_rows`,
-//!   `source`, `finger`, `seed`, `design`. Files without them (measured data, other tools) are
+//!   `source`, `finger`, `seed`, `design`, `plant` (an external plant), `partial` (a run that
+//!   stopped early, and why). Files without them (measured data, other tools) are
 //!   read the same way. Other tools skip them with `pandas.read_csv(f, comment="#")` or
 //!   MATLAB `readtable(f, "CommentStyle", "#")`.
 //! * Reading: this module reads the `#` preamble (the blank and comment lines before the
@@ -160,6 +161,8 @@ fn parse_comment(
         "source" => c.meta.source = value.to_string(),
         "finger" => c.meta.finger = Some(value.to_string()),
         "design" => c.meta.design = Some(value.to_string()),
+        "plant" => c.meta.plant = Some(value.to_string()),
+        "partial" => c.meta.partial = Some(value.to_string()),
         _ => {}
     }
     Ok(())
@@ -541,6 +544,12 @@ pub fn to_csv_string(d: &Dataset) -> String {
     }
     if let Some(design) = &d.meta.design {
         s.push_str(&format!("# design = {}\n", one_line(design)));
+    }
+    if let Some(plant) = &d.meta.plant {
+        s.push_str(&format!("# plant = {}\n", one_line(plant)));
+    }
+    if let Some(partial) = &d.meta.partial {
+        s.push_str(&format!("# partial = {}\n", one_line(partial)));
     }
     s.push_str("t,u,y");
     for c in &d.channels {

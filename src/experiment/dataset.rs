@@ -91,6 +91,14 @@ pub struct DatasetMeta {
     pub seed: Option<u64>,
     /// A one-line description of the excitation design, when known.
     pub design: Option<String>,
+    /// The external plant that produced the data (its name and command; such a run is not
+    /// reproducible bit for bit unless the plant says so), `None` for softpid's own finger.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant: Option<String>,
+    /// Set when the run stopped early: why, in one sentence (the rows kept are those recorded
+    /// before the failure).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub partial: Option<String>,
 }
 
 /// Uniformly sampled input/output data in the `iddata` timing convention.

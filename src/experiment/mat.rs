@@ -15,7 +15,7 @@
 //! | `channels` | double | N×m | extra channels, one column each (N×0 when none) |
 //! | `channel_names` | char | m×L | their names, space-padded rows |
 //! | `seed` | uint64 | 1×1 | only when known |
-//! | `finger`, `design`, `source` | char | 1×L | metadata, when known |
+//! | `finger`, `design`, `source`, `plant`, `partial` | char | 1×L | metadata, when known |
 //!
 //! The file carries no creation date, so the same dataset always gives the same bytes.
 
@@ -137,6 +137,8 @@ pub fn to_mat_bytes(d: &Dataset) -> Vec<u8> {
     for (name, value) in [
         ("finger", d.meta.finger.as_deref()),
         ("design", d.meta.design.as_deref()),
+        ("plant", d.meta.plant.as_deref()),
+        ("partial", d.meta.partial.as_deref()),
         (
             "source",
             Some(d.meta.source.as_str()).filter(|s| !s.is_empty()),

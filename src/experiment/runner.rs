@@ -7,6 +7,10 @@
 //! (computed, not accumulated, so they carry no round-off drift). The design's warm-up rows
 //! are marked in [`Dataset::warmup`].
 //!
+//! A plant that fails (an external plant process: late reply, process gone) stops the run with
+//! [`RunError::Plant`], which carries the rows recorded so far as a dataset marked partial
+//! ([`DatasetMeta::partial`]), so nothing measured is lost.
+//!
 //! [`replay`] plays the input column of a recorded dataset instead of a design (for
 //! `softpid experiment --input-from`): same timing, same warm-up rows.
 
@@ -31,6 +35,9 @@ pub enum RunError {
         t: f64,
         /// The plant's error.
         source: PlantError,
+        /// The rows recorded before the failure (0..=k), marked partial in their metadata;
+        /// `None` when not even one row is valid.
+        partial: Option<Box<Dataset>>,
     },
     /// The plant returned a different number of channels than it names.
     #[error("the plant named {named} channels but measured {measured} at sample {k}")]
@@ -65,6 +72,10 @@ pub fn play<P: Plant + ?Sized>(
         return Err(DatasetError::BadSampleTime(ts).into());
     }
     let n = u.len();
+    let mut meta = meta;
+    if meta.plant.is_none() {
+        meta.plant = plant.provenance();
+    }
     let names = plant.channel_names();
     let mut channels: Vec<Channel> = names
         .iter()
@@ -90,9 +101,26 @@ pub fn play<P: Plant + ?Sized>(
         for (c, v) in channels.iter_mut().zip(&buf) {
             c.values.push(*v);
         }
-        plant
-            .advance(uk, ts)
-            .map_err(|source| RunError::Plant { k, t: t[k], source })?;
+        if let Err(source) = plant.advance(uk, ts) {
+            meta.partial = Some(format!("stopped after {} of {n} rows: {source}", k + 1));
+            let kept = k + 1;
+            let d = Dataset {
+                ts,
+                t: t[..kept].to_vec(),
+                u: u[..kept].to_vec(),
+                y,
+                channels,
+                warmup: warmup.min(kept),
+                meta,
+            };
+            let partial = d.validate().is_ok().then(|| Box::new(d));
+            return Err(RunError::Plant {
+                k,
+                t: t[k],
+                source,
+                partial,
+            });
+        }
         if (k + 1) % every == 0 && k + 1 < n {
             progress(k + 1, n);
         }
@@ -158,6 +186,7 @@ pub fn run_design_with_progress<P: Plant + ?Sized>(
         finger: finger.map(str::to_string),
         seed: design.seed(),
         design: Some(design.describe()),
+        ..DatasetMeta::default()
     };
     play(plant, &u, design.ts, warmup, meta, progress)
 }
@@ -181,6 +210,7 @@ pub fn replay<P: Plant + ?Sized>(
         finger: finger.map(str::to_string),
         seed: recorded.meta.seed,
         design: Some(format!("replay of the input of {source}")),
+        ..DatasetMeta::default()
     };
     play(
         plant,

@@ -68,6 +68,10 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
         Some(RunOutcome::Diverged { t, reason, .. }) => {
             format!("stopped at t = {t:.2} s: {reason:?}")
         }
+        Some(RunOutcome::Failed { t, .. }) => format!(
+            "the external plant failed at t = {t:.2} s: {}",
+            v.failure.as_deref().unwrap_or("no reason given")
+        ),
         _ => "not run yet: Run ▶ starts the live simulation".to_string(),
     };
     ui.label(format!(

@@ -4,6 +4,11 @@
 //! the layers above it that wrap other dynamics as a plant (`sim` wraps a fitted difference
 //! equation). This module imports nothing from the layers above it. Timing (docs/architecture.md §3): [`Plant::measure`] returns y(t_k)
 //! at the current time, then [`Plant::advance`] holds u_k for one sample of `ts` seconds.
+//!
+//! Failure: [`Plant::advance`] is fallible ([`PlantError`]); an external plant process does its
+//! round trip there and reports [`PlantError::External`]. [`Plant::measure`] is infallible (it
+//! returns the state the last advance produced). Reset is not part of the trait: simulated
+//! plants are rebuilt for each run, the process plant has its own `reset`.
 
 /// Errors of a plant while simulating.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -17,6 +22,10 @@ pub enum PlantError {
     /// An input was NaN or infinite.
     #[error("input u = {0} is not a finite number")]
     BadInput(f64),
+    /// An external plant (a process, `crate::external`) failed: a late or malformed reply, a
+    /// process that exited; the sentence names the plant and the sample.
+    #[error("{0}")]
+    External(String),
 }
 
 /// A sampled plant under zero-order hold.
@@ -34,6 +43,12 @@ pub trait Plant {
     /// `environment.tip_force`); false when the plant has no such input (the default).
     fn set_tip_force(&mut self, _force: [f64; 2]) -> bool {
         false
+    }
+    /// Where the data comes from when it is not softpid's own simulation (an external plant:
+    /// its name, command and whether a rerun reproduces it), recorded in datasets and sessions;
+    /// `None` (the default) for the simulated plants.
+    fn provenance(&self) -> Option<String> {
+        None
     }
 }
 

@@ -408,6 +408,8 @@ pub fn run_metrics(trace: &Trace, scenario: &Scenario) -> RunMetrics {
     // A divergence during the step part fails the step check, not the tracking run.
     let stable = match trace.status {
         super::RunOutcome::Diverged { k, .. } => scenario.step.is_some() && k >= w.step.0,
+        // An external plant that failed proves nothing: the run does not count as stable.
+        super::RunOutcome::Failed { .. } => false,
         _ => true,
     };
     RunMetrics {

@@ -95,6 +95,14 @@ pub enum RunOutcome {
         /// Why.
         reason: DivergenceReason,
     },
+    /// An external plant failed (late or malformed reply, process gone: see
+    /// [`Trace::failure`]); the samples before sample `k` are kept.
+    Failed {
+        /// The sample that could not be produced.
+        k: usize,
+        /// Its time in s.
+        t: f64,
+    },
 }
 
 /// Options of a closed-loop run.
@@ -139,6 +147,9 @@ pub struct Trace {
     pub status: RunOutcome,
     /// Number of reference samples (the length a finished run has).
     pub planned: usize,
+    /// Why an external plant failed ([`RunOutcome::Failed`]), in one sentence.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
 }
 
 impl Trace {
@@ -197,6 +208,7 @@ pub struct ClosedLoop<P: Plant> {
     samples: Vec<Sample>,
     channels: Vec<f64>,
     status: RunOutcome,
+    failure: Option<String>,
 }
 
 impl<P: Plant> ClosedLoop<P> {
@@ -259,6 +271,7 @@ impl<P: Plant> ClosedLoop<P> {
             pid,
             reference,
             opts,
+            failure: None,
         })
     }
 
@@ -340,6 +353,14 @@ impl<P: Plant> ClosedLoop<P> {
                 self.status = diverge(DivergenceReason::NotFinite);
                 return;
             }
+            Err(PlantError::External(why)) => {
+                self.status = RunOutcome::Failed {
+                    k: k + 1,
+                    t: (k + 1) as f64 * ts,
+                };
+                self.failure = Some(why);
+                return;
+            }
         }
         if k + 1 == self.reference.len() {
             self.status = RunOutcome::Finished;
@@ -359,6 +380,11 @@ impl<P: Plant> ClosedLoop<P> {
     /// Running, finished or diverged.
     pub fn status(&self) -> RunOutcome {
         self.status
+    }
+
+    /// Why an external plant failed, once [`RunOutcome::Failed`].
+    pub fn failure(&self) -> Option<&str> {
+        self.failure.as_deref()
     }
 
     /// Every sample so far.
@@ -388,6 +414,7 @@ impl<P: Plant> ClosedLoop<P> {
             planned: self.reference.len(),
             samples: self.samples,
             status: self.status,
+            failure: self.failure,
         }
     }
 }
