@@ -18,6 +18,7 @@ use serde_json::{Value, json};
 use super::CliError;
 use super::tune::load_model;
 use crate::control::{AntiWindup, Gains, Pid, PidConfig, Tf};
+use crate::external::ProcessPlant;
 use crate::ident::Model;
 use crate::plant::FingerDef;
 use crate::sim::candidates::baseline_config;
@@ -78,9 +79,21 @@ pub struct Args {
     /// Skip the hold and step checks after the reference.
     #[arg(long)]
     pub no_checks: bool,
-    /// Plant: the finger, or the model itself (noise-free).
-    #[arg(long, default_value = "finger")]
+    /// Plant: `finger`, `model` (the model itself, noise-free), or `exec:"COMMAND ARGS"`, a plant
+    /// process speaking the plant protocol (docs/architecture.md §3.9).
+    #[arg(long, value_name = "finger|model|exec:CMD", default_value = "finger")]
     pub plant: String,
+    /// Longest wait for each reply of an external plant, s.
+    #[arg(long, value_name = "S", default_value_t = 5.0)]
+    pub plant_timeout: f64,
+    /// With --session and an external plant: also run the session's candidates that qualified
+    /// on the simulated finger there (the nominal scenario only).
+    #[arg(long, requires = "session")]
+    pub candidates: bool,
+    /// With --candidates: run the candidates that did not qualify on the simulated finger too
+    /// (on a real finger, only when you are sure it is safe).
+    #[arg(long, requires = "candidates")]
+    pub unqualified: bool,
     /// Compare with the baseline (ZN PI on an ARX model, type 1).
     #[arg(long)]
     pub baseline: bool,
@@ -332,7 +345,22 @@ pub fn table_header() -> String {
 
 /// Run the subcommand.
 pub fn run(args: Args) -> Result<(), CliError> {
+    let external = args.plant.trim().starts_with("exec:");
+    if external && (args.sweep || args.finger.is_some() || !args.set.is_empty()) {
+        return Err(CliError::bad(format!(
+            "--sweep, --finger and --set apply to the built-in finger, not to --plant {}",
+            args.plant
+        )));
+    }
+    if args.candidates && !external {
+        return Err(CliError::bad(
+            "--candidates runs the session's candidates on an external plant: give --plant exec:…",
+        ));
+    }
     if let Some(path) = &args.session {
+        if external {
+            return run_session_external(&args, path);
+        }
         return run_session(&args, path);
     }
     let model_path = args
@@ -383,9 +411,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let on_model = match args.plant.as_str() {
         "finger" => false,
         "model" => true,
+        _ if external => false,
         other => {
             return Err(CliError::bad(format!(
-                "--plant must be finger or model, got `{other}`"
+                "--plant must be finger, model or exec:\"COMMAND ARGS\", got `{other}`"
             )));
         }
     };
@@ -413,6 +442,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
         (true, Some(p)) => Some(load_model(p)?),
         (true, None) => None,
     };
+    if external {
+        if args.baseline {
+            return Err(CliError::bad(
+                "--baseline runs on the built-in finger or the model; run the baseline's gains on the external plant with --gains",
+            ));
+        }
+        return run_external(&args, &pid, &model);
+    }
     let def = finger_def(args.finger.as_deref(), &args.set)?;
     let setup = FingerSetup {
         u0: args.u0,
@@ -693,4 +730,207 @@ fn run_session(args: &Args, path: &Path) -> Result<(), CliError> {
         }
     }
     Ok(())
+}
+
+/// Start the external plant of `--plant exec:…` for a loop at sample time `ts`.
+fn start_external(args: &Args, ts: f64) -> Result<ProcessPlant, CliError> {
+    super::experiment::external_plant(&args.plant, args.plant_timeout, ts, args.u0)?
+        .ok_or_else(|| CliError::internal("external plant expected"))
+}
+
+/// Print one JSON document or the metrics table of a run on an external plant; a plant
+/// failure is an error (exit 2) after the table.
+fn finish_external(
+    args: &Args,
+    plant: &ProcessPlant,
+    u0: f64,
+    rest: f64,
+    rows: &[(String, &RunMetrics)],
+    failure: Option<&str>,
+    doc: serde_json::Value,
+) -> Result<(), CliError> {
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&doc).map_err(CliError::internal)?
+        );
+    } else {
+        println!(
+            "plant {} (external), operating input {} (rest ΔR {rest:.4} cm), input clamped {} times",
+            plant.describe(),
+            u0,
+            plant.clamped()
+        );
+        println!("{}", table_header());
+        for (name, m) in rows {
+            println!("{}", table_row(name, m));
+        }
+    }
+    match failure {
+        Some(f) => Err(CliError::bad(f)),
+        None => Ok(()),
+    }
+}
+
+/// One controller on an external plant (`--plant exec:…` with `--model` and `--gains`): the
+/// reference starts at the plant's own rest ΔR at `--u0`; the model's prediction beside it.
+fn run_external(args: &Args, pid: &Pid, model: &Model) -> Result<(), CliError> {
+    let mut plant = start_external(args, model.ts)?;
+    // Validate the reference before the plant moves.
+    reference_from(&args.reference, 0.0)?;
+    let scenario_at = |r0: f64| {
+        let (main, _) = reference_from(&args.reference, r0)
+            .unwrap_or_else(|_| (Reference::thesis_ramp(r0), "ramp".to_string()));
+        if args.no_checks {
+            Scenario::plain(main)
+        } else {
+            Scenario::with_checks(main)
+        }
+    };
+    let (ev, rest) =
+        crate::external::run_closed_loop(&mut plant, pid, args.u0, &scenario_at, &mut |_, _| {})?;
+    plant.close();
+    let predicted = simulate_model(model, args.u0, rest, pid, &scenario_at(rest))?;
+    if let Some(out) = &args.out {
+        let text = trace_csv(&ev.trace, None);
+        crate::experiment::write_atomic(out, text.as_bytes())
+            .map_err(|e| CliError::bad(format!("--out {}: {e}", out.display())))?;
+    }
+    let doc = json!({
+        "plant": plant.describe(),
+        "external": true,
+        "rest_delta_r": num(rest),
+        "gains": gains_json(pid.config()),
+        "stable": ev.metrics.stable,
+        "metrics": metrics_json(&ev.metrics),
+        "model_prediction": metrics_json(&predicted.metrics),
+        "clamped": plant.clamped(),
+        "failure": ev.trace.failure,
+    });
+    finish_external(
+        args,
+        &plant,
+        args.u0,
+        rest,
+        &[
+            ("controller".to_string(), &ev.metrics),
+            (
+                "  same, predicted on its model".to_string(),
+                &predicted.metrics,
+            ),
+        ],
+        ev.trace.failure.as_deref(),
+        doc,
+    )
+}
+
+/// `--session S.json --plant exec:…`: the session's controller on the external plant (the
+/// thesis scenario from the plant's rest), beside its result on the session's finger; with
+/// `--candidates`, the session's candidates too (the qualified ones, or all with
+/// `--unqualified`), each with its verdict there and on the simulated finger.
+fn run_session_external(args: &Args, path: &Path) -> Result<(), CliError> {
+    let s = super::load_session(path)?;
+    let c = s.controller.result.as_ref().ok_or_else(|| {
+        CliError::bad(format!(
+            "session {}: it has no tuned controller to run",
+            path.display()
+        ))
+    })?;
+    let pid = Pid::new(c.pid.clone())
+        .map_err(|e| CliError::bad(format!("session {}: {e}", path.display())))?;
+    let u0 = s.simulation.settings.u0;
+    let mut plant = start_external(args, pid.config().ts)?;
+    let (ev, rest) =
+        crate::external::run_closed_loop(&mut plant, &pid, u0, &Scenario::thesis, &mut |_, _| {})?;
+    let name = s
+        .verification
+        .adopted
+        .as_ref()
+        .map_or("the Tune step's controller".to_string(), |a| a.name.clone());
+    let cands = match (&s.verification.result, args.candidates) {
+        (Some(v), true) if ev.trace.failure.is_none() => crate::external::check_candidates(
+            &mut plant,
+            &v.candidates,
+            u0,
+            args.unqualified,
+            &mut |d, n| {
+                if !args.json {
+                    eprint!("\rcandidates on the plant {d}/{n}");
+                }
+            },
+        ),
+        (None, true) => {
+            return Err(CliError::bad(format!(
+                "session {}: --candidates needs the plant verification step run",
+                path.display()
+            )));
+        }
+        _ => Vec::new(),
+    };
+    if args.candidates && !args.json {
+        eprintln!();
+    }
+    plant.close();
+    let finger = s.simulation.result.as_ref().map(|r| &r.controller.metrics);
+    let doc = json!({
+        "session": path.display().to_string(),
+        "plant": plant.describe(),
+        "external": true,
+        "controller": name,
+        "rest_delta_r": num(rest),
+        "stable": ev.metrics.stable,
+        "metrics": metrics_json(&ev.metrics),
+        "verdict": crate::external::check::verdict(&ev.metrics, ev.trace.failure.as_deref()),
+        "on_the_session_finger": finger.map(metrics_json),
+        "candidates": cands.iter().map(|r| json!({
+            "name": r.name,
+            "qualified_in_simulation": r.qualified_in_simulation,
+            "passes": r.passes,
+            "verdict": r.verdict,
+            "metrics": r.metrics.as_ref().map(metrics_json),
+        })).collect::<Vec<_>>(),
+        "clamped": plant.clamped(),
+        "failure": ev.trace.failure,
+    });
+    let mut rows = vec![(format!("{name} on the plant"), &ev.metrics)];
+    if let Some(m) = finger {
+        rows.push(("  same on the session's finger".to_string(), m));
+    }
+    let result = finish_external(
+        args,
+        &plant,
+        u0,
+        rest,
+        &rows,
+        ev.trace.failure.as_deref(),
+        doc,
+    );
+    if !args.json && !cands.is_empty() {
+        println!(
+            "\ncandidates on the plant (nominal scenario; ✓: qualified on the simulated finger)"
+        );
+        let mut held_back = 0;
+        for r in &cands {
+            if r.metrics.is_none() && !r.qualified_in_simulation && !args.unqualified {
+                held_back += 1;
+                continue;
+            }
+            println!(
+                "  {} {:<40} {}",
+                if r.qualified_in_simulation {
+                    "✓"
+                } else {
+                    " "
+                },
+                r.name,
+                r.verdict
+            );
+        }
+        if held_back > 0 {
+            println!(
+                "  {held_back} more did not qualify on the simulated finger and were not run (--unqualified runs them)"
+            );
+        }
+    }
+    result
 }

@@ -10,10 +10,12 @@
 //! Units: ts in s, u in the plant's declared input unit (the finger's actuation units unless
 //! the hello names one), y = ΔR in cm.
 
+pub mod check;
 pub mod process;
 pub mod protocol;
 pub mod serve;
 
+pub use check::{ExternalRow, check_candidates, run_closed_loop};
 pub use process::{ExternalError, ExternalOptions, PlantCommand, ProcessPlant};
 pub use protocol::{Hello, HostMsg, InputSpec, OutputSpec, PROTOCOL_VERSION, PlantMsg};
 pub use serve::{Fault, Served, serve};

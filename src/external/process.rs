@@ -116,6 +116,14 @@ pub enum ExternalError {
         /// The run's ts.
         needed: f64,
     },
+    /// The closed loop could not start (e.g. the controller's sample time).
+    #[error("the closed loop on plant `{name}` cannot start: {reason}")]
+    Loop {
+        /// The plant's name.
+        name: String,
+        /// Why.
+        reason: String,
+    },
     /// A reply was late, malformed, out of order, or the process is gone.
     #[error("plant `{name}` at sample {k}: {reason}")]
     Sample {

@@ -52,6 +52,29 @@ pub trait Plant {
     }
 }
 
+/// A plant borrowed mutably is a plant (so a loop can run on a plant the caller keeps, e.g. an
+/// external plant process reset between runs).
+impl<P: Plant + ?Sized> Plant for &mut P {
+    fn channel_names(&self) -> Vec<String> {
+        (**self).channel_names()
+    }
+    fn measure(&mut self, channels: &mut Vec<f64>) -> f64 {
+        (**self).measure(channels)
+    }
+    fn advance(&mut self, u: f64, ts: f64) -> Result<(), PlantError> {
+        (**self).advance(u, ts)
+    }
+    fn time(&self) -> f64 {
+        (**self).time()
+    }
+    fn set_tip_force(&mut self, force: [f64; 2]) -> bool {
+        (**self).set_tip_force(force)
+    }
+    fn provenance(&self) -> Option<String> {
+        (**self).provenance()
+    }
+}
+
 pub mod chain;
 mod finger;
 pub mod friction;
