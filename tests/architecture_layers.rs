@@ -16,6 +16,7 @@ const LAYERS: &[&[&str]] = &[
     &["ident"],
     &["control"],
     &["sim"],
+    &["external"],
     &["session"],
     &["report"],
     &["app"],

@@ -1,4 +1,4 @@
-//! External plants over the plant protocol (docs/architecture.md §3.9), with `softpid plant` as
+//! External plants over the plant protocol (docs/architecture.md §3.11), with `softpid plant` as
 //! the test plant process: an experiment and a closed loop on a model served over the protocol
 //! equal the in-process runs; every injected fault (late reply, garbage line, early exit,
 //! protocol error, wrong sample time) gives one sentence naming the plant and the sample, exit

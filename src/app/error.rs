@@ -42,7 +42,7 @@ pub enum AppError {
     /// The finger simulation.
     #[error(transparent)]
     Plant(#[from] crate::plant::PlantError),
-    /// An external plant process (docs/architecture.md §3.9).
+    /// An external plant process (docs/architecture.md §3.11).
     #[error(transparent)]
     External(#[from] crate::external::ExternalError),
     /// The PRBS design.

@@ -108,7 +108,7 @@ pub struct Flags {
     #[arg(long)]
     pub fine: bool,
     /// The plant: `finger` (the built-in simulation, default) or `exec:"COMMAND ARGS"`, a plant
-    /// process speaking the plant protocol (docs/architecture.md §3.9), e.g.
+    /// process speaking the plant protocol (docs/architecture.md §3.11), e.g.
     /// `exec:"python examples/plants/pybullet_finger.py"`.
     #[arg(long, value_name = "finger|exec:CMD", default_value = "finger")]
     pub plant: String,

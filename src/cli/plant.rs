@@ -1,5 +1,5 @@
 //! `softpid plant`: serve a plant over the plant protocol on stdin/stdout (docs/architecture.md
-//! §3.9): the built-in finger (or `--finger`, edited by `--set`), or an identified model about
+//! §3.11): the built-in finger (or `--finger`, edited by `--set`), or an identified model about
 //! an operating point (`--model`). It is the reference implementation of the plant side, a
 //! stand-in for PyBullet or a real finger in `--plant exec:"softpid plant …"` runs, and, with
 //! `--fault`, the test plant of softpid's error handling (late reply, garbage line, early exit,

@@ -80,7 +80,7 @@ pub struct Args {
     #[arg(long)]
     pub no_checks: bool,
     /// Plant: `finger`, `model` (the model itself, noise-free), or `exec:"COMMAND ARGS"`, a plant
-    /// process speaking the plant protocol (docs/architecture.md §3.9).
+    /// process speaking the plant protocol (docs/architecture.md §3.11).
     #[arg(long, value_name = "finger|model|exec:CMD", default_value = "finger")]
     pub plant: String,
     /// Longest wait for each reply of an external plant, s.

@@ -1,5 +1,5 @@
 //! External plants: a plant process spoken to over the plant protocol (docs/architecture.md
-//! §3.9), so the experiment, the closed loop and the candidate check can run on SoMo/PyBullet
+//! §3.11), so the experiment, the closed loop and the candidate check can run on SoMo/PyBullet
 //! or on a real finger instead of the built-in one.
 //!
 //! This module is outside the pure core (it starts processes and does I/O); the core sees

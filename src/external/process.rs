@@ -1,5 +1,5 @@
 //! [`ProcessPlant`]: a plant process spoken to over the plant protocol (docs/architecture.md
-//! §3.9), as a [`Plant`].
+//! §3.11), as a [`Plant`].
 //!
 //! Life cycle: [`ProcessPlant::spawn`] starts the command, reads the hello (bounded by
 //! [`ExternalOptions::start_timeout`]) and checks it; [`ProcessPlant::reset`] brings the plant to

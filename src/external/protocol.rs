@@ -1,4 +1,4 @@
-//! The plant protocol's messages (docs/architecture.md §3.9): newline-delimited JSON, one
+//! The plant protocol's messages (docs/architecture.md §3.11): newline-delimited JSON, one
 //! object per line, tagged by `type`.
 //!
 //! Plant → softpid: [`PlantMsg::Hello`] (first, unprompted), [`PlantMsg::Sample`] (the reply
@@ -188,6 +188,7 @@ fn describe(e: &serde_json::Error, line: &str) -> String {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -234,12 +235,12 @@ mod tests {
 
     #[test]
     fn a_garbage_line_is_refused_with_the_line_quoted() {
-        let e = decode_plant("hello there").unwrap_err();
+        let e = decode_plant("hello there").expect_err("refused");
         assert!(
             e.starts_with("`hello there` is not a protocol message"),
             "{e}"
         );
-        let e = decode_plant(r#"{"type":"sample","k":1,"t":0.0}"#).unwrap_err();
+        let e = decode_plant(r#"{"type":"sample","k":1,"t":0.0}"#).expect_err("refused");
         assert!(e.contains("missing field `y`"), "{e}");
     }
 
@@ -260,10 +261,10 @@ mod tests {
             channels: vec![],
             reproducible: false,
         };
-        assert!(h.validate().unwrap_err().contains("input.min = 5"));
+        assert!(h.validate().expect_err("refused").contains("input.min = 5"));
         h.input.max = 40.0;
         assert_eq!(h.validate(), Ok(()));
         h.ts = 0.0;
-        assert!(h.validate().unwrap_err().contains("ts = 0"));
+        assert!(h.validate().expect_err("refused").contains("ts = 0"));
     }
 }

@@ -1,4 +1,4 @@
-//! The plant side of the protocol (docs/architecture.md §3.9) for plants written in Rust:
+//! The plant side of the protocol (docs/architecture.md §3.11) for plants written in Rust:
 //! [`serve`] speaks it over any reader/writer pair around a [`Plant`] built by a factory, with
 //! injectable [`Fault`]s so softpid's error paths can be exercised (`softpid plant`).
 //!
