@@ -115,6 +115,8 @@ pub enum PromptTarget {
     ExportReport,
     /// Export the C controller into this file.
     ExportC,
+    /// The external plant's command (the Finger step's `plant` field).
+    PlantCommand,
 }
 
 /// A one-line text prompt.

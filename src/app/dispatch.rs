@@ -211,6 +211,7 @@ impl App {
                 }
             }
             PromptTarget::ImportCsv => self.import_csv(&text),
+            PromptTarget::PlantCommand => self.set_plant_command(&text),
             PromptTarget::SaveAs => {
                 if text.is_empty() {
                     if self.save_then_quit == SaveThenQuit::AwaitingPath {
@@ -345,10 +346,21 @@ impl App {
         match (kind, out) {
             (JobKind::Experiment, JobOutput::Dataset(d)) => {
                 let n = d.len();
+                let plant = d.meta.plant.clone();
+                let partial = d.meta.partial.clone();
                 self.set_dataset(d);
-                self.session.experiment.source = crate::session::DataSource::Generated;
+                self.session.experiment.source = match plant {
+                    Some(plant) => crate::session::DataSource::External { plant },
+                    None => crate::session::DataSource::Generated,
+                };
                 self.complete(Step::Experiment);
-                self.say(Level::Info, format!("experiment done: {n} samples"));
+                match partial {
+                    Some(why) => self.say(
+                        Level::Warn,
+                        format!("experiment kept {n} samples (partial): {why}"),
+                    ),
+                    None => self.say(Level::Info, format!("experiment done: {n} samples")),
+                }
             }
             (
                 JobKind::Optimise,

@@ -377,6 +377,38 @@ impl App {
             .source
             .clone()
             .unwrap_or_else(|| def.name.clone());
+        if let Some(cmd) = self.session.finger.plant.clone() {
+            self.spawn(JobKind::Experiment, 0, move |ctx| {
+                let mut plant = super::external_run::start(&cmd, design.ts, design.warmup_level)?;
+                plant.reset(None)?;
+                let name = plant.name().to_string();
+                let mut guarded = super::external_run::Cancellable {
+                    plant: &mut plant,
+                    cancelled: &|| ctx.cancelled(),
+                };
+                let run = crate::experiment::run_design_with_progress(
+                    &mut guarded,
+                    &design,
+                    Some(&name),
+                    &mut |done, total| {
+                        ctx.progress(
+                            done as f64 / total.max(1) as f64,
+                            format!("{done}/{total} samples on {name}"),
+                        );
+                    },
+                );
+                plant.close();
+                match run {
+                    Ok(d) => Ok(JobOutput::Dataset(d)),
+                    // What was recorded is kept, marked partial (the status line says why).
+                    Err(crate::experiment::RunError::Plant {
+                        partial: Some(d), ..
+                    }) => Ok(JobOutput::Dataset(*d)),
+                    Err(e) => Err(e.into()),
+                }
+            });
+            return;
+        }
         self.spawn(JobKind::Experiment, 0, move |ctx| {
             let mut finger = crate::plant::Finger::new(&def, &sim)?;
             let d = crate::experiment::run_design_with_progress(

@@ -73,6 +73,8 @@ impl FieldId {
     pub const PREVIEW_INPUT: FieldId = FieldId::new("finger.preview_u");
     /// Button: accept the finger.
     pub const USE_FINGER: FieldId = FieldId::new("finger.use");
+    /// Where the experiment and the simulation run: this finger or an external plant.
+    pub const PLANT: FieldId = FieldId::new("finger.plant");
 }
 
 /// Labels of the Finger step's fields (also how their refusals name them).
@@ -411,6 +413,27 @@ pub(super) static FIELDS: &[FieldDef] = &[
         )
         .linear(0.5, 5.0),
     ),
+    FieldDef::choice(
+        FieldId::PLANT,
+        "plant",
+        super::fields::Choice::new(
+            |a| {
+                vec![
+                    "this finger (simulated)".to_string(),
+                    match &a.session.finger.plant {
+                        Some(cmd) => format!("external: {cmd}"),
+                        None => "external plant (command)".to_string(),
+                    },
+                ]
+            },
+            |a| usize::from(a.session.finger.plant.is_some()),
+            App::choose_plant,
+        )
+        .on_enter(|a| {
+            let i = usize::from(a.session.finger.plant.is_none());
+            App::choose_plant(a, i)
+        }),
+    ),
     FieldDef::button(FieldId::USE_FINGER, "[ Use this finger ]", |a| {
         if let Some(e) = &a.finger_view.error {
             return Err(AppError::rejected(format!("the finger has a problem: {e}")));
@@ -424,7 +447,66 @@ pub(super) static FIELDS: &[FieldDef] = &[
     }),
 ];
 
+/// The command the external-plant prompt offers when none was given yet: the PyBullet
+/// adapter shipped in `examples/plants/` (docs/architecture.md §3.11).
+pub const DEFAULT_PLANT_COMMAND: &str = "python3 examples/plants/pybullet_finger.py";
+
 impl App {
+    /// Choose where the experiment and the simulation run: 0 this finger (simulated), 1 an
+    /// external plant (opens the prompt for its command).
+    fn choose_plant(&mut self, i: usize) -> Result<(), AppError> {
+        if i == 0 {
+            if self.session.finger.plant.take().is_some() {
+                self.plant_changed();
+            }
+            self.say(Level::Info, "plant: this finger, simulated");
+            return Ok(());
+        }
+        let current = self
+            .session
+            .finger
+            .plant
+            .clone()
+            .unwrap_or_else(|| DEFAULT_PLANT_COMMAND.to_string());
+        self.prompt = Some(super::Prompt::new(
+            super::PromptTarget::PlantCommand,
+            "external plant command (plant protocol; empty: this finger):",
+            &current,
+        ));
+        Ok(())
+    }
+
+    /// Store the external plant's command (`exec:` optional; empty: this finger), checked to
+    /// split like a shell line. The plant is started only when a job runs on it.
+    pub(crate) fn set_plant_command(&mut self, text: &str) {
+        let t = text.trim();
+        if t.is_empty() {
+            let _ = self.choose_plant(0);
+            return;
+        }
+        match crate::external::PlantCommand::parse(t) {
+            Ok(cmd) => {
+                self.session.finger.plant = Some(cmd.line.clone());
+                self.plant_changed();
+                self.say(
+                    Level::Info,
+                    format!(
+                        "plant: external `{}`; the experiment and Simulate run on it, the candidates qualify on this finger",
+                        cmd.line
+                    ),
+                );
+            }
+            Err(e) => self.say(Level::Error, format!("plant command: {e}")),
+        }
+    }
+
+    /// The plant changed: the simulation ran on the other plant, so Simulate is to be run
+    /// again; the dataset, the model and the controller stay (the dataset names the plant it
+    /// came from: run the experiment again to measure on this one).
+    fn plant_changed(&mut self) {
+        self.invalidate_from(Step::Simulate);
+    }
+
     /// Load finger definition `i` of [`App::presets`].
     fn load_preset(&mut self, i: usize) -> Result<(), AppError> {
         let Some(p) = self.presets.get(i).cloned() else {

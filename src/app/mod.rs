@@ -23,6 +23,7 @@ pub mod action;
 mod dispatch;
 pub mod error;
 pub mod experiment;
+pub mod external_run;
 pub mod fields;
 pub mod finger;
 pub mod geometry;

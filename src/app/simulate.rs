@@ -237,6 +237,84 @@ pub enum SimOutput {
     Sweep(Vec<SweepRow>),
 }
 
+/// The live run on an external plant (docs/architecture.md §3.11): the plant is started and
+/// reset to rest at u₀ in the job, the thesis scenario starts at its measured rest ΔR, samples
+/// stream at the chosen speed (a real plant runs at its own pace whatever the speed), Esc
+/// cancels at the next sample (the plant gets its safe input). No baseline (it is a finger
+/// comparison); the static gain shown is the simulated finger's.
+fn simulate_external(
+    cmd: &str,
+    setup: &FingerSetup,
+    pid: Pid,
+    ctx: &super::jobs::JobCtx,
+) -> Result<JobOutput, AppError> {
+    use super::external_run::{Cancellable, joint_angles, start};
+    let ts = pid.config().ts;
+    let mut plant = start(cmd, ts, setup.u0)?;
+    plant.reset(Some(setup.u0))?;
+    let provenance = plant.describe();
+    let names = crate::plant::Plant::channel_names(&plant);
+    let mut ch = Vec::new();
+    let rest = crate::plant::Plant::measure(&mut plant, &mut ch);
+    let static_gain = setup.static_gain()?;
+    let scenario = Scenario::thesis(rest);
+    ctx.partial(JobOutput::Sim(SimOutput::BaselineFailed(
+        "the baseline runs on the simulated finger, not on the external plant".to_string(),
+    )));
+    let mut opts = setup.loop_options(&pid);
+    if pid.config().limits.is_none() {
+        let i = &plant.hello().input;
+        opts.saturation = Some((i.min, i.max));
+    }
+    let cancelled = || ctx.cancelled();
+    let guarded = Cancellable {
+        plant: &mut plant,
+        cancelled: &cancelled,
+    };
+    let mut cl = ClosedLoop::new(guarded, pid, scenario.samples(ts), opts)?;
+    let total = cl.progress().1;
+    ctx.partial(JobOutput::Sim(SimOutput::Start(total)));
+    while !cl.is_finished() {
+        let t0 = std::time::Instant::now();
+        let word = ctx.control.load(Ordering::Relaxed);
+        if word & PAUSED == 0 {
+            let n = per_frame(word, ts);
+            let new = cl.step_n(n).to_vec();
+            let q = joint_angles(&names, cl.channels());
+            let (done, total) = cl.progress();
+            ctx.progress(
+                done as f64 / total.max(1) as f64,
+                format!("t = {:.2} s on the external plant", done as f64 * ts),
+            );
+            if !ctx.partial(JobOutput::Sim(SimOutput::Samples(new, q))) {
+                return Err(AppError::Cancelled);
+            }
+        }
+        if ctx.cancelled() {
+            return Err(AppError::Cancelled);
+        }
+        if word & 0xff != 2 || word & PAUSED != 0 {
+            std::thread::sleep(FRAME.saturating_sub(t0.elapsed()));
+        }
+    }
+    let status = cl.status();
+    let trace = cl.into_trace();
+    let metrics = run_metrics(&trace, &scenario);
+    plant.close();
+    Ok(JobOutput::Sim(SimOutput::End(
+        Box::new(SimulationResult {
+            rest_delta_r: rest,
+            static_gain,
+            scenario,
+            controller: Evaluation { trace, metrics },
+            baseline: None,
+            robustness: Vec::new(),
+            plant: Some(provenance),
+        }),
+        status,
+    )))
+}
+
 impl App {
     fn finger_setup(&self) -> FingerSetup {
         finger_setup(&self.session)
@@ -268,6 +346,12 @@ impl App {
             sweep: std::mem::take(&mut self.sim.sweep),
             ..SimView::default()
         };
+        if let Some(cmd) = self.session.finger.plant.clone() {
+            self.spawn(JobKind::Simulate, keep_speed.code(), move |ctx| {
+                simulate_external(&cmd, &setup, pid, ctx)
+            });
+            return;
+        }
         self.spawn(JobKind::Simulate, keep_speed.code(), move |ctx| {
             let rest = setup.rest_delta_r()?;
             let static_gain = setup.static_gain()?;
@@ -322,6 +406,7 @@ impl App {
                     controller: Evaluation { trace, metrics },
                     baseline: baseline.and_then(Result::ok),
                     robustness: Vec::new(),
+                    plant: None,
                 }),
                 status,
             )))

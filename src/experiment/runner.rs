@@ -102,15 +102,25 @@ pub fn play<P: Plant + ?Sized>(
             c.values.push(*v);
         }
         if let Err(source) = plant.advance(uk, ts) {
-            meta.partial = Some(format!("stopped after {} of {n} rows: {source}", k + 1));
             let kept = k + 1;
+            // A run stopped inside the warm-up keeps its rows too, all but the last marked as
+            // warm-up (a dataset needs one row after it), and says so.
+            let in_warmup = kept <= warmup;
+            meta.partial = Some(format!(
+                "stopped after {kept} of {n} rows{}: {source}",
+                if in_warmup {
+                    ", inside the warm-up"
+                } else {
+                    ""
+                }
+            ));
             let d = Dataset {
                 ts,
                 t: t[..kept].to_vec(),
                 u: u[..kept].to_vec(),
                 y,
                 channels,
-                warmup: warmup.min(kept),
+                warmup: warmup.min(kept - 1),
                 meta,
             };
             let partial = d.validate().is_ok().then(|| Box::new(d));

@@ -251,7 +251,7 @@ impl GuiApp {
                 PromptTarget::ExportReport => d.pick_folder(),
                 PromptTarget::SaveAs => d.add_filter("session", &["json"]).save_file(),
                 PromptTarget::ExportC => d.add_filter("C source", &["c"]).save_file(),
-                PromptTarget::Field(_) => None,
+                PromptTarget::Field(_) | PromptTarget::PlantCommand => None,
             };
             let _ = tx.send(picked);
         });
@@ -566,11 +566,13 @@ fn modals(
                 if ui.button("Cancel").clicked() {
                     out.push(Action::Cancel);
                 }
-                if !matches!(p.target, PromptTarget::Field(_))
-                    && ui
-                        .add_enabled(view.file_dialog.is_none(), egui::Button::new("Browse…"))
-                        .on_hover_text("choose with the desktop file dialog, where there is one")
-                        .clicked()
+                if !matches!(
+                    p.target,
+                    PromptTarget::Field(_) | PromptTarget::PlantCommand
+                ) && ui
+                    .add_enabled(view.file_dialog.is_none(), egui::Button::new("Browse…"))
+                    .on_hover_text("choose with the desktop file dialog, where there is one")
+                    .clicked()
                 {
                     browse = true;
                 }

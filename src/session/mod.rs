@@ -128,6 +128,12 @@ pub struct FingerStep {
     pub definition: FingerDef,
     /// Integration settings of the finger simulation.
     pub sim: SimSettings,
+    /// An external plant process the experiment and the simulation run on instead of this
+    /// finger: its command line (the `exec:` plant of docs/architecture.md §3.11); `None`: this
+    /// finger, simulated. The definition stays the simulated model (the plant verification's
+    /// candidates qualify on it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant: Option<String>,
 }
 
 /// Where the experiment's dataset comes from.
@@ -136,6 +142,12 @@ pub struct FingerStep {
 pub enum DataSource {
     /// Simulated on the session's finger with the session's design (reproducible).
     Generated,
+    /// Measured on an external plant process (docs/architecture.md §3.11): `plant` is its
+    /// provenance (name, command, whether a rerun reproduces it); kept inline, not re-run.
+    External {
+        /// The plant's provenance.
+        plant: String,
+    },
     /// Imported from a file (kept inline; cannot be re-run).
     Imported {
         /// The file as given.
@@ -443,6 +455,10 @@ pub struct SimulationResult {
     pub baseline: Option<BaselineResult>,
     /// The session's controller on finger variations.
     pub robustness: Vec<RobustnessRow>,
+    /// The external plant the controller ran on (its provenance, docs/architecture.md §3.11),
+    /// `None`: the session's finger.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant: Option<String>,
 }
 
 /// The simulation step.
@@ -470,6 +486,7 @@ impl Session {
                 source: Some("assets/fingers/somo-finger.toml".to_string()),
                 definition: FingerDef::default_finger(),
                 sim: SimSettings::default(),
+                plant: None,
             },
             experiment: ExperimentStep {
                 source: DataSource::Generated,

@@ -537,6 +537,7 @@ pub fn simulate(s: &mut Session) -> Result<(), StepError> {
         controller,
         baseline,
         robustness,
+        plant: None,
     });
     Ok(())
 }

@@ -150,6 +150,12 @@ pub fn session(s: &Session, file: &str) -> Result<(), SessionError> {
     if let DataSource::Imported { path, .. } = &s.experiment.source {
         c.text("experiment.source.path", path)?;
     }
+    if let DataSource::External { plant } = &s.experiment.source {
+        c.text("experiment.source.plant", plant)?;
+    }
+    if let Some(cmd) = &s.finger.plant {
+        c.text("finger.plant", cmd)?;
+    }
     design(&c, "experiment.design", &s.experiment.design)?;
     if let Some(d) = &s.experiment.dataset {
         dataset(&c, "experiment.dataset", d)?;

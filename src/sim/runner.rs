@@ -397,6 +397,11 @@ impl<P: Plant> ClosedLoop<P> {
         (self.samples.len(), self.reference.len())
     }
 
+    /// The extra channels of the last measurement (the plant's `channel_names`).
+    pub fn channels(&self) -> &[f64] {
+        &self.channels
+    }
+
     /// The plant (e.g. to draw the finger's shape).
     pub fn plant(&self) -> &P {
         &self.plant

@@ -16,6 +16,7 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<(), ReportError
     let d = &s.experiment.design;
     let src = match &s.experiment.source {
         DataSource::Generated => "simulated on the session's finger".to_string(),
+        DataSource::External { plant } => format!("measured on the external plant {plant}"),
         DataSource::Imported { path, held_before } => format!(
             "imported from {path}{}",
             if *held_before {

@@ -1,0 +1,164 @@
+//! The Finger step's `plant` field: the experiment and the live simulation run on an external
+//! plant process (docs/architecture.md §3.11), here `softpid plant` serving the built-in finger,
+//! so every number can be checked against the in-process run. A plant that fails keeps the rows
+//! recorded so far (marked partial); Esc cancels a live run on the plant at the next sample.
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use softpid::app::{Action, App, FieldId, Step};
+use softpid::session::{DataSource, Session};
+
+const BIN: &str = env!("CARGO_BIN_EXE_softpid");
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn select(a: &mut App, id: FieldId) {
+    let i = a.fields(a.step).iter().position(|f| f.id == id).unwrap();
+    a.apply(Action::Select(i));
+}
+
+fn type_into(a: &mut App, text: &str) {
+    let p = a.prompt.as_mut().unwrap();
+    p.set_text("");
+    for c in text.chars() {
+        a.apply(Action::Input(c));
+    }
+    a.apply(Action::Activate);
+}
+
+/// Choose the external plant `cmd` on the Finger step, as a user does: Enter on `plant`, then
+/// the command in the prompt.
+fn choose_plant(a: &mut App, cmd: &str) {
+    a.apply(Action::GoTo(Step::Finger));
+    select(a, FieldId::PLANT);
+    a.apply(Action::Activate);
+    assert!(a.prompt.is_some(), "Enter on `plant` asks for the command");
+    type_into(a, cmd);
+    let f = a
+        .fields(Step::Finger)
+        .into_iter()
+        .find(|f| f.id == FieldId::PLANT)
+        .unwrap();
+    assert!(f.value.starts_with("external: "), "{}", f.value);
+}
+
+fn example_app(dir: &Path) -> App {
+    let (s, _) = Session::load(&root().join("sessions/example.json")).unwrap();
+    let mut a = App::with_session(s, None, root().join("assets/fingers"), dir.join("sessions"));
+    a.autosave_enabled = false;
+    a
+}
+
+#[test]
+fn the_experiment_runs_on_the_chosen_plant_and_the_session_names_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = example_app(tmp.path());
+    let local = a.session.experiment.dataset.clone().unwrap();
+    choose_plant(&mut a, &format!("{BIN} plant"));
+    assert!(a.session.identification.model.is_some(), "the model stays");
+    a.apply(Action::GoTo(Step::Experiment));
+    select(&mut a, FieldId::RUN_EXPERIMENT);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(60)), "{:?}", a.status);
+    let d = a.session.experiment.dataset.clone().unwrap();
+    assert_eq!(d.y, local.y, "the served finger is the built-in finger");
+    let plant = d.meta.plant.clone().unwrap();
+    assert!(
+        plant.starts_with("softpid finger somo-finger (exec:"),
+        "{plant}"
+    );
+    assert_eq!(
+        a.session.experiment.source,
+        DataSource::External {
+            plant: plant.clone()
+        }
+    );
+    // The session saves and reopens with the plant and the provenance.
+    let path = tmp.path().join("ext.json");
+    a.session.save(&path).unwrap();
+    let (back, _) = Session::load(&path).unwrap();
+    assert_eq!(back.finger.plant, a.session.finger.plant);
+    assert_eq!(back.experiment.source, DataSource::External { plant });
+}
+
+#[test]
+fn a_plant_that_fails_mid_experiment_leaves_the_rows_so_far_marked_partial() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = example_app(tmp.path());
+    choose_plant(&mut a, &format!("{BIN} plant --fault exit@100"));
+    a.apply(Action::GoTo(Step::Experiment));
+    select(&mut a, FieldId::RUN_EXPERIMENT);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(60)));
+    let d = a.session.experiment.dataset.clone().unwrap();
+    assert_eq!(d.len(), 101);
+    let why = d.meta.partial.clone().unwrap();
+    assert!(
+        why.contains("at sample 101") && why.contains("the process exited"),
+        "{why}"
+    );
+    assert!(a.status.text.contains("(partial)"), "{}", a.status.text);
+}
+
+#[test]
+fn the_live_simulation_on_the_chosen_plant_equals_the_finger_run_and_records_the_plant() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = example_app(tmp.path());
+    let on_finger = a.session.simulation.result.clone().unwrap();
+    choose_plant(&mut a, &format!("{BIN} plant"));
+    a.apply(Action::GoTo(Step::Simulate));
+    select(&mut a, FieldId::SIM_SPEED);
+    a.apply(Action::SetField(FieldId::SIM_SPEED, "max".into()));
+    select(&mut a, FieldId::SIM_RUN);
+    a.apply(Action::Activate);
+    assert!(a.wait_for_jobs(Duration::from_secs(120)), "{:?}", a.status);
+    let r = a.session.simulation.result.clone().unwrap();
+    assert!(
+        r.plant.as_deref().unwrap().starts_with("softpid finger"),
+        "{:?}",
+        r.plant
+    );
+    assert_eq!(r.rest_delta_r, on_finger.rest_delta_r);
+    assert_eq!(
+        r.controller.trace.samples,
+        on_finger.controller.trace.samples
+    );
+    assert!(r.baseline.is_none(), "no baseline on an external plant");
+    assert!(
+        a.sim
+            .baseline_error
+            .as_deref()
+            .unwrap()
+            .contains("simulated finger")
+    );
+}
+
+#[test]
+fn esc_cancels_a_live_run_on_the_plant_at_the_next_sample() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = example_app(tmp.path());
+    // Real time (1×): 40 s of scenario; cancelled after the first samples.
+    choose_plant(&mut a, &format!("{BIN} plant"));
+    a.apply(Action::GoTo(Step::Simulate));
+    select(&mut a, FieldId::SIM_RUN);
+    a.apply(Action::Activate);
+    let start = Instant::now();
+    while a.sim.samples.is_empty() && start.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(20));
+        a.apply(Action::Tick);
+    }
+    assert!(!a.sim.samples.is_empty() && a.busy());
+    a.apply(Action::Cancel);
+    let cancelled = Instant::now();
+    assert!(a.wait_for_jobs(Duration::from_secs(10)));
+    assert!(
+        cancelled.elapsed() < Duration::from_secs(5),
+        "{:?}",
+        cancelled.elapsed()
+    );
+    assert!(!a.busy());
+}
