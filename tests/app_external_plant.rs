@@ -47,7 +47,7 @@ fn choose_plant(a: &mut App, cmd: &str) {
 }
 
 fn example_app(dir: &Path) -> App {
-    let (s, _) = Session::load(&root().join("sessions/example.json")).unwrap();
+    let (s, _) = Session::load(root().join("sessions/example.json")).unwrap();
     let mut a = App::with_session(s, None, root().join("assets/fingers"), dir.join("sessions"));
     a.autosave_enabled = false;
     a
