@@ -530,9 +530,10 @@ impl ProcessPlant {
         }
     }
 
-    /// `name (exec: command)`, and whether a rerun reproduces the data bit for bit.
+    /// `name (exec: command)`, whether a rerun reproduces the data bit for bit, and the
+    /// declared input unit and measurement calibration when the hello gives them.
     pub fn describe(&self) -> String {
-        format!(
+        let mut s = format!(
             "{} (exec: {}){}",
             self.hello.name,
             self.command.line,
@@ -541,7 +542,17 @@ impl ProcessPlant {
             } else {
                 ", not reproducible bit for bit"
             }
-        )
+        );
+        if let Some(u) = &self.hello.input.unit {
+            s.push_str(&format!("; input in {u}"));
+        }
+        match (&self.hello.output.unit, &self.hello.output.calibration) {
+            (Some(u), Some(c)) => s.push_str(&format!("; output in {u}, {c}")),
+            (Some(u), None) => s.push_str(&format!("; output in {u}")),
+            (None, Some(c)) => s.push_str(&format!("; output: {c}")),
+            (None, None) => {}
+        }
+        s
     }
 
     /// The safe input sent on close.

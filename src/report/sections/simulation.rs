@@ -56,6 +56,14 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<(), ReportError
         return Ok(());
     };
     let set = &s.simulation.settings;
+    if let Some(plant) = &r.plant {
+        p(
+            b,
+            format!(
+                "This run is on the external plant {plant} (docs/architecture.md §3.11), not on the simulated finger: the reference starts at that plant's rest ΔR, and the static gain below is the simulated finger's."
+            ),
+        );
+    }
     p(
         b,
         format!(
