@@ -106,7 +106,8 @@ impl Drop for Tmux {
 /// From the start screen: the finger's [Use this finger], the experiment run, then Identify with
 /// orders up to `max_order` on one trial; the screen once the order table is in.
 fn experiment_and_identify(t: &Tmux, max_order: &str) -> String {
-    t.keys(&repeat("Down", 9));
+    // definition, 8 parameters, drawn at u, plant: the button is the 11th row.
+    t.keys(&repeat("Down", 10));
     t.keys(&["Enter"]);
     let s = t.wait_for("▶2 Experiment", 10);
     assert!(has(&s, "design preview"), "{s}");
