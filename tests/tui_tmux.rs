@@ -8,6 +8,13 @@
 //! and walks the selection to the last row of the order table: it stays on screen, with its
 //! "k of n", and Enter chooses it.
 //!
+//! The panic-injection tests prove the crash path with a real panic (the debug binary's
+//! `SOFTPID_TEST_PANIC`, then F12: see `softpid::tui::inject`), once in the event loop and once
+//! inside a frame's drawing: after an edit, the panic leaves the terminal restored (alternate
+//! screen off, mouse reporting off, cursor shown, `stty -a` in the pane shows `icanon echo`,
+//! the panic message on the normal screen), the session in a recovery file that loads as a
+//! session with the edit in it, and the next start offers it; accepting brings the edit back.
+//!
 //! Needs tmux (`.ci/run` installs it): without it the tests fail under `CI` and say why;
 //! elsewhere they print why and pass.
 #![allow(clippy::unwrap_used)]
@@ -26,6 +33,13 @@ impl Tmux {
     /// The binary started in a fresh tmux server (its own socket) in a `w`×`h` pane, in the
     /// folder `dir`; None (after saying why) when tmux is missing outside CI.
     fn start(dir: &Path, w: u16, h: u16) -> Option<Tmux> {
+        Self::start_with(dir, w, h, "", "", "")
+    }
+
+    /// As [`Tmux::start`], the binary run with `env` (`VAR=value …`, prepended to the
+    /// command), and `after` run by the pane's shell once it exits (before the final sleep);
+    /// `tag` tells apart two servers of one test.
+    fn start_with(dir: &Path, w: u16, h: u16, tag: &str, env: &str, after: &str) -> Option<Tmux> {
         if !common::tool_present_or_skip(
             Command::new("tmux").arg("-V").output().is_ok(),
             "tmux",
@@ -35,10 +49,10 @@ impl Tmux {
         }
         let bin = env!("CARGO_BIN_EXE_softpid");
         let t = Tmux {
-            socket: format!("softpid-e2e-{}-{w}x{h}", std::process::id()),
+            socket: format!("softpid-e2e-{}-{w}x{h}{tag}", std::process::id()),
         };
         let cmd = format!(
-            "cd {} && {bin}; echo SOFTPID-EXITED:$?; sleep 60",
+            "cd {} && {env} {bin}; echo SOFTPID-EXITED:$?; {after} sleep 60",
             dir.display()
         );
         let (ws, hs) = (w.to_string(), h.to_string());
@@ -77,6 +91,18 @@ impl Tmux {
 
     fn screen(&self) -> String {
         self.run(&["capture-pane", "-p", "-t", "e2e"])
+    }
+
+    /// The pane's normal screen with its scrollback.
+    fn history(&self) -> String {
+        self.run(&["capture-pane", "-p", "-S", "-", "-t", "e2e"])
+    }
+
+    /// A tmux format of the pane, e.g. `#{alternate_on}`.
+    fn format(&self, f: &str) -> String {
+        self.run(&["display-message", "-p", "-t", "e2e", f])
+            .trim()
+            .to_string()
     }
 
     /// Wait until the pane shows `text`; panics with the screen after `secs`.
@@ -377,6 +403,100 @@ fn at_80x24_the_selected_last_row_of_an_eight_order_table_stays_on_screen_and_en
         has(&s, "save and quit"),
         "the quit question offers saving: {s}"
     );
+    t.keys(&["y"]);
+    t.wait_for("SOFTPID-EXITED:0", 10);
+}
+
+#[test]
+fn a_panic_in_the_event_loop_restores_the_terminal_writes_the_recovery_file_and_the_next_start_offers_it()
+ {
+    panic_and_recover("event", "a");
+}
+
+#[test]
+fn a_panic_while_drawing_restores_the_terminal_writes_the_recovery_file_and_the_next_start_offers_it()
+ {
+    panic_and_recover("draw", "b");
+}
+
+/// Edit the experiment's seed to 4242, panic `at` (`event` or `draw`), check the terminal,
+/// the recovery file and the next start's offer (`tag` keeps the two tests' servers apart).
+fn panic_and_recover(at: &str, tag: &str) {
+    let tmp = tempfile::tempdir().unwrap();
+    // No backtrace: the panic message and what follows it stay on one screen.
+    let env = format!("RUST_BACKTRACE=0 SOFTPID_TEST_PANIC={at}");
+    let Some(t) = Tmux::start_with(tmp.path(), 80, 24, tag, &env, "stty -a;") else {
+        return;
+    };
+    t.wait_for("▶1 Finger", 20);
+    // The experiment's seed (field 8 of step 2) typed as 4242: the session is dirty.
+    t.keys(&["2"]);
+    t.wait_for("▶2 Experiment", 10);
+    t.keys(&repeat("Down", 7));
+    t.keys(&["Enter", "BSpace", "4242", "Enter"]);
+    let s = t.wait_for("4242", 10);
+    assert!(
+        has(&s, "[modified]"),
+        "the edit made the session dirty: {s}"
+    );
+    assert_eq!(
+        t.format("#{mouse_any_flag}"),
+        "1",
+        "the UI reports the mouse"
+    );
+
+    // The panic: the process dies with Rust's panic exit code, after leaving the UI.
+    t.keys(&["F12"]);
+    t.wait_for("SOFTPID-EXITED:101", 20);
+    // The normal screen as the shell left it (`stty -a` below may scroll it).
+    let s = t.history();
+    assert!(!has(&s, "▶"), "the UI is gone after the panic:\n{s}");
+    assert!(
+        has(&s, &format!("SOFTPID_TEST_PANIC={at}: the injected panic")),
+        "the panic message is printed on the normal screen:\n{s}"
+    );
+    let crashed = "softpid crashed; your session was written to sessions/.autosave.json";
+    let (msg, note) = (s.find("the injected panic"), s.find(crashed));
+    assert!(
+        msg.is_some() && note.is_some() && msg < note,
+        "the panic message, then where the session went, neither drawn over:\n{s}"
+    );
+    assert_eq!(t.format("#{alternate_on}"), "0", "alternate screen left");
+    assert_eq!(t.format("#{mouse_any_flag}"), "0", "mouse reporting off");
+    assert_eq!(t.format("#{cursor_flag}"), "1", "cursor shown");
+    // `stty -a`, run by the pane's shell after the crash: the line discipline is cooked again.
+    let s = t.wait_for("icanon", 10);
+    let flags: Vec<&str> = s.split_whitespace().collect();
+    for f in ["icanon", "echo", "isig"] {
+        assert!(flags.contains(&f), "raw mode is off (`{f}` set):\n{s}");
+    }
+    drop(t);
+
+    // The recovery file is a valid session with the edit.
+    let file = tmp.path().join("sessions/.autosave.json");
+    let (sess, warnings) = softpid::session::Session::load(&file).unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert_eq!(sess.experiment.design.seed(), Some(4242));
+
+    // The next start (no injection) offers it; yes brings the seed back.
+    let t = Tmux::start_with(tmp.path(), 80, 24, &format!("{tag}2"), "", "").unwrap();
+    let s = t.wait_for("Recover the session from", 20);
+    assert!(has(&s, "sessions/.autosave.json? (y/n)"), "{s}");
+    t.keys(&["y"]);
+    t.wait_for("recovered the session from sessions/.autosave.json", 10);
+    t.keys(&["2"]);
+    t.wait_for("▶2 Experiment", 10);
+    // The field list scrolls to the selected seed.
+    t.keys(&repeat("Down", 7));
+    let s = t.wait_for("seed", 10);
+    let seed = s
+        .lines()
+        .find(|l| l.contains("seed"))
+        .unwrap_or_else(|| panic!("no seed field:\n{s}"));
+    assert!(seed.contains("4242"), "the recovered seed: `{seed}`");
+    // Recovered but not saved: quitting asks.
+    t.keys(&["q"]);
+    t.wait_for("Quit anyway?", 10);
     t.keys(&["y"]);
     t.wait_for("SOFTPID-EXITED:0", 10);
 }
