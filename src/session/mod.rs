@@ -38,6 +38,7 @@
 //! * [`migrate`] — schema migrations (v0 → v1 → v2).
 //! * [`pipeline`] — re-run a session's steps from its settings and seeds (reproducibility,
 //!   the example session).
+//! * [`plausibility`] — the finger work of each step, for the warnings before long work.
 
 use serde::{Deserialize, Serialize};
 
@@ -54,6 +55,7 @@ pub mod finite;
 pub mod json;
 pub mod migrate;
 pub mod pipeline;
+pub mod plausibility;
 pub mod store;
 pub mod validate;
 

@@ -16,6 +16,8 @@
 //!   baseline, with and without integrator dead-band), run on the finger, and the choice.
 //!   [`candidates::verify`] is the plant verification every face calls.
 //! * [`sweep`] — one controller over finger variations, in parallel, in a fixed order.
+//! * [`plausibility`] — before long work: does the step resolve the finger's modes, how long
+//!   will it take (warnings in words).
 //!
 //! Units: t and ts in s, y and r = ΔR in cm, u in actuation units (SoMo's `action1`).
 
@@ -24,6 +26,7 @@ pub mod evaluate;
 pub mod metrics;
 mod model_plant;
 pub mod plant_tune;
+pub mod plausibility;
 pub mod qualify;
 pub mod reference;
 pub mod runner;
