@@ -266,6 +266,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         };
         let mut recorded = experiment::read_csv(path, &opts)?;
         recorded.meta.source = path.display().to_string();
+        super::plausibility::replay(&def, &settings, &recorded);
         if let (Some((lo, hi)), Some(s)) =
             (def.input_range(), input_stats(&recorded.u, recorded.ts))
             && (s.min < lo || s.max > hi)
@@ -296,6 +297,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         for w in check_design(&design, &params).map_err(|e| design_error(&e))? {
             warn(w);
         }
+        super::plausibility::experiment(&def, &settings, &design);
         experiment::run_design(&mut finger, &design, Some(&finger_name))
             .map_err(CliError::internal)?
     };

@@ -15,6 +15,7 @@ use crate::app::AppError;
 pub mod experiment;
 pub mod gui;
 pub mod identify;
+pub mod plausibility;
 pub mod report;
 pub mod run;
 pub mod simulate;

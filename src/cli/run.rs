@@ -59,6 +59,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .as_ref()
         .map(|p| p.display().to_string())
         .or(s.finger.source);
+    super::plausibility::session(&s, &crate::session::plausibility::pipeline(&s));
     let mut timings: Vec<(String, f64)> = Vec::new();
     let mut lap = |name: &str,
                    s: &mut Session,

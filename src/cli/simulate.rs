@@ -418,6 +418,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         u0: args.u0,
         ..FingerSetup::new(def)
     };
+    super::plausibility::simulate(&args, &setup, model.ts);
     // Without --baseline-model, the baseline's ARX(2,2) comes from the thesis experiment run
     // on this finger now, with the design model's delay.
     let baseline_model = match (args.baseline, baseline_model) {
@@ -630,6 +631,8 @@ fn run_session(args: &Args, path: &Path) -> Result<(), CliError> {
     if args.sweep {
         s.simulation.settings.robustness = true;
     }
+    let work = crate::session::plausibility::simulation(&s, s.simulation.settings.robustness);
+    super::plausibility::session(&s, &work);
     crate::session::pipeline::simulate(&mut s)
         .map_err(|e| CliError::bad(format!("session {}: {e}", path.display())))?;
     let r = s
