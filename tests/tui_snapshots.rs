@@ -211,3 +211,31 @@ fn every_screen_at_80x24_120x40_100x30_and_40x12_with_the_long_labels_whole() {
     assert!(a.session.verification.adopted.is_some(), "{:?}", a.status);
     insta::assert_snapshot!("verify", both(&a));
 }
+
+#[test]
+fn the_long_job_question_wraps_its_warning_whole_inside_the_dialog_at_80x24_and_40x12() {
+    let mut a = App::new();
+    a.autosave_enabled = false;
+    a.apply(Action::SetField(FieldId::STIFFNESS, "1e9".into()));
+    a.apply(Action::GoTo(Step::Experiment));
+    select(&mut a, FieldId::RUN_EXPERIMENT);
+    a.apply(Action::Activate);
+    let Some(softpid::app::Dialog::LongJob { warning, .. }) = a.dialog.clone() else {
+        panic!("no question: {:?}", a.status);
+    };
+    let s = render(&a, 80, 24);
+    insta::assert_snapshot!("long_job_dialog", s);
+    let inside = flat(&s.replace(['│', '"'], " "));
+    assert!(inside.contains(&flat(&warning)), "the warning whole:\n{s}");
+    assert!(
+        inside.contains("Run the experiment anyway? (y/n, Esc cancels)"),
+        "{s}"
+    );
+    // On the smallest screen the dialog is cut to the screen, never beyond it.
+    let small = render(&a, 40, 12);
+    assert!(
+        small
+            .lines()
+            .all(|l| l.trim_matches('"').chars().count() <= 40)
+    );
+}

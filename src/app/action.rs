@@ -1,14 +1,14 @@
 //! What a front end can ask of the app ([`Action`]), and what the app shows besides the
 //! steps: the status line ([`Status`]), a one-line text prompt ([`Prompt`], edited as a
 //! shell line: [`LineEdit`], see [`super::line`]) and a yes/no [`Dialog`] (the quit
-//! question also offers "save and quit").
+//! question also offers "save and quit"; a long or implausible job asks before it starts).
 //!
 //! Actions carry no units of their own: a typed value is text in the field's units (see
 //! [`super::fields`]), a root-locus gain K is dimensionless or the varied gain's unit.
 
 use std::path::PathBuf;
 
-use super::{FieldId, Step};
+use super::{FieldId, JobKind, Step};
 use crate::ident::Model;
 
 /// Everything a front end can ask the app to do.
@@ -162,4 +162,12 @@ pub enum Dialog {
     ConfirmQuit,
     /// Recover the session from this autosave or recovery file?
     Recover(PathBuf),
+    /// This job's finger work is implausible or long (`crate::sim::plausibility`, the
+    /// warning in words): run it anyway? (See [`super::plausibility`].)
+    LongJob {
+        /// The job asked about.
+        kind: JobKind,
+        /// The warnings, one sentence.
+        warning: String,
+    },
 }

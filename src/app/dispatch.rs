@@ -189,6 +189,7 @@ impl App {
                     self.say(Level::Info, "not quitting");
                 }
             }
+            Dialog::LongJob { kind, .. } => self.answer_long_job(kind, yes),
             Dialog::Recover(p) => {
                 if yes {
                     self.recover(&p);

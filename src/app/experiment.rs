@@ -367,6 +367,9 @@ impl App {
             self.say(Level::Error, format!("cannot run: {e}"));
             return;
         }
+        if !self.may_start(JobKind::Experiment) {
+            return;
+        }
         let def = self.session.finger.definition.clone();
         let sim = self.session.finger.sim.clone();
         let design = self.session.experiment.design.clone();
@@ -378,7 +381,10 @@ impl App {
             .clone()
             .unwrap_or_else(|| def.name.clone());
         self.spawn(JobKind::Experiment, 0, move |ctx| {
-            let mut finger = crate::plant::Finger::new(&def, &sim)?;
+            let mut finger = super::jobs::StopWhenCancelled {
+                plant: crate::plant::Finger::new(&def, &sim)?,
+                ctx,
+            };
             let d = crate::experiment::run_design_with_progress(
                 &mut finger,
                 &design,
@@ -390,6 +396,9 @@ impl App {
                     );
                 },
             )?;
+            if ctx.cancelled() {
+                return Err(AppError::Cancelled);
+            }
             Ok(JobOutput::Dataset(d))
         });
     }

@@ -159,6 +159,9 @@ impl App {
             self.say(Level::Error, "orders: need 1 ≤ min ≤ max");
             return;
         }
+        if !self.may_start(JobKind::Identify) {
+            return;
+        }
         let spec = self.table_spec(&ds);
         let snapshot = self.session.clone();
         let chosen = st.order;

@@ -19,6 +19,7 @@ use std::path::PathBuf;
 use super::{AppError, SimOutput};
 use crate::experiment::Dataset;
 use crate::ident::Model;
+use crate::plant::{Plant, PlantError};
 
 /// Outputs of background jobs.
 #[derive(Debug)]
@@ -274,5 +275,41 @@ impl RunningJob {
                 self.kind.name()
             ))),
         }
+    }
+}
+
+/// A plant that stops working once its job is cancelled: from then on `advance` returns at
+/// once, so a run on it (an experiment on a stiff finger, minutes of sub-steps) ends within
+/// a sample and its worker thread does not keep a core busy for a result nobody reads. The
+/// job checks [`JobCtx::cancelled`] after the run and reports [`AppError::Cancelled`].
+pub(crate) struct StopWhenCancelled<'a, P> {
+    /// The plant.
+    pub plant: P,
+    /// The job's context.
+    pub ctx: &'a JobCtx,
+}
+
+impl<P: Plant> Plant for StopWhenCancelled<'_, P> {
+    fn channel_names(&self) -> Vec<String> {
+        self.plant.channel_names()
+    }
+
+    fn measure(&mut self, channels: &mut Vec<f64>) -> f64 {
+        self.plant.measure(channels)
+    }
+
+    fn advance(&mut self, u: f64, ts: f64) -> Result<(), PlantError> {
+        if self.ctx.cancelled() {
+            return Ok(());
+        }
+        self.plant.advance(u, ts)
+    }
+
+    fn time(&self) -> f64 {
+        self.plant.time()
+    }
+
+    fn set_tip_force(&mut self, force: [f64; 2]) -> bool {
+        self.plant.set_tip_force(force)
     }
 }

@@ -29,6 +29,7 @@ pub mod geometry;
 pub mod identify;
 pub mod jobs;
 pub mod line;
+pub mod plausibility;
 pub mod report;
 pub mod simulate;
 pub mod text;
@@ -191,6 +192,9 @@ pub struct App {
     preview_job: Option<RunningJob>,
     /// Quit once this save is written ("save and quit").
     save_then_quit: SaveThenQuit,
+    /// The user said "run anyway" to this job's warning: its start function runs it without
+    /// asking again ([`plausibility`]).
+    confirmed: Option<JobKind>,
     next_job: u64,
 }
 
@@ -288,6 +292,7 @@ impl App {
             waker: Waker::default(),
             preview_job: None,
             save_then_quit: SaveThenQuit::No,
+            confirmed: None,
             next_job: 1,
         };
         app.load_session_state();

@@ -175,6 +175,29 @@ fn per_frame(code: u32, ts: f64) -> usize {
     }
 }
 
+/// Samples per call of the live run's inner loop (a frame's samples come in such chunks).
+const CHUNK: usize = 10;
+
+/// Up to `n` samples of the live run in chunks of [`CHUNK`], stopping early once a frame's
+/// time since `t0` has passed or the job is cancelled: on a stiff finger a sample costs
+/// milliseconds, and Esc must not wait for the 2000 samples of a max-speed frame. Stopping
+/// early only moves samples to the next frame; the run is the same.
+fn step_within_frame<P: crate::plant::Plant>(
+    cl: &mut ClosedLoop<P>,
+    n: usize,
+    ctx: &super::JobCtx,
+    t0: std::time::Instant,
+) -> Vec<Sample> {
+    let mut out = Vec::new();
+    while out.len() < n && !cl.is_finished() && !ctx.cancelled() {
+        out.extend_from_slice(cl.step_n(CHUNK.min(n - out.len())));
+        if t0.elapsed() >= FRAME {
+            break;
+        }
+    }
+    out
+}
+
 /// State of the Simulate step.
 #[derive(Debug, Clone, Default)]
 pub struct SimView {
@@ -253,6 +276,9 @@ impl App {
             self.say(Level::Error, "no controller yet: tune one in step 5");
             return;
         }
+        if !self.may_start(JobKind::Simulate) {
+            return;
+        }
         let setup = self.finger_setup();
         let snapshot = self.session.clone();
         let keep_speed = self.sim.speed;
@@ -294,7 +320,7 @@ impl App {
                 let word = ctx.control.load(Ordering::Relaxed);
                 if word & PAUSED == 0 {
                     let n = per_frame(word, ts);
-                    let new = cl.step_n(n).to_vec();
+                    let new = step_within_frame(&mut cl, n, ctx, t0);
                     let q = cl.plant().q().to_vec();
                     let (done, total) = cl.progress();
                     ctx.progress(
@@ -335,6 +361,9 @@ impl App {
                 return;
             }
         };
+        if !self.may_start(JobKind::Sweep) {
+            return;
+        }
         let setup = self.finger_setup();
         self.spawn(JobKind::Sweep, 0, move |ctx| {
             let scenario = Scenario::thesis(setup.rest_delta_r()?);

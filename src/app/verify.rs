@@ -72,6 +72,9 @@ impl App {
             self.say(Level::Error, "no model yet: identify one in step 3");
             return;
         }
+        if !self.may_start(JobKind::Verify) {
+            return;
+        }
         let mut snapshot = self.session.clone();
         // Not needed by the tournament: no point copying the live run's samples around.
         snapshot.simulation.result = None;

@@ -492,6 +492,11 @@ fn modals(
                 "softpid found an unsaved session in {}. Recover it?",
                 p.display()
             ),
+            Dialog::LongJob { kind, warning } => format!(
+                "Before the {}: {warning}. Run the {} anyway?",
+                kind.name(),
+                kind.name()
+            ),
         };
         egui::Panel::top("softpid-dialog").show(ui, |ui| {
             ui.label(question);

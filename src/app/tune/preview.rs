@@ -88,6 +88,19 @@ impl App {
                 return;
             }
         };
+        // Too long to run after every key (`super::super::plausibility`): say why instead.
+        if let Some(w) = self.job_warning(JobKind::PlantPreview) {
+            self.plant_preview = Some(PlantPreview {
+                config,
+                setup,
+                metrics: None,
+                error: Some(format!(
+                    "not run by itself: {w}; Simulate runs it on request"
+                )),
+                running: false,
+            });
+            return;
+        }
         let id = self.next_job;
         self.next_job += 1;
         let (job_config, job_setup) = (config.clone(), setup.clone());

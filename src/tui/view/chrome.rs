@@ -350,25 +350,66 @@ pub(super) fn prompt(app: &App, area: Rect, buf: &mut Buffer) {
         .render(r, buf);
 }
 
-/// The open yes/no dialog, if any (quit with unsaved changes, recover a session).
+/// The open yes/no dialog, if any (quit with unsaved changes, recover a session, start a
+/// long or implausible job: its warning word-wrapped, then "run anyway? (y/n)").
 pub(super) fn dialog(app: &App, area: Rect, buf: &mut Buffer) {
     let Some(d) = &app.dialog else {
         return;
     };
+    let mut align = Alignment::Center;
     let lines: Vec<String> = match d {
         Dialog::ConfirmQuit => vec![
             "Unsaved changes. Quit anyway?".to_string(),
             "y quit · s save and quit · n stay".to_string(),
         ],
         Dialog::Recover(p) => vec![format!("Recover the session from {}? (y/n)", p.display())],
+        Dialog::LongJob { kind, warning } => {
+            align = Alignment::Left;
+            let width = usize::from(area.width.min(80)).saturating_sub(4).max(10);
+            let mut v = word_wrap(&format!("Before the {}: {warning}.", kind.name()), width);
+            v.push(format!(
+                "Run the {} anyway? (y/n, Esc cancels)",
+                kind.name()
+            ));
+            v
+        }
     };
     let w = lines.iter().map(|l| l.chars().count()).max().unwrap_or(0) as u16 + 4;
-    let r = centered(area, w.min(area.width), lines.len() as u16 + 2);
+    let h = (lines.len() as u16 + 2).min(area.height);
+    let r = centered(area, w.min(area.width), h);
     Clear.render(r, buf);
     Paragraph::new(lines.into_iter().map(Line::from).collect::<Vec<_>>())
-        .alignment(Alignment::Center)
+        .alignment(align)
         .block(Block::bordered().border_style(Style::new().fg(Color::Yellow)))
         .render(r, buf);
+}
+
+/// `text` in lines of at most `width` characters, broken at spaces (a longer word is cut).
+fn word_wrap(text: &str, width: usize) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut line = String::new();
+    for word in text.split_whitespace() {
+        let mut word: Vec<char> = word.chars().collect();
+        while word.len() > width {
+            if !line.is_empty() {
+                out.push(std::mem::take(&mut line));
+            }
+            out.push(word.drain(..width).collect());
+        }
+        let word: String = word.into_iter().collect();
+        let n = line.chars().count();
+        if n > 0 && n + 1 + word.chars().count() > width {
+            out.push(std::mem::take(&mut line));
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(&word);
+    }
+    if !line.is_empty() {
+        out.push(line);
+    }
+    out
 }
 
 /// The progress bar of the running job `j` in a box titled `title`.
@@ -400,6 +441,16 @@ pub(super) fn row_style(recommended: bool, selected: bool) -> Style {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn word_wrap_breaks_at_spaces_within_the_width_and_cuts_only_longer_words() {
+        assert_eq!(
+            word_wrap("the fastest mode is beyond the step", 12),
+            ["the fastest", "mode is", "beyond the", "step"]
+        );
+        assert_eq!(word_wrap("abcdefghij x", 4), ["abcd", "efgh", "ij x"]);
+        assert!(word_wrap("", 5).is_empty());
+    }
 
     #[test]
     fn wrapped_rows_counts_word_wrap_with_space_runs_and_long_words() {
