@@ -16,6 +16,7 @@ pub mod experiment;
 pub mod gui;
 pub mod identify;
 pub mod plant;
+pub mod plausibility;
 pub mod report;
 pub mod run;
 pub mod simulate;
