@@ -75,13 +75,47 @@ fn opt(x: Option<f64>) -> Value {
 
 /// Read, parse and validate a model file; every failure names the file.
 pub fn load_model(path: &std::path::Path) -> Result<Model, CliError> {
-    let shown = path.display();
+    let shown = path.display().to_string();
     let text = std::fs::read_to_string(path)
         .map_err(|e| CliError::bad(format!("cannot read model file {shown}: {e}")))?;
-    let m: Model = serde_json::from_str(&text)
-        .map_err(|e| CliError::bad(format!("model file {shown} is not a valid model: {e}")))?;
+    model_from_json_str(&text, &shown)
+}
+
+/// Parse and validate the text of a model file; `file` names the source in errors (what
+/// [`load_model`] does after reading the file).
+///
+/// ```
+/// use softpid::cli::tune::model_from_json_str;
+/// let text = r#"{"structure":"arx","ts":0.01,"nk":1,"a":[1,-0.9],"b":[0.1]}"#;
+/// assert_eq!(model_from_json_str(text, "m.json").unwrap().na(), 1);
+/// let e = model_from_json_str("{}", "m.json").unwrap_err().to_string();
+/// assert!(e.starts_with("model file m.json is not a valid model"), "{e}");
+/// ```
+pub fn model_from_json_str(text: &str, file: &str) -> Result<Model, CliError> {
+    let m: Model = serde_json::from_str(text).map_err(|e| {
+        // serde_json quotes a wrong string as it is (`unknown variant `…``): control
+        // characters in it are escaped, so the refusal stays one line.
+        let mut msg = String::new();
+        for c in e.to_string().chars() {
+            if c.is_control() {
+                msg.extend(c.escape_default());
+            } else {
+                msg.push(c);
+            }
+        }
+        CliError::bad(format!("model file {file} is not a valid model: {msg}"))
+    })?;
     m.validate()
-        .map_err(|e| CliError::bad(format!("model file {shown}: {e}")))?;
+        .map_err(|e| CliError::bad(format!("model file {file}: {e}")))?;
+    // At most the delay a session file may hold: the transfer function pads b with nk
+    // zeros, so `"nk": 1e18` would allocate until memory runs out.
+    let max = crate::session::validate::MAX_DELAY;
+    if m.nk > max {
+        return Err(CliError::bad(format!(
+            "model file {file}: `nk` must be a delay of at most {max} samples, found {}",
+            m.nk
+        )));
+    }
     Ok(m)
 }
 
