@@ -27,6 +27,8 @@
 //!   line endings, blank lines and `#` comment lines between the rows are all read. Each
 //!   field's text is parsed with Rust's `str::parse::<f64>`, so the exact-float guarantee
 //!   below does not depend on the CSV layer.
+//! * Writing: a column name holding a comma or a quote is written quoted (`"force, N"`), so
+//!   it reads back as one column.
 //! * Floats are written with Rust's shortest round-trip formatting (`{}`, or `{:e}` for very
 //!   small or large magnitudes), so reading a written file gives back the identical `f64`s.
 //! * Time must be strictly increasing with a constant step `ts` (relative tolerance 1e-6);
@@ -545,7 +547,7 @@ pub fn to_csv_string(d: &Dataset) -> String {
     s.push_str("t,u,y");
     for c in &d.channels {
         s.push(',');
-        s.push_str(&c.name);
+        push_name(&mut s, &c.name);
     }
     s.push('\n');
     for k in 0..d.len() {
@@ -563,6 +565,18 @@ pub fn to_csv_string(d: &Dataset) -> String {
     s
 }
 
+/// Append a column name as a CSV field: quoted, a `"` doubled, when it holds a comma or a
+/// quote (a quoted header name such as `"force, N"` reads as one column).
+fn push_name(s: &mut String, name: &str) {
+    if name.contains([',', '"']) {
+        s.push('"');
+        s.push_str(&name.replace('"', "\"\""));
+        s.push('"');
+    } else {
+        s.push_str(name);
+    }
+}
+
 /// Write a dataset as CSV (see [`to_csv_string`]). The dataset is validated first; the file is
 /// written to a temporary file in the same directory and renamed, so an existing file is
 /// replaced only by a complete one.
@@ -571,7 +585,9 @@ pub fn write_csv(d: &Dataset, path: &Path) -> Result<(), DatasetError> {
     d.validate()
         .map_err(|e| file_err(&name, format!("not written: {e}")))?;
     for c in &d.channels {
-        if c.name.is_empty() || c.name.contains([',', '\n', '\r', '"']) || c.name.trim() != c.name {
+        // What reads back as another name: nothing, a line break, surrounding spaces or quotes
+        // (the reader trims them).
+        if c.name.is_empty() || c.name.contains(['\n', '\r']) || clean_name(&c.name) != c.name {
             return Err(file_err(
                 &name,
                 format!(
