@@ -131,6 +131,14 @@ impl App {
         self.generation += 1;
         self.select_verification_row();
         self.autosave_now();
+        let mut msg = msg;
+        if self.session.finger.plant.is_some() {
+            // The candidates ran on the simulated finger: an external plant has no finger
+            // edits to make plant cases from (docs/architecture.md §3.11).
+            msg.1.push_str(
+                "; on the simulated finger, not the external plant: Simulate runs the adopted one there, `softpid simulate --session S --plant exec:… --candidates` the qualified ones",
+            );
+        }
         self.say(msg.0, msg.1);
     }
 
