@@ -182,6 +182,47 @@ const CHUNK: usize = 10;
 /// time since `t0` has passed or the job is cancelled: on a stiff finger a sample costs
 /// milliseconds, and Esc must not wait for the 2000 samples of a max-speed frame. Stopping
 /// early only moves samples to the next frame; the run is the same.
+/// The live run of a loop, the one loop of the Simulate job on any plant: at the chosen speed
+/// (paused: nothing), a frame of samples at a time (cut short at the frame's time), each frame
+/// sent with the joint angles `q_of` gives for the chain drawing; cancelled between chunks.
+fn stream<P: crate::plant::Plant>(
+    cl: &mut ClosedLoop<P>,
+    ctx: &super::JobCtx,
+    where_: &str,
+    q_of: impl Fn(&ClosedLoop<P>) -> Vec<f64>,
+) -> Result<(), AppError> {
+    let ts = cl.pid().config().ts;
+    let total = cl.progress().1;
+    ctx.partial(JobOutput::Sim(SimOutput::Start(total)));
+    while !cl.is_finished() {
+        if ctx.cancelled() {
+            return Err(AppError::Cancelled);
+        }
+        let t0 = std::time::Instant::now();
+        let word = ctx.control.load(Ordering::Relaxed);
+        if word & PAUSED == 0 {
+            let n = per_frame(word, ts);
+            let new = step_within_frame(cl, n, ctx, t0);
+            let q = q_of(cl);
+            let (done, total) = cl.progress();
+            ctx.progress(
+                done as f64 / total.max(1) as f64,
+                format!("t = {:.2} s{where_}", done as f64 * ts),
+            );
+            if !ctx.partial(JobOutput::Sim(SimOutput::Samples(new, q))) {
+                return Err(AppError::Cancelled);
+            }
+        }
+        if word & 0xff != 2 || word & PAUSED != 0 {
+            std::thread::sleep(FRAME.saturating_sub(t0.elapsed()));
+        }
+    }
+    if ctx.cancelled() {
+        return Err(AppError::Cancelled);
+    }
+    Ok(())
+}
+
 fn step_within_frame<P: crate::plant::Plant>(
     cl: &mut ClosedLoop<P>,
     n: usize,
@@ -295,31 +336,9 @@ fn simulate_external(
         cancelled: &cancelled,
     };
     let mut cl = ClosedLoop::new(guarded, pid, scenario.samples(ts), opts)?;
-    let total = cl.progress().1;
-    ctx.partial(JobOutput::Sim(SimOutput::Start(total)));
-    while !cl.is_finished() {
-        let t0 = std::time::Instant::now();
-        let word = ctx.control.load(Ordering::Relaxed);
-        if word & PAUSED == 0 {
-            let n = per_frame(word, ts);
-            let new = cl.step_n(n).to_vec();
-            let q = joint_angles(&names, cl.channels());
-            let (done, total) = cl.progress();
-            ctx.progress(
-                done as f64 / total.max(1) as f64,
-                format!("t = {:.2} s on the external plant", done as f64 * ts),
-            );
-            if !ctx.partial(JobOutput::Sim(SimOutput::Samples(new, q))) {
-                return Err(AppError::Cancelled);
-            }
-        }
-        if ctx.cancelled() {
-            return Err(AppError::Cancelled);
-        }
-        if word & 0xff != 2 || word & PAUSED != 0 {
-            std::thread::sleep(FRAME.saturating_sub(t0.elapsed()));
-        }
-    }
+    stream(&mut cl, ctx, " on the external plant", |cl| {
+        joint_angles(&names, cl.channels())
+    })?;
     let status = cl.status();
     let trace = cl.into_trace();
     let metrics = run_metrics(&trace, &scenario);
@@ -396,31 +415,7 @@ impl App {
             let finger = setup.at_rest()?;
             let opts = setup.loop_options(&pid);
             let mut cl = ClosedLoop::new(finger, pid, scenario.samples(ts), opts)?;
-            let total = cl.progress().1;
-            ctx.partial(JobOutput::Sim(SimOutput::Start(total)));
-            while !cl.is_finished() {
-                if ctx.cancelled() {
-                    return Err(AppError::Cancelled);
-                }
-                let t0 = std::time::Instant::now();
-                let word = ctx.control.load(Ordering::Relaxed);
-                if word & PAUSED == 0 {
-                    let n = per_frame(word, ts);
-                    let new = step_within_frame(&mut cl, n, ctx, t0);
-                    let q = cl.plant().q().to_vec();
-                    let (done, total) = cl.progress();
-                    ctx.progress(
-                        done as f64 / total.max(1) as f64,
-                        format!("t = {:.2} s", done as f64 * ts),
-                    );
-                    if !ctx.partial(JobOutput::Sim(SimOutput::Samples(new, q))) {
-                        return Err(AppError::Cancelled);
-                    }
-                }
-                if word & 0xff != 2 || word & PAUSED != 0 {
-                    std::thread::sleep(FRAME.saturating_sub(t0.elapsed()));
-                }
-            }
+            stream(&mut cl, ctx, "", |cl| cl.plant().q().to_vec())?;
             let status = cl.status();
             let trace = cl.into_trace();
             let metrics = run_metrics(&trace, &scenario);

@@ -296,6 +296,18 @@ pub fn external_plant(
     Ok(Some(p))
 }
 
+/// The `--input-from` recording with `--held-before`, `--ts` and `--warmup` applied.
+fn read_recorded(a: &Flags, path: &Path) -> Result<Dataset, CliError> {
+    let opts = ReadOptions {
+        held_before: a.held_before,
+        ts: a.ts,
+        warmup_s: a.warmup,
+    };
+    let mut recorded = experiment::read_csv(path, &opts)?;
+    recorded.meta.source = path.display().to_string();
+    Ok(recorded)
+}
+
 /// Refuse finger-only flags on an external plant.
 fn finger_flags_unused(a: &Flags) -> Result<(), CliError> {
     let used = [
@@ -327,13 +339,7 @@ fn write(data: &Dataset, format: Format, out: &Path) -> Result<(), CliError> {
 fn run_external(a: &Flags, format: Format) -> Result<Dataset, CliError> {
     finger_flags_unused(a)?;
     let (u, ts, recorded, design) = if let Some(path) = &a.input_from {
-        let opts = ReadOptions {
-            held_before: a.held_before,
-            ts: a.ts,
-            warmup_s: a.warmup,
-        };
-        let mut recorded = experiment::read_csv(path, &opts)?;
-        recorded.meta.source = path.display().to_string();
+        let recorded = read_recorded(a, path)?;
         (recorded.u.clone(), recorded.ts, Some(recorded), None)
     } else {
         let design = design_from_args(a)?;
@@ -426,13 +432,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let mut finger = Finger::new(&def, &settings)?;
 
     let data: Dataset = if let Some(path) = &a.input_from {
-        let opts = ReadOptions {
-            held_before: a.held_before,
-            ts: a.ts,
-            warmup_s: a.warmup,
-        };
-        let mut recorded = experiment::read_csv(path, &opts)?;
-        recorded.meta.source = path.display().to_string();
+        let recorded = read_recorded(a, path)?;
         super::plausibility::replay(&def, &settings, &recorded);
         if let (Some((lo, hi)), Some(s)) =
             (def.input_range(), input_stats(&recorded.u, recorded.ts))
