@@ -350,6 +350,8 @@ fn no_order_1_to_10_panics_or_returns_non_finite_on_the_reference_files() {
 }
 
 #[test]
+// Not in the plain `cargo test` (about a minute); CI runs it: `.ci/run` calls
+// `cargo test --test ident_arx -- --ignored`.
 #[ignore = "about a minute: the whole 8201-row ramp record at every ARMAX order"]
 fn no_order_1_to_10_panics_on_the_whole_ramp_record() {
     no_panic_on_reference_files(None);

@@ -1,24 +1,13 @@
-//! Fuzz target: the session loader never panics, whatever the bytes, and whatever it
-//! accepts saves and loads back to an equal session with a byte-identical second save.
+//! Fuzz target: the session loader never panics, whatever the bytes; a refusal is one line
+//! naming the file; whatever it accepts saves and loads back to an equal session with a
+//! byte-identical second save.
+//! The checks are `oracles::session_load` (fuzz/oracles.rs), shared with tests/fuzz_regressions.rs.
 #![no_main]
 
-use libfuzzer_sys::fuzz_target;
-use softpid::session::Session;
+#[allow(dead_code)] // each target uses one oracle of the shared file
+#[path = "../oracles.rs"]
+mod oracles;
 
-fuzz_target!(|data: &[u8]| {
-    let Ok(text) = std::str::from_utf8(data) else {
-        return;
-    };
-    if let Ok((s, _warnings)) = Session::from_json_str(text, "fuzz.json") {
-        let Ok(saved) = s.to_json_string() else {
-            panic!("a loaded session failed to serialise");
-        };
-        let (back, w) = match Session::from_json_str(&saved, "resaved.json") {
-            Ok(x) => x,
-            Err(e) => panic!("a saved session does not load: {e}"),
-        };
-        assert!(w.is_empty(), "warnings on a saved session: {w:?}");
-        assert_eq!(back, s);
-        assert_eq!(back.to_json_string().ok().as_deref(), Some(saved.as_str()));
-    }
-});
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| oracles::session_load("fuzz.json", data));

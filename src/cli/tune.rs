@@ -95,14 +95,7 @@ pub fn model_from_json_str(text: &str, file: &str) -> Result<Model, CliError> {
     let m: Model = serde_json::from_str(text).map_err(|e| {
         // serde_json quotes a wrong string as it is (`unknown variant `…``): control
         // characters in it are escaped, so the refusal stays one line.
-        let mut msg = String::new();
-        for c in e.to_string().chars() {
-            if c.is_control() {
-                msg.extend(c.escape_default());
-            } else {
-                msg.push(c);
-            }
-        }
+        let msg = crate::session::escape_controls(&e.to_string());
         CliError::bad(format!("model file {file} is not a valid model: {msg}"))
     })?;
     m.validate()

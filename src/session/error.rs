@@ -129,3 +129,18 @@ impl std::fmt::Display for Warning {
         write!(f, "{}: {}", self.path, self.message)
     }
 }
+
+/// `s` with its control characters escaped (`\n`, `\u{7}`): JSON keys and strings quoted in
+/// a refusal (a path such as `finger.definition.links.⏎`, serde's `unknown variant `…``) keep
+/// it one line, as every refusal is (docs/architecture.md §6).
+pub fn escape_controls(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}

@@ -59,7 +59,7 @@ pub mod plausibility;
 pub mod store;
 pub mod validate;
 
-pub use error::{SessionError, Warning};
+pub use error::{SessionError, Warning, escape_controls};
 pub use store::{Autosave, DEFAULT_DIR, MAX_FILE_BYTES};
 
 /// The value of the `format` field of every session file.

@@ -24,6 +24,7 @@ use serde_json::Value;
 use crate::fsio::{self, Backup};
 pub use crate::fsio::{Stage, backup_path};
 
+use super::error::escape_controls;
 use super::{FORMAT, SCHEMA_VERSION, Session, SessionError, Warning, migrate, validate};
 
 /// Where sessions are saved by default (relative to the working directory).
@@ -207,7 +208,7 @@ fn typed(
 ) -> Result<Session, SessionError> {
     for _ in 0..=MAX_UNKNOWN_FIELDS {
         let mut ignored: Vec<String> = Vec::new();
-        let mut cb = |p: serde_ignored::Path<'_>| ignored.push(p.to_string());
+        let mut cb = |p: serde_ignored::Path<'_>| ignored.push(escape_controls(&p.to_string()));
         let de = serde_ignored::Deserializer::new(&value, &mut cb);
         match serde_path_to_error::deserialize::<_, Session>(de) {
             Ok(s) => {
@@ -217,8 +218,8 @@ fn typed(
                 return Ok(s);
             }
             Err(e) => {
-                let path = e.path().to_string();
-                let msg = e.inner().to_string();
+                let path = escape_controls(&e.path().to_string());
+                let msg = escape_controls(&e.inner().to_string());
                 // Strict structs (the finger definition) reject unknown fields: drop the
                 // field and retry, so a newer file still loads with a warning.
                 if let Some(name) = unknown_field_name(&msg) {
@@ -265,7 +266,7 @@ fn syntax_path(text: &str) -> Option<String> {
     match serde_path_to_error::deserialize::<_, Session>(&mut de) {
         Ok(_) => None,
         Err(e) => {
-            let p = e.path().to_string();
+            let p = escape_controls(&e.path().to_string());
             (p != ".").then_some(p)
         }
     }
