@@ -25,9 +25,7 @@ pub fn start(cmd: &str, ts: f64, safe: f64) -> Result<ProcessPlant, AppError> {
         echo_stderr: false,
         ..ExternalOptions::default()
     };
-    let p = ProcessPlant::spawn(&cmd, &opts, safe)?;
-    p.check_ts(ts)?;
-    Ok(p)
+    Ok(ProcessPlant::start_for(&cmd, &opts, ts, safe)?)
 }
 
 /// A plant whose next step fails once `cancelled` says so.

@@ -315,21 +315,14 @@ fn simulate_external(
     use super::external_run::{Cancellable, joint_angles, start};
     let ts = pid.config().ts;
     let mut plant = start(cmd, ts, setup.u0)?;
-    plant.reset(Some(setup.u0))?;
+    let (rest, opts) = crate::external::check::start_at_rest(&mut plant, &pid, setup.u0)?;
     let provenance = plant.describe();
     let names = crate::plant::Plant::channel_names(&plant);
-    let mut ch = Vec::new();
-    let rest = crate::plant::Plant::measure(&mut plant, &mut ch);
     let static_gain = setup.static_gain()?;
     let scenario = Scenario::thesis(rest);
     ctx.partial(JobOutput::Sim(SimOutput::BaselineFailed(
         "the baseline runs on the simulated finger, not on the external plant".to_string(),
     )));
-    let mut opts = setup.loop_options(&pid);
-    if pid.config().limits.is_none() {
-        let i = &plant.hello().input;
-        opts.saturation = Some((i.min, i.max));
-    }
     let cancelled = || ctx.cancelled();
     let guarded = Cancellable {
         plant: &mut plant,

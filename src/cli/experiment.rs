@@ -291,9 +291,7 @@ pub fn external_plant(
         echo_stderr: true,
         ..ExternalOptions::default()
     };
-    let p = ProcessPlant::spawn(&cmd, &opts, safe)?;
-    p.check_ts(ts)?;
-    Ok(Some(p))
+    Ok(Some(ProcessPlant::start_for(&cmd, &opts, ts, safe)?))
 }
 
 /// The `--input-from` recording with `--held-before`, `--ts` and `--warmup` applied.

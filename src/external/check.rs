@@ -47,16 +47,8 @@ pub fn run_closed_loop(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<(Evaluation, f64), ExternalError> {
     let ts = pid.config().ts;
-    plant.check_ts(ts)?;
-    plant.reset(Some(u0))?;
-    let mut ch = Vec::new();
-    let rest = crate::plant::Plant::measure(plant, &mut ch);
+    let (rest, opts) = start_at_rest(plant, pid, u0)?;
     let scenario = scenario_at(rest);
-    let mut opts = LoopOptions::new(ts, u0, pid);
-    if opts.saturation.is_none() {
-        let i = &plant.hello().input;
-        opts.saturation = Some((i.min, i.max));
-    }
     let samples = scenario.samples(ts);
     let total = samples.len();
     let name = plant.name().to_string();
@@ -73,6 +65,26 @@ pub fn run_closed_loop(
     let trace = cl.into_trace();
     let metrics = run_metrics(&trace, &scenario);
     Ok((Evaluation { trace, metrics }, rest))
+}
+
+/// Make `plant` ready for a loop of `pid` from the rest at `u0`: the sample time checked, the
+/// plant reset there, its rest ΔR measured (cm, where the reference starts); the loop options
+/// flag saturation at the PID's limits, else at the plant's declared input range.
+pub fn start_at_rest(
+    plant: &mut ProcessPlant,
+    pid: &Pid,
+    u0: f64,
+) -> Result<(f64, LoopOptions), ExternalError> {
+    plant.check_ts(pid.config().ts)?;
+    plant.reset(Some(u0))?;
+    let mut ch = Vec::new();
+    let rest = crate::plant::Plant::measure(plant, &mut ch);
+    let mut opts = LoopOptions::new(pid.config().ts, u0, pid);
+    if opts.saturation.is_none() {
+        let i = &plant.hello().input;
+        opts.saturation = Some((i.min, i.max));
+    }
+    Ok((rest, opts))
 }
 
 /// A verdict in words for metrics on the external plant.

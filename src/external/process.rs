@@ -314,6 +314,19 @@ impl ProcessPlant {
         Ok(plant)
     }
 
+    /// [`ProcessPlant::spawn`] for a run at sample time `ts`: refused when the plant runs at
+    /// another one (the one start of the CLI and the app's jobs).
+    pub fn start_for(
+        command: &PlantCommand,
+        opts: &ExternalOptions,
+        ts: f64,
+        safe_default: f64,
+    ) -> Result<Self, ExternalError> {
+        let p = Self::spawn(command, opts, safe_default)?;
+        p.check_ts(ts)?;
+        Ok(p)
+    }
+
     /// The plant's hello.
     pub fn hello(&self) -> &Hello {
         &self.hello
