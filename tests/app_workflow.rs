@@ -683,6 +683,28 @@ fn verify_app(dir: &Path) -> App {
     a
 }
 
+#[test]
+fn the_tune_on_plant_toggle_is_the_session_setting_and_makes_verify_due_again() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = verify_app(tmp.path());
+    assert!(!a.session.simulation.settings.tune_on_plant);
+    a.done[Step::Verify.index()] = true;
+    select(&mut a, FieldId::TUNE_ON_PLANT);
+    a.apply(Action::Activate);
+    assert!(a.session.simulation.settings.tune_on_plant);
+    assert!(
+        !a.done[Step::Verify.index()],
+        "a table made without it no longer answers the setting"
+    );
+    // Saved and reopened, the setting is the session's (what `softpid run --tune-on-plant` sets).
+    let path = tmp.path().join("tuned.json");
+    softpid::session::store::save(&a.session, &path).unwrap();
+    let (back, _) = softpid::session::store::load(&path).unwrap();
+    assert!(back.simulation.settings.tune_on_plant);
+    a.apply(Action::Activate);
+    assert!(!a.session.simulation.settings.tune_on_plant);
+}
+
 /// Enter on [Run verification on the finger].
 fn start_verification(a: &mut App) {
     select(a, FieldId::RUN_VERIFICATION);
@@ -703,7 +725,8 @@ fn the_verification_runs_in_the_background_and_the_adopted_row_becomes_the_contr
         labels,
         [
             "[ Run verification on the finger ]",
-            "[ Adopt recommended ]"
+            "[ Adopt recommended ]",
+            "tune on the plant (≈10 s more)"
         ]
     );
     assert!(!a.done[Step::Verify.index()]);
@@ -720,7 +743,7 @@ fn the_verification_runs_in_the_background_and_the_adopted_row_becomes_the_contr
     assert_eq!(user.candidate.config, tune_pid);
     assert!(a.session.verification.adopted.is_none());
     assert!(!a.done[Step::Verify.index()], "not done before adopting");
-    assert_eq!(a.list_len(Step::Verify), 2 + v.candidates.len());
+    assert_eq!(a.list_len(Step::Verify), 3 + v.candidates.len());
     let rec = v.recommended.expect("a candidate qualifies on the finger");
     let c = v.candidates[rec].clone();
     assert!(c.qualifies());

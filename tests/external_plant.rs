@@ -4,7 +4,9 @@
 //! protocol error, wrong sample time) gives one sentence naming the plant and the sample, exit
 //! 2, the rows so far kept in a `.partial` file, and no hang (every wait is bounded). The
 //! PyBullet adapter (`examples/plants/pybullet_finger.py`) replays the reference PRBS record
-//! and closes the loop of the example session's controller.
+//! and qualifies the example session's controller (the thesis run, the contact, the three
+//! steps); the qualification over the protocol on the served finger equals the in-process one
+//! bit for bit, case by case.
 #![allow(clippy::unwrap_used)]
 
 mod common;
@@ -398,13 +400,15 @@ fn the_pybullet_adapter_replays_the_reference_prbs_record_to_its_digits() {
 }
 
 #[test]
-fn the_example_sessions_controller_holds_on_pybullet() {
+fn the_example_sessions_controller_qualifies_on_pybullet_with_the_contact_and_every_step() {
     if !pybullet() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
     let session = common::root().join("sessions/example.json");
-    let plant = pybullet_plant();
+    // PyBullet does not saturate; the step from the ramp's top needs u ≈ 42.5, above the
+    // adapter's default declared range 0–40.
+    let plant = format!("{} --range 0,60", pybullet_plant());
     let (o, _) = softpid(
         &[
             "simulate",
@@ -412,20 +416,155 @@ fn the_example_sessions_controller_holds_on_pybullet() {
             session.to_str().unwrap(),
             "--plant",
             &plant,
+            "--qualify",
             "--json",
         ],
         dir.path(),
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(doc["stable"], true, "{doc}");
-    let m = &doc["metrics"];
-    let rmse = m["rmse_after_first_flip"].as_f64().unwrap();
-    assert!(rmse < 0.003, "ramp RMSE after the first flip {rmse} cm");
-    assert_eq!(m["hunting"], false, "{m}");
-    assert_eq!(m["step_ok"], true, "{m}");
+    let nominal = &doc["plants"][0];
+    assert_eq!(nominal["case"]["name"], "nominal", "{doc}");
+    let r = &nominal["plant"]["Ok"];
+    let m = &r["thesis"];
+    assert_eq!(m["stable"], true, "{m}");
+    let rmse = m["after_first_flip"]["rmse"].as_f64().unwrap();
+    assert!(rmse < 0.002, "ramp RMSE after the first flip {rmse} cm");
+    let hold = &m["hold"];
+    let two_a = 2.0 * hold["amp_y"].as_f64().unwrap();
+    assert!(two_a <= 0.005, "hold 2A {two_a} cm");
+    for step in [&m["step"], &r["step_down"], &r["step_top"]] {
+        assert_eq!(step["ok"], true, "{step}");
+    }
+    let contact = &r["contact"];
+    assert_eq!(contact["ok"], true, "{contact}");
+    assert!(contact["max_error_after"].as_f64().unwrap() <= 0.005);
+    assert_eq!(doc["all_pass"], true, "{doc}");
+    assert_eq!(doc["verdicts_agree"], true, "{doc}");
+}
+
+/// The example session's controller and finger.
+fn example_controller() -> (Pid, softpid::sim::FingerSetup) {
+    let path = common::root().join("sessions/example.json");
+    let (s, _) = softpid::session::store::load(&path).unwrap();
+    let pid = Pid::new(s.controller.result.as_ref().unwrap().pid.clone()).unwrap();
+    (pid, softpid::session::pipeline::finger_setup(&s))
+}
+
+#[test]
+fn the_qualification_over_the_protocol_on_the_served_finger_equals_the_in_process_one() {
+    use softpid::external::check::qualify_on_plants;
+    use softpid::sim::qualify::{case_setup, qualification_set, run_plant, select_cases};
+    let (pid, twin) = example_controller();
+    let cases = select_cases(&qualification_set(&twin), "friction-2,seed-1,u0-20").unwrap();
+    assert_eq!(cases.len(), 3);
+    // A declared range that never binds, so the twin is the session's finger as qualified.
+    let cmd = PlantCommand::parse(&format!("exec:{BIN} plant --range -1000,1000")).unwrap();
+    let rows = qualify_on_plants(
+        &cmd,
+        &ExternalOptions::default(),
+        &twin,
+        &pid,
+        &cases,
+        &|_, _, _| {},
+        &|| false,
+    );
+    assert_eq!(rows.len(), 4);
+    assert_eq!(rows[0].case.name, "nominal");
+    for (row, case) in rows
+        .iter()
+        .zip(std::iter::once(softpid::sim::qualify::PlantCase::nominal()).chain(cases.clone()))
+    {
+        // The case's overrides reached the plant process as --set words.
+        for (k, _) in &case.overrides {
+            assert!(
+                row.command.contains(&format!("{k}=")) && row.command.contains("--set"),
+                "{}",
+                row.command
+            );
+        }
+        let plant = row.plant.as_ref().unwrap();
+        let in_process = run_plant(&case_setup(&twin, &case).unwrap(), &pid).unwrap();
+        assert_eq!(row.twin.as_ref().unwrap(), &in_process, "{}", case.name);
+        if case.noisy {
+            // A plant process's rest ΔR (where the reference starts) is its first, noisy,
+            // sample; in process it is the noise-free rest: the runs differ by that offset.
+            let (a, b) = (
+                plant.thesis.after_first_flip.rmse,
+                in_process.thesis.after_first_flip.rmse,
+            );
+            assert!((a - b).abs() <= 0.02 * b, "{}: {a} vs {b}", case.name);
+        } else {
+            assert_eq!(
+                plant, &in_process,
+                "{}: plant process vs in process",
+                case.name
+            );
+        }
+        assert!(row.verdicts_agree());
+        // The contact ran on the process: it needs the tip force sent in the step.
+        assert!(plant.contact.unwrap().force.abs() > 0.0, "{}", case.name);
+    }
     assert!(
-        doc["verdict"].as_str().unwrap().starts_with("tracks at"),
-        "{doc}"
+        rows.iter().all(|r| r.passes()),
+        "the example controller passes"
+    );
+}
+
+#[test]
+fn a_plant_without_a_tip_force_cannot_run_the_contact_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = common::root().join("sessions/example.json");
+    let plant = model_plant("");
+    let (o, _) = softpid(
+        &[
+            "simulate",
+            "--session",
+            session.to_str().unwrap(),
+            "--plant",
+            &plant,
+            "--qualify",
+        ],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("takes no tip force") && e.contains("nominal"),
+        "{e}"
+    );
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("could not run"), "{out}");
+}
+
+#[test]
+fn qualify_flags_are_checked_before_any_plant_starts() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = common::root().join("sessions/example.json");
+    let s = session.to_str().unwrap();
+    let (o, _) = softpid(&["simulate", "--session", s, "--qualify"], dir.path());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--qualify runs the robust qualification on an external plant"));
+    let plant = model_plant("");
+    let (o, _) = softpid(
+        &[
+            "simulate",
+            "--session",
+            s,
+            "--plant",
+            &plant,
+            "--qualify",
+            "--cases",
+            "frictoin",
+        ],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains("no plant case matches `frictoin`")
+            && e.contains("friction-0.5")
+            && e.contains("u0-35"),
+        "{e}"
     );
 }

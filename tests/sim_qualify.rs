@@ -7,7 +7,8 @@ use softpid::plant::FingerDef;
 use softpid::plant::chain::Chain;
 use softpid::sim::FingerSetup;
 use softpid::sim::qualify::{
-    TIP_FORCE_OPEN_LOOP_CM, contact_force, qualification_set, run_plant, worst_case_rmse,
+    TIP_FORCE_OPEN_LOOP_CM, contact_force, qualification_set, run_plant, select_cases,
+    worst_case_rmse,
 };
 
 #[test]
@@ -33,6 +34,48 @@ fn the_qualification_set_holds_the_nine_plant_cases() {
     );
     let noisy: Vec<bool> = qualification_set(&setup).iter().map(|c| c.noisy).collect();
     assert_eq!(noisy.iter().filter(|n| **n).count(), 2);
+}
+
+#[test]
+fn plant_cases_are_picked_on_the_command_line_by_their_slugs() {
+    let set = qualification_set(&FingerSetup::new(FingerDef::default_finger()));
+    let slugs: Vec<String> = set.iter().map(|c| c.slug()).collect();
+    assert_eq!(
+        slugs,
+        [
+            "tip-mass-10-g",
+            "friction-0.5",
+            "friction-2",
+            "stiffness-0.85",
+            "stiffness-1.15",
+            "noise-0.002-cm-seed-1",
+            "noise-0.002-cm-seed-2",
+            "u0-20",
+            "u0-35"
+        ]
+    );
+    let names = |sel: &str| -> Vec<String> {
+        select_cases(&set, sel)
+            .unwrap()
+            .into_iter()
+            .map(|c| c.name)
+            .collect()
+    };
+    assert_eq!(names("all").len(), 9);
+    // A word picks every case it is part of, in the set's order; the name as shown works too.
+    assert_eq!(
+        names("u0-35, friction"),
+        ["friction ×0.5", "friction ×2", "u₀ = 35"]
+    );
+    assert_eq!(names("u₀ = 20"), ["u₀ = 20"]);
+    assert_eq!(names("seed-2"), ["noise 0.002 cm, seed 2"]);
+    let e = select_cases(&set, "friction,gravity").unwrap_err();
+    assert!(e.starts_with("no plant case matches `gravity`; the cases are all, tip-mass-10-g"));
+    assert!(
+        select_cases(&set, " , ")
+            .unwrap_err()
+            .contains("no plant case given")
+    );
 }
 
 #[test]

@@ -188,6 +188,8 @@ def check_hello(msg):
         raise ProtocolFault("hello: `channels` must be a list of names")
     if not isinstance(msg.get("reproducible", False), bool):
         raise ProtocolFault("hello: `reproducible` must be true or false")
+    if not isinstance(msg.get("tip_force", False), bool):
+        raise ProtocolFault("hello: `tip_force` must be true or false")
     return ts, lo, hi, rate, safe, channels
 
 

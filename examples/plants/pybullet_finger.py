@@ -23,7 +23,13 @@ tests/data/reference/finger/prbs_seed1.csv (check_protocol.py --compare).
 The finger is read from a softpid finger TOML (``--finger``, default
 assets/fingers/somo-finger.toml beside this script's repository) and mapped to the reference
 script's FINGER parameters (table below); ``--set key=value`` then overrides those parameters,
-as the reference script's ``--set`` does.
+as the reference script's ``--set`` does; ``--set section.field=VALUE`` (a key with a dot)
+overrides the TOML itself, as softpid's ``--set`` does, before the mapping: softpid's plant
+cases (``simulate --qualify --cases``) append their finger overrides that way.
+
+softpid may send ``"tip_force":[forward, up]`` with a step (the hello declares
+``"tip_force":true``): the total tip force from that step on, applied at the end of the last
+link every physics step like ``environment.tip_force`` (the qualification's contact).
 
     TOML field                      FINGER key            note
     world_scale                     world_scale
@@ -176,8 +182,34 @@ TOML_KEYS = {
 }
 
 
-def finger_from_toml(path):
-    """(name, FINGER dict) of a softpid finger TOML (see the module docstring's table)."""
+def toml_value(key, text):
+    """The TOML value of a `--set section.field=VALUE` (softpid's own `--set` syntax: a TOML
+    value, e.g. 0.01 or [0.2, 0.2]; a bare word is a string)."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        if text and all(c.isalnum() or c in "-_" for c in text):
+            return text
+        raise PlantError(f"--set {key}: `{text}` is not a TOML value") from None
+
+
+def set_toml_field(t, kv):
+    """One `--set section.field=VALUE` on the parsed TOML `t` (the keys of softpid's finger
+    TOML, as softpid's plant cases send them: `joints.friction=[0.2, 0.2]`)."""
+    key, val = kv.split("=", 1)
+    key, val = key.strip(), val.strip()
+    table, _, field = key.rpartition(".")
+    if table not in TOML_KEYS or field not in TOML_KEYS[table] or field in TOML_KEYS[""]:
+        raise PlantError(f"--set {key}: unknown finger field")
+    sub = t.setdefault(table, {})
+    if not isinstance(sub, dict):
+        raise PlantError(f"--set {key}: `{table}` must be a table")
+    sub[field] = toml_value(key, val)
+
+
+def finger_from_toml(path, toml_sets=()):
+    """(name, FINGER dict) of a softpid finger TOML (see the module docstring's table), with
+    the `section.field=VALUE` overrides `toml_sets` applied to the TOML first."""
     try:
         with open(path, "rb") as fh:
             t = tomllib.load(fh)
@@ -185,6 +217,8 @@ def finger_from_toml(path):
         raise PlantError(f"{path}: cannot read the finger definition: {e.strerror}") from e
     except tomllib.TOMLDecodeError as e:
         raise PlantError(f"{path}: {e}") from e
+    for kv in toml_sets:
+        set_toml_field(t, kv)
     for table, keys in TOML_KEYS.items():
         sub = t.get(table, {}) if table else t
         if not isinstance(sub, dict):
@@ -465,6 +499,12 @@ class Finger:
         self.rng = np.random.default_rng(int(f["noise_seed"]))
         self.noise_std = float(f["noise_std"])
 
+    def set_tip_force(self, force):
+        """The total tip force [forward, up] from now on (a contact, sent by softpid)."""
+        self.tip_force = (float(force[0]), float(force[1]))
+        if self.tip_force != (0.0, 0.0):
+            self.simple = False
+
     def q(self):
         return [s[0] for s in p.getJointStates(self.body, self.joints, physicsClientId=self.cid)]
 
@@ -601,7 +641,7 @@ def steps_of(seconds, dt, what, allow_zero=False):
 
 
 def hello(name, f, a, n):
-    lo, hi = DEFAULT_RANGE
+    lo, hi = DEFAULT_RANGE if a.range is None else a.range
     if f["u_min"] is not None and f["u_max"] is not None:
         lo, hi = float(f["u_min"]), float(f["u_max"])
     D = derived(f)
@@ -615,6 +655,7 @@ def hello(name, f, a, n):
                                   f"dt = {a.dt!r} s"},
         "channels": [f"q{i + 1}" for i in range(n)],
         "reproducible": True,
+        "tip_force": True,
     }
 
 
@@ -629,6 +670,13 @@ def serve(session):
             k = msg.get("k")
             if isinstance(k, bool) or not isinstance(k, int) or k < 0:
                 raise PlantError(f"`step`: `k` must be a sample index, found {k!r}")
+            if msg.get("tip_force") is not None:
+                force = msg["tip_force"]
+                if not (isinstance(force, list) and len(force) == 2
+                        and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                and math.isfinite(x) for x in force)):
+                    raise PlantError(f"`step`: `tip_force` must be [forward, up], found {force!r}")
+                session.finger.set_tip_force(force)
             session.step(k, number(msg, "u"))
         elif kind == "close":
             # a simulator has nothing to bring to safety: the input is checked, not simulated
@@ -654,14 +702,34 @@ def main(argv=None):
                     help="seconds held at the rest input for a reset with a rest value, from "
                          "the straight finger (default 3.0)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a FINGER parameter after the TOML, e.g. --set gravity=0; "
-                         "tuples and per-joint lists as a,b,c (repeatable)")
+                    help="override a field of the finger TOML as softpid's --set does, e.g. "
+                         "--set joints.friction=0.2 or --set 'tip.mass=0.01' (a TOML value; "
+                         "softpid's plant cases send these), or a FINGER parameter after the "
+                         "mapping, e.g. --set gravity=0 (tuples and per-joint lists as a,b,c); "
+                         "repeatable")
+    ap.add_argument("--range", metavar="LO,HI", default=None,
+                    help="declared input range when the TOML sets no actuation range "
+                         "(default 0,40; PyBullet itself does not saturate, softpid clamps to "
+                         "the declared range)")
     a = ap.parse_args(argv)
     session = None
     try:
-        name, f = finger_from_toml(a.finger)
+        if a.range is not None:
+            try:
+                lo, hi = (float(x) for x in a.range.split(","))
+            except ValueError:
+                raise PlantError(f"--range {a.range}: expected LO,HI, e.g. 0,60") from None
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+                raise PlantError(f"--range {a.range}: expected finite LO < HI")
+            a.range = (lo, hi)
         for kv in a.set:
-            apply_override(f, kv)
+            if "=" not in kv:
+                raise PlantError(f"--set {kv}: expected key=value")
+        toml_sets = [kv for kv in a.set if "." in kv.split("=", 1)[0]]
+        name, f = finger_from_toml(a.finger, toml_sets)
+        for kv in a.set:
+            if kv not in toml_sets:
+                apply_override(f, kv)
         n = derived(f)["n"]
         if not (a.ts > 0 and a.dt > 0):
             raise PlantError("--ts and --dt must be positive")

@@ -27,6 +27,9 @@ impl FieldId {
     pub const RUN_VERIFICATION: FieldId = FieldId::new("verify.run");
     /// Button: adopt the recommended candidate.
     pub const ADOPT_RECOMMENDED: FieldId = FieldId::new("verify.adopt_recommended");
+    /// Toggle: also tune the recommended design on the plant
+    /// (`simulation.settings.tune_on_plant`, [`crate::sim::plant_tune`]).
+    pub const TUNE_ON_PLANT: FieldId = FieldId::new("verify.tune_on_plant");
 }
 
 /// The Verify step's fields (the candidate rows follow them in the list).
@@ -44,6 +47,18 @@ pub(super) static FIELDS: &[FieldDef] = &[
         a.adopt_candidate(None);
         Ok(())
     }),
+    // Nelder–Mead on the worst-case plant ramp RMSE from the recommended design (about 10 s
+    // more); the table it made no longer answers the setting, so Verify is due again.
+    FieldDef::toggle(
+        FieldId::TUNE_ON_PLANT,
+        "tune on the plant (≈10 s more)",
+        |a| a.session.simulation.settings.tune_on_plant,
+        |a, on| {
+            a.session.simulation.settings.tune_on_plant = on;
+            a.invalidate_from(Step::Verify);
+            Ok(())
+        },
+    ),
 ];
 
 impl App {

@@ -50,7 +50,7 @@ pub struct Flags {
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub y0: f64,
     /// Declared input range LO,HI [default: the finger's actuator range, else 0,40].
-    #[arg(long, value_name = "LO,HI", allow_negative_numbers = true)]
+    #[arg(long, value_name = "LO,HI", allow_hyphen_values = true)]
     pub range: Option<String>,
     /// Declared input rate limit, units per second.
     #[arg(long)]
@@ -149,6 +149,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             },
             channels: vec![],
             reproducible: true,
+            tip_force: false,
         };
         hello.validate().map_err(CliError::bad)?;
         let mut make = |rest: Option<f64>| match rest {
@@ -188,6 +189,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         },
         channels: probe.channel_names(),
         reproducible: true,
+        tip_force: true,
     };
     hello.validate().map_err(CliError::bad)?;
     let mut make = |rest: Option<f64>| match rest {

@@ -225,7 +225,9 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
     println!(
         "candidates on the finger: thesis ramp (0.1 cm/s, flips every 5 s, 30 s), 10 s hold, 0.25 cm step\n"
     );
-    println!("{}  {:>9}", table_header(), "worst");
+    let header = table_header();
+    let (names, rule) = header.split_once('\n').unwrap_or((&header, ""));
+    println!("{names}  {:>9}\n{rule}{}", "worst", "-".repeat(11));
     for (i, c) in v.candidates.iter().enumerate() {
         let mark = if v.recommended == Some(i) { "*" } else { " " };
         let verdict = c.verdict();
@@ -245,6 +247,7 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
         );
     }
     println!("\n{}", super::simulate::robust_table(&v.candidates));
+    println!("{}", v.count_line());
     println!();
     match rec {
         Some(r) => println!(

@@ -94,6 +94,18 @@ pub struct Args {
     /// (on a real finger, only when you are sure it is safe).
     #[arg(long, requires = "candidates")]
     pub unqualified: bool,
+    /// With --session and an external plant: qualify the session's controller on the plant as
+    /// on the simulated finger (the thesis ramp, hold and +0.25 cm step; a contact and a
+    /// −0.25 cm step; a +0.25 cm step from the ramp's top; docs/architecture.md §3.10), beside
+    /// the same runs on the session's finger. The contact needs a plant that takes a tip force.
+    #[arg(long, requires = "session", conflicts_with = "candidates")]
+    pub qualify: bool,
+    /// With --qualify: also the plant cases, `all` or a comma-separated list such as
+    /// `friction-2,u0-20`; each starts the plant command with the case's finger overrides
+    /// appended as `--set KEY=VALUE` (adapters built from a finger TOML take them) at the
+    /// case's operating input.
+    #[arg(long, requires = "qualify", value_name = "all|CASES")]
+    pub cases: Option<String>,
     /// Compare with the baseline (ZN PI on an ARX model, type 1).
     #[arg(long)]
     pub baseline: bool,
@@ -246,7 +258,7 @@ fn trace_csv(t: &Trace, base: Option<&Trace>) -> String {
 pub fn table_row(name: &str, m: &RunMetrics) -> String {
     let f = |x: Option<f64>| x.map_or("—".to_string(), |v| format!("{v:.5}"));
     format!(
-        "{name:<34} {:>7} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8} {:>6}",
+        "{name:<38} {:>7} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8} {:>6}",
         if m.stable { "yes" } else { "NO" },
         f(Some(m.main.rmse)),
         f(Some(m.after_first_flip.rmse)),
@@ -288,11 +300,11 @@ pub fn robust_table(cands: &[crate::sim::CandidateResult]) -> String {
     let mut s = String::from(
         "robust qualification (ramp RMSE after the first flip, cm; FAIL: a check fails there; —: not run)\n",
     );
-    let _ = write!(s, "{:<38} {:>9}", "controller", "nominal");
+    let _ = write!(s, "{:<38} {:>10}", "controller", "nominal");
     for c in &cases {
-        let _ = write!(s, " {:>9}", c.chars().take(9).collect::<String>());
+        let _ = write!(s, " {:>10}", case_header(c));
     }
-    let _ = writeln!(s, " {:>9}", "worst");
+    let _ = writeln!(s, " {:>10}", "worst");
     for (c, r) in rows {
         let cell = |pass: bool, rmse: Option<f64>| match (pass, rmse) {
             (true, Some(v)) => format!("{v:.5}"),
@@ -302,7 +314,7 @@ pub fn robust_table(cands: &[crate::sim::CandidateResult]) -> String {
         let nominal_pass = r.nominal.as_ref().is_some_and(|n| n.passes());
         let _ = write!(
             s,
-            "{:<38} {:>9}",
+            "{:<38} {:>10}",
             c.candidate.name.chars().take(38).collect::<String>(),
             cell(nominal_pass, Some(c.metrics.after_first_flip.rmse))
         );
@@ -311,11 +323,11 @@ pub fn robust_table(cands: &[crate::sim::CandidateResult]) -> String {
                 .cases
                 .get(i)
                 .map_or("—".to_string(), |x| cell(x.passes(), x.rmse()));
-            let _ = write!(s, " {v:>9}");
+            let _ = write!(s, " {v:>10}");
         }
         let _ = writeln!(
             s,
-            " {:>9}",
+            " {:>10}",
             if r.cases.is_empty() {
                 "—".to_string()
             } else {
@@ -329,7 +341,7 @@ pub fn robust_table(cands: &[crate::sim::CandidateResult]) -> String {
 /// The header of [`table_row`].
 pub fn table_header() -> String {
     format!(
-        "{:<34} {:>7} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8} {:>6}\n{}",
+        "{:<38} {:>7} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8} {:>6}\n{}",
         "controller",
         "stable",
         "rmse",
@@ -339,8 +351,25 @@ pub fn table_header() -> String {
         "hold Hz",
         "hunting",
         "step",
-        "-".repeat(108)
+        "-".repeat(112)
     )
+}
+
+/// A plant case's name in at most 10 characters, for a column header
+/// (`friction ×0.5` → `fric-0.5`, `noise 0.002 cm, seed 1` → `noise-s1`, `u₀ = 20` → `u0-20`).
+fn case_header(name: &str) -> String {
+    let slug = crate::sim::qualify::PlantCase {
+        name: name.to_string(),
+        ..crate::sim::qualify::PlantCase::nominal()
+    }
+    .slug();
+    let short = slug
+        .replace("friction", "fric")
+        .replace("stiffness", "stiff")
+        .replace("tip-mass-", "tip-")
+        .replace("-g", "g")
+        .replace("noise-0.002-cm-seed-", "noise-s");
+    short.chars().take(10).collect()
 }
 
 /// Run the subcommand.
@@ -357,7 +386,15 @@ pub fn run(args: Args) -> Result<(), CliError> {
             "--candidates runs the session's candidates on an external plant: give --plant exec:…",
         ));
     }
+    if args.qualify && !external {
+        return Err(CliError::bad(
+            "--qualify runs the robust qualification on an external plant: give --plant exec:… (`softpid run` qualifies on the simulated finger)",
+        ));
+    }
     if let Some(path) = &args.session {
+        if external && args.qualify {
+            return run_session_qualify(&args, path);
+        }
         if external {
             return run_session_external(&args, path);
         }
@@ -625,7 +662,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         for r in rows {
             match &r.result {
                 Ok(m) => println!("{}", table_row(&r.variation.name, m)),
-                Err(e) => println!("{:<34} error: {e}", r.variation.name),
+                Err(e) => println!("{:<38} error: {e}", r.variation.name),
             }
         }
     }
@@ -728,7 +765,7 @@ fn run_session(args: &Args, path: &Path) -> Result<(), CliError> {
         for row in &r.robustness {
             match &row.metrics {
                 Some(m) => println!("{}", table_row(&row.name, m)),
-                None => println!("{:<34} {}", row.name, row.error.as_deref().unwrap_or("—")),
+                None => println!("{:<38} {}", row.name, row.error.as_deref().unwrap_or("—")),
             }
         }
     }
@@ -936,4 +973,185 @@ fn run_session_external(args: &Args, path: &Path) -> Result<(), CliError> {
         }
     }
     result
+}
+
+/// `--session S.json --plant exec:… --qualify [--cases …]`: the session's controller through
+/// the robust qualification's runs on plant processes (`external::qualify_on_plants`), each
+/// plant beside its simulated twin. Checks that fail are a result (exit 0); a plant that could
+/// not run is an error (exit 2) after the table.
+fn run_session_qualify(args: &Args, path: &Path) -> Result<(), CliError> {
+    use crate::sim::qualify::{qualification_set, select_cases};
+    let s = super::load_session(path)?;
+    let c = s.controller.result.as_ref().ok_or_else(|| {
+        CliError::bad(format!(
+            "session {}: it has no tuned controller to qualify",
+            path.display()
+        ))
+    })?;
+    let pid = Pid::new(c.pid.clone())
+        .map_err(|e| CliError::bad(format!("session {}: {e}", path.display())))?;
+    let twin = crate::session::pipeline::finger_setup(&s);
+    let cases = match &args.cases {
+        None => Vec::new(),
+        Some(sel) => select_cases(&qualification_set(&twin), sel)
+            .map_err(|e| CliError::bad(format!("--cases {sel}: {e}")))?,
+    };
+    if !(args.plant_timeout.is_finite() && args.plant_timeout > 0.0) {
+        return Err(CliError::bad(format!(
+            "--plant-timeout {}: give a positive number of seconds",
+            args.plant_timeout
+        )));
+    }
+    let crate::external::PlantSource::Exec(cmd) = crate::external::PlantSource::parse(&args.plant)
+        .map_err(|e| CliError::bad(format!("--plant {e}")))?
+    else {
+        return Err(CliError::internal("external plant expected"));
+    };
+    let opts = crate::external::ExternalOptions {
+        step_timeout: std::time::Duration::from_secs_f64(args.plant_timeout),
+        echo_stderr: !args.json,
+        ..Default::default()
+    };
+    let name = s
+        .verification
+        .adopted
+        .as_ref()
+        .map_or("the Tune step's controller".to_string(), |a| a.name.clone());
+    if !args.json {
+        eprintln!(
+            "qualifying {name} on `{}`: {} plant(s), two at a time",
+            cmd.line,
+            cases.len() + 1
+        );
+    }
+    let json_out = args.json;
+    let rows = crate::external::check::qualify_on_plants(
+        &cmd,
+        &opts,
+        &twin,
+        &pid,
+        &cases,
+        &|k, n, case| {
+            if !json_out {
+                eprintln!("  {k}/{n} done: {case}");
+            }
+        },
+        &|| false,
+    );
+    let failed: Vec<String> = rows
+        .iter()
+        .filter_map(|r| {
+            r.plant
+                .as_ref()
+                .err()
+                .map(|e| format!("{}: {e}", r.case.name))
+        })
+        .collect();
+    if args.json {
+        let doc = json!({
+            "session": path.display().to_string(),
+            "controller": name,
+            "plant_command": cmd.line,
+            "plants": serde_json::to_value(&rows).map_err(CliError::internal)?,
+            "all_pass": rows.iter().all(crate::external::check::PlantQualification::passes),
+            "verdicts_agree": rows.iter().all(crate::external::check::PlantQualification::verdicts_agree),
+        });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&doc).map_err(CliError::internal)?
+        );
+    } else {
+        print!("{}", qualification_table(&name, &cmd.line, &rows));
+    }
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(CliError::bad(format!(
+            "session {}: the qualification could not run on every plant ({})",
+            path.display(),
+            failed.join("; ")
+        )))
+    }
+}
+
+/// The text table of a qualification on plant processes: per plant two lines (the plant
+/// process, then its simulated twin) with the ramp RMSE after the first flip, the hold's 2A,
+/// the three steps, the contact and the verdict.
+pub fn qualification_table(
+    name: &str,
+    command: &str,
+    rows: &[crate::external::check::PlantQualification],
+) -> String {
+    use crate::sim::qualify::PlantResult;
+    let step = |s: Option<crate::sim::metrics::StepCheck>| match s {
+        Some(s) if s.ok => "ok".to_string(),
+        Some(s) if s.diverged => "DIVERGES".to_string(),
+        Some(s) if s.saturated_fraction > 0.5 => "SAT".to_string(),
+        Some(_) => "FAILS".to_string(),
+        None => "—".to_string(),
+    };
+    let line = |who: &str, r: &Result<PlantResult, String>| -> String {
+        match r {
+            Err(e) => format!("  {who:<7} could not run: {e}"),
+            Ok(p) => {
+                let m = &p.thesis;
+                let two_a = m
+                    .hold
+                    .as_ref()
+                    .map_or("—".to_string(), |h| format!("{:.5}", h.line_ptp()));
+                let contact = p
+                    .contact
+                    .and_then(|c| c.max_error_after)
+                    .map_or("—".to_string(), |e| format!("{e:.5}"));
+                let verdict = if p.passes() {
+                    "passes".to_string()
+                } else {
+                    p.failures().join("; ")
+                };
+                format!(
+                    "  {who:<7} {:>9.5} {:>9} {:>6} {:>6} {:>6} {:>9}  {verdict}",
+                    m.after_first_flip.rmse,
+                    two_a,
+                    step(m.step),
+                    step(p.step_down),
+                    step(p.step_top),
+                    contact,
+                )
+            }
+        }
+    };
+    let mut out = format!(
+        "qualification of {name} on `{command}` (plant) beside the session's finger (twin)\n\
+         ramp RMSE after the first flip and hold 2A in cm; steps +0.25 from the rest, −0.25 from the rest, +0.25 from the ramp's top;\n\
+         contact: largest |mean error| from 2 s after it (≤ 0.005 cm to recover); SAT: a step failed with the input saturated\n\
+         the twin takes the plant's declared input range when the finger sets none{}\n\
+         \n          rmse>flip   hold 2A  +rest  −rest   +top   contact  verdict\n",
+        rows.iter()
+            .find_map(|r| r.input_range)
+            .map_or(String::new(), |(lo, hi)| format!(
+                " (declared: [{lo}, {hi}])"
+            ))
+    );
+    for r in rows {
+        let _ = writeln!(
+            out,
+            "{}{}",
+            r.case.name,
+            if r.verdicts_agree() {
+                ""
+            } else {
+                "  (the verdicts differ)"
+            }
+        );
+        let _ = writeln!(out, "{}", line("plant", &r.plant));
+        let _ = writeln!(out, "{}", line("twin", &r.twin));
+    }
+    let pass = rows.iter().filter(|r| r.passes()).count();
+    let differ = rows.iter().filter(|r| !r.verdicts_agree()).count();
+    let _ = writeln!(
+        out,
+        "\n{pass} of {} plants pass on the plant process; the verdicts differ from the twin's on {differ}",
+        rows.len()
+    );
+    out
 }

@@ -9,16 +9,33 @@
 //! process gone) is kept up to the failure, [`RunOutcome::Failed`] with
 //! [`crate::sim::Trace::failure`] saying why; it never counts as passing.
 //!
+//! **Qualification on plant processes** ([`qualify_on_plants`]): the three runs of the robust
+//! qualification (`crate::sim::qualify`: thesis ramp, hold and step; contact and −0.25 cm step;
+//! step from the ramp's top) on the plant process itself ([`ProcessQualify`]), for the nominal
+//! plant and for plant cases: each case starts the plant command with the case's finger
+//! overrides appended as `--set KEY=VALUE` (the syntax of softpid's own `--set`; adapters built
+//! from a finger definition, like `examples/plants/pybullet_finger.py`, take it) and runs at the
+//! case's u₀. The contact's force is sized on the simulated twin (the session's finger with the
+//! case's overrides: 0.1 cm open-loop there), and needs a plant whose hello declares
+//! `tip_force`. Every plant runs beside its twin, so where the verdicts differ shows.
+//!
 //! Safety: a candidate that has not qualified on the simulated finger runs on the external
 //! plant only when the caller says so (`allow_unqualified`: the CLI's `--unqualified`, the
 //! TUI's confirmation); otherwise its row says it was not run and why.
 
 use serde::{Deserialize, Serialize};
 
-use super::process::{ExternalError, ProcessPlant};
+use rayon::prelude::*;
+
+use super::process::{ExternalError, ExternalOptions, PlantCommand, ProcessPlant};
 use crate::control::Pid;
+use crate::sim::SimError;
+use crate::sim::evaluate::FingerSetup;
 use crate::sim::metrics::run_metrics;
-use crate::sim::runner::{ClosedLoop, LoopOptions, RunOutcome};
+use crate::sim::qualify::{
+    PlantCase, PlantResult, QualifyPlant, case_setup, run_plant, run_plant_on,
+};
+use crate::sim::runner::{ClosedLoop, LoopOptions, RunOutcome, Trace};
 use crate::sim::{CandidateResult, Evaluation, RunMetrics, Scenario};
 
 /// One candidate on the external plant.
@@ -164,5 +181,186 @@ pub fn check_candidates(
         }
     }
     progress(n, n);
+    out
+}
+
+/// A [`QualifyPlant`] on a plant process: every run from the plant's own rest at `u0` (reset
+/// there, its rest ΔR measured); the contact's force is sized on `twin`, the simulated finger
+/// the process stands for (a process cannot be asked for its equilibria).
+pub struct ProcessQualify<'a> {
+    /// The plant process.
+    pub plant: &'a mut ProcessPlant,
+    /// Operating input.
+    pub u0: f64,
+    /// The simulated twin (the case's finger).
+    pub twin: &'a FingerSetup,
+    /// Polled every 100 samples; a cancelled run ends with [`SimError::Cancelled`].
+    pub cancelled: &'a (dyn Fn() -> bool + Sync),
+}
+
+impl QualifyPlant for ProcessQualify<'_> {
+    fn run_from_rest(
+        &mut self,
+        pid: &Pid,
+        at: &dyn Fn(f64) -> Scenario,
+        contact: Option<(usize, f64)>,
+    ) -> Result<(Trace, Scenario), SimError> {
+        let plant_err = |e: ExternalError| SimError::Plant(e.to_string());
+        let (rest, mut opts) = start_at_rest(self.plant, pid, self.u0).map_err(plant_err)?;
+        let sc = at(rest);
+        sc.validate()?;
+        if let Some((k, f)) = contact {
+            if !self.plant.hello().tip_force {
+                return Err(SimError::Plant(format!(
+                    "plant `{}` takes no tip force (its hello does not declare `tip_force`), so the contact cannot run",
+                    self.plant.name()
+                )));
+            }
+            let base = self.twin.def.environment.tip_force;
+            opts.tip_force = Some((k, [base[0], base[1] + f]));
+        }
+        let ts = pid.config().ts;
+        let mut cl = ClosedLoop::new(&mut *self.plant, pid.clone(), sc.samples(ts), opts)?;
+        while !cl.is_finished() {
+            if (self.cancelled)() {
+                return Err(SimError::Cancelled);
+            }
+            cl.step_n(100);
+        }
+        let trace = cl.into_trace();
+        match &trace.failure {
+            Some(f) => Err(SimError::Plant(f.clone())),
+            None => Ok((trace, sc)),
+        }
+    }
+
+    fn contact_force(&mut self) -> Result<f64, SimError> {
+        crate::sim::qualify::contact_force(self.twin)
+    }
+}
+
+/// One plant of a qualification on plant processes, beside its simulated twin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlantQualification {
+    /// The case ([`PlantCase::nominal`] for the plant as given).
+    pub case: PlantCase,
+    /// The plant command it ran (with the case's `--set` words).
+    pub command: String,
+    /// The plant process's name and provenance (`None`: it did not start).
+    pub plant_name: Option<String>,
+    /// The plant's declared input range, which the twin takes too when its finger sets none.
+    pub input_range: Option<(f64, f64)>,
+    /// The results on the plant process, or why they could not be had.
+    pub plant: Result<PlantResult, String>,
+    /// The same runs on the simulated twin.
+    pub twin: Result<PlantResult, String>,
+}
+
+impl PlantQualification {
+    /// Passes every check on the plant process.
+    pub fn passes(&self) -> bool {
+        self.plant.as_ref().is_ok_and(PlantResult::passes)
+    }
+
+    /// The plant process and the twin give the same verdict (both pass, or both fail).
+    pub fn verdicts_agree(&self) -> bool {
+        self.passes() == self.twin.as_ref().is_ok_and(PlantResult::passes)
+    }
+}
+
+/// `command` for `case`: its finger overrides appended as `--set KEY=VALUE` words.
+pub fn case_command(command: &PlantCommand, case: &PlantCase) -> PlantCommand {
+    let mut c = command.clone();
+    for (k, v) in &case.overrides {
+        let word = format!("{k}={v}");
+        c.line.push_str(" --set ");
+        c.line
+            .push_str(&shlex::try_quote(&word).map_or_else(|_| word.clone(), |q| q.into_owned()));
+        c.args.push("--set".into());
+        c.args.push(word);
+    }
+    c
+}
+
+/// Qualify `pid` on plant processes (see the module header): the nominal plant (`command` at
+/// `twin.u0`) and each of `cases`, two processes at a time, each beside the same runs on its
+/// simulated twin. `done(k, n, case)` is called as each plant finishes; once `cancelled`, the
+/// running plants stop within 100 samples and the rest are not started.
+pub fn qualify_on_plants(
+    command: &PlantCommand,
+    opts: &ExternalOptions,
+    twin: &FingerSetup,
+    pid: &Pid,
+    cases: &[PlantCase],
+    done: &(dyn Fn(usize, usize, &str) + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Vec<PlantQualification> {
+    let mut all = vec![PlantCase::nominal()];
+    all.extend(cases.iter().cloned());
+    let n = all.len();
+    let finished = std::sync::atomic::AtomicUsize::new(0);
+    let ts = pid.config().ts;
+    let mut out = Vec::with_capacity(n);
+    for chunk in all.chunks(2) {
+        let rows: Vec<PlantQualification> = chunk
+            .par_iter()
+            .map(|case| {
+                let cmd = case_command(command, case);
+                let setup = case_setup(twin, case).map_err(|e| e.to_string());
+                let started = match &setup {
+                    Err(e) => Err(e.clone()),
+                    Ok(_) if cancelled() => Err("cancelled".to_string()),
+                    Ok(s) => {
+                        ProcessPlant::start_for(&cmd, opts, ts, s.u0).map_err(|e| e.to_string())
+                    }
+                };
+                // The twin takes the plant's declared input range when the finger sets none, so
+                // both clamp alike and a difference is the plant's physics.
+                let twin_setup = setup.map(|mut s| {
+                    if let (Ok(p), None) = (&started, s.def.input_range()) {
+                        let i = &p.hello().input;
+                        s.def.actuation.u_min = Some(i.min);
+                        s.def.actuation.u_max = Some(i.max);
+                    }
+                    s
+                });
+                let twin_result = twin_setup
+                    .as_ref()
+                    .map_err(Clone::clone)
+                    .and_then(|s| run_plant(s, pid).map_err(|e| e.to_string()));
+                let (plant_name, input_range, plant) = match (started, &twin_setup) {
+                    (Err(e), _) => (None, None, Err(e)),
+                    (Ok(_), Err(e)) => (None, None, Err(e.clone())),
+                    (Ok(mut p), Ok(s)) => {
+                        let i = &p.hello().input;
+                        let range = Some((i.min, i.max));
+                        let r = run_plant_on(
+                            &mut ProcessQualify {
+                                plant: &mut p,
+                                u0: s.u0,
+                                twin: s,
+                                cancelled,
+                            },
+                            pid,
+                        )
+                        .map_err(|e| e.to_string());
+                        p.close();
+                        (Some(p.describe()), range, r)
+                    }
+                };
+                let k = finished.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+                done(k, n, &case.name);
+                PlantQualification {
+                    case: case.clone(),
+                    command: cmd.line,
+                    plant_name,
+                    input_range,
+                    plant,
+                    twin: twin_result,
+                }
+            })
+            .collect();
+        out.extend(rows);
+    }
     out
 }

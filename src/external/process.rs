@@ -161,6 +161,8 @@ pub struct ProcessPlant {
     clamped: usize,
     failed: bool,
     round_trips: usize,
+    /// A tip force to send with the next step.
+    pending_tip_force: Option<[f64; 2]>,
 }
 
 impl std::fmt::Debug for ProcessPlant {
@@ -267,6 +269,7 @@ impl ProcessPlant {
                 output: Default::default(),
                 channels: vec![],
                 reproducible: false,
+                tip_force: false,
             },
             opts: opts.clone(),
             child: Some(child),
@@ -282,6 +285,7 @@ impl ProcessPlant {
             clamped: 0,
             failed: false,
             round_trips: 0,
+            pending_tip_force: None,
         };
         let hello_err = |reason: String| ExternalError::Hello {
             command: command.line.clone(),
@@ -387,6 +391,7 @@ impl ProcessPlant {
     /// Bring the plant to rest at `rest` (`None`: its initial state); time restarts at 0 and
     /// the first measurement is read.
     pub fn reset(&mut self, rest: Option<f64>) -> Result<(), ExternalError> {
+        self.pending_tip_force = None;
         let rest = rest.map(|u| u.clamp(self.hello.input.min, self.hello.input.max));
         self.last_u = rest;
         self.k = 0;
@@ -604,8 +609,17 @@ impl Plant for ProcessPlant {
         self.last_u = Some(sent);
         let k = self.k;
         let timeout = self.opts.step_timeout;
-        self.exchange(HostMsg::Step { k, u: sent }, k + 1, timeout)
-            .map_err(|e| PlantError::External(e.to_string()))?;
+        let tip_force = self.pending_tip_force.take();
+        self.exchange(
+            HostMsg::Step {
+                k,
+                u: sent,
+                tip_force,
+            },
+            k + 1,
+            timeout,
+        )
+        .map_err(|e| PlantError::External(e.to_string()))?;
         self.round_trips += 1;
         Ok(())
     }
@@ -616,5 +630,14 @@ impl Plant for ProcessPlant {
 
     fn provenance(&self) -> Option<String> {
         Some(self.describe())
+    }
+
+    /// Sent with the next step when the hello declares `tip_force`; refused otherwise.
+    fn set_tip_force(&mut self, force: [f64; 2]) -> bool {
+        if !self.hello.tip_force || !force.iter().all(|f| f.is_finite()) {
+            return false;
+        }
+        self.pending_tip_force = Some(force);
+        true
     }
 }

@@ -66,6 +66,11 @@ pub struct Hello {
     /// True for a deterministic simulator (a rerun gives the same numbers).
     #[serde(default)]
     pub reproducible: bool,
+    /// True when the plant takes a tip force in `step` (a contact: `[forward, up]` in the
+    /// finger's simulation force units, as `environment.tip_force`); the robust
+    /// qualification's contact run needs it.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub tip_force: bool,
 }
 
 impl Hello {
@@ -148,6 +153,10 @@ pub enum HostMsg {
         k: usize,
         /// The input (already clamped to the declared range and rate).
         u: f64,
+        /// The total tip force from this step on (sent only when it changes, and only to a
+        /// plant whose hello declares `tip_force`); absent: unchanged.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        tip_force: Option<[f64; 2]>,
     },
     /// Apply the safe input `u` and exit.
     Close {
@@ -208,6 +217,7 @@ mod tests {
             output: OutputSpec::default(),
             channels: vec!["q1".into()],
             reproducible: true,
+            tip_force: true,
         });
         let line = encode(&h);
         assert!(!line.contains('\n'));
@@ -222,11 +232,29 @@ mod tests {
         for m in [
             HostMsg::Reset { rest: None },
             HostMsg::Reset { rest: Some(27.5) },
-            HostMsg::Step { k: 7, u: 25.0 },
+            HostMsg::Step {
+                k: 7,
+                u: 25.0,
+                tip_force: None,
+            },
+            HostMsg::Step {
+                k: 8,
+                u: 25.0,
+                tip_force: Some([0.0, 0.0123]),
+            },
             HostMsg::Close { u: 27.5 },
         ] {
             assert_eq!(decode_host(&encode(&m)).unwrap(), m);
         }
+        // A step without a tip force is the protocol-1 line it always was.
+        assert_eq!(
+            encode(&HostMsg::Step {
+                k: 7,
+                u: 25.0,
+                tip_force: None
+            }),
+            r#"{"type":"step","k":7,"u":25.0}"#
+        );
         assert_eq!(
             encode(&HostMsg::Reset { rest: None }),
             r#"{"type":"reset","rest":null}"#
@@ -260,6 +288,7 @@ mod tests {
             output: OutputSpec::default(),
             channels: vec![],
             reproducible: false,
+            tip_force: false,
         };
         assert!(h.validate().expect_err("refused").contains("input.min = 5"));
         h.input.max = 40.0;

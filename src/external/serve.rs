@@ -156,7 +156,7 @@ pub fn serve<P: Plant>(
                 }
                 Err(message) => PlantMsg::Error { message },
             },
-            HostMsg::Step { k, u } => {
+            HostMsg::Step { k, u, tip_force } => {
                 if chatter {
                     writeln!(log, "step {k}: u = {u}")?;
                 }
@@ -185,12 +185,22 @@ pub fn serve<P: Plant>(
                     None => PlantMsg::Error {
                         message: "a step before the first reset".to_string(),
                     },
-                    Some(p) => match p.advance(u, ts) {
-                        Ok(()) => sample(p, k + 1, ts, &mut buf),
-                        Err(e) => PlantMsg::Error {
-                            message: e.to_string(),
-                        },
-                    },
+                    Some(p) => {
+                        if tip_force.is_some_and(|f| !p.set_tip_force(f)) {
+                            PlantMsg::Error {
+                                message: format!(
+                                    "step {k}: this plant takes no tip force (its hello does not declare one)"
+                                ),
+                            }
+                        } else {
+                            match p.advance(u, ts) {
+                                Ok(()) => sample(p, k + 1, ts, &mut buf),
+                                Err(e) => PlantMsg::Error {
+                                    message: e.to_string(),
+                                },
+                            }
+                        }
+                    }
                 }
             }
             HostMsg::Close { .. } => {

@@ -36,7 +36,7 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
             widgets::field_list(ui, s);
             ui.separator();
             ui.label(
-                "Each candidate runs on the nonlinear finger: the thesis ramp (0.1 cm/s, flips every 5 s), a 10 s hold and a 0.25 cm step. It qualifies when it is stable on its design model and on the finger, does not hunt in the hold and survives the step; the recommended one (*) has the lowest ramp RMSE after the first flip.",
+                "Each candidate runs on the nonlinear finger: the thesis ramp (0.1 cm/s, flips every 5 s), a 10 s hold and a 0.25 cm step. It qualifies when it is stable on its design model and on the finger, holds still in the hold (2A ≤ 0.005 cm), survives the steps (+0.25 and −0.25 cm from the rest, +0.25 cm from the ramp's top) and recovers from a tip contact, on the nominal finger and on every plant case (friction ×0.5/×2, stiffness ×0.85/×1.15, a 10 g tip mass, noise, u₀ = 20 and 35); the recommended one (*) has the lowest worst-case ramp RMSE after the first flip. Tune on the plant adds a Nelder–Mead search from it (about 10 s more).",
             );
         });
     let app = s.app;
@@ -76,6 +76,7 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
                 .strong(),
         ),
     };
+    ui.label(v.count_line());
     let verified = ss.verification.adopted.as_ref().is_some_and(|a| a.verified);
     ui.label(
         RichText::new(app.adoption_line())

@@ -355,7 +355,7 @@ impl ReportStep {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum AdoptionKind {
-    /// The recommended candidate (qualified, lowest ramp RMSE after the first flip).
+    /// The recommended candidate (qualified, lowest worst-case ramp RMSE after the first flip).
     Recommended,
     /// A row the user chose (it may not qualify: its verdict says why).
     ChosenByUser,

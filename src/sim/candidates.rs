@@ -203,6 +203,19 @@ impl CandidateResult {
         self.passes_nominal() && self.robust.as_ref().is_some_and(RobustResult::passes)
     }
 
+    /// Passed every check it ran, but stage 2 stopped short because it cannot beat the best
+    /// worst case (its nominal RMSE, or a case's, already reaches it): not counted as
+    /// qualifying, though nothing failed.
+    pub fn outranked(&self) -> bool {
+        self.passes_nominal()
+            && self.robust.as_ref().is_some_and(|r| {
+                r.not_run.is_some()
+                    && r.nominal.as_ref().is_none_or(PlantResult::passes)
+                    && r.cases.len() < r.n_cases
+                    && r.cases.iter().all(CaseResult::passes)
+            })
+    }
+
     /// The worst-case ramp RMSE as a table cell (cm, 4 decimals), "—" when the candidate
     /// was not run on the plant cases.
     pub fn worst_cell(&self) -> String {
@@ -727,6 +740,24 @@ pub struct Verification {
 pub const PLANT_TUNED: &str = "plant-tuned";
 
 impl Verification {
+    /// How many qualify, in words: "1 of 56 qualify on the finger and every plant case; 27
+    /// more passed what they ran but cannot beat the best worst case" (their remaining plant
+    /// cases were not run: [`CandidateResult::outranked`]).
+    pub fn count_line(&self) -> String {
+        let q = self.candidates.iter().filter(|c| c.qualifies()).count();
+        let o = self.candidates.iter().filter(|c| c.outranked()).count();
+        let mut s = format!(
+            "{q} of {} qualify on the finger and every plant case",
+            self.candidates.len()
+        );
+        if o > 0 {
+            s.push_str(&format!(
+                "; {o} more passed what they ran but cannot beat the best worst case"
+            ));
+        }
+        s
+    }
+
     /// The recommended candidate, if one qualifies.
     pub fn recommended(&self) -> Option<&CandidateResult> {
         self.recommended.and_then(|i| self.candidates.get(i))

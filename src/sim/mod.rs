@@ -82,6 +82,9 @@ pub enum SimError {
     /// The run was cancelled before it finished.
     #[error("cancelled")]
     Cancelled,
+    /// The plant (a plant process) failed, could not start, or lacks an input the run needs.
+    #[error("{0}")]
+    Plant(String),
 }
 
 /// A named parameter and why its value is invalid (the payload of [`SimError::BadReference`]

@@ -62,6 +62,74 @@ pub struct PlantCase {
     pub noisy: bool,
 }
 
+impl PlantCase {
+    /// The nominal plant itself, as a case (no overrides, the nominal u₀).
+    pub fn nominal() -> Self {
+        Self {
+            name: "nominal".into(),
+            overrides: Vec::new(),
+            u0: None,
+            noisy: false,
+        }
+    }
+
+    /// The case's name as a command-line word: lower case, `₀` → `0`, without `×`, `=` and
+    /// `,`, words joined by `-` (`friction-0.5`, `noise-0.002-cm-seed-1`, `u0-20`).
+    pub fn slug(&self) -> String {
+        let plain: String = self
+            .name
+            .to_lowercase()
+            .chars()
+            .filter_map(|c| match c {
+                '₀' => Some('0'),
+                '×' | '=' | ',' => None,
+                c => Some(c),
+            })
+            .collect();
+        plain.split_whitespace().collect::<Vec<_>>().join("-")
+    }
+}
+
+/// The cases of `set` a selector picks: `all`, or a comma-separated list of words each
+/// contained in a case's [`PlantCase::slug`] (`friction` picks both friction cases); an
+/// unknown word is refused, naming the cases.
+pub fn select_cases(set: &[PlantCase], selector: &str) -> Result<Vec<PlantCase>, String> {
+    if selector.trim() == "all" {
+        return Ok(set.to_vec());
+    }
+    let mut picked = vec![false; set.len()];
+    for word in selector.split(',').map(str::trim).filter(|w| !w.is_empty()) {
+        let w = PlantCase {
+            name: word.to_string(),
+            ..PlantCase::nominal()
+        }
+        .slug();
+        let mut any = false;
+        for (i, c) in set.iter().enumerate() {
+            if c.slug().contains(&w) {
+                picked[i] = true;
+                any = true;
+            }
+        }
+        if !any {
+            let names: Vec<String> = set.iter().map(PlantCase::slug).collect();
+            return Err(format!(
+                "no plant case matches `{word}`; the cases are all, {}",
+                names.join(", ")
+            ));
+        }
+    }
+    if !picked.iter().any(|p| *p) {
+        return Err("no plant case given: give all or a list such as friction-2,u0-20".into());
+    }
+    Ok(set
+        .iter()
+        .zip(picked)
+        .filter(|(_, p)| *p)
+        .map(|(c, _)| c.clone())
+        .collect())
+}
+
 /// The qualification set of the module header for `setup`'s finger.
 pub fn qualification_set(setup: &FingerSetup) -> Vec<PlantCase> {
     let n = setup.def.links.count;
@@ -252,22 +320,84 @@ pub fn contact_force(setup: &FingerSetup) -> Result<f64, SimError> {
     }
 }
 
+/// Where a qualification's runs happen: the simulated finger ([`FingerSetup`]) or a plant
+/// process (`crate::external::check`). Each run starts from the plant's rest at its operating
+/// input with a bumpless controller.
+pub trait QualifyPlant {
+    /// Run `pid` on the scenario `at(r₀)`, r₀ the plant's rest ΔR (cm), from that rest; with
+    /// `contact` = `(k, f)`, the vertical tip force grows by `f` from sample `k` on. Returns
+    /// the trace and the scenario run.
+    fn run_from_rest(
+        &mut self,
+        pid: &Pid,
+        at: &dyn Fn(f64) -> Scenario,
+        contact: Option<(usize, f64)>,
+    ) -> Result<(Trace, Scenario), SimError>;
+
+    /// The contact's added vertical tip force ([`contact_force`] of the finger, or of the
+    /// simulated twin of a plant process).
+    fn contact_force(&mut self) -> Result<f64, SimError>;
+}
+
+impl QualifyPlant for FingerSetup {
+    fn run_from_rest(
+        &mut self,
+        pid: &Pid,
+        at: &dyn Fn(f64) -> Scenario,
+        contact: Option<(usize, f64)>,
+    ) -> Result<(Trace, Scenario), SimError> {
+        let sc = at(self.rest_delta_r()?);
+        sc.validate()?;
+        let mut opts = self.loop_options(pid);
+        if let Some((k, f)) = contact {
+            let base = self.def.environment.tip_force;
+            opts.tip_force = Some((k, [base[0], base[1] + f]));
+        }
+        let trace = run_loop(
+            self.at_rest()?,
+            pid.clone(),
+            sc.samples(pid.config().ts),
+            opts,
+        )?;
+        Ok((trace, sc))
+    }
+
+    fn contact_force(&mut self) -> Result<f64, SimError> {
+        contact_force(self)
+    }
+}
+
 /// Run the three runs of the module header on `setup` (its finger at its u₀) with `pid`.
 pub fn run_plant(setup: &FingerSetup, pid: &Pid) -> Result<PlantResult, SimError> {
     let thesis = setup.simulate(pid, &setup.thesis_scenario()?)?.metrics;
     complete(setup, pid, thesis)
 }
 
-/// Runs 2 and 3 of the module header, given the thesis run's metrics (run 1).
+/// Runs 2 and 3 of the module header on `setup`, given the thesis run's metrics (run 1).
 pub fn complete(
     setup: &FingerSetup,
     pid: &Pid,
     thesis: RunMetrics,
 ) -> Result<PlantResult, SimError> {
-    let r0 = setup.rest_delta_r()?;
+    complete_on(&mut setup.clone(), pid, thesis)
+}
+
+/// The three runs of the module header on any [`QualifyPlant`].
+pub fn run_plant_on(plant: &mut dyn QualifyPlant, pid: &Pid) -> Result<PlantResult, SimError> {
+    let (trace, sc) = plant.run_from_rest(pid, &Scenario::thesis, None)?;
+    let thesis = super::metrics::run_metrics(&trace, &sc);
+    complete_on(plant, pid, thesis)
+}
+
+/// Runs 2 and 3 of the module header on any [`QualifyPlant`], given run 1's metrics.
+pub fn complete_on(
+    plant: &mut dyn QualifyPlant,
+    pid: &Pid,
+    thesis: RunMetrics,
+) -> Result<PlantResult, SimError> {
     let ts = pid.config().ts;
     // Contact, then the step down.
-    let contact_sc = Scenario {
+    let contact_sc = |r0| Scenario {
         main: Reference::Step {
             initial: r0,
             height: 0.0,
@@ -278,18 +408,14 @@ pub fn complete(
         step: Some(-0.25),
         step_duration: 10.0,
     };
-    contact_sc.validate()?;
-    let force = contact_force(setup)?;
-    let mut opts = setup.loop_options(pid);
+    let force = plant.contact_force()?;
     let k_contact = (CONTACT_AT / ts).round() as usize;
-    let base = setup.def.environment.tip_force;
-    opts.tip_force = Some((k_contact, [base[0], base[1] + force]));
-    let trace = run_loop(setup.at_rest()?, pid.clone(), contact_sc.samples(ts), opts)?;
-    let cm = super::metrics::run_metrics(&trace, &contact_sc);
-    let contact = Some(contact_check(&trace, &contact_sc, force, k_contact));
+    let (trace, sc) = plant.run_from_rest(pid, &contact_sc, Some((k_contact, force)))?;
+    let cm = super::metrics::run_metrics(&trace, &sc);
+    let contact = Some(contact_check(&trace, &sc, force, k_contact));
     let step_down = if cm.stable { cm.step } else { None };
     // The step from the top of the first rise.
-    let top_sc = Scenario {
+    let top_sc = |r0| Scenario {
         main: Reference::Ramp {
             start: r0,
             slope: 0.1,
@@ -300,7 +426,8 @@ pub fn complete(
         step: Some(0.25),
         step_duration: 10.0,
     };
-    let tm = setup.simulate(pid, &top_sc)?.metrics;
+    let (trace, sc) = plant.run_from_rest(pid, &top_sc, None)?;
+    let tm = super::metrics::run_metrics(&trace, &sc);
     let step_top = if tm.stable { tm.step } else { None };
     Ok(PlantResult {
         thesis,

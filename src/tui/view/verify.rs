@@ -10,7 +10,9 @@ use ratatui::style::{Color, Modifier, Style, Stylize};
 use ratatui::text::Line;
 use ratatui::widgets::{Block, Cell, Paragraph, Row, Table, Widget, Wrap};
 
-use super::chrome::{ellipsis, header_style, job_gauge, position, row_style, scroll_offset};
+use super::chrome::{
+    ellipsis, header_style, job_gauge, position, row_style, scroll_offset, wrapped_rows,
+};
 use super::{Areas, not_available};
 use crate::app::text::fmt_opt as f;
 use crate::app::{App, JobKind, Step};
@@ -33,15 +35,62 @@ struct VerifyAreas {
     details: Rect,
 }
 
+/// The summary: what the step does, or the recommendation and how many qualify.
+fn summary(app: &App) -> Vec<Line<'static>> {
+    let ver = app.session.verification.result.as_ref();
+    let mut info: Vec<Line> = Vec::new();
+    match ver {
+        None => info.push(Line::from(
+            "no candidate table yet: Enter on [Run verification on the finger]",
+        )),
+        Some(v) => {
+            match v.recommended() {
+                Some(c) => {
+                    info.push(
+                        Line::from(format!("★ {}", c.candidate.name))
+                            .fg(Color::Green)
+                            .bold(),
+                    );
+                    info.push(Line::from(format!(
+                        "RMSE* {} cm after the 1st flip",
+                        f(Some(c.metrics.after_first_flip.rmse), 4)
+                    )));
+                }
+                None => info.push(
+                    Line::from("no candidate qualifies on the finger")
+                        .fg(Color::Red)
+                        .bold(),
+                ),
+            }
+            info.push(Line::from(format!(
+                "{}{}",
+                v.count_line(),
+                if v.skipped.is_empty() {
+                    String::new()
+                } else {
+                    format!("; {} designs not made", v.skipped.len())
+                }
+            )));
+        }
+    }
+    info
+}
+
+/// The summary goes beside the fields when it fits there whole, else above the table.
+fn summary_beside(aside: Rect, app: &App) -> bool {
+    aside.width > 2 && wrapped_rows(&summary(app), aside.width - 2) + 2 <= aside.height
+}
+
 fn verify_areas(content: Rect, aside: Rect, app: &App) -> VerifyAreas {
     let gauge_h = if app.job(JobKind::Verify).is_some() && content.height >= 9 {
         3
     } else {
         0
     };
-    // Narrow terminals: the summary above the table only where there is room for both.
-    let info_h = if aside.width == 0 && content.height >= 16 {
-        5
+    // The summary above the table when it does not fit beside the fields, where there is
+    // room for both: as many rows as it wraps to.
+    let info_h = if !summary_beside(aside, app) && content.height >= 16 {
+        (wrapped_rows(&summary(app), content.width.saturating_sub(2)) + 2).min(6)
     } else {
         0
     };
@@ -108,44 +157,12 @@ pub(super) fn render(app: &App, area: Rect, aside: Rect, buf: &mut Buffer) {
     }
     let a = verify_areas(area, aside, app);
     let ver = s.verification.result.as_ref();
-    // The summary: what the step does, or the recommendation.
-    let mut info: Vec<Line> = Vec::new();
-    match ver {
-        None => info.push(Line::from(
-            "no candidate table yet: Enter on [Run verification on the finger]",
-        )),
-        Some(v) => {
-            match v.recommended() {
-                Some(c) => {
-                    info.push(
-                        Line::from(format!("★ {}", c.candidate.name))
-                            .fg(Color::Green)
-                            .bold(),
-                    );
-                    info.push(Line::from(format!(
-                        "RMSE* {} cm after the 1st flip",
-                        f(Some(c.metrics.after_first_flip.rmse), 4)
-                    )));
-                }
-                None => info.push(
-                    Line::from("no candidate qualifies on the finger")
-                        .fg(Color::Red)
-                        .bold(),
-                ),
-            }
-            let q = v.candidates.iter().filter(|c| c.qualifies()).count();
-            info.push(Line::from(format!(
-                "{q} of {} qualify on the finger and every plant case{}",
-                v.candidates.len(),
-                if v.skipped.is_empty() {
-                    String::new()
-                } else {
-                    format!("; {} designs not made", v.skipped.len())
-                }
-            )));
-        }
-    }
-    let info_area = if aside.width > 0 { aside } else { a.info };
+    let info = summary(app);
+    let info_area = if summary_beside(aside, app) {
+        aside
+    } else {
+        a.info
+    };
     Paragraph::new(info)
         .wrap(Wrap { trim: true })
         .block(
