@@ -162,3 +162,85 @@ fn esc_cancels_a_live_run_on_the_plant_at_the_next_sample() {
     );
     assert!(!a.busy());
 }
+
+#[test]
+fn verify_qualifies_the_adopted_controller_on_the_external_plant_beside_its_twin() {
+    use softpid::app::JobKind;
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = example_app(tmp.path());
+    // On the simulated finger there is nothing external to qualify on: refused, saying why.
+    a.apply(Action::GoTo(Step::Verify));
+    select(&mut a, FieldId::QUALIFY_ON_PLANT);
+    a.apply(Action::Activate);
+    assert!(
+        a.status.text.contains("choose an external plant in step 1"),
+        "{:?}",
+        a.status
+    );
+    // A declared range that never binds: the twin is then the session's finger as qualified.
+    choose_plant(&mut a, &format!("{BIN} plant --range=-1000,1000"));
+    if a.session.verification.adopted.is_none() {
+        a.apply(Action::GoTo(Step::Verify));
+        select(&mut a, FieldId::ADOPT_RECOMMENDED);
+        a.apply(Action::Activate);
+    }
+    assert!(a.session.verification.adopted.as_ref().unwrap().verified);
+    a.apply(Action::GoTo(Step::Verify));
+    select(&mut a, FieldId::QUALIFY_ON_PLANT_CASES);
+    a.apply(Action::Activate);
+    assert!(a.job(JobKind::PlantQualify).is_some(), "{:?}", a.status);
+    assert!(a.wait_for_jobs(Duration::from_secs(300)), "{:?}", a.status);
+    let c = a.session.verification.on_plant.clone().expect("the check");
+    assert_eq!(c.rows.len(), 10, "the nominal plant and the nine cases");
+    assert_eq!(
+        c.controller,
+        a.session.verification.adopted.as_ref().unwrap().name
+    );
+    for r in &c.rows {
+        assert!(r.passes(), "{}: {:?}", r.case.name, r.plant);
+        assert!(r.verdicts_agree(), "{}", r.case.name);
+        if !r.case.noisy {
+            // The served finger is the built-in finger: the same runs, bit for bit.
+            assert_eq!(r.plant, r.twin, "{}", r.case.name);
+        }
+    }
+    assert!(
+        a.status
+            .text
+            .contains("on the external plant: 10 of 10 plants pass on the plant process; the verdicts differ from the twin's on 0"),
+        "{:?}",
+        a.status
+    );
+    // Saved and reopened, the check is the session's; the report shows it.
+    let path = tmp.path().join("checked.json");
+    softpid::session::store::save(&a.session, &path).unwrap();
+    let (back, _) = Session::load(&path).unwrap();
+    assert_eq!(back.verification.on_plant.as_ref(), Some(&c));
+    let md = softpid::report::to_markdown(&softpid::report::render(&back).unwrap());
+    assert!(
+        md.contains("### On the external plant"),
+        "the report's section"
+    );
+    assert!(md.contains("10 of 10 plants pass on the plant process"));
+    assert!(md.contains("u₀ = 35"));
+    // Adopting another row drops it: it was about the controller adopted before.
+    let other = a
+        .session
+        .verification
+        .result
+        .as_ref()
+        .unwrap()
+        .candidates
+        .iter()
+        .position(|x| x.qualifies() || x.outranked())
+        .filter(|i| Some(*i) != a.session.verification.adopted.as_ref().unwrap().candidate);
+    let i = other.expect("another row to adopt");
+    let row = a.verify_rows_start() + i;
+    a.apply(Action::Select(row));
+    a.apply(Action::Activate);
+    assert_eq!(
+        a.session.verification.adopted.as_ref().unwrap().candidate,
+        Some(i)
+    );
+    assert!(a.session.verification.on_plant.is_none());
+}

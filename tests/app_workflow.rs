@@ -726,7 +726,9 @@ fn the_verification_runs_in_the_background_and_the_adopted_row_becomes_the_contr
         [
             "[ Run verification on the finger ]",
             "[ Adopt recommended ]",
-            "tune on the plant (≈10 s more)"
+            "tune on the plant (≈10 s more)",
+            "[ Qualify on the external plant ]",
+            "[ … and on every plant case ]"
         ]
     );
     assert!(!a.done[Step::Verify.index()]);
@@ -743,7 +745,7 @@ fn the_verification_runs_in_the_background_and_the_adopted_row_becomes_the_contr
     assert_eq!(user.candidate.config, tune_pid);
     assert!(a.session.verification.adopted.is_none());
     assert!(!a.done[Step::Verify.index()], "not done before adopting");
-    assert_eq!(a.list_len(Step::Verify), 3 + v.candidates.len());
+    assert_eq!(a.list_len(Step::Verify), 5 + v.candidates.len());
     let rec = v.recommended.expect("a candidate qualifies on the finger");
     let c = v.candidates[rec].clone();
     assert!(c.qualifies());

@@ -402,6 +402,7 @@ impl App {
             }
             (JobKind::Identify, JobOutput::Model(n, m)) => self.model_chosen(n, *m),
             (JobKind::Verify, JobOutput::Verification(v)) => self.verification_done(*v),
+            (JobKind::PlantQualify, JobOutput::PlantCheck(c)) => self.plant_check_done(*c),
             (JobKind::Simulate | JobKind::Sweep, JobOutput::Sim(o)) => self.sim_output(o),
             (_, JobOutput::Written(files, resaved)) => {
                 let shown: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();

@@ -49,6 +49,8 @@ pub enum JobOutput {
     Sim(SimOutput),
     /// The plant verification's candidate table.
     Verification(Box<crate::sim::Verification>),
+    /// The session's controller qualified on the external plant.
+    PlantCheck(Box<crate::external::check::PlantCheck>),
     /// The Tune step's plant preview of one controller.
     PlantPreview(Box<super::tune::PreviewOutput>),
     /// Files were written (report, C source); and, when the session's file was up to date,
@@ -77,6 +79,8 @@ pub enum JobKind {
     Export,
     /// The Tune step's plant preview (its own slot: see [`crate::app::tune`]'s preview).
     PlantPreview,
+    /// The session's controller through the qualification's runs on the external plant.
+    PlantQualify,
 }
 
 impl JobKind {
@@ -91,6 +95,7 @@ impl JobKind {
             Self::Sweep => "robustness sweep",
             Self::Export => "export",
             Self::PlantPreview => "plant preview",
+            Self::PlantQualify => "qualification on the external plant",
         }
     }
 }

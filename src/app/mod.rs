@@ -457,6 +457,10 @@ impl App {
             // The adoption's verdict was about the finger the table ran on.
             self.session.verification.adopted = None;
         }
+        if step.index() <= Step::Verify.index() {
+            // It qualified the controller of the table and adoption that are now stale.
+            self.session.verification.on_plant = None;
+        }
         // Files exported before the edit no longer show the session.
         self.session.report.exported.clear();
         self.dirty = true;

@@ -30,7 +30,8 @@ impl App {
                 self.tune.cfg.ts,
                 1,
             )],
-            JobKind::Optimise | JobKind::Export => Vec::new(),
+            // The plant's own work (its twin runs beside it, as the verification's cases do).
+            JobKind::Optimise | JobKind::Export | JobKind::PlantQualify => Vec::new(),
         }
     }
 
@@ -78,7 +79,8 @@ impl App {
             JobKind::Verify => self.run_verification(),
             JobKind::Simulate => self.start_simulation(),
             JobKind::Sweep => self.start_sweep(),
-            JobKind::Optimise | JobKind::Export | JobKind::PlantPreview => {}
+            JobKind::Optimise | JobKind::Export | JobKind::PlantPreview | JobKind::PlantQualify => {
+            }
         }
         self.confirmed = None;
     }

@@ -30,6 +30,10 @@ impl FieldId {
     /// Toggle: also tune the recommended design on the plant
     /// (`simulation.settings.tune_on_plant`, [`crate::sim::plant_tune`]).
     pub const TUNE_ON_PLANT: FieldId = FieldId::new("verify.tune_on_plant");
+    /// Button: qualify the adopted controller on the external plant (nominal plant only).
+    pub const QUALIFY_ON_PLANT: FieldId = FieldId::new("verify.qualify_on_plant");
+    /// Button: the same, and on every plant case (the plant command restarted per case).
+    pub const QUALIFY_ON_PLANT_CASES: FieldId = FieldId::new("verify.qualify_on_plant_cases");
 }
 
 /// The Verify step's fields (the candidate rows follow them in the list).
@@ -59,9 +63,113 @@ pub(super) static FIELDS: &[FieldDef] = &[
             Ok(())
         },
     ),
+    FieldDef::button(
+        FieldId::QUALIFY_ON_PLANT,
+        "[ Qualify on the external plant ]",
+        |a| a.run_plant_qualification(false),
+    ),
+    FieldDef::button(
+        FieldId::QUALIFY_ON_PLANT_CASES,
+        "[ … and on every plant case ]",
+        |a| a.run_plant_qualification(true),
+    ),
 ];
 
 impl App {
+    /// Start the qualification of the adopted controller on the Finger step's external plant
+    /// ([`crate::session::pipeline::qualify_on_plant`]): the nominal plant, and with
+    /// `cases` every plant case; two plants at a time, each beside the simulated finger.
+    /// Only a controller verified on the simulated finger is run on an external plant.
+    pub(crate) fn run_plant_qualification(&mut self, cases: bool) -> Result<(), AppError> {
+        let Some(cmd) = self.session.finger.plant.clone() else {
+            return Err(AppError::NotReady(
+                "the finger's plant is the simulated one: choose an external plant in step 1 (Verify already qualified on the simulated finger)",
+            ));
+        };
+        if !self
+            .session
+            .verification
+            .adopted
+            .as_ref()
+            .is_some_and(|a| a.verified)
+        {
+            return Err(AppError::NotReady(
+                "adopt a qualified candidate first: only a controller verified on the simulated finger runs on an external plant",
+            ));
+        }
+        if self.job(JobKind::PlantQualify).is_some() {
+            self.say(
+                Level::Warn,
+                "the qualification on the external plant is already running (Esc cancels it)",
+            );
+            return Ok(());
+        }
+        let mut snapshot = self.session.clone();
+        snapshot.simulation.result = None;
+        let n = if cases {
+            1 + crate::sim::qualify::qualification_set(&crate::session::pipeline::finger_setup(
+                &snapshot,
+            ))
+            .len()
+        } else {
+            1
+        };
+        self.spawn(JobKind::PlantQualify, 0, move |ctx| {
+            ctx.progress(0.0, format!("0/{n} plants (starting the plant)"));
+            let done = |k: usize, n: usize, case: &str| {
+                ctx.progress(
+                    k as f64 / n.max(1) as f64,
+                    format!("{k}/{n} plants ({case} done)"),
+                );
+            };
+            let cancelled = || ctx.cancelled();
+            let opts = crate::external::ExternalOptions {
+                step_timeout: super::external_run::STEP_TIMEOUT,
+                echo_stderr: false,
+                ..Default::default()
+            };
+            let check = crate::session::pipeline::qualify_on_plant(
+                &snapshot,
+                &cmd,
+                &opts,
+                cases.then_some("all"),
+                &done,
+                &cancelled,
+            )?;
+            Ok(JobOutput::PlantCheck(Box::new(check)))
+        });
+        Ok(())
+    }
+
+    /// The qualification on the external plant: into the session (the report shows it), its
+    /// summary in the status line.
+    pub(crate) fn plant_check_done(&mut self, c: crate::external::check::PlantCheck) {
+        let current = self
+            .session
+            .controller
+            .result
+            .as_ref()
+            .is_some_and(|r| r.pid == c.config);
+        if !current {
+            self.say(
+                Level::Warn,
+                "the qualification on the external plant finished for a controller the session no longer carries: dropped",
+            );
+            return;
+        }
+        let level = if c.all_pass() {
+            Level::Info
+        } else {
+            Level::Warn
+        };
+        let msg = format!("on the external plant: {}", c.summary());
+        self.session.verification.on_plant = Some(c);
+        self.dirty = true;
+        self.generation += 1;
+        self.autosave_now();
+        self.say(level, msg);
+    }
+
     /// Enter on candidate row `i`: adopt it.
     pub(crate) fn activate_candidate_row(&mut self, i: usize) {
         if i < self.candidate_count() {
@@ -141,6 +249,7 @@ impl App {
         };
         self.session.verification.result = Some(v);
         self.session.verification.adopted = None;
+        self.session.verification.on_plant = None;
         self.done[Step::Verify.index()] = false;
         self.dirty = true;
         self.generation += 1;

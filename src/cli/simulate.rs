@@ -976,31 +976,23 @@ fn run_session_external(args: &Args, path: &Path) -> Result<(), CliError> {
 }
 
 /// `--session S.json --plant exec:… --qualify [--cases …]`: the session's controller through
-/// the robust qualification's runs on plant processes (`external::qualify_on_plants`), each
-/// plant beside its simulated twin. Checks that fail are a result (exit 0); a plant that could
-/// not run is an error (exit 2) after the table.
+/// the robust qualification's runs on plant processes (`session::pipeline::qualify_on_plant`),
+/// each plant beside its simulated twin. Checks that fail are a result (exit 0); a plant that
+/// could not run is an error (exit 2) after the table. The session file is not modified.
 fn run_session_qualify(args: &Args, path: &Path) -> Result<(), CliError> {
-    use crate::sim::qualify::{qualification_set, select_cases};
     let s = super::load_session(path)?;
-    let c = s.controller.result.as_ref().ok_or_else(|| {
-        CliError::bad(format!(
-            "session {}: it has no tuned controller to qualify",
-            path.display()
-        ))
-    })?;
-    let pid = Pid::new(c.pid.clone())
-        .map_err(|e| CliError::bad(format!("session {}: {e}", path.display())))?;
-    let twin = crate::session::pipeline::finger_setup(&s);
-    let cases = match &args.cases {
-        None => Vec::new(),
-        Some(sel) => select_cases(&qualification_set(&twin), sel)
-            .map_err(|e| CliError::bad(format!("--cases {sel}: {e}")))?,
-    };
     if !(args.plant_timeout.is_finite() && args.plant_timeout > 0.0) {
         return Err(CliError::bad(format!(
             "--plant-timeout {}: give a positive number of seconds",
             args.plant_timeout
         )));
+    }
+    if let Some(sel) = &args.cases {
+        // Refuse a bad selector before any plant starts.
+        let set =
+            crate::sim::qualify::qualification_set(&crate::session::pipeline::finger_setup(&s));
+        crate::sim::qualify::select_cases(&set, sel)
+            .map_err(|e| CliError::bad(format!("--cases {sel}: {e}")))?;
     }
     let crate::external::PlantSource::Exec(cmd) = crate::external::PlantSource::parse(&args.plant)
         .map_err(|e| CliError::bad(format!("--plant {e}")))?
@@ -1012,33 +1004,28 @@ fn run_session_qualify(args: &Args, path: &Path) -> Result<(), CliError> {
         echo_stderr: !args.json,
         ..Default::default()
     };
-    let name = s
-        .verification
-        .adopted
-        .as_ref()
-        .map_or("the Tune step's controller".to_string(), |a| a.name.clone());
-    if !args.json {
+    let json_out = args.json;
+    if !json_out {
         eprintln!(
-            "qualifying {name} on `{}`: {} plant(s), two at a time",
-            cmd.line,
-            cases.len() + 1
+            "qualifying the session's controller on `{}`, two plants at a time",
+            cmd.line
         );
     }
-    let json_out = args.json;
-    let rows = crate::external::check::qualify_on_plants(
-        &cmd,
+    let check = crate::session::pipeline::qualify_on_plant(
+        &s,
+        &cmd.line,
         &opts,
-        &twin,
-        &pid,
-        &cases,
+        args.cases.as_deref(),
         &|k, n, case| {
             if !json_out {
                 eprintln!("  {k}/{n} done: {case}");
             }
         },
         &|| false,
-    );
-    let failed: Vec<String> = rows
+    )
+    .map_err(|e| CliError::bad(format!("session {}: {e}", path.display())))?;
+    let failed: Vec<String> = check
+        .rows
         .iter()
         .filter_map(|r| {
             r.plant
@@ -1047,21 +1034,21 @@ fn run_session_qualify(args: &Args, path: &Path) -> Result<(), CliError> {
                 .map(|e| format!("{}: {e}", r.case.name))
         })
         .collect();
-    if args.json {
+    if json_out {
         let doc = json!({
             "session": path.display().to_string(),
-            "controller": name,
-            "plant_command": cmd.line,
-            "plants": serde_json::to_value(&rows).map_err(CliError::internal)?,
-            "all_pass": rows.iter().all(crate::external::check::PlantQualification::passes),
-            "verdicts_agree": rows.iter().all(crate::external::check::PlantQualification::verdicts_agree),
+            "controller": check.controller,
+            "plant_command": check.command,
+            "plants": serde_json::to_value(&check.rows).map_err(CliError::internal)?,
+            "all_pass": check.all_pass(),
+            "verdicts_agree": check.rows.iter().all(crate::external::check::PlantQualification::verdicts_agree),
         });
         println!(
             "{}",
             serde_json::to_string_pretty(&doc).map_err(CliError::internal)?
         );
     } else {
-        print!("{}", qualification_table(&name, &cmd.line, &rows));
+        print!("{}", crate::external::check::qualification_table(&check));
     }
     if failed.is_empty() {
         Ok(())
@@ -1072,86 +1059,4 @@ fn run_session_qualify(args: &Args, path: &Path) -> Result<(), CliError> {
             failed.join("; ")
         )))
     }
-}
-
-/// The text table of a qualification on plant processes: per plant two lines (the plant
-/// process, then its simulated twin) with the ramp RMSE after the first flip, the hold's 2A,
-/// the three steps, the contact and the verdict.
-pub fn qualification_table(
-    name: &str,
-    command: &str,
-    rows: &[crate::external::check::PlantQualification],
-) -> String {
-    use crate::sim::qualify::PlantResult;
-    let step = |s: Option<crate::sim::metrics::StepCheck>| match s {
-        Some(s) if s.ok => "ok".to_string(),
-        Some(s) if s.diverged => "DIVERGES".to_string(),
-        Some(s) if s.saturated_fraction > 0.5 => "SAT".to_string(),
-        Some(_) => "FAILS".to_string(),
-        None => "—".to_string(),
-    };
-    let line = |who: &str, r: &Result<PlantResult, String>| -> String {
-        match r {
-            Err(e) => format!("  {who:<7} could not run: {e}"),
-            Ok(p) => {
-                let m = &p.thesis;
-                let two_a = m
-                    .hold
-                    .as_ref()
-                    .map_or("—".to_string(), |h| format!("{:.5}", h.line_ptp()));
-                let contact = p
-                    .contact
-                    .and_then(|c| c.max_error_after)
-                    .map_or("—".to_string(), |e| format!("{e:.5}"));
-                let verdict = if p.passes() {
-                    "passes".to_string()
-                } else {
-                    p.failures().join("; ")
-                };
-                format!(
-                    "  {who:<7} {:>9.5} {:>9} {:>6} {:>6} {:>6} {:>9}  {verdict}",
-                    m.after_first_flip.rmse,
-                    two_a,
-                    step(m.step),
-                    step(p.step_down),
-                    step(p.step_top),
-                    contact,
-                )
-            }
-        }
-    };
-    let mut out = format!(
-        "qualification of {name} on `{command}` (plant) beside the session's finger (twin)\n\
-         ramp RMSE after the first flip and hold 2A in cm; steps +0.25 from the rest, −0.25 from the rest, +0.25 from the ramp's top;\n\
-         contact: largest |mean error| from 2 s after it (≤ 0.005 cm to recover); SAT: a step failed with the input saturated\n\
-         the twin takes the plant's declared input range when the finger sets none{}\n\
-         \n          rmse>flip   hold 2A  +rest  −rest   +top   contact  verdict\n",
-        rows.iter()
-            .find_map(|r| r.input_range)
-            .map_or(String::new(), |(lo, hi)| format!(
-                " (declared: [{lo}, {hi}])"
-            ))
-    );
-    for r in rows {
-        let _ = writeln!(
-            out,
-            "{}{}",
-            r.case.name,
-            if r.verdicts_agree() {
-                ""
-            } else {
-                "  (the verdicts differ)"
-            }
-        );
-        let _ = writeln!(out, "{}", line("plant", &r.plant));
-        let _ = writeln!(out, "{}", line("twin", &r.twin));
-    }
-    let pass = rows.iter().filter(|r| r.passes()).count();
-    let differ = rows.iter().filter(|r| !r.verdicts_agree()).count();
-    let _ = writeln!(
-        out,
-        "\n{pass} of {} plants pass on the plant process; the verdicts differ from the twin's on {differ}",
-        rows.len()
-    );
-    out
 }

@@ -364,3 +364,143 @@ pub fn qualify_on_plants(
     }
     out
 }
+
+/// A qualification on plant processes as a session keeps it
+/// (`verification.on_plant`): which controller, on which plant command, and every plant's
+/// results beside its twin's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlantCheck {
+    /// The controller qualified (the adopted candidate's name, or the Tune step's).
+    pub controller: String,
+    /// Its configuration (the check is stale once the session's controller differs).
+    pub config: crate::control::PidConfig,
+    /// The plant command (without the cases' `--set` words).
+    pub command: String,
+    /// The nominal plant first, then the cases.
+    pub rows: Vec<PlantQualification>,
+}
+
+impl PlantCheck {
+    /// Every plant ran and passed.
+    pub fn all_pass(&self) -> bool {
+        self.rows.iter().all(PlantQualification::passes)
+    }
+
+    /// "10 of 10 plants pass on the plant process; the verdicts differ from the twin's on 0".
+    pub fn summary(&self) -> String {
+        let pass = self.rows.iter().filter(|r| r.passes()).count();
+        let differ = self.rows.iter().filter(|r| !r.verdicts_agree()).count();
+        format!(
+            "{pass} of {} plants pass on the plant process; the verdicts differ from the twin's on {differ}",
+            self.rows.len()
+        )
+    }
+}
+
+/// Column heads of [`result_cells`].
+pub const RESULT_HEAD: [&str; 7] = [
+    "rmse>flip",
+    "hold 2A",
+    "+rest",
+    "−rest",
+    "+top",
+    "contact",
+    "verdict",
+];
+
+/// One plant's (or twin's) results as table cells, under [`RESULT_HEAD`]: the ramp RMSE after
+/// the first flip and the hold's 2A (cm, 5 decimals), the steps +0.25 cm from the rest,
+/// −0.25 cm from the rest and +0.25 cm from the ramp's top (`ok`, `DIVERGES`, `SAT`: failed
+/// with the input saturated, `FAILS`, `—`: not run), the contact's largest |mean error| from
+/// 2 s after it (cm), the verdict ("passes" or the failures); an error fills the verdict.
+pub fn result_cells(r: &Result<PlantResult, String>) -> [String; 7] {
+    let step = |s: Option<crate::sim::metrics::StepCheck>| match s {
+        Some(s) if s.ok => "ok".to_string(),
+        Some(s) if s.diverged => "DIVERGES".to_string(),
+        Some(s) if s.saturated_fraction > 0.5 => "SAT".to_string(),
+        Some(_) => "FAILS".to_string(),
+        None => "—".to_string(),
+    };
+    match r {
+        Err(e) => {
+            let d = || "—".to_string();
+            [d(), d(), d(), d(), d(), d(), format!("could not run: {e}")]
+        }
+        Ok(p) => {
+            let m = &p.thesis;
+            [
+                format!("{:.5}", m.after_first_flip.rmse),
+                m.hold
+                    .as_ref()
+                    .map_or("—".to_string(), |h| format!("{:.5}", h.line_ptp())),
+                step(m.step),
+                step(p.step_down),
+                step(p.step_top),
+                p.contact
+                    .and_then(|c| c.max_error_after)
+                    .map_or("—".to_string(), |e| format!("{e:.5}")),
+                if p.passes() {
+                    "passes".to_string()
+                } else {
+                    p.failures().join("; ")
+                },
+            ]
+        }
+    }
+}
+
+/// The text table of `check`: per plant two lines (the plant process, then its simulated
+/// twin) of [`result_cells`], the plants whose verdicts differ marked, and the summary.
+pub fn qualification_table(check: &PlantCheck) -> String {
+    use std::fmt::Write as _;
+    let line = |who: &str, r: &Result<PlantResult, String>| -> String {
+        let c = result_cells(r);
+        if r.is_err() {
+            return format!("  {who:<7} {}", c[6]);
+        }
+        format!(
+            "  {who:<7} {:>9} {:>9} {:>6} {:>6} {:>6} {:>9}  {}",
+            c[0], c[1], c[2], c[3], c[4], c[5], c[6]
+        )
+    };
+    let declared = check
+        .rows
+        .iter()
+        .find_map(|r| r.input_range)
+        .map_or(String::new(), |(lo, hi)| {
+            format!(" (declared: [{lo}, {hi}])")
+        });
+    let mut out = format!(
+        "qualification of {} on `{}` (plant) beside the session's finger (twin)\n\
+         ramp RMSE after the first flip and hold 2A in cm; steps +0.25 from the rest, −0.25 from the rest, +0.25 from the ramp's top;\n\
+         contact: largest |mean error| from 2 s after it (≤ 0.005 cm to recover); SAT: a step failed with the input saturated\n\
+         the twin takes the plant's declared input range when the finger sets none{declared}\n\n\
+         {:<9} {:>9} {:>9} {:>6} {:>6} {:>6} {:>9}  {}\n",
+        check.controller,
+        check.command,
+        "",
+        RESULT_HEAD[0],
+        RESULT_HEAD[1],
+        RESULT_HEAD[2],
+        RESULT_HEAD[3],
+        RESULT_HEAD[4],
+        RESULT_HEAD[5],
+        RESULT_HEAD[6],
+    );
+    for r in &check.rows {
+        let _ = writeln!(
+            out,
+            "{}{}",
+            r.case.name,
+            if r.verdicts_agree() {
+                ""
+            } else {
+                "  (the verdicts differ)"
+            }
+        );
+        let _ = writeln!(out, "{}", line("plant", &r.plant));
+        let _ = writeln!(out, "{}", line("twin", &r.twin));
+    }
+    let _ = writeln!(out, "\n{}", check.summary());
+    out
+}

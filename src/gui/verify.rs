@@ -77,6 +77,17 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
         ),
     };
     ui.label(v.count_line());
+    if let Some(c) = &ss.verification.on_plant {
+        ui.label(
+            RichText::new(format!("on the external plant: {}", c.summary())).color(
+                if c.all_pass() {
+                    color::OUTPUT
+                } else {
+                    color::THIRD
+                },
+            ),
+        );
+    }
     let verified = ss.verification.adopted.as_ref().is_some_and(|a| a.verified);
     ui.label(
         RichText::new(app.adoption_line())

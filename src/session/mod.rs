@@ -387,6 +387,11 @@ pub struct VerificationStep {
     /// The controller the session carries from it (`None`: not adopted yet; the controller
     /// is then the Tune step's own).
     pub adopted: Option<Adoption>,
+    /// The session's controller qualified on an external plant
+    /// (`session::pipeline::qualify_on_plant`); cleared when the table, the adoption or the
+    /// controller changes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub on_plant: Option<crate::external::check::PlantCheck>,
 }
 
 /// Settings of the closed-loop check on the finger (the thesis scenario: ramp 0.1 cm/s

@@ -414,6 +414,8 @@ pub fn verify(s: &mut Session) -> Result<(), StepError> {
 /// NOT VERIFIED.
 pub fn adopt(s: &mut Session, choice: Option<usize>) -> Result<(), StepError> {
     let f = failed("verification");
+    // A check on an external plant was of the controller adopted before.
+    s.verification.on_plant = None;
     let v = s.verification.result.as_ref().ok_or(StepError::Missing {
         step: "verification",
         missing: "the candidate table (run the verification)",
@@ -627,4 +629,54 @@ pub fn check_reproducible(s: &Session) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+/// The session's controller through the robust qualification's runs on the plant process
+/// `command` and, with `cases` (a [`crate::sim::qualify::select_cases`] selector: `all` or a
+/// list), on each plant case, beside the session's finger (`external::qualify_on_plants`);
+/// the one implementation behind `softpid simulate --qualify` and the app's Verify step.
+/// The figures are stored finite. `done(k, n, case)` as each plant finishes.
+pub fn qualify_on_plant(
+    s: &Session,
+    command: &str,
+    opts: &crate::external::ExternalOptions,
+    cases: Option<&str>,
+    done: &(dyn Fn(usize, usize, &str) + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<crate::external::check::PlantCheck, StepError> {
+    use crate::sim::qualify::{qualification_set, select_cases};
+    let f = failed("qualification on the plant");
+    let c = s.controller.result.as_ref().ok_or(StepError::Missing {
+        step: "qualification on the plant",
+        missing: "a tuned controller",
+    })?;
+    let pid = Pid::new(c.pid.clone()).map_err(|e| f(e.to_string()))?;
+    let twin = finger_setup(s);
+    let cases = match cases {
+        None => Vec::new(),
+        Some(sel) => select_cases(&qualification_set(&twin), sel)
+            .map_err(|e| f(format!("cases `{sel}`: {e}")))?,
+    };
+    let cmd = crate::external::PlantCommand::parse(command).map_err(&f)?;
+    let mut rows =
+        crate::external::check::qualify_on_plants(&cmd, opts, &twin, &pid, &cases, done, cancelled);
+    if cancelled() {
+        return Err(f("cancelled".into()));
+    }
+    for r in &mut rows {
+        for p in [&mut r.plant, &mut r.twin].into_iter().flatten() {
+            finite::sanitise_metrics(&mut p.thesis);
+        }
+    }
+    let controller = s
+        .verification
+        .adopted
+        .as_ref()
+        .map_or("the Tune step's controller".to_string(), |a| a.name.clone());
+    Ok(crate::external::check::PlantCheck {
+        controller,
+        config: c.pid.clone(),
+        command: cmd.line,
+        rows,
+    })
 }

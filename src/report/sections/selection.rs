@@ -119,6 +119,61 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) {
     if !v.skipped.is_empty() {
         p(b, format!("Designs not made: {}.", v.skipped.join("; ")));
     }
+    on_plant_table(s, b);
+}
+
+/// The session's controller qualified on an external plant (`verification.on_plant`): per
+/// plant one row on the plant process and one on its simulated twin, as the CLI prints them.
+fn on_plant_table(s: &Session, b: &mut Vec<Block>) {
+    use crate::external::check::{RESULT_HEAD, result_cells};
+    let Some(c) = &s.verification.on_plant else {
+        return;
+    };
+    crate::report::document::h3(b, "On the external plant");
+    let range = c
+        .rows
+        .iter()
+        .find_map(|r| r.input_range)
+        .map_or(String::new(), |(lo, hi)| {
+            format!(" The plant declares the input range [{lo}, {hi}]; the twin clamps to it too when the finger sets none.")
+        });
+    p(
+        b,
+        format!(
+            "{} ran the same three runs on the plant process `{}` (each plant case restarts it with the case's finger overrides as `--set KEY=VALUE`), beside the same runs on the session's finger (the twin); the contact's force is sized on the twin. {}.{range}",
+            c.controller,
+            c.command,
+            c.summary()
+        ),
+    );
+    let mut head = vec!["plant", "run on"];
+    head.extend(RESULT_HEAD);
+    let mut rows = Vec::new();
+    for r in &c.rows {
+        for (who, res) in [("plant", &r.plant), ("twin", &r.twin)] {
+            let mut row = vec![
+                if who == "plant" {
+                    if r.verdicts_agree() {
+                        r.case.name.clone()
+                    } else {
+                        format!("{} (the verdicts differ)", r.case.name)
+                    }
+                } else {
+                    String::new()
+                },
+                who.to_string(),
+            ];
+            row.extend(result_cells(res));
+            rows.push(row);
+        }
+    }
+    table(
+        b,
+        "The adopted controller on the external plant and on its twin (cm; +rest, −rest, +top: the steps +0.25 cm and −0.25 cm from the rest and +0.25 cm from the ramp's top; contact: largest |mean error| from 2 s after it)",
+        &head,
+        rows,
+        None,
+    );
 }
 
 /// The robust qualification per plant case: one row per candidate that ran the cases, the

@@ -62,6 +62,17 @@ fn summary(app: &App) -> Vec<Line<'static>> {
                         .bold(),
                 ),
             }
+            if let Some(c) = &app.session.verification.on_plant {
+                info.push(
+                    Line::from(format!("on the external plant: {}", c.summary())).fg(
+                        if c.all_pass() {
+                            Color::Green
+                        } else {
+                            Color::Yellow
+                        },
+                    ),
+                );
+            }
             info.push(Line::from(format!(
                 "{}{}",
                 v.count_line(),
