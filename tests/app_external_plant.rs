@@ -207,7 +207,7 @@ fn verify_qualifies_the_adopted_controller_on_the_external_plant_beside_its_twin
     assert!(
         a.status
             .text
-            .contains("on the external plant: 10 of 10 plants pass on the plant process; the verdicts differ from the twin's on 0"),
+            .contains("on the external plant: 10 of 10 plants pass on the plant; the twin's verdict differs on 0"),
         "{:?}",
         a.status
     );
@@ -221,7 +221,7 @@ fn verify_qualifies_the_adopted_controller_on_the_external_plant_beside_its_twin
         md.contains("### On the external plant"),
         "the report's section"
     );
-    assert!(md.contains("10 of 10 plants pass on the plant process"));
+    assert!(md.contains("10 of 10 plants pass on the plant;"));
     assert!(md.contains("u₀ = 35"));
     // Adopting another row drops it: it was about the controller adopted before.
     let other = a

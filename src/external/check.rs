@@ -386,12 +386,12 @@ impl PlantCheck {
         self.rows.iter().all(PlantQualification::passes)
     }
 
-    /// "10 of 10 plants pass on the plant process; the verdicts differ from the twin's on 0".
+    /// "10 of 10 plants pass on the plant; the twin's verdict differs on 0".
     pub fn summary(&self) -> String {
         let pass = self.rows.iter().filter(|r| r.passes()).count();
         let differ = self.rows.iter().filter(|r| !r.verdicts_agree()).count();
         format!(
-            "{pass} of {} plants pass on the plant process; the verdicts differ from the twin's on {differ}",
+            "{pass} of {} plants pass on the plant; the twin's verdict differs on {differ}",
             self.rows.len()
         )
     }

@@ -101,7 +101,7 @@ fn verify_areas(content: Rect, aside: Rect, app: &App) -> VerifyAreas {
     // The summary above the table when it does not fit beside the fields, where there is
     // room for both: as many rows as it wraps to.
     let info_h = if !summary_beside(aside, app) && content.height >= 16 {
-        (wrapped_rows(&summary(app), content.width.saturating_sub(2)) + 2).min(6)
+        (wrapped_rows(&summary(app), content.width.saturating_sub(2)) + 2).min(7)
     } else {
         0
     };
