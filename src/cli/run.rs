@@ -19,7 +19,7 @@ use std::time::Instant;
 use serde_json::{Value, json};
 
 use super::CliError;
-use super::simulate::{finger_def, gains_json, metrics_json, num, table_header, table_row};
+use super::simulate::{finger_def, gains_json, metrics_json, num};
 use crate::session::pipeline;
 use crate::session::{AdoptionKind, Session};
 
@@ -225,7 +225,14 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
     println!(
         "candidates on the finger: thesis ramp (0.1 cm/s, flips every 5 s, 30 s), 10 s hold, 0.25 cm step\n"
     );
-    let header = table_header();
+    let w = v
+        .candidates
+        .iter()
+        .map(|c| c.candidate.name.chars().count() + 1)
+        .max()
+        .unwrap_or(0)
+        .max(super::simulate::NAME_WIDTH);
+    let header = super::simulate::table_header_width(w);
     let (names, rule) = header.split_once('\n').unwrap_or((&header, ""));
     println!("{names}  {:>9}\n{rule}{}", "worst", "-".repeat(11));
     for (i, c) in v.candidates.iter().enumerate() {
@@ -243,7 +250,7 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
             .map_or("—".to_string(), |r| format!("{:.5}", r.worst_rmse));
         println!(
             "{}  {worst:>9}{why}",
-            table_row(&format!("{mark}{}", c.candidate.name), &c.metrics)
+            super::simulate::table_row_width(&format!("{mark}{}", c.candidate.name), &c.metrics, w)
         );
     }
     println!("\n{}", super::simulate::robust_table(&v.candidates));

@@ -254,11 +254,19 @@ fn trace_csv(t: &Trace, base: Option<&Trace>) -> String {
     s
 }
 
+/// Width of the name column of [`table_row`] and [`table_header`].
+pub const NAME_WIDTH: usize = 38;
+
 /// One line of the text table for a run.
 pub fn table_row(name: &str, m: &RunMetrics) -> String {
+    table_row_width(name, m, NAME_WIDTH)
+}
+
+/// [`table_row`] with a name column `w` characters wide.
+pub fn table_row_width(name: &str, m: &RunMetrics, w: usize) -> String {
     let f = |x: Option<f64>| x.map_or("—".to_string(), |v| format!("{v:.5}"));
     format!(
-        "{name:<38} {:>7} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8} {:>6}",
+        "{name:<w$} {:>7} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8} {:>6}",
         if m.stable { "yes" } else { "NO" },
         f(Some(m.main.rmse)),
         f(Some(m.after_first_flip.rmse)),
@@ -297,10 +305,16 @@ pub fn robust_table(cands: &[crate::sim::CandidateResult]) -> String {
     else {
         return "robust qualification: no candidate passed the nominal finger".into();
     };
+    let w = rows
+        .iter()
+        .map(|(c, _)| c.candidate.name.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(NAME_WIDTH);
     let mut s = String::from(
         "robust qualification (ramp RMSE after the first flip, cm; FAIL: a check fails there; —: not run)\n",
     );
-    let _ = write!(s, "{:<38} {:>10}", "controller", "nominal");
+    let _ = write!(s, "{:<w$} {:>10}", "controller", "nominal");
     for c in &cases {
         let _ = write!(s, " {:>10}", case_header(c));
     }
@@ -314,8 +328,8 @@ pub fn robust_table(cands: &[crate::sim::CandidateResult]) -> String {
         let nominal_pass = r.nominal.as_ref().is_some_and(|n| n.passes());
         let _ = write!(
             s,
-            "{:<38} {:>10}",
-            c.candidate.name.chars().take(38).collect::<String>(),
+            "{:<w$} {:>10}",
+            c.candidate.name,
             cell(nominal_pass, Some(c.metrics.after_first_flip.rmse))
         );
         for i in 0..cases.len() {
@@ -340,8 +354,13 @@ pub fn robust_table(cands: &[crate::sim::CandidateResult]) -> String {
 
 /// The header of [`table_row`].
 pub fn table_header() -> String {
+    table_header_width(NAME_WIDTH)
+}
+
+/// [`table_header`] over a name column `w` characters wide.
+pub fn table_header_width(w: usize) -> String {
     format!(
-        "{:<38} {:>7} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8} {:>6}\n{}",
+        "{:<w$} {:>7} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8} {:>6}\n{}",
         "controller",
         "stable",
         "rmse",
@@ -351,7 +370,7 @@ pub fn table_header() -> String {
         "hold Hz",
         "hunting",
         "step",
-        "-".repeat(112)
+        "-".repeat(w + 74)
     )
 }
 
