@@ -568,3 +568,84 @@ fn qualify_flags_are_checked_before_any_plant_starts() {
         "{e}"
     );
 }
+
+#[test]
+fn run_with_the_served_finger_as_plant_recommends_the_finger_runs_controller_and_qualifies_it_there()
+ {
+    let dir = tempfile::tempdir().unwrap();
+    let plant = format!("exec:{BIN} plant --range=-1000,1000");
+    let (o, _) = softpid(
+        &[
+            "run",
+            "--plant",
+            &plant,
+            "--cases",
+            "u0-20",
+            "--session-out",
+            "s.json",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // The served finger is the built-in finger: the same data, so the same controller as the
+    // default run on the finger (the example session is that run).
+    let (example, _) =
+        softpid::session::store::load(&common::root().join("sessions/example.json")).unwrap();
+    let adopted = example.verification.adopted.as_ref().unwrap();
+    assert_eq!(
+        doc["adopted"]["name"],
+        adopted.name.as_str(),
+        "{}",
+        doc["adopted"]
+    );
+    let on = &doc["on_plant"];
+    assert_eq!(on["all_pass"], true, "{on}");
+    assert_eq!(
+        on["plants"].as_array().unwrap().len(),
+        2,
+        "nominal and u₀ = 20"
+    );
+    let (s, _) = softpid::session::store::load(&dir.path().join("s.json")).unwrap();
+    assert_eq!(
+        s.controller.result.as_ref().unwrap().pid,
+        example.controller.result.as_ref().unwrap().pid
+    );
+    assert!(matches!(
+        s.experiment.source,
+        softpid::session::DataSource::External { .. }
+    ));
+    assert_eq!(
+        s.experiment.dataset.as_ref().unwrap().y,
+        example.experiment.dataset.as_ref().unwrap().y
+    );
+    assert_eq!(s.finger.plant.as_deref(), Some(&plant["exec:".len()..]));
+    let check = s.verification.on_plant.as_ref().unwrap();
+    assert_eq!(check.controller, adopted.name);
+    assert!(check.all_pass());
+}
+
+#[test]
+fn run_refuses_a_plant_that_is_not_exec_and_a_bad_case_before_anything_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let (o, t) = softpid(&["run", "--plant", "finger"], dir.path());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("--plant finger: give exec:"),
+        "{}",
+        stderr(&o)
+    );
+    let plant = format!("exec:{BIN} plant");
+    let (o, _) = softpid(
+        &["run", "--plant", &plant, "--cases", "gravity"],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("no plant case matches `gravity`"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(t < Duration::from_secs(5), "refused at once");
+}

@@ -382,25 +382,23 @@ impl App {
             .unwrap_or_else(|| def.name.clone());
         if let Some(cmd) = self.session.finger.plant.clone() {
             self.spawn(JobKind::Experiment, 0, move |ctx| {
-                let mut plant = super::external_run::start(&cmd, design.ts, design.warmup_level)?;
-                plant.reset(None)?;
-                let name = plant.name().to_string();
-                let mut guarded = super::external_run::Cancellable {
-                    plant: &mut plant,
-                    cancelled: &|| ctx.cancelled(),
+                let opts = crate::external::ExternalOptions {
+                    step_timeout: super::external_run::STEP_TIMEOUT,
+                    echo_stderr: false,
+                    ..Default::default()
                 };
-                let run = crate::experiment::run_design_with_progress(
-                    &mut guarded,
+                let run = crate::session::pipeline::experiment_on_plant(
                     &design,
-                    Some(&name),
+                    &cmd,
+                    &opts,
+                    &|| ctx.cancelled(),
                     &mut |done, total| {
                         ctx.progress(
                             done as f64 / total.max(1) as f64,
-                            format!("{done}/{total} samples on {name}"),
+                            format!("{done}/{total} samples on the plant"),
                         );
                     },
-                );
-                plant.close();
+                )?;
                 match run {
                     Ok(d) => Ok(JobOutput::Dataset(d)),
                     // What was recorded is kept, marked partial (the status line says why).

@@ -2,7 +2,7 @@
 //! plant process is started inside the job, off the UI thread, and every sample is a bounded
 //! round trip, so the job streams and cancels like one on the simulated finger.
 //!
-//! [`Cancellable`] turns a cancel into a plant failure at the next sample: the experiment
+//! [`Cancellable`] (`crate::external::Cancellable`) turns a cancel into a plant failure at the next sample: the experiment
 //! keeps the rows recorded so far (a dataset marked partial), the loop ends `Failed`, and the
 //! plant process is closed with its safe input when the job drops it.
 
@@ -10,7 +10,6 @@ use std::time::Duration;
 
 use super::AppError;
 use crate::external::{ExternalOptions, PlantCommand, ProcessPlant};
-use crate::plant::{Plant, PlantError};
 
 /// Longest wait for each reply of an external plant in the app's jobs.
 pub const STEP_TIMEOUT: Duration = Duration::from_secs(5);
@@ -28,34 +27,7 @@ pub fn start(cmd: &str, ts: f64, safe: f64) -> Result<ProcessPlant, AppError> {
     Ok(ProcessPlant::start_for(&cmd, &opts, ts, safe)?)
 }
 
-/// A plant whose next step fails once `cancelled` says so.
-pub struct Cancellable<'a, P: Plant + ?Sized> {
-    /// The plant.
-    pub plant: &'a mut P,
-    /// Whether the job was cancelled.
-    pub cancelled: &'a dyn Fn() -> bool,
-}
-
-impl<P: Plant + ?Sized> Plant for Cancellable<'_, P> {
-    fn channel_names(&self) -> Vec<String> {
-        self.plant.channel_names()
-    }
-    fn measure(&mut self, channels: &mut Vec<f64>) -> f64 {
-        self.plant.measure(channels)
-    }
-    fn advance(&mut self, u: f64, ts: f64) -> Result<(), PlantError> {
-        if (self.cancelled)() {
-            return Err(PlantError::External("cancelled by the user".to_string()));
-        }
-        self.plant.advance(u, ts)
-    }
-    fn time(&self) -> f64 {
-        self.plant.time()
-    }
-    fn provenance(&self) -> Option<String> {
-        self.plant.provenance()
-    }
-}
+pub use crate::external::Cancellable;
 
 /// The joint angles among a plant's channels (`q1` … `qN`), for drawing the chain.
 pub fn joint_angles(names: &[String], values: &[f64]) -> Vec<f64> {

@@ -11,6 +11,12 @@
 //! its C file (`--report`) are all the same session, so they carry the same controller.
 //! In `--json` the top-level `metrics` are the recommended controller's (`null` when none
 //! qualifies), `baseline` is the plain ARX + ZN-PI controller, `candidates` lists all of them.
+//!
+//! With `--plant exec:"CMD"` the experiment runs on that plant process
+//! ([`pipeline::experiment_on_plant`], as the app's Experiment job does); the models, the
+//! candidates and the verification are as ever on the finger of `--finger` (the twin), and the
+//! adopted controller is then qualified on the plant itself ([`pipeline::qualify_on_plant`]:
+//! the nominal plant, and the plant cases of `--cases`), stored as `verification.on_plant`.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -45,6 +51,18 @@ pub struct Args {
     /// RMSE over the finger and its plant cases; about 10 s more) and qualify the result.
     #[arg(long)]
     pub tune_on_plant: bool,
+    /// Run the experiment on this plant process (`exec:"COMMAND ARGS"`, the plant protocol of
+    /// docs/architecture.md §3.11) and qualify the adopted controller on it; the verification
+    /// runs on `--finger` as its twin.
+    #[arg(long, value_name = "exec:CMD")]
+    pub plant: Option<String>,
+    /// Longest wait for each reply of the plant, s.
+    #[arg(long, value_name = "S", default_value_t = 5.0, requires = "plant")]
+    pub plant_timeout: f64,
+    /// With --plant: also qualify on the plant cases (`all` or a list such as
+    /// `friction-2,u0-20`; the plant command restarted per case with `--set KEY=VALUE`).
+    #[arg(long, value_name = "all|CASES", requires = "plant")]
+    pub cases: Option<String>,
 }
 
 /// Run the subcommand.
@@ -59,6 +77,38 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .as_ref()
         .map(|p| p.display().to_string())
         .or(s.finger.source);
+    let plant = match &args.plant {
+        None => None,
+        Some(spec) => {
+            let crate::external::PlantSource::Exec(cmd) = crate::external::PlantSource::parse(spec)
+                .map_err(|e| CliError::bad(format!("--plant {e}")))?
+            else {
+                return Err(CliError::bad(format!(
+                    "--plant {spec}: give exec:\"COMMAND ARGS\" (without --plant the experiment runs on the finger)"
+                )));
+            };
+            if !(args.plant_timeout.is_finite() && args.plant_timeout > 0.0) {
+                return Err(CliError::bad(format!(
+                    "--plant-timeout {}: give a positive number of seconds",
+                    args.plant_timeout
+                )));
+            }
+            if let Some(sel) = &args.cases {
+                let set = crate::sim::qualify::qualification_set(&pipeline::finger_setup(&s));
+                crate::sim::qualify::select_cases(&set, sel)
+                    .map_err(|e| CliError::bad(format!("--cases {sel}: {e}")))?;
+            }
+            s.finger.plant = Some(cmd.line.clone());
+            Some((
+                cmd.line,
+                crate::external::ExternalOptions {
+                    step_timeout: std::time::Duration::from_secs_f64(args.plant_timeout),
+                    echo_stderr: !args.json,
+                    ..Default::default()
+                },
+            ))
+        }
+    };
     super::plausibility::session(&s, &crate::session::plausibility::pipeline(&s));
     let mut timings: Vec<(String, f64)> = Vec::new();
     let mut lap = |name: &str,
@@ -73,7 +123,26 @@ pub fn run(args: Args) -> Result<(), CliError> {
         timings.push((name.to_string(), t0.elapsed().as_secs_f64()));
         Ok(())
     };
-    lap("experiment", &mut s, &pipeline::run_experiment)?;
+    match &plant {
+        None => lap("experiment", &mut s, &pipeline::run_experiment)?,
+        Some((cmd, opts)) => lap("experiment on the plant", &mut s, &|s: &mut Session| {
+            let design = s.experiment.design.clone();
+            let run = pipeline::experiment_on_plant(&design, cmd, opts, &|| false, &mut |_, _| {})
+                .map_err(|e| pipeline::StepError::Failed {
+                    step: "experiment",
+                    msg: e.to_string(),
+                })?;
+            let d = run.map_err(|e| pipeline::StepError::Failed {
+                step: "experiment",
+                msg: e.to_string(),
+            })?;
+            s.experiment.source = crate::session::DataSource::External {
+                plant: d.meta.plant.clone().unwrap_or_else(|| cmd.clone()),
+            };
+            s.experiment.dataset = Some(d);
+            Ok(())
+        })?,
+    }
     lap("identification", &mut s, &pipeline::identify)?;
     lap("design", &mut s, &pipeline::tune)?;
     lap("verification", &mut s, &|s: &mut Session| {
@@ -91,6 +160,28 @@ pub fn run(args: Args) -> Result<(), CliError> {
         pipeline::adopt(s, None)
     })?;
     lap("simulation", &mut s, &pipeline::simulate)?;
+    if let Some((cmd, opts)) = &plant {
+        lap("qualification on the plant", &mut s, &|s: &mut Session| {
+            if !s.verification.adopted.as_ref().is_some_and(|a| a.verified) {
+                // Only a controller verified on the twin goes to the plant.
+                return Ok(());
+            }
+            let check = pipeline::qualify_on_plant(
+                s,
+                cmd,
+                opts,
+                args.cases.as_deref(),
+                &|k, n, case| {
+                    if live {
+                        eprint!("\rqualification on the plant {k}/{n} ({case})          ");
+                    }
+                },
+                &|| false,
+            )?;
+            s.verification.on_plant = Some(check);
+            Ok(())
+        })?;
+    }
     if live {
         eprintln!();
     }
@@ -201,6 +292,13 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
                 "gains": gains_json(&t.config),
             })),
             "skipped": v.skipped,
+            "plant": s.finger.plant,
+            "on_plant": s.verification.on_plant.as_ref().map(|c| json!({
+                "controller": c.controller,
+                "summary": c.summary(),
+                "all_pass": c.all_pass(),
+                "plants": serde_json::to_value(&c.rows).unwrap_or(Value::Null),
+            })),
             "timings": timings.iter().map(|(k, v)| json!({"stage": k, "seconds": num(*v)})).collect::<Vec<_>>(),
         });
         let text = serde_json::to_string_pretty(&doc).map_err(CliError::internal)?;
@@ -299,6 +397,13 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
     }
     for sk in &v.skipped {
         println!("skipped: {sk}");
+    }
+    if let Some(c) = &s.verification.on_plant {
+        println!("\n{}", crate::external::check::qualification_table(c));
+    } else if let Some(p) = &s.finger.plant {
+        println!(
+            "\nnot qualified on the plant `{p}`: no controller verified on the finger to send there"
+        );
     }
     let total: f64 = timings.iter().map(|t| t.1).sum();
     println!(

@@ -680,3 +680,37 @@ pub fn qualify_on_plant(
         rows,
     })
 }
+
+/// The experiment `design` played on the plant process `command` (the Finger step's external
+/// plant, docs/architecture.md §3.11): started for the design's sample time (safe input: the
+/// warm-up level), reset to its initial state, every sample a bounded round trip, closed with
+/// its safe input. The one implementation behind the app's Experiment job on an external plant
+/// and `softpid run --plant`. The outer error: the plant could not start; the inner result is
+/// the run's (a plant that fails, or a cancel, keeps the rows recorded so far in
+/// `RunError::Plant { partial }`).
+pub fn experiment_on_plant(
+    design: &PrbsDesign,
+    command: &str,
+    opts: &crate::external::ExternalOptions,
+    cancelled: &dyn Fn() -> bool,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Result<Dataset, crate::experiment::RunError>, crate::external::ExternalError> {
+    let cmd = crate::external::PlantCommand::parse(command).map_err(|reason| {
+        crate::external::ExternalError::Spawn {
+            command: command.to_string(),
+            reason,
+        }
+    })?;
+    let mut plant =
+        crate::external::ProcessPlant::start_for(&cmd, opts, design.ts, design.warmup_level)?;
+    plant.reset(None)?;
+    let name = plant.name().to_string();
+    let mut guarded = crate::external::Cancellable {
+        plant: &mut plant,
+        cancelled,
+    };
+    let run =
+        crate::experiment::run_design_with_progress(&mut guarded, design, Some(&name), progress);
+    plant.close();
+    Ok(run)
+}
