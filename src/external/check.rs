@@ -216,8 +216,7 @@ impl QualifyPlant for ProcessQualify<'_> {
                     self.plant.name()
                 )));
             }
-            let base = self.twin.def.environment.tip_force;
-            opts.tip_force = Some((k, [base[0], base[1] + f]));
+            opts.tip_force = Some((k, crate::sim::qualify::contact_tip_force(self.twin, f)));
         }
         let ts = pid.config().ts;
         let mut cl = ClosedLoop::new(&mut *self.plant, pid.clone(), sc.samples(ts), opts)?;

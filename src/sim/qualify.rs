@@ -350,8 +350,7 @@ impl QualifyPlant for FingerSetup {
         sc.validate()?;
         let mut opts = self.loop_options(pid);
         if let Some((k, f)) = contact {
-            let base = self.def.environment.tip_force;
-            opts.tip_force = Some((k, [base[0], base[1] + f]));
+            opts.tip_force = Some((k, contact_tip_force(self, f)));
         }
         let trace = run_loop(
             self.at_rest()?,
@@ -365,6 +364,13 @@ impl QualifyPlant for FingerSetup {
     fn contact_force(&mut self) -> Result<f64, SimError> {
         contact_force(self)
     }
+}
+
+/// The total tip force during the contact: `setup`'s own (`environment.tip_force`) with the
+/// vertical part grown by `added` (the contact's force).
+pub fn contact_tip_force(setup: &FingerSetup, added: f64) -> [f64; 2] {
+    let base = setup.def.environment.tip_force;
+    [base[0], base[1] + added]
 }
 
 /// Run the three runs of the module header on `setup` (its finger at its u₀) with `pid`.
