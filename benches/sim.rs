@@ -70,7 +70,7 @@ fn benches(c: &mut Criterion) {
     let sc = setup.thesis_scenario().expect("scenario");
     let vars = grid_5x5(&setup);
     grp.bench_function("sweep_5x5_parallel", |b| {
-        b.iter(|| black_box(sweep(&setup, &pid, &sc, &vars, &|_, _| {}).expect("sweep")))
+        b.iter(|| black_box(sweep(&setup, &pid, &sc, &vars, &|_, _| {}, &|| false).expect("sweep")))
     });
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
@@ -78,7 +78,9 @@ fn benches(c: &mut Criterion) {
         .expect("pool");
     grp.bench_function("sweep_5x5_one_thread", |b| {
         b.iter(|| {
-            one.install(|| black_box(sweep(&setup, &pid, &sc, &vars, &|_, _| {}).expect("sweep")))
+            one.install(|| {
+                black_box(sweep(&setup, &pid, &sc, &vars, &|_, _| {}, &|| false).expect("sweep"))
+            })
         })
     });
     let models = CandidateModels {

@@ -201,9 +201,14 @@ fn sweep_rows_come_back_in_order_and_match_single_runs() {
     let vars = default_variations(&s);
     assert_eq!(vars.len(), 13);
     let progress = std::sync::Mutex::new(Vec::new());
-    let rows = sweep(&s, &pid, &sc, &vars, &|d, n| {
-        progress.lock().unwrap().push((d, n))
-    })
+    let rows = sweep(
+        &s,
+        &pid,
+        &sc,
+        &vars,
+        &|d, n| progress.lock().unwrap().push((d, n)),
+        &|| false,
+    )
     .unwrap();
     let mut p = progress.into_inner().unwrap();
     p.sort_unstable();
@@ -221,9 +226,42 @@ fn sweep_rows_come_back_in_order_and_match_single_runs() {
     let direct = s.simulate(&pid, &sc).unwrap().metrics;
     assert_eq!(rows[2].result.as_ref().unwrap(), &direct);
     // Twice the same sweep: bit-identical.
-    let again = sweep(&s, &pid, &sc, &vars[..4], &|_, _| {}).unwrap();
+    let again = sweep(&s, &pid, &sc, &vars[..4], &|_, _| {}, &|| false).unwrap();
     assert_eq!(&again[..], &rows[..4]);
     assert_eq!(grid_5x5(&s).len(), 25);
+}
+
+#[test]
+fn a_cancelled_sweep_stops_its_runs_and_says_cancelled() {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    let s = setup();
+    let pid = Pid::new(PidConfig::new(1.0, 1.0, 0.0, 0.01)).unwrap();
+    let sc = softpid::sim::Scenario::thesis(s.rest_delta_r().unwrap());
+    let vars = default_variations(&s);
+    // Cancelled from the start: no run gets past its first sample.
+    let r = sweep(&s, &pid, &sc, &vars, &|_, _| {}, &|| true);
+    assert!(matches!(r, Err(softpid::sim::SimError::Cancelled)), "{r:?}");
+    // Cancelled once the first variation is done: the sweep ends cancelled, the runs still in
+    // flight stop at their next sample instead of finishing their 50 s.
+    let stop = AtomicBool::new(false);
+    let finished = AtomicUsize::new(0);
+    let r = sweep(
+        &s,
+        &pid,
+        &sc,
+        &vars,
+        &|_, _| {
+            finished.fetch_add(1, Ordering::SeqCst);
+            stop.store(true, Ordering::SeqCst);
+        },
+        &|| stop.load(Ordering::SeqCst),
+    );
+    assert!(matches!(r, Err(softpid::sim::SimError::Cancelled)));
+    assert_eq!(
+        finished.load(Ordering::SeqCst),
+        vars.len(),
+        "every row reports"
+    );
 }
 
 #[test]
@@ -232,7 +270,7 @@ fn invalid_variation_is_reported_in_its_row() {
     let pid = Pid::new(PidConfig::new(1.0, 1.0, 0.0, 0.01)).unwrap();
     let sc = softpid::sim::Scenario::plain(softpid::sim::Reference::default_step(1.27, 0.01));
     let v = softpid::sim::Variation::new("bad", &[("joints.stiffness", "-1".to_string())]);
-    let rows = sweep(&s, &pid, &sc, &[v], &|_, _| {}).unwrap();
+    let rows = sweep(&s, &pid, &sc, &[v], &|_, _| {}, &|| false).unwrap();
     assert!(rows[0].result.is_err());
 }
 

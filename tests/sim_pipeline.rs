@@ -80,3 +80,27 @@ fn default_pipeline_on_the_somo_finger_meets_the_acceptance() {
     println!("baseline ramp error {measured} vs slope/(ki·g) {predicted}");
     assert!((measured - predicted).abs() / predicted < 0.02);
 }
+
+#[test]
+fn cancelled_extra_trials_and_baseline_stop_and_say_so() {
+    let mut s = Session::default_scenario();
+    pipeline::run_experiment(&mut s).unwrap();
+    s.identification.settings.trials = 3;
+    // Not cancelled: the session's dataset and two more trials.
+    let all = pipeline::trial_datasets_until(&s, &|| false).unwrap();
+    assert_eq!(all.len(), 3);
+    assert_eq!(
+        all,
+        pipeline::trial_datasets(&s).unwrap(),
+        "the same trials"
+    );
+    let e = pipeline::trial_datasets_until(&s, &|| true).unwrap_err();
+    assert!(e.to_string().contains("cancelled"), "{e}");
+    // The baseline's run stops at its first sample.
+    let setup = pipeline::finger_setup(&s);
+    let sc = softpid::sim::Scenario::thesis(setup.rest_delta_r().unwrap());
+    let e = pipeline::baseline_result_until(&s, &setup, &sc, &|| true).unwrap_err();
+    assert!(e.to_string().contains("cancelled"), "{e}");
+    let b = pipeline::baseline_result_until(&s, &setup, &sc, &|| false).unwrap();
+    assert_eq!(b, pipeline::baseline_result(&s, &setup, &sc).unwrap());
+}

@@ -167,7 +167,9 @@ impl App {
         let chosen = st.order;
         self.spawn(JobKind::Identify, 0, move |ctx| {
             ctx.progress(0.0, format!("{} trial(s)", st.trials.max(1)));
-            let trials = crate::session::pipeline::trial_datasets(&snapshot)?;
+            // A cancel stops the extra trials' experiments too, not only the UI.
+            let trials =
+                crate::session::pipeline::trial_datasets_until(&snapshot, &|| ctx.cancelled())?;
             let progress = |p: order_table::Progress| {
                 ctx.progress(
                     0.95 * p.done as f64 / p.total.max(1) as f64,

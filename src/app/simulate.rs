@@ -17,7 +17,7 @@ use std::time::Duration;
 use super::fields::{Bounds, Choice, FieldDef, FieldId, Number};
 use super::{App, AppError, JobKind, JobOutput, Level, Step};
 use crate::control::Pid;
-use crate::session::pipeline::{baseline_result, finger_setup};
+use crate::session::pipeline::{baseline_result_until, finger_setup};
 use crate::session::{BaselineResult, RobustnessRow, SimulationResult};
 use crate::sim::metrics::RunMetrics;
 use crate::sim::sweep::{SweepRow, default_variations, sweep};
@@ -396,9 +396,12 @@ impl App {
             let scenario = Scenario::thesis(rest);
             let ts = pid.config().ts;
             // The baseline first (a full run, ~50 ms), then the live run.
-            let baseline = baseline_result(&snapshot, &setup, &scenario)
+            let baseline = baseline_result_until(&snapshot, &setup, &scenario, &|| ctx.cancelled())
                 .map_err(|e| e.to_string())
                 .transpose();
+            if ctx.cancelled() {
+                return Err(AppError::Cancelled);
+            }
             if let Some(b) = &baseline {
                 ctx.partial(JobOutput::Sim(match b {
                     Ok(b) => SimOutput::Baseline(Box::new(b.clone())),
@@ -443,12 +446,20 @@ impl App {
         self.spawn(JobKind::Sweep, 0, move |ctx| {
             let scenario = Scenario::thesis(setup.rest_delta_r()?);
             let vars = default_variations(&setup);
-            let rows = sweep(&setup, &pid, &scenario, &vars, &|done, total| {
-                ctx.progress(
-                    done as f64 / total.max(1) as f64,
-                    format!("{done}/{total} variations"),
-                );
-            })?;
+            let rows = sweep(
+                &setup,
+                &pid,
+                &scenario,
+                &vars,
+                &|done, total| {
+                    ctx.progress(
+                        done as f64 / total.max(1) as f64,
+                        format!("{done}/{total} variations"),
+                    );
+                },
+                // A cancelled sweep stops its runs at the next sample, not only the UI.
+                &|| ctx.cancelled(),
+            )?;
             Ok(JobOutput::Sim(SimOutput::Sweep(rows)))
         });
     }

@@ -583,11 +583,18 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let sweep_rows: Option<Vec<SweepRow>> = if args.sweep {
         let vars = default_variations(&setup);
         let quiet = args.json;
-        let rows = sweep(&setup, &pid, &scenario, &vars, &|d, n| {
-            if !quiet {
-                eprint!("\rsweep {d}/{n}");
-            }
-        })?;
+        let rows = sweep(
+            &setup,
+            &pid,
+            &scenario,
+            &vars,
+            &|d, n| {
+                if !quiet {
+                    eprint!("\rsweep {d}/{n}");
+                }
+            },
+            &|| false,
+        )?;
         if !quiet {
             eprintln!();
         }

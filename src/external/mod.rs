@@ -20,36 +20,7 @@ pub use process::{ExternalError, ExternalOptions, PlantCommand, ProcessPlant};
 pub use protocol::{Hello, HostMsg, InputSpec, OutputSpec, PROTOCOL_VERSION, PlantMsg};
 pub use serve::{Fault, Served, serve};
 
-use crate::plant::{Plant, PlantError};
-
-/// A plant whose next step fails once `cancelled` says so.
-pub struct Cancellable<'a, P: Plant + ?Sized> {
-    /// The plant.
-    pub plant: &'a mut P,
-    /// Whether the job was cancelled.
-    pub cancelled: &'a dyn Fn() -> bool,
-}
-
-impl<P: Plant + ?Sized> Plant for Cancellable<'_, P> {
-    fn channel_names(&self) -> Vec<String> {
-        self.plant.channel_names()
-    }
-    fn measure(&mut self, channels: &mut Vec<f64>) -> f64 {
-        self.plant.measure(channels)
-    }
-    fn advance(&mut self, u: f64, ts: f64) -> Result<(), PlantError> {
-        if (self.cancelled)() {
-            return Err(PlantError::External("cancelled by the user".to_string()));
-        }
-        self.plant.advance(u, ts)
-    }
-    fn time(&self) -> f64 {
-        self.plant.time()
-    }
-    fn provenance(&self) -> Option<String> {
-        self.plant.provenance()
-    }
-}
+pub use crate::plant::Cancellable;
 
 /// Where a run's plant comes from: the built-in finger (simulated in process) or an external
 /// plant process.

@@ -75,6 +75,39 @@ impl<P: Plant + ?Sized> Plant for &mut P {
     }
 }
 
+/// A plant whose next step fails once `cancelled` says so ([`PlantError::External`]
+/// "cancelled by the user"): a job's cancel stops a loop or an experiment at the next sample.
+pub struct Cancellable<'a, P: Plant + ?Sized> {
+    /// The plant.
+    pub plant: &'a mut P,
+    /// Whether the job was cancelled.
+    pub cancelled: &'a dyn Fn() -> bool,
+}
+
+impl<P: Plant + ?Sized> Plant for Cancellable<'_, P> {
+    fn channel_names(&self) -> Vec<String> {
+        self.plant.channel_names()
+    }
+    fn measure(&mut self, channels: &mut Vec<f64>) -> f64 {
+        self.plant.measure(channels)
+    }
+    fn advance(&mut self, u: f64, ts: f64) -> Result<(), PlantError> {
+        if (self.cancelled)() {
+            return Err(PlantError::External("cancelled by the user".to_string()));
+        }
+        self.plant.advance(u, ts)
+    }
+    fn time(&self) -> f64 {
+        self.plant.time()
+    }
+    fn set_tip_force(&mut self, force: [f64; 2]) -> bool {
+        self.plant.set_tip_force(force)
+    }
+    fn provenance(&self) -> Option<String> {
+        self.plant.provenance()
+    }
+}
+
 pub mod chain;
 mod finger;
 pub mod friction;

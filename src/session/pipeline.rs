@@ -89,6 +89,15 @@ pub fn split_rows(
 /// The trial datasets of the order table: the session's dataset, then the design re-run
 /// with PRBS seeds + 1, + 2, … (generated random designs only).
 pub fn trial_datasets(s: &Session) -> Result<Vec<Dataset>, StepError> {
+    trial_datasets_until(s, &|| false)
+}
+
+/// [`trial_datasets`] whose experiments stop at their next sample once `cancelled` says so
+/// (the identification then fails "cancelled").
+pub fn trial_datasets_until(
+    s: &Session,
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<Vec<Dataset>, StepError> {
     let f = failed("identification");
     let ds = s.experiment.dataset.as_ref().ok_or(StepError::Missing {
         step: "identification",
@@ -119,10 +128,22 @@ pub fn trial_datasets(s: &Session) -> Result<Vec<Dataset>, StepError> {
             };
             let mut finger =
                 Finger::new(&s.finger.definition, &s.finger.sim).map_err(|e| f(e.to_string()))?;
-            run_design(&mut finger, &design, Some(&s.finger.definition.name))
-                .map_err(|e| f(e.to_string()))
+            let mut plant = crate::plant::Cancellable {
+                plant: &mut finger,
+                cancelled,
+            };
+            run_design(&mut plant, &design, Some(&s.finger.definition.name)).map_err(|e| {
+                f(if cancelled() {
+                    "cancelled".to_string()
+                } else {
+                    e.to_string()
+                })
+            })
         })
         .collect();
+    if cancelled() {
+        return Err(f("cancelled".into()));
+    }
     let mut out = vec![ds.clone()];
     for d in extra {
         out.push(d?);
@@ -292,6 +313,16 @@ pub fn baseline_result(
     setup: &FingerSetup,
     scenario: &Scenario,
 ) -> Result<Option<BaselineResult>, StepError> {
+    baseline_result_until(s, setup, scenario, &|| false)
+}
+
+/// [`baseline_result`] whose run stops at its next sample once `cancelled` says so.
+pub fn baseline_result_until(
+    s: &Session,
+    setup: &FingerSetup,
+    scenario: &Scenario,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<Option<BaselineResult>, StepError> {
     let f = failed("simulation");
     let Some((na, nb)) = s.simulation.settings.baseline_arx else {
         return Ok(None);
@@ -300,7 +331,7 @@ pub fn baseline_result(
     let cfg = baseline_config(&model, &format!("ARX({na},{nb})")).map_err(|e| f(e.to_string()))?;
     let bpid = Pid::new(cfg.clone()).map_err(|e| f(e.to_string()))?;
     let evaluation = setup
-        .simulate(&bpid, scenario)
+        .simulate_until(&bpid, scenario, cancelled)
         .map_err(|e| f(e.to_string()))?;
     Ok(Some(BaselineResult {
         model,
@@ -506,7 +537,7 @@ pub fn simulate(s: &mut Session) -> Result<(), StepError> {
     }
     let robustness = if s.simulation.settings.robustness {
         let vars = default_variations(&setup);
-        sweep(&setup, &pid, &scenario, &vars, &|_, _| {})
+        sweep(&setup, &pid, &scenario, &vars, &|_, _| {}, &|| false)
             .map_err(|e| f(e.to_string()))?
             .into_iter()
             .map(|row| {

@@ -156,6 +156,34 @@ impl FingerSetup {
         Ok(Evaluation { trace, metrics })
     }
 
+    /// [`FingerSetup::simulate`] that stops at the next sample once `cancelled` says so
+    /// ([`SimError::Cancelled`]).
+    pub fn simulate_until(
+        &self,
+        pid: &Pid,
+        scenario: &Scenario,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Result<Evaluation, SimError> {
+        scenario.validate()?;
+        let ts = pid.config().ts;
+        let mut finger = self.at_rest()?;
+        let plant = crate::plant::Cancellable {
+            plant: &mut finger,
+            cancelled,
+        };
+        let trace = run_loop(
+            plant,
+            pid.clone(),
+            scenario.samples(ts),
+            self.loop_options(pid),
+        )?;
+        if cancelled() {
+            return Err(SimError::Cancelled);
+        }
+        let metrics = run_metrics(&trace, scenario);
+        Ok(Evaluation { trace, metrics })
+    }
+
     /// The plant preview of `pid`: [`FingerSetup::simulate`] of [`preview_scenario`] from the
     /// rest ΔR at u₀ (the thesis ramp and the hold, no step), so its ramp RMSE after the first
     /// flip (cm) and its hold check are those of the plant verification's runs.

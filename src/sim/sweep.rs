@@ -116,13 +116,15 @@ pub fn grid_5x5(setup: &FingerSetup) -> Vec<Variation> {
 }
 
 /// Run `pid` on every variation of `setup` with `scenario` (built for the nominal finger's
-/// rest ΔR), in parallel; rows in the order of `variations`.
+/// rest ΔR), in parallel; rows in the order of `variations`. Once `cancelled` says so every
+/// run stops at its next sample and the sweep returns [`SimError::Cancelled`].
 pub fn sweep(
     setup: &FingerSetup,
     pid: &Pid,
     scenario: &Scenario,
     variations: &[Variation],
     progress: &(dyn Fn(usize, usize) + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<SweepRow>, SimError> {
     let nominal = setup.rest_delta_r()?;
     let total = variations.len();
@@ -133,7 +135,8 @@ pub fn sweep(
             let result = (|| -> Result<RunMetrics, SimError> {
                 let s = setup.with_overrides(&var.overrides)?;
                 let shift = s.rest_delta_r()? - nominal;
-                Ok(s.simulate(pid, &scenario.shifted(shift))?.metrics)
+                Ok(s.simulate_until(pid, &scenario.shifted(shift), cancelled)?
+                    .metrics)
             })()
             .map_err(|e| e.to_string());
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -144,5 +147,8 @@ pub fn sweep(
             }
         })
         .collect();
+    if cancelled() {
+        return Err(SimError::Cancelled);
+    }
     Ok(rows)
 }
