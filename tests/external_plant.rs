@@ -502,6 +502,20 @@ fn the_qualification_over_the_protocol_on_the_served_finger_equals_the_in_proces
             );
         }
         assert!(row.verdicts_agree());
+        // The contact's open-loop size, measured on the process and on the twin: equal
+        // (noise-free), near the 0.1 cm opening of the frictionless statics it is sized on.
+        let (moved, twin_moved) = (
+            row.contact_open_loop.unwrap(),
+            row.twin_contact_open_loop.unwrap(),
+        );
+        if !case.noisy {
+            assert_eq!(moved, twin_moved, "{}", case.name);
+        }
+        assert!(
+            (-0.12..-0.08).contains(&twin_moved),
+            "{}: {twin_moved}",
+            case.name
+        );
         // The contact ran on the process: it needs the tip force sent in the step.
         assert!(plant.contact.unwrap().force.abs() > 0.0, "{}", case.name);
     }

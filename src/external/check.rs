@@ -238,6 +238,66 @@ impl QualifyPlant for ProcessQualify<'_> {
     }
 }
 
+/// Time held at the rest input before the contact in [`open_loop_contact`] (s).
+pub const CALIBRATION_BEFORE: f64 = 1.0;
+/// Time held after the contact in [`open_loop_contact`] (s).
+pub const CALIBRATION_AFTER: f64 = 4.0;
+/// Averaging window of [`open_loop_contact`] (s).
+pub const CALIBRATION_MEAN: f64 = 0.5;
+
+/// How far the tip force `force` (total, [forward, up]) moves `plant` open-loop, cm (negative:
+/// it opens the finger): the plant, at rest at `u0`, held there for
+/// [`CALIBRATION_BEFORE`], then with the force for [`CALIBRATION_AFTER`]; the mean ΔR over
+/// the last [`CALIBRATION_MEAN`] minus the mean over the same window before the force. On the
+/// simulated finger's frictionless statics the contact moves it −0.1 cm
+/// (`sim::qualify::TIP_FORCE_OPEN_LOOP_CM`); dry friction and what is left of the transient
+/// after 4 s make the measured move differ (−0.105 cm on the default finger).
+pub fn open_loop_contact(
+    plant: &mut dyn crate::plant::Plant,
+    u0: f64,
+    ts: f64,
+    force: [f64; 2],
+) -> Result<f64, String> {
+    let before = (CALIBRATION_BEFORE / ts).round() as usize;
+    let after = (CALIBRATION_AFTER / ts).round() as usize;
+    let w = ((CALIBRATION_MEAN / ts).round() as usize).clamp(1, before.min(after));
+    let mut ch = Vec::new();
+    let mut y = Vec::with_capacity(before + after);
+    for k in 0..before + after {
+        if k == before && !plant.set_tip_force(force) {
+            return Err("the plant takes no tip force".into());
+        }
+        y.push(plant.measure(&mut ch));
+        plant.advance(u0, ts).map_err(|e| e.to_string())?;
+    }
+    let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
+    let d = mean(&y[y.len() - w..]) - mean(&y[before - w..before]);
+    if d.is_finite() {
+        Ok(d)
+    } else {
+        Err("the open-loop run did not stay finite".into())
+    }
+}
+
+/// [`open_loop_contact`] with the contact of `twin` on the plant process `p` (reset to rest at
+/// the twin's u₀ first) and on the twin; `None` where it could not be measured.
+fn contact_calibration(p: &mut ProcessPlant, twin: &FingerSetup) -> (Option<f64>, Option<f64>) {
+    let Ok(f) = crate::sim::qualify::contact_force(twin) else {
+        return (None, None);
+    };
+    let force = crate::sim::qualify::contact_tip_force(twin, f);
+    let ts = p.hello().ts;
+    let on_plant = p
+        .reset(Some(twin.u0))
+        .ok()
+        .and_then(|()| open_loop_contact(p, twin.u0, ts, force).ok());
+    let on_twin = twin
+        .at_rest()
+        .ok()
+        .and_then(|mut finger| open_loop_contact(&mut finger, twin.u0, ts, force).ok());
+    (on_plant, on_twin)
+}
+
 /// One plant of a qualification on plant processes, beside its simulated twin.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlantQualification {
@@ -249,6 +309,13 @@ pub struct PlantQualification {
     pub plant_name: Option<String>,
     /// The plant's declared input range, which the twin takes too when its finger sets none.
     pub input_range: Option<(f64, f64)>,
+    /// How far the contact's force moved the plant open-loop (cm, [`open_loop_contact`];
+    /// `None`: not measured).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact_open_loop: Option<f64>,
+    /// The same on the twin.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub twin_contact_open_loop: Option<f64>,
     /// The results on the plant process, or why they could not be had.
     pub plant: Result<PlantResult, String>,
     /// The same runs on the simulated twin.
@@ -327,6 +394,7 @@ pub fn qualify_on_plants(
                     .as_ref()
                     .map_err(Clone::clone)
                     .and_then(|s| run_plant(s, pid).map_err(|e| e.to_string()));
+                let mut contact_moves = (None, None);
                 let (plant_name, input_range, plant) = match (started, &twin_setup) {
                     (Err(e), _) => (None, None, Err(e)),
                     (Ok(_), Err(e)) => (None, None, Err(e.clone())),
@@ -343,6 +411,10 @@ pub fn qualify_on_plants(
                             pid,
                         )
                         .map_err(|e| e.to_string());
+                        // The contact's size on this plant and on its twin, open-loop.
+                        if p.hello().tip_force && !cancelled() {
+                            contact_moves = contact_calibration(&mut p, s);
+                        }
                         p.close();
                         (Some(p.describe()), range, r)
                     }
@@ -354,6 +426,8 @@ pub fn qualify_on_plants(
                     command: cmd.line,
                     plant_name,
                     input_range,
+                    contact_open_loop: contact_moves.0,
+                    twin_contact_open_loop: contact_moves.1,
                     plant,
                     twin: twin_result,
                 }
@@ -448,6 +522,15 @@ pub fn result_cells(r: &Result<PlantResult, String>) -> [String; 7] {
     }
 }
 
+/// "the contact moves it −0.0412 cm open-loop (twin −0.0398 cm)", when measured.
+pub fn contact_size(r: &PlantQualification) -> Option<String> {
+    let p = r.contact_open_loop?;
+    Some(match r.twin_contact_open_loop {
+        Some(t) => format!("the contact moves it {p:.4} cm open-loop (twin {t:.4} cm)"),
+        None => format!("the contact moves it {p:.4} cm open-loop"),
+    })
+}
+
 /// The text table of `check`: per plant two lines (the plant process, then its simulated
 /// twin) of [`result_cells`], the plants whose verdicts differ marked, and the summary.
 pub fn qualification_table(check: &PlantCheck) -> String {
@@ -499,6 +582,9 @@ pub fn qualification_table(check: &PlantCheck) -> String {
         );
         let _ = writeln!(out, "{}", line("plant", &r.plant));
         let _ = writeln!(out, "{}", line("twin", &r.twin));
+        if let Some(c) = contact_size(r) {
+            let _ = writeln!(out, "  {c}");
+        }
     }
     let _ = writeln!(out, "\n{}", check.summary());
     out

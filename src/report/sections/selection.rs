@@ -140,7 +140,7 @@ fn on_plant_table(s: &Session, b: &mut Vec<Block>) {
     p(
         b,
         format!(
-            "{} ran the same three runs on the plant process `{}` (each plant case restarts it with the case's finger overrides as `--set KEY=VALUE`), beside the same runs on the session's finger (the twin); the contact's force is sized on the twin. {}.{range}",
+            "{} ran the same three runs on the plant process `{}` (each plant case restarts it with the case's finger overrides as `--set KEY=VALUE`), beside the same runs on the session's finger (the twin); the contact's force is sized on the twin (0.1 cm open-loop on its frictionless statics; the last column is how far it moved each open-loop in 4 s). {}.{range}",
             c.controller,
             c.command,
             c.summary()
@@ -148,6 +148,7 @@ fn on_plant_table(s: &Session, b: &mut Vec<Block>) {
     );
     let mut head = vec!["plant", "run on"];
     head.extend(RESULT_HEAD);
+    head.push("contact open-loop (cm)");
     let mut rows = Vec::new();
     for r in &c.rows {
         for (who, res) in [("plant", &r.plant), ("twin", &r.twin)] {
@@ -164,6 +165,12 @@ fn on_plant_table(s: &Session, b: &mut Vec<Block>) {
                 who.to_string(),
             ];
             row.extend(result_cells(res));
+            let moved = if who == "plant" {
+                r.contact_open_loop
+            } else {
+                r.twin_contact_open_loop
+            };
+            row.push(moved.map_or("—".to_string(), |m| format!("{m:.4}")));
             rows.push(row);
         }
     }
