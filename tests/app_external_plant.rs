@@ -4,31 +4,16 @@
 //! recorded so far (marked partial); Esc cancels a live run on the plant at the next sample.
 #![allow(clippy::unwrap_used)]
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use common::{select, type_into};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use softpid::app::{Action, App, FieldId, Step};
 use softpid::session::{DataSource, Session};
 
 const BIN: &str = env!("CARGO_BIN_EXE_softpid");
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn select(a: &mut App, id: FieldId) {
-    let i = a.fields(a.step).iter().position(|f| f.id == id).unwrap();
-    a.apply(Action::Select(i));
-}
-
-fn type_into(a: &mut App, text: &str) {
-    let p = a.prompt.as_mut().unwrap();
-    p.set_text("");
-    for c in text.chars() {
-        a.apply(Action::Input(c));
-    }
-    a.apply(Action::Activate);
-}
 
 /// Choose the external plant `cmd` on the Finger step, as a user does: Enter on `plant`, then
 /// the command in the prompt.
@@ -47,8 +32,13 @@ fn choose_plant(a: &mut App, cmd: &str) {
 }
 
 fn example_app(dir: &Path) -> App {
-    let (s, _) = Session::load(root().join("sessions/example.json")).unwrap();
-    let mut a = App::with_session(s, None, root().join("assets/fingers"), dir.join("sessions"));
+    let (s, _) = Session::load(common::root().join("sessions/example.json")).unwrap();
+    let mut a = App::with_session(
+        s,
+        None,
+        common::root().join("assets/fingers"),
+        dir.join("sessions"),
+    );
     a.autosave_enabled = false;
     a
 }

@@ -7,6 +7,8 @@
 
 mod common;
 
+use common::{select, type_into};
+
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -26,12 +28,6 @@ fn model() -> Model {
     common::closedloop_model("armax2")
 }
 
-/// Select the field `id` of the current step.
-fn select(a: &mut App, id: FieldId) {
-    let i = a.fields(a.step).iter().position(|f| f.id == id).unwrap();
-    a.apply(Action::Select(i));
-}
-
 /// Run the experiment (of `duration` s after the warm-up, or the design's) and the order
 /// table of ARMAX orders 1..=`max_order` on one trial, waiting for both jobs.
 fn experiment_and_identify(a: &mut App, duration: Option<&str>, max_order: &str) {
@@ -48,15 +44,6 @@ fn experiment_and_identify(a: &mut App, duration: Option<&str>, max_order: &str)
     select(a, FieldId::RUN_IDENTIFY);
     a.apply(Action::Activate);
     assert!(a.wait_for_jobs(Duration::from_secs(120)));
-}
-
-fn type_into(a: &mut App, text: &str) {
-    let p = a.prompt.as_mut().unwrap();
-    p.set_text("");
-    for c in text.chars() {
-        a.apply(Action::Input(c));
-    }
-    a.apply(Action::Activate);
 }
 
 #[test]

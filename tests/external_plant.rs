@@ -53,6 +53,21 @@ fn softpid(args: &[&str], dir: &Path) -> (Output, Duration) {
     (o, start.elapsed())
 }
 
+/// `softpid simulate --session sessions/example.json --plant PLANT --qualify EXTRA…` in `dir`.
+fn qualify_example(plant: &str, extra: &[&str], dir: &Path) -> Output {
+    let session = common::root().join("sessions/example.json");
+    let mut args = vec![
+        "simulate",
+        "--session",
+        session.to_str().unwrap(),
+        "--plant",
+        plant,
+        "--qualify",
+    ];
+    args.extend_from_slice(extra);
+    softpid(&args, dir).0
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -405,22 +420,10 @@ fn the_example_sessions_controller_qualifies_on_pybullet_with_the_contact_and_ev
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let session = common::root().join("sessions/example.json");
     // PyBullet does not saturate; the step from the ramp's top needs u ≈ 42.5, above the
     // adapter's default declared range 0–40.
     let plant = format!("{} --range 0,60", pybullet_plant());
-    let (o, _) = softpid(
-        &[
-            "simulate",
-            "--session",
-            session.to_str().unwrap(),
-            "--plant",
-            &plant,
-            "--qualify",
-            "--json",
-        ],
-        dir.path(),
-    );
+    let o = qualify_example(&plant, &["--json"], dir.path());
     assert!(o.status.success(), "{}", stderr(&o));
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let nominal = &doc["plants"][0];
@@ -528,19 +531,7 @@ fn the_qualification_over_the_protocol_on_the_served_finger_equals_the_in_proces
 #[test]
 fn a_plant_without_a_tip_force_cannot_run_the_contact_and_says_so() {
     let dir = tempfile::tempdir().unwrap();
-    let session = common::root().join("sessions/example.json");
-    let plant = model_plant("");
-    let (o, _) = softpid(
-        &[
-            "simulate",
-            "--session",
-            session.to_str().unwrap(),
-            "--plant",
-            &plant,
-            "--qualify",
-        ],
-        dir.path(),
-    );
+    let o = qualify_example(&model_plant(""), &[], dir.path());
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(
@@ -559,20 +550,7 @@ fn qualify_flags_are_checked_before_any_plant_starts() {
     let (o, _) = softpid(&["simulate", "--session", s, "--qualify"], dir.path());
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--qualify runs the robust qualification on an external plant"));
-    let plant = model_plant("");
-    let (o, _) = softpid(
-        &[
-            "simulate",
-            "--session",
-            s,
-            "--plant",
-            &plant,
-            "--qualify",
-            "--cases",
-            "frictoin",
-        ],
-        dir.path(),
-    );
+    let o = qualify_example(&model_plant(""), &["--cases", "frictoin"], dir.path());
     assert_eq!(o.status.code(), Some(2));
     let e = stderr(&o);
     assert!(

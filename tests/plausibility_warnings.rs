@@ -9,6 +9,8 @@
 
 mod common;
 
+use common::select;
+
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -292,11 +294,6 @@ fn stiff_app(dir: &Path, session: Session) -> App {
         a.status
     );
     a
-}
-
-fn select(a: &mut App, id: FieldId) {
-    let i = a.fields(a.step).iter().position(|f| f.id == id).unwrap();
-    a.apply(Action::Select(i));
 }
 
 fn long_job_dialog(a: &App) -> Option<(JobKind, String)> {

@@ -7,6 +7,9 @@
 //! tui_snapshots`) and commit the `.snap` files.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::select;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -63,11 +66,6 @@ fn box_text(screen: &str, title: &str) -> String {
 /// Whitespace runs collapsed to one space.
 fn flat(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
-}
-
-fn select(a: &mut App, id: FieldId) {
-    let i = a.fields(a.step).iter().position(|f| f.id == id).unwrap();
-    a.apply(Action::Select(i));
 }
 
 /// The default scenario walked through Experiment, Identify (orders 1–4, 2 trials), Tune

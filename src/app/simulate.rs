@@ -332,22 +332,36 @@ fn simulate_external(
     stream(&mut cl, ctx, " on the external plant", |cl| {
         joint_angles(&names, cl.channels())
     })?;
+    let out = run_end(cl, rest, static_gain, scenario, None, Some(provenance));
+    plant.close();
+    Ok(out)
+}
+
+/// The job output of a finished live run: its trace scored on `scenario`, with the rest ΔR,
+/// the static gain, the baseline and the plant's provenance (`None`: the simulated finger).
+fn run_end<P: crate::plant::Plant>(
+    cl: ClosedLoop<P>,
+    rest: f64,
+    static_gain: f64,
+    scenario: Scenario,
+    baseline: Option<crate::session::BaselineResult>,
+    plant: Option<String>,
+) -> JobOutput {
     let status = cl.status();
     let trace = cl.into_trace();
     let metrics = run_metrics(&trace, &scenario);
-    plant.close();
-    Ok(JobOutput::Sim(SimOutput::End(
+    JobOutput::Sim(SimOutput::End(
         Box::new(SimulationResult {
             rest_delta_r: rest,
             static_gain,
             scenario,
             controller: Evaluation { trace, metrics },
-            baseline: None,
+            baseline,
             robustness: Vec::new(),
-            plant: Some(provenance),
+            plant,
         }),
         status,
-    )))
+    ))
 }
 
 impl App {
@@ -412,21 +426,14 @@ impl App {
             let opts = setup.loop_options(&pid);
             let mut cl = ClosedLoop::new(finger, pid, scenario.samples(ts), opts)?;
             stream(&mut cl, ctx, "", |cl| cl.plant().q().to_vec())?;
-            let status = cl.status();
-            let trace = cl.into_trace();
-            let metrics = run_metrics(&trace, &scenario);
-            Ok(JobOutput::Sim(SimOutput::End(
-                Box::new(SimulationResult {
-                    rest_delta_r: rest,
-                    static_gain,
-                    scenario,
-                    controller: Evaluation { trace, metrics },
-                    baseline: baseline.and_then(Result::ok),
-                    robustness: Vec::new(),
-                    plant: None,
-                }),
-                status,
-            )))
+            Ok(run_end(
+                cl,
+                rest,
+                static_gain,
+                scenario,
+                baseline.and_then(Result::ok),
+                None,
+            ))
         });
     }
 

@@ -163,3 +163,19 @@ pub fn run_controller(exe: &Path, bumpless: Option<(f64, f64)>, signal: &[(f64, 
         .map(|l| l.parse().unwrap())
         .collect()
 }
+
+/// Select the field `id` of the app's current step, as ↑/↓ would.
+pub fn select(a: &mut softpid::app::App, id: softpid::app::FieldId) {
+    let i = a.fields(a.step).iter().position(|f| f.id == id).unwrap();
+    a.apply(softpid::app::Action::Select(i));
+}
+
+/// Replace the open prompt's text with `text`, typed key by key, then Enter.
+pub fn type_into(a: &mut softpid::app::App, text: &str) {
+    let p = a.prompt.as_mut().unwrap();
+    p.set_text("");
+    for c in text.chars() {
+        a.apply(softpid::app::Action::Input(c));
+    }
+    a.apply(softpid::app::Action::Activate);
+}
