@@ -258,7 +258,9 @@ fn walk(w: u16, h: u16) {
         "nothing adopted yet: {s}"
     );
     t.keys(&["Enter"]);
-    let s = t.wait_for("adopted ", 10);
+    // Wait for the adoption itself: "adopted " flattened also matches the table's title
+    // ("✔ adopted; RMSE*"), which is on screen before the key is handled.
+    let s = t.wait_for("★✔", 10);
     assert!(
         s.contains("★✔"),
         "the recommended row is the adopted one: {s}"
