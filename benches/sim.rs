@@ -99,7 +99,7 @@ fn benches(c: &mut Criterion) {
     };
     grp.bench_function("candidates_thesis_models", |b| {
         b.iter(|| {
-            let (cands, _) = default_candidates(&models, None);
+            let (cands, _) = default_candidates(&models, None, None);
             black_box(evaluate_candidates(&setup, &models, &cands, &sc, &|_, _| {}).expect("eval"))
         })
     });

@@ -112,7 +112,7 @@ fn the_recommended_candidate_tracks_to_2e_3_cm_and_passes_every_plant_case() {
     let s = setup();
     let models = thesis_models();
     let ff = s.feed_forward().unwrap();
-    let (cands, skipped) = default_candidates(&models, Some(&ff));
+    let (cands, skipped) = default_candidates(&models, Some(&ff), None);
     assert!(skipped.is_empty(), "{skipped:?}");
     let calls = std::sync::atomic::AtomicUsize::new(0);
     let mut res = evaluate_candidates(
@@ -358,7 +358,7 @@ fn tuning_on_the_plant_scores_strictly_better_than_its_qualified_start() {
     let s = setup();
     let models = thesis_models();
     let ff = s.feed_forward().unwrap();
-    let (cands, _) = default_candidates(&models, Some(&ff));
+    let (cands, _) = default_candidates(&models, Some(&ff), None);
     let start = cands
         .iter()
         .find(|c| c.name.starts_with("robust PID Ms 1.4") && c.config.feed_forward.is_some())

@@ -79,6 +79,16 @@ pub struct ControllerSettings {
     /// Reference feed-forward (two-degree-of-freedom PID), `None` = off.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub feed_forward: Option<crate::control::FeedForward>,
+    /// Back-calculation's tracking time follows the gains
+    /// ([`PidConfig::default_tracking_time`], replacing the `tt` of `anti_windup`): how the
+    /// settings of a finger with an input range start, before any gains exist.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub tt_auto: bool,
+    /// The output limits were removed on purpose although the finger has an input range
+    /// (otherwise [`ControllerSettings::honouring`] limits the controller to it); the report
+    /// states it.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub unlimited: bool,
 }
 
 impl Default for ControllerSettings {
@@ -96,13 +106,55 @@ impl Default for ControllerSettings {
             anti_windup: AntiWindup::None,
             dead_band: 0.0,
             feed_forward: None,
+            tt_auto: false,
+            unlimited: false,
         }
     }
 }
 
 impl ControllerSettings {
-    /// The full PID configuration with gains `g` at sample time `ts`.
+    /// The thesis controller ([`ControllerSettings::default`]) on an actuator with the input
+    /// `range`: limited to it with back-calculation whose Tt follows the gains.
+    pub fn for_range(range: Option<(f64, f64)>) -> Self {
+        Self::default().honouring(range)
+    }
+
+    /// These settings on an actuator with the input `range` (docs/architecture.md §3.12):
+    /// unchanged without a range or when the limits were removed on purpose
+    /// ([`ControllerSettings::unlimited`]); otherwise the limits become the range (the tighter
+    /// of the two where both are set) and an unlimited integrator gets back-calculation with
+    /// the gains' tracking time.
+    pub fn honouring(mut self, range: Option<(f64, f64)>) -> Self {
+        let Some((lo, hi)) = range else {
+            return self;
+        };
+        if self.unlimited {
+            return self;
+        }
+        self.limits = Some(match self.limits {
+            Some((a, b)) if a.max(lo) < b.min(hi) => (a.max(lo), b.min(hi)),
+            _ => (lo, hi),
+        });
+        if self.anti_windup == AntiWindup::None {
+            self.anti_windup = AntiWindup::BackCalculation { tt: 1.0 };
+            self.tt_auto = true;
+        }
+        self
+    }
+
+    /// The full PID configuration with gains `g` at sample time `ts` (back-calculation's Tt
+    /// from the gains with [`ControllerSettings::tt_auto`]).
     pub fn pid_config(&self, g: Gains, ts: f64) -> PidConfig {
+        let mut cfg = self.concrete_config(g, ts);
+        if self.tt_auto && matches!(cfg.anti_windup, AntiWindup::BackCalculation { .. }) {
+            cfg.anti_windup = AntiWindup::BackCalculation {
+                tt: cfg.default_tracking_time(),
+            };
+        }
+        cfg
+    }
+
+    fn concrete_config(&self, g: Gains, ts: f64) -> PidConfig {
         PidConfig {
             kp: g.kp,
             ki: g.ki,
@@ -136,6 +188,8 @@ impl ControllerSettings {
             anti_windup: cfg.anti_windup,
             dead_band: cfg.dead_band,
             feed_forward: cfg.feed_forward.clone(),
+            tt_auto: false,
+            unlimited: false,
         }
     }
 }

@@ -248,6 +248,44 @@ impl PidConfig {
         }
     }
 
+    /// Tracking time of back-calculation chosen from the gains (Åström–Hägglund):
+    /// Tt = √(Ti·Td) with a derivative, Ti without, where Ti = kp/ki and Td = kd/kp (s);
+    /// 10·Ts when the gains give no positive Ti; never below Ts (a shorter Tt would feed back
+    /// more than the whole excess in one sample).
+    pub fn default_tracking_time(&self) -> f64 {
+        let ti = self.kp / self.ki;
+        let td = self.kd / self.kp;
+        let tt = if !(ti.is_finite() && ti > 0.0) {
+            10.0 * self.ts
+        } else if td.is_finite() && td > 0.0 {
+            (ti * td).sqrt()
+        } else {
+            ti
+        };
+        tt.max(self.ts)
+    }
+
+    /// This controller on an actuator with the input `range` (`None`: unlimited, unchanged):
+    /// its output limits become the range, or the tighter of the range and its own limits
+    /// where both bound it, and an unlimited integrator gets the default anti-windup,
+    /// back-calculation with [`PidConfig::default_tracking_time`]. The one rule by which every
+    /// designed controller meets the finger's range (docs/architecture.md §3.12).
+    pub fn limited_to(mut self, range: Option<(f64, f64)>) -> Self {
+        let Some((lo, hi)) = range else {
+            return self;
+        };
+        self.limits = Some(match self.limits {
+            Some((a, b)) if a.max(lo) < b.min(hi) => (a.max(lo), b.min(hi)),
+            _ => (lo, hi),
+        });
+        if self.anti_windup == AntiWindup::None {
+            self.anti_windup = AntiWindup::BackCalculation {
+                tt: self.default_tracking_time(),
+            };
+        }
+        self
+    }
+
     /// Check every field: finite gains, positive sample time, N > 0, Tt > 0, u_min < u_max,
     /// dead-band ≥ 0, and the forward derivative only with the extra integrator.
     pub fn validate(&self) -> Result<(), ControlError> {

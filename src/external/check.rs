@@ -236,6 +236,10 @@ impl QualifyPlant for ProcessQualify<'_> {
     fn contact_force(&mut self) -> Result<f64, SimError> {
         crate::sim::qualify::contact_force(self.twin)
     }
+
+    fn twin(&self) -> &FingerSetup {
+        self.twin
+    }
 }
 
 /// Time held at the rest input before the contact in [`open_loop_contact`] (s).

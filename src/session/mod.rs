@@ -501,7 +501,10 @@ impl Session {
                 dataset: None,
             },
             identification: IdentStep::default(),
-            controller: ControllerStep::default(),
+            controller: ControllerStep {
+                settings: ControllerSettings::for_range(FingerDef::default_finger().input_range()),
+                ..ControllerStep::default()
+            },
             verification: VerificationStep::default(),
             simulation: SimulationStep::default(),
             report: ReportStep::default(),

@@ -271,7 +271,14 @@ pub fn tune(s: &mut Session) -> Result<(), StepError> {
         missing: "an identified model",
     })?;
     let plant = Tf::from_model(model).map_err(|e| f(e.to_string()))?;
-    let d = design(&plant, &s.controller.settings, &[]).map_err(|e| f(e.to_string()))?;
+    // The controller meets the finger's input range (docs/architecture.md §3.12).
+    let settings = s
+        .controller
+        .settings
+        .clone()
+        .honouring(s.finger.definition.input_range());
+    let d = design(&plant, &settings, &[]).map_err(|e| f(e.to_string()))?;
+    s.controller.settings = settings;
     s.controller.result = Some(ControllerResult::of_design(&d));
     Ok(())
 }
@@ -328,7 +335,9 @@ pub fn baseline_result_until(
         return Ok(None);
     };
     let model = baseline_model(s, na, nb)?;
-    let cfg = baseline_config(&model, &format!("ARX({na},{nb})")).map_err(|e| f(e.to_string()))?;
+    let cfg = baseline_config(&model, &format!("ARX({na},{nb})"))
+        .map_err(|e| f(e.to_string()))?
+        .limited_to(setup.def.input_range());
     let bpid = Pid::new(cfg.clone()).map_err(|e| f(e.to_string()))?;
     let evaluation = setup
         .simulate_until(&bpid, scenario, cancelled)
@@ -459,12 +468,13 @@ pub fn adopt(s: &mut Session, choice: Option<usize>) -> Result<(), StepError> {
             .as_ref()
             .map(|_| describe_method(&s.controller.settings))
             .unwrap_or_else(|| "no controller".into());
+        let verdict = none_qualified_verdict(v);
         s.verification.adopted = Some(Adoption {
             kind: AdoptionKind::NoneQualified,
             candidate: None,
             name,
             verified: false,
-            verdict: "no candidate qualifies: every one hunts, diverges, fails the step or is unstable on its model".into(),
+            verdict,
         });
         return Ok(());
     };
@@ -493,6 +503,25 @@ pub fn adopt(s: &mut Session, choice: Option<usize>) -> Result<(), StepError> {
     s.controller.tradeoff.clear();
     s.verification.adopted = Some(adoption);
     Ok(())
+}
+
+/// Why no candidate qualifies, in words: the actuator range first when the thesis ramp leaves
+/// its reach or every candidate saturates on it (naming the range and the input needed).
+fn none_qualified_verdict(v: &crate::sim::Verification) -> String {
+    let range = v.range.map(crate::sim::reach::range_text);
+    if let Some(why) = &v.reach {
+        return format!("no candidate can track inside the actuator range: {why}");
+    }
+    let all_saturate = !v.candidates.is_empty()
+        && v.candidates
+            .iter()
+            .all(|c| c.metrics.saturates_on_reference());
+    match range {
+        Some(r) if all_saturate => format!(
+            "no candidate tracks inside the actuator range {r}: every one saturates on the ramp (the finger needs more input than the range gives)"
+        ),
+        _ => "no candidate qualifies: every one hunts, diverges, saturates, fails a step or is unstable on its model".into(),
+    }
 }
 
 /// The tuning method in words ("zn-pid rule", "optimiser", "manual gains").
@@ -526,7 +555,17 @@ pub fn simulate(s: &mut Session) -> Result<(), StepError> {
     let setup = finger_setup(s);
     let rest = setup.rest_delta_r().map_err(|e| f(e.to_string()))?;
     let static_gain = setup.static_gain().map_err(|e| f(e.to_string()))?;
-    let scenario = Scenario::thesis(rest);
+    let scenario = setup.thesis_scenario().map_err(|e| f(e.to_string()))?;
+    let what = format!(
+        "the thesis ramp from u₀ = {}",
+        crate::sim::reach::short(setup.u0)
+    );
+    if let Err(u) = setup
+        .check_reach(&scenario, &what)
+        .map_err(|e| f(e.to_string()))?
+    {
+        return Err(f(u.to_string()));
+    }
     let controller = setup
         .simulate(&pid, &scenario)
         .map_err(|e| f(e.to_string()))?;
@@ -584,6 +623,15 @@ pub fn run_all(s: &mut Session) -> Result<(), StepError> {
     tune(s)?;
     verify(s)?;
     adopt(s, None)?;
+    // A thesis ramp beyond the actuator's reach is refused by the simulation; the adoption's
+    // verdict (NOT VERIFIED) already says why and which operating point centres it.
+    if s.verification
+        .result
+        .as_ref()
+        .is_some_and(|v| v.reach.is_some())
+    {
+        return Ok(());
+    }
     simulate(s)?;
     Ok(())
 }

@@ -29,6 +29,9 @@
 //!   while |e| < dead-band: once the finger sticks close enough to the reference, nothing
 //!   winds up against the friction, which is what breaks the stick–slip limit cycle).
 //!
+//! Every candidate is limited to the finger's input range with back-calculation anti-windup
+//! ([`PidConfig::limited_to`], docs/architecture.md §3.12): what is verified is what ships.
+//!
 //! Verification ([`verify`]): every candidate (plus, when given, the user's own controller
 //! from Tune, judged by the same rules) on the finger and on its design model, with a
 //! [`Verdict`] in words per candidate, and the recommendation — one value the session
@@ -194,6 +197,7 @@ impl CandidateResult {
         self.model_loop_stable != Some(false)
             && self.session_model_stable != Some(false)
             && self.metrics.stable
+            && !self.metrics.saturates_on_reference()
             && self.metrics.holds_still()
             && self.metrics.step_ok()
     }
@@ -381,6 +385,7 @@ fn ms_of(gains: Gains, model: &Model) -> Result<Option<f64>, SimError> {
 pub fn default_candidates(
     models: &CandidateModels,
     ff: Option<&FeedForward>,
+    range: Option<(f64, f64)>,
 ) -> (Vec<Candidate>, Vec<String>) {
     let mut out = Vec::new();
     let mut skipped = Vec::new();
@@ -548,6 +553,10 @@ pub fn default_candidates(
     }
     let pos = out.iter().position(|c| c.baseline).unwrap_or(out.len());
     out.splice(pos..pos, robust_rows);
+    // Every design meets the actuator: limited to its range, with back-calculation.
+    for c in &mut out {
+        c.config = c.config.clone().limited_to(range);
+    }
     (out, skipped)
 }
 
@@ -734,6 +743,18 @@ pub struct Verification {
     /// ([`super::plant_tune`]); its result is a row of `candidates`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plant_tuning: Option<super::plant_tune::PlantTuned>,
+    /// The finger's input range the candidates were limited to (`None`: unlimited).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub range: Option<(f64, f64)>,
+    /// The thesis ramp leaves the reachable band: why, with the input it needs and the
+    /// operating input that centres it ([`super::reach::Unreachable`]); no candidate can
+    /// then qualify.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reach: Option<String>,
+    /// How the qualification's steps and operating points were laid inside the reachable
+    /// band, one sentence each ([`super::qualify::StepPlan`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub steps: Vec<String>,
 }
 
 /// Name prefix of the plant-tuned row.
@@ -793,7 +814,8 @@ pub fn verify(
     cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Verification, SimError> {
     let ff = setup.feed_forward();
-    let (mut cands, mut skipped) = default_candidates(models, ff.as_ref().ok());
+    let range = setup.def.input_range();
+    let (mut cands, mut skipped) = default_candidates(models, ff.as_ref().ok(), range);
     if let Err(e) = &ff {
         skipped.push(format!("the feed-forward designs: {e}"));
     }
@@ -806,6 +828,30 @@ pub fn verify(
         });
     }
     let scenario = setup.thesis_scenario()?;
+    let what = format!(
+        "the thesis ramp from u₀ = {}",
+        super::reach::short(setup.u0)
+    );
+    let reach = setup
+        .check_reach(&scenario, &what)?
+        .err()
+        .map(|u| u.to_string());
+    let mut steps = super::qualify::StepPlan::of(setup)?.notes;
+    if setup.band()?.is_some() {
+        let ops = super::qualify::operating_inputs(setup);
+        if ops.len() < 2 {
+            steps.push(format!(
+                "the plant cases have {} other operating point{} (u₀ = {}): the thesis ramp from the others leaves the reachable band",
+                ops.len(),
+                if ops.len() == 1 { "" } else { "s" },
+                if ops.is_empty() {
+                    "none".to_string()
+                } else {
+                    ops.iter().map(|u| super::reach::short(*u)).collect::<Vec<_>>().join(", ")
+                }
+            ));
+        }
+    }
     let n = cands.len();
     let stage1 = |d: usize, _t: usize| progress(d, 2 * n);
     let mut candidates =
@@ -843,6 +889,9 @@ pub fn verify(
         rest_delta_r: setup.rest_delta_r()?,
         static_gain: setup.static_gain()?,
         plant_tuning,
+        range,
+        reach,
+        steps,
     })
 }
 

@@ -128,9 +128,54 @@ impl FingerSetup {
         Ok(ff)
     }
 
-    /// The thesis scenario from the rest ΔR.
+    /// The thesis scenario from the rest ΔR, its step laid inside the reachable band
+    /// ([`super::qualify::StepPlan`]).
     pub fn thesis_scenario(&self) -> Result<Scenario, SimError> {
-        Ok(Scenario::thesis(self.rest_delta_r()?))
+        let plan = super::qualify::StepPlan::of(self)?;
+        Ok(plan.thesis_scenario(self.rest_delta_r()?))
+    }
+
+    /// The finger's static map u ↦ ΔR (cm): the frictionless rest equilibrium at the constant
+    /// input u, at any u (also beyond the actuator range; [`super::reach`]).
+    pub fn static_map(&self) -> Result<impl Fn(f64) -> Result<f64, SimError> + use<>, SimError> {
+        let chain = Chain::new(&self.def)?;
+        Ok(move |u: f64| Ok(chain.delta_r(&chain.equilibrium(u)?)))
+    }
+
+    /// The reachable ΔR band of the finger's input range ([`super::reach::band`] with
+    /// [`super::reach::RANGE_MARGIN`]); `None` for a finger without a range.
+    pub fn band(&self) -> Result<Option<super::reach::Band>, SimError> {
+        match self.def.input_range() {
+            None => Ok(None),
+            Some(range) => Ok(Some(super::reach::band(
+                range,
+                super::reach::RANGE_MARGIN,
+                &self.static_map()?,
+            )?)),
+        }
+    }
+
+    /// Check that `scenario`'s main reference stays in the reachable band (`what` names it in
+    /// the refusal); `Ok(Ok(()))` also for a finger without a range.
+    pub fn check_reach(
+        &self,
+        scenario: &Scenario,
+        what: &str,
+    ) -> Result<Result<(), super::reach::Unreachable>, SimError> {
+        let Some(band) = self.band()? else {
+            return Ok(Ok(()));
+        };
+        let r0 = self.rest_delta_r()?;
+        let r = scenario.main.samples(0.01);
+        let (lo, hi) = r
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(*v), b.max(*v))
+            });
+        if !(lo.is_finite() && hi.is_finite()) {
+            return Ok(Ok(()));
+        }
+        super::reach::check_span(&band, &self.static_map()?, what, r0, (lo - r0, hi - r0))
     }
 
     /// Loop options: the PID's limits flag saturation, else the actuator's input range.

@@ -19,9 +19,13 @@
 //!   at it. Measurement noise alone cannot fail it: white noise of σ spreads over the window's
 //!   N/2 lines, so its largest line has 2A ≈ 2σ·√(2 ln(N/2)·2/N) ≈ 0.0006 cm at σ = 0.002 cm and
 //!   N = 500 (the peak-to-peak of y, 0.011 cm there, is reported but judges nothing).
-//! * **Step**: after the reference step, `step_ok` unless the loop diverged, or was saturated
-//!   for more than half of the last 5 s, or its max |e| over the last 5 s exceeds the step
-//!   height (it neither settled nor stayed near the new value).
+//! * **Step**: after the reference step, `step_ok` unless the loop diverged, its max |e| over
+//!   the last 5 s exceeds the step height (it neither settled nor stayed near the new value),
+//!   or the input saturated for more than [`STEP_SATURATION_MAX`] = 2 s of the step part or
+//!   at all in its last 5 s (saturation in a step must be bounded and recovered).
+//! * **Saturation on the reference**: a run whose input saturates anywhere on its main
+//!   reference (the ramp) fails: a controller that tracks only by sitting at the actuator's
+//!   limit is never recommended (docs/architecture.md §3.12).
 //!
 //! [`Scenario`]: super::Scenario
 
@@ -40,6 +44,9 @@ pub const QUALIFY_2A: f64 = 0.005;
 
 /// Length of the window at the end of the hold and of the step in which the checks look (s).
 pub const CHECK_WINDOW: f64 = 5.0;
+
+/// Longest time the input may saturate in a step part (s); none in its last [`CHECK_WINDOW`].
+pub const STEP_SATURATION_MAX: f64 = 2.0;
 
 /// Tracking metrics over one window.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -125,6 +132,9 @@ pub struct StepCheck {
     pub settling_time: Option<f64>,
     /// Fraction of the last 5 s with u saturated.
     pub saturated_fraction: f64,
+    /// Time with u saturated over the whole step part, s.
+    #[serde(default)]
+    pub saturated_s: f64,
     /// max |e| over the last 5 s, cm.
     pub max_abs_error_end: f64,
     /// The loop diverged after the step: the run hit the divergence bound, or its error over
@@ -140,6 +150,12 @@ impl StepCheck {
         match self {
             s if s.ok => None,
             s if s.diverged => Some(format!("diverges after the {name}")),
+            s if s.saturated_s > STEP_SATURATION_MAX || s.saturated_fraction > 0.0 => {
+                Some(format!(
+                    "saturates for {:.2} s after the {name} (at most {STEP_SATURATION_MAX} s, none in its last 5 s)",
+                    s.saturated_s
+                ))
+            }
             s => Some(format!(
                 "fails the {name} (max |e| {:.4} cm over its last 5 s)",
                 s.max_abs_error_end
@@ -199,6 +215,12 @@ impl RunMetrics {
                 None => "diverged".to_string(),
             });
         }
+        if self.main.saturated_s > 0.0 {
+            r.push(format!(
+                "saturates on the reference for {:.2} s (the input sits at the actuator's limit)",
+                self.main.saturated_s
+            ));
+        }
         r.extend(self.hold.and_then(|h| h.failure_clause()));
         if self.stable {
             r.extend(self.step.and_then(|s| s.failure_clause(step)));
@@ -213,6 +235,11 @@ impl RunMetrics {
             Some(h) => h.holds_still(),
             None => self.stable,
         }
+    }
+
+    /// True when the input saturated somewhere on the main reference.
+    pub fn saturates_on_reference(&self) -> bool {
+        self.main.saturated_s > 0.0
     }
 
     /// True when the step check passed (or there was none and the run is stable).
@@ -340,14 +367,20 @@ pub fn step_check(s: &[Sample], ts: f64, height: f64, complete: bool) -> StepChe
     let w = ((CHECK_WINDOW / ts).round() as usize).min(s.len());
     let tail = &s[s.len() - w..];
     let sat = tail.iter().filter(|x| x.saturated).count() as f64 / w.max(1) as f64;
+    let sat_s = s.iter().filter(|x| x.saturated).count() as f64 * ts;
     let me = tail.iter().fold(0.0_f64, |m, x| m.max(x.e.abs()));
     StepCheck {
         overshoot_pct: sm.overshoot_pct,
         settling_time: sm.settling_time,
         saturated_fraction: sat,
+        saturated_s: sat_s,
         max_abs_error_end: me,
         diverged: !complete || me > height.abs(),
-        ok: complete && !s.is_empty() && sat <= 0.5 && me <= height.abs(),
+        ok: complete
+            && !s.is_empty()
+            && sat == 0.0
+            && sat_s <= STEP_SATURATION_MAX
+            && me <= height.abs(),
     }
 }
 

@@ -15,6 +15,8 @@
 //!   recommended model and its neighbours, optimised and robust designs, the ARX + ZN-PI
 //!   baseline, with and without integrator dead-band), run on the finger, and the choice.
 //!   [`candidates::verify`] is the plant verification every face calls.
+//! * [`reach`] — the reachable ΔR band of an input range at the operating point, steps laid
+//!   inside it, references refused with the input they need and the u₀ that centres them.
 //! * [`sweep`] — one controller over finger variations, in parallel, in a fixed order.
 //! * [`plausibility`] — before long work: does the step resolve the finger's modes, how long
 //!   will it take (warnings in words).
@@ -28,6 +30,7 @@ mod model_plant;
 pub mod plant_tune;
 pub mod plausibility;
 pub mod qualify;
+pub mod reach;
 pub mod reference;
 pub mod runner;
 pub mod sweep;

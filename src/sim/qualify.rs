@@ -14,13 +14,24 @@
 //! 3. *step from the top*: the ramp's first rise (5 s, to r₀ + 0.5 cm), a 5 s hold, a
 //!    +0.25 cm step for 10 s.
 //!
-//! A plant **passes** when all three ran stably, the thesis hold holds still (2A of its
+//! **Steps laid inside the reach** ([`StepPlan`], docs/architecture.md §3.12): on a finger
+//! with an input range each step is checked against the reachable band of its twin
+//! ([`super::reach`]) before any run: one that would leave it is laid toward the reachable
+//! side (the step from the ramp's top goes down when up is out of reach), and one that fits
+//! neither way is reported as beyond the actuator range and not run — not a failure of the
+//! controller. The plan is made once, on the twin, so the plant process and its twin run the
+//! same steps.
+//!
+//! A plant **passes** when all three ran stably, none saturated on its reference, the thesis hold holds still (2A of its
 //! dominant line ≤ [`super::QUALIFY_2A`], [`super::metrics`]), all three steps are survived
 //! ([`super::metrics`]) and the contact is recovered.
 //!
 //! **Plant cases** ([`qualification_set`], in this order): a 10 g tip mass, joint friction
 //! ×0.5 and ×2, stiffness ×0.85 and ×1.15, measurement noise 0.002 cm with seeds 1 and 2 (at the nominal u₀),
-//! and the nominal finger at u₀ = 20 and 35. The controller is the one designed on the
+//! and the nominal finger at two other operating inputs: u₀ ∓ 7.5 (20 and 35 on a finger without
+//! a range), each moved inside the operating inputs whose thesis ramp stays in the reachable
+//! band and left out when that brings it within 2.5 of u₀ (on the SoMo finger's 0–40 the ramp
+//! from u₀ > 27.9 leaves the band, so only u₀ = 20 remains). The controller is the one designed on the
 //! nominal finger (its feed-forward map included): the cases test it, they do not re-tune it.
 //!
 //! **Worst case** ([`worst_case_rmse`]): the largest ramp RMSE after the first flip over the
@@ -33,6 +44,7 @@ use serde::{Deserialize, Serialize};
 use super::SimError;
 use super::evaluate::FingerSetup;
 use super::metrics::{RunMetrics, StepCheck};
+use super::reach::{Band, Laid, lay_step};
 use super::reference::{Reference, Scenario};
 use super::runner::{Trace, run_loop};
 use crate::control::Pid;
@@ -48,6 +60,92 @@ pub const RECOVERY_BAND: f64 = 0.005;
 pub const RECOVERY_AVERAGE: f64 = 0.25;
 /// Time of the contact in the contact run (s).
 const CONTACT_AT: f64 = 1.0;
+
+/// Rise of the thesis ramp above its start, cm (0.1 cm/s for 5 s).
+pub const THESIS_RAMP_RISE: f64 = 0.5;
+
+/// Height of the qualification's steps, cm.
+pub const STEP_HEIGHT: f64 = 0.25;
+
+/// The steps of the three runs, laid inside the reachable band of the twin (see the module
+/// header): each as asked, flipped, or beyond the range.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepPlan {
+    /// The +0.25 cm step from the rest after the thesis hold.
+    pub thesis: Laid,
+    /// The −0.25 cm step from the rest after the contact.
+    pub down: Laid,
+    /// The +0.25 cm step from the ramp's top.
+    pub top: Laid,
+    /// Why a step is not as asked, one sentence each (empty: all as asked).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
+}
+
+impl StepPlan {
+    /// Every step as asked (a finger without an input range).
+    pub fn as_asked() -> Self {
+        Self {
+            thesis: Laid::Kept {
+                height: STEP_HEIGHT,
+            },
+            down: Laid::Kept {
+                height: -STEP_HEIGHT,
+            },
+            top: Laid::Kept {
+                height: STEP_HEIGHT,
+            },
+            notes: Vec::new(),
+        }
+    }
+
+    /// The plan on `setup`'s finger at its u₀: the steps laid inside its band.
+    pub fn of(setup: &FingerSetup) -> Result<Self, SimError> {
+        match setup.band()? {
+            None => Ok(Self::as_asked()),
+            Some(band) => Self::in_band(&band, &setup.static_map()?, setup.rest_delta_r()?),
+        }
+    }
+
+    /// The plan in `band` on `map`, from the rest ΔR `r0` (cm).
+    pub fn in_band(
+        band: &Band,
+        map: &super::reach::StaticMap<'_>,
+        r0: f64,
+    ) -> Result<Self, SimError> {
+        let thesis = lay_step(band, map, r0, STEP_HEIGHT)?;
+        let down = lay_step(band, map, r0, -STEP_HEIGHT)?;
+        let top = lay_step(band, map, r0 + THESIS_RAMP_RISE, STEP_HEIGHT)?;
+        let notes = [
+            (thesis, "from the rest after the hold"),
+            (down, "from the rest after the contact"),
+            (top, "from the ramp's top"),
+        ]
+        .iter()
+        .filter_map(|(l, what)| l.note(what, band))
+        .collect();
+        Ok(Self {
+            thesis,
+            down,
+            top,
+            notes,
+        })
+    }
+
+    /// The thesis scenario from `r0` with this plan's step (no step check when it is beyond
+    /// the range).
+    pub fn thesis_scenario(&self, r0: f64) -> Scenario {
+        Scenario {
+            step: self.thesis.height(),
+            ..Scenario::thesis(r0)
+        }
+    }
+}
+
+/// A step's name in the verdicts: "+0.25 cm step from the rest" (with a true minus sign).
+pub fn step_name(height: f64, from: &str) -> String {
+    format!("{} cm step {from}", super::reach::signed(height))
+}
 
 /// One plant of the qualification set.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -173,7 +271,7 @@ pub fn qualification_set(setup: &FingerSetup) -> Vec<PlantCase> {
             true,
         ));
     }
-    for u0 in [20.0, 35.0] {
+    for u0 in operating_inputs(setup) {
         v.push(PlantCase {
             name: format!("u₀ = {u0}"),
             overrides: Vec::new(),
@@ -182,6 +280,33 @@ pub fn qualification_set(setup: &FingerSetup) -> Vec<PlantCase> {
         });
     }
     v
+}
+
+/// The operating inputs of the qualification set's last two cases (see the module header).
+pub fn operating_inputs(setup: &FingerSetup) -> Vec<f64> {
+    const SPREAD: f64 = 7.5;
+    const MIN_APART: f64 = 2.5;
+    let u0 = setup.u0;
+    let feasible = || -> Result<Option<(f64, f64)>, SimError> {
+        let Some(band) = setup.band()? else {
+            return Ok(None);
+        };
+        let map = setup.static_map()?;
+        let lo = band.inputs().0;
+        let hi = super::reach::input_for(&map, band.r_hi - THESIS_RAMP_RISE, band.range)?;
+        Ok(Some((lo, hi.unwrap_or(lo))))
+    };
+    match feasible() {
+        Ok(None) | Err(_) => vec![u0 - SPREAD, u0 + SPREAD],
+        Ok(Some((lo, hi))) => {
+            let low = ((u0 - SPREAD).max(lo) * 2.0).ceil() / 2.0;
+            let high = ((u0 + SPREAD).min(hi) * 2.0).floor() / 2.0;
+            [low, high]
+                .into_iter()
+                .filter(|u| (u - u0).abs() >= MIN_APART && *u >= lo && *u <= hi)
+                .collect()
+        }
+    }
 }
 
 /// Recovery from the contact.
@@ -207,19 +332,29 @@ pub struct PlantResult {
     pub contact: Option<ContactCheck>,
     /// The +0.25 cm step from the ramp's top.
     pub step_top: Option<StepCheck>,
+    /// How the steps were laid inside the reachable band (`None`: as asked; results written
+    /// before the actuator range existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plan: Option<StepPlan>,
 }
 
 impl PlantResult {
-    /// Every reason it fails, one short clause each (empty: it passes).
+    /// Every reason it fails, one short clause each (empty: it passes). A step beyond the
+    /// actuator range did not run and is not a failure.
     pub fn failures(&self) -> Vec<String> {
-        let mut r = self.thesis.failure_clauses("+0.25 cm step from the rest");
-        for (s, name) in [
-            (self.step_down, "−0.25 cm step from the rest"),
-            (self.step_top, "+0.25 cm step from the ramp's top"),
+        let plan = self.plan.clone().unwrap_or_else(StepPlan::as_asked);
+        let name = |l: &Laid, from: &str, asked: f64| step_name(l.height().unwrap_or(asked), from);
+        let mut r = self
+            .thesis
+            .failure_clauses(&name(&plan.thesis, "from the rest", STEP_HEIGHT));
+        for (s, l, from, asked) in [
+            (self.step_down, &plan.down, "from the rest", -STEP_HEIGHT),
+            (self.step_top, &plan.top, "from the ramp's top", STEP_HEIGHT),
         ] {
-            match s {
-                Some(s) => r.extend(s.failure_clause(name)),
-                None => r.push(format!("the {name} did not run")),
+            match (s, l.height()) {
+                (_, None) => {}
+                (Some(s), _) => r.extend(s.failure_clause(&name(l, from, asked))),
+                (None, _) => r.push(format!("the {} did not run", name(l, from, asked))),
             }
         }
         match self.contact {
@@ -337,6 +472,10 @@ pub trait QualifyPlant {
     /// The contact's added vertical tip force ([`contact_force`] of the finger, or of the
     /// simulated twin of a plant process).
     fn contact_force(&mut self) -> Result<f64, SimError>;
+
+    /// The simulated finger this plant is checked beside (the finger itself, or the twin of a
+    /// plant process): the steps are laid inside its reachable band ([`StepPlan::of`]).
+    fn twin(&self) -> &FingerSetup;
 }
 
 impl QualifyPlant for FingerSetup {
@@ -364,6 +503,10 @@ impl QualifyPlant for FingerSetup {
     fn contact_force(&mut self) -> Result<f64, SimError> {
         contact_force(self)
     }
+
+    fn twin(&self) -> &FingerSetup {
+        self
+    }
 }
 
 /// The total tip force during the contact: `setup`'s own (`environment.tip_force`) with the
@@ -390,7 +533,8 @@ pub fn complete(
 
 /// The three runs of the module header on any [`QualifyPlant`].
 pub fn run_plant_on(plant: &mut dyn QualifyPlant, pid: &Pid) -> Result<PlantResult, SimError> {
-    let (trace, sc) = plant.run_from_rest(pid, &Scenario::thesis, None)?;
+    let plan = StepPlan::of(plant.twin())?;
+    let (trace, sc) = plant.run_from_rest(pid, &|r0| plan.thesis_scenario(r0), None)?;
     let thesis = super::metrics::run_metrics(&trace, &sc);
     complete_on(plant, pid, thesis)
 }
@@ -402,6 +546,7 @@ pub fn complete_on(
     thesis: RunMetrics,
 ) -> Result<PlantResult, SimError> {
     let ts = pid.config().ts;
+    let plan = StepPlan::of(plant.twin())?;
     // Contact, then the step down.
     let contact_sc = |r0| Scenario {
         main: Reference::Step {
@@ -411,7 +556,7 @@ pub fn complete_on(
             duration: CONTACT_AT,
         },
         hold: 10.0 - CONTACT_AT,
-        step: Some(-0.25),
+        step: plan.down.height(),
         step_duration: 10.0,
     };
     let force = plant.contact_force()?;
@@ -420,6 +565,11 @@ pub fn complete_on(
     let cm = super::metrics::run_metrics(&trace, &sc);
     let contact = Some(contact_check(&trace, &sc, force, k_contact));
     let step_down = if cm.stable { cm.step } else { None };
+    // The contact run's own reference must not saturate either.
+    let contact = contact.map(|c| ContactCheck {
+        ok: c.ok && !cm.saturates_on_reference(),
+        ..c
+    });
     // The step from the top of the first rise.
     let top_sc = |r0| Scenario {
         main: Reference::Ramp {
@@ -429,17 +579,23 @@ pub fn complete_on(
             duration: 5.0,
         },
         hold: 5.0,
-        step: Some(0.25),
+        step: plan.top.height(),
         step_duration: 10.0,
     };
     let (trace, sc) = plant.run_from_rest(pid, &top_sc, None)?;
     let tm = super::metrics::run_metrics(&trace, &sc);
-    let step_top = if tm.stable { tm.step } else { None };
+    let step_top = match tm.step {
+        // Saturating on the first rise fails the step from the top as well.
+        Some(s) if tm.saturates_on_reference() => Some(StepCheck { ok: false, ..s }),
+        s if tm.stable => s,
+        _ => None,
+    };
     Ok(PlantResult {
         thesis,
         step_down,
         contact,
         step_top,
+        plan: (plan != StepPlan::as_asked()).then_some(plan),
     })
 }
 

@@ -53,22 +53,6 @@ pub const DEFAULT_LIMITS: (f64, f64) = (0.0, 40.0);
 /// Fine step of the dead-band, cm (the coarse step is 10×).
 pub const DEAD_BAND_STEP: f64 = 0.0005;
 
-/// Tracking time given to back-calculation: Tt = √(Ti·Td) with a derivative, Ti without
-/// (Åström–Hägglund), Ti = kp/ki, Td = kd/kp; 10·Ts when the gains give no Ti; never
-/// below Ts.
-pub fn default_tracking_time(cfg: &PidConfig) -> f64 {
-    let ti = cfg.kp / cfg.ki;
-    let td = cfg.kd / cfg.kp;
-    let tt = if !(ti.is_finite() && ti > 0.0) {
-        10.0 * cfg.ts
-    } else if td.is_finite() && td > 0.0 {
-        (ti * td).sqrt()
-    } else {
-        ti
-    };
-    tt.max(cfg.ts)
-}
-
 /// How the working controller's gains were obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum GainSource {
@@ -433,7 +417,7 @@ pub(super) static FIELDS: &[FieldDef] = &[
                     // Already back-calculation: keep its Tt.
                     let tt = match c.anti_windup {
                         AntiWindup::BackCalculation { tt } => tt,
-                        _ => default_tracking_time(c),
+                        _ => c.default_tracking_time(),
                     };
                     let name = AntiWindup::NAMES[i % AntiWindup::NAMES.len()];
                     c.anti_windup = AntiWindup::from_name(name, tt).unwrap_or(c.anti_windup);
