@@ -181,7 +181,8 @@ fn verify_qualifies_the_adopted_controller_on_the_external_plant_beside_its_twin
     assert!(a.job(JobKind::PlantQualify).is_some(), "{:?}", a.status);
     assert!(a.wait_for_jobs(Duration::from_secs(300)), "{:?}", a.status);
     let c = a.session.verification.on_plant.clone().expect("the check");
-    assert_eq!(c.rows.len(), 10, "the nominal plant and the nine cases");
+    // 0–40 leaves one other operating point (u₀ = 20): the nominal plant and eight cases.
+    assert_eq!(c.rows.len(), 9, "the nominal plant and the eight cases");
     assert_eq!(
         c.controller,
         a.session.verification.adopted.as_ref().unwrap().name
@@ -197,7 +198,7 @@ fn verify_qualifies_the_adopted_controller_on_the_external_plant_beside_its_twin
     assert!(
         a.status
             .text
-            .contains("on the external plant: 10 of 10 plants pass on the plant; the twin's verdict differs on 0"),
+            .contains("on the external plant: 9 of 9 plants pass on the plant; the twin's verdict differs on 0"),
         "{:?}",
         a.status
     );
@@ -211,8 +212,8 @@ fn verify_qualifies_the_adopted_controller_on_the_external_plant_beside_its_twin
         md.contains("### On the external plant"),
         "the report's section"
     );
-    assert!(md.contains("10 of 10 plants pass on the plant;"));
-    assert!(md.contains("u₀ = 35"));
+    assert!(md.contains("9 of 9 plants pass on the plant;"));
+    assert!(md.contains("u₀ = 20"));
     // Adopting another row drops it: it was about the controller adopted before.
     let other = a
         .session

@@ -594,13 +594,24 @@ fn the_new_tune_fields_step_with_the_arrow_keys_and_cycle_their_choices() {
     step(&mut a, FieldId::DEAD_BAND, -1, true);
     step(&mut a, FieldId::DEAD_BAND, -1, true);
     assert_eq!(a.tune.cfg.dead_band, 0.0);
-    // Enter flips the limits on; the bounds then step by 0.5.
+    // The limits open on the finger's input range 0–40 with back-calculation (Tt from the
+    // gains); Enter turns them off (on purpose) and on again; the bounds step by 0.5.
     select(&mut a, FieldId::OUTPUT_LIMITS);
+    assert_eq!(a.tune.cfg.limits, Some((0.0, 40.0)));
+    assert!(matches!(
+        a.tune.cfg.anti_windup,
+        AntiWindup::BackCalculation { .. }
+    ));
+    a.apply(Action::Activate);
+    assert_eq!(a.tune.cfg.limits, None);
     a.apply(Action::Activate);
     let (lo, hi) = a.tune.cfg.limits.unwrap();
+    assert_eq!((lo, hi), (0.0, 40.0));
     step(&mut a, FieldId::U_MAX, -1, false);
     assert_eq!(a.tune.cfg.limits, Some((lo, hi - 0.5)));
-    // Anti-windup cycles none → clamping → back-calculation (with a positive Tt) → none.
+    // Anti-windup cycles back-calculation → none → clamping → back-calculation (with a
+    // positive Tt) → none.
+    step(&mut a, FieldId::ANTI_WINDUP_MODE, 1, false);
     assert_eq!(a.tune.cfg.anti_windup, AntiWindup::None);
     step(&mut a, FieldId::ANTI_WINDUP_MODE, 1, false);
     assert_eq!(a.tune.cfg.anti_windup, AntiWindup::Clamping);

@@ -556,7 +556,7 @@ fn qualify_flags_are_checked_before_any_plant_starts() {
     assert!(
         e.contains("no plant case matches `frictoin`")
             && e.contains("friction-0.5")
-            && e.contains("u0-35"),
+            && e.contains("u0-20"),
         "{e}"
     );
 }

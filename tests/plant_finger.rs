@@ -448,8 +448,12 @@ fn symplectic_euler_is_kept_within_its_stability_limit() {
 
 #[test]
 fn a_folding_chain_reports_divergence_instead_of_nan() {
-    // An input far beyond the finger's range drives every joint past a full turn.
-    let mut f = Finger::new(&FingerDef::default_finger(), &SimSettings::default()).unwrap();
+    // An input far beyond the finger's range drives every joint past a full turn (on a
+    // finger without an input range, which would clamp it).
+    let mut def = FingerDef::default_finger();
+    def.actuation.u_min = None;
+    def.actuation.u_max = None;
+    let mut f = Finger::new(&def, &SimSettings::default()).unwrap();
     let mut outcome = Ok(());
     for _ in 0..500 {
         outcome = f.advance(5000.0, 0.01);

@@ -38,6 +38,23 @@ fn schema_0_file_migrates_to_the_current_schema() {
     assert!(s.controller.result.is_none());
     let paths: Vec<&str> = warnings.iter().map(|w| w.path.as_str()).collect();
     assert!(paths.contains(&"schema_version"), "{warnings:?}");
+    // Schema 3: a finger without an input range gets the default finger's, and says so.
+    assert_eq!(
+        s.finger.range_source,
+        softpid::session::RangeSource::Migrated
+    );
+    assert!(
+        s.finger.range_words().contains("input range 0–40"),
+        "{}",
+        s.finger.range_words()
+    );
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.path == "finger.definition.actuation"
+                && w.message.contains("predates input ranges")),
+        "{warnings:?}"
+    );
     assert!(
         paths.contains(&"controller.settings.method"),
         "{warnings:?}"

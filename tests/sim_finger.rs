@@ -112,8 +112,20 @@ fn the_recommended_candidate_tracks_to_2e_3_cm_and_passes_every_plant_case() {
     let s = setup();
     let models = thesis_models();
     let ff = s.feed_forward().unwrap();
-    let (cands, skipped) = default_candidates(&models, Some(&ff), None);
+    let (cands, skipped) = default_candidates(&models, Some(&ff), s.def.input_range());
     assert!(skipped.is_empty(), "{skipped:?}");
+    // Every design meets the finger's range 0–40, with back-calculation.
+    for c in &cands {
+        assert_eq!(c.config.limits, Some((0.0, 40.0)), "{}", c.name);
+        assert!(
+            matches!(
+                c.config.anti_windup,
+                softpid::control::AntiWindup::BackCalculation { tt } if tt >= c.config.ts
+            ),
+            "{}",
+            c.name
+        );
+    }
     let calls = std::sync::atomic::AtomicUsize::new(0);
     let mut res = evaluate_candidates(
         &s,
@@ -148,7 +160,7 @@ fn the_recommended_candidate_tracks_to_2e_3_cm_and_passes_every_plant_case() {
         m.after_first_flip.rmse
     );
     let robust = best.robust.as_ref().unwrap();
-    assert!(robust.passes() && robust.cases.len() == robust.n_cases && robust.n_cases >= 9);
+    assert!(robust.passes() && robust.cases.len() == robust.n_cases && robust.n_cases >= 8);
     for c in &robust.cases {
         let r = c.result.as_ref().unwrap();
         assert!(r.thesis.stable, "{}", c.case.name);

@@ -11,9 +11,40 @@ use softpid::sim::qualify::{
     worst_case_rmse,
 };
 
+/// The SoMo finger without its input range (the operating points stay at u₀ ∓ 7.5).
+fn unlimited_finger() -> FingerDef {
+    let mut d = FingerDef::default_finger();
+    d.actuation.u_min = None;
+    d.actuation.u_max = None;
+    d
+}
+
+#[test]
+fn the_operating_point_cases_stay_where_the_thesis_ramp_fits_the_range() {
+    // 0–40 with the 5 % margin: the ramp (0.5 cm) from u₀ > 27.9 needs more than u = 38, so of
+    // u₀ ∓ 7.5 only 20 remains.
+    let setup = FingerSetup::new(FingerDef::default_finger());
+    let ops: Vec<String> = qualification_set(&setup)
+        .into_iter()
+        .filter(|c| c.u0.is_some())
+        .map(|c| c.name)
+        .collect();
+    assert_eq!(ops, ["u₀ = 20"]);
+    // From u₀ = 20 both fit: 12.5 and 27.5.
+    let at20 = FingerSetup {
+        u0: 20.0,
+        ..setup.clone()
+    };
+    let ops: Vec<Option<f64>> = qualification_set(&at20)
+        .into_iter()
+        .filter_map(|c| c.u0.map(Some))
+        .collect();
+    assert_eq!(ops, [Some(12.5), Some(27.5)]);
+}
+
 #[test]
 fn the_qualification_set_holds_the_nine_plant_cases() {
-    let setup = FingerSetup::new(FingerDef::default_finger());
+    let setup = FingerSetup::new(unlimited_finger());
     let names: Vec<String> = qualification_set(&setup)
         .into_iter()
         .map(|c| c.name)
@@ -38,7 +69,7 @@ fn the_qualification_set_holds_the_nine_plant_cases() {
 
 #[test]
 fn plant_cases_are_picked_on_the_command_line_by_their_slugs() {
-    let set = qualification_set(&FingerSetup::new(FingerDef::default_finger()));
+    let set = qualification_set(&FingerSetup::new(unlimited_finger()));
     let slugs: Vec<String> = set.iter().map(|c| c.slug()).collect();
     assert_eq!(
         slugs,

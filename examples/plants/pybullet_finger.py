@@ -641,9 +641,13 @@ def steps_of(seconds, dt, what, allow_zero=False):
 
 
 def hello(name, f, a, n):
-    lo, hi = DEFAULT_RANGE if a.range is None else a.range
+    # The finger definition's [actuation] range (docs/architecture.md §3.12), unless --range
+    # gives another; 0-40 when neither does.
+    lo, hi = DEFAULT_RANGE
     if f["u_min"] is not None and f["u_max"] is not None:
         lo, hi = float(f["u_min"]), float(f["u_max"])
+    if a.range is not None:
+        lo, hi = a.range
     D = derived(f)
     return {
         "type": "hello", "protocol": PROTOCOL, "name": name, "ts": a.ts,
@@ -708,7 +712,7 @@ def main(argv=None):
                          "mapping, e.g. --set gravity=0 (tuples and per-joint lists as a,b,c); "
                          "repeatable")
     ap.add_argument("--range", metavar="LO,HI", default=None,
-                    help="declared input range when the TOML sets no actuation range "
+                    help="declared input range, instead of the TOML's actuation range "
                          "(default 0,40; PyBullet itself does not saturate, softpid clamps to "
                          "the declared range)")
     a = ap.parse_args(argv)

@@ -349,12 +349,21 @@ impl App {
                 let n = d.len();
                 let plant = d.meta.plant.clone();
                 let partial = d.meta.partial.clone();
+                // An external plant's declared range: the tighter one is the session's.
+                let range_note = match &plant {
+                    Some(_) => crate::session::pipeline::take_plant_range(&mut self.session, &d),
+                    None => None,
+                };
                 self.set_dataset(d);
                 self.session.experiment.source = match plant {
                     Some(plant) => crate::session::DataSource::External { plant },
                     None => crate::session::DataSource::Generated,
                 };
                 self.complete(Step::Experiment);
+                if let Some(words) = range_note {
+                    self.load_range_into_tune();
+                    self.say(Level::Warn, words);
+                }
                 match partial {
                     Some(why) => self.say(
                         Level::Warn,

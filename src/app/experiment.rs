@@ -122,6 +122,15 @@ fn design_refusal(e: DesignError, edited: &str) -> AppError {
         DesignError::NotPositive { field, value } => {
             format!("{} must be positive", named(field, format!("{value} s")))
         }
+        DesignError::OutsideRange {
+            field,
+            value,
+            lo,
+            hi,
+        } => format!(
+            "{} lies outside the finger's input range {lo}–{hi}",
+            named(field, format!("{value}"))
+        ),
         DesignError::Negative { field, value } => {
             format!(
                 "{} must not be negative",
@@ -159,6 +168,8 @@ fn edit_design(
     let mut d = app.session.experiment.design.clone();
     edit(&mut d);
     d.validate().map_err(|e| design_refusal(e, edited))?;
+    d.check_range(app.session.finger.definition.input_range())
+        .map_err(|e| design_refusal(e, edited))?;
     app.session.experiment.design = d;
     app.refresh_experiment();
     app.invalidate_from(Step::Experiment);

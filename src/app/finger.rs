@@ -41,6 +41,11 @@ pub struct FingerView {
     pub delta_r_at_input: Option<f64>,
     /// Why the preview could not be computed.
     pub error: Option<String>,
+    /// The session's input range and where it comes from, in words.
+    pub range: String,
+    /// What the range reaches at the operating point: the band and whether the thesis ramp
+    /// fits it (or the input it needs and the u₀ that centres it).
+    pub reach: Option<String>,
 }
 
 /// Finger-step view settings (the definition itself is in the session).
@@ -50,6 +55,9 @@ pub struct FingerSettings {
     pub preset: usize,
     /// Input at which the chain is drawn, actuation units.
     pub preview_u: f64,
+    /// The definition's input range as last seen: when an edit changes it, the working
+    /// controller's limits follow.
+    pub range: Option<(f64, f64)>,
 }
 
 impl FieldId {
@@ -529,6 +537,13 @@ impl App {
 
     /// The finger changed: previews recomputed, every step stale.
     pub(crate) fn finger_changed(&mut self) {
+        // A new definition brings its own input range (the one fact, docs/architecture.md §3.12).
+        let range = self.session.finger.definition.input_range();
+        if range != self.finger.range {
+            self.finger.range = range;
+            self.session.finger.range_source = crate::session::RangeSource::Finger;
+            self.load_range_into_tune();
+        }
         self.refresh_finger();
         self.refresh_experiment();
         self.invalidate_from(Step::Finger);
@@ -566,6 +581,32 @@ impl App {
             }
             Err(e) => v.error = Some(e.to_string()),
         }
+        v.range = self.session.finger.range_words();
+        v.reach = reach_words(&crate::session::pipeline::finger_setup(&self.session));
         self.finger_view = v;
     }
+}
+
+/// The reachable band at `setup`'s u₀ and whether the thesis ramp fits it, in words (`None`
+/// without an input range).
+pub fn reach_words(setup: &crate::sim::FingerSetup) -> Option<String> {
+    let band = match setup.band() {
+        Ok(Some(b)) => b,
+        Ok(None) => return None,
+        Err(e) => return Some(format!("reach not computed: {e}")),
+    };
+    let what = format!(
+        "the thesis ramp from u₀ = {}",
+        crate::sim::reach::short(setup.u0)
+    );
+    Some(
+        match setup
+            .thesis_scenario()
+            .and_then(|sc| setup.check_reach(&sc, &what))
+        {
+            Ok(Ok(())) => format!("{}; {what} fits", band.describe()),
+            Ok(Err(u)) => u.to_string(),
+            Err(e) => format!("reach not computed: {e}"),
+        },
+    )
 }

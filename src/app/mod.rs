@@ -273,6 +273,7 @@ impl App {
             finger: FingerSettings {
                 preset: 0,
                 preview_u,
+                range: None,
             },
             finger_view: FingerView::default(),
             experiment_view: ExperimentView::default(),
@@ -300,6 +301,22 @@ impl App {
         app
     }
 
+    /// The finger's input range changed (a new finger, a plant's tighter range): the working
+    /// controller's limits follow it unless they were removed on purpose.
+    pub(crate) fn load_range_into_tune(&mut self) {
+        let range = self.session.finger.definition.input_range();
+        if self.session.controller.settings.unlimited {
+            return;
+        }
+        let mut cfg = self.tune.cfg.clone();
+        cfg.limits = None;
+        let cfg = cfg.limited_to(range);
+        if cfg.validate().is_ok() {
+            self.tune.cfg = cfg;
+            self.refresh_tune(false);
+        }
+    }
+
     /// Rebuild the transient state (previews, working controller, done flags) from the
     /// session, after creating the app or opening a session.
     pub(crate) fn load_session_state(&mut self) {
@@ -314,6 +331,7 @@ impl App {
             })
             .unwrap_or(0);
         self.finger.preview_u = s.experiment.design.warmup_level;
+        self.finger.range = s.finger.definition.input_range();
         let ctl = &s.controller;
         let ts = s
             .identification
@@ -337,7 +355,9 @@ impl App {
                 ki: 0.0,
                 kd: 0.0,
             });
-        self.tune.cfg = ctl.settings.pid_config(gains, ts);
+        // The controller meets the finger's input range (docs/architecture.md §3.12).
+        let range = s.finger.definition.input_range();
+        self.tune.cfg = ctl.settings.clone().honouring(range).pid_config(gains, ts);
         self.tune.method = GainSource::of_method(&ctl.settings.method);
         if let TuningMethod::Optimise { ms_max: Some(m) } = ctl.settings.method {
             self.tune.ms_max = m;

@@ -319,7 +319,8 @@ fn simulate_external(
     let provenance = plant.describe();
     let names = crate::plant::Plant::channel_names(&plant);
     let static_gain = setup.static_gain()?;
-    let scenario = Scenario::thesis(rest);
+    // The steps laid on the twin, as the qualification lays them.
+    let scenario = crate::sim::qualify::StepPlan::of(setup)?.thesis_scenario(rest);
     ctx.partial(JobOutput::Sim(SimOutput::BaselineFailed(
         "the baseline runs on the simulated finger, not on the external plant".to_string(),
     )));
@@ -386,6 +387,18 @@ impl App {
             return;
         }
         let setup = self.finger_setup();
+        // A thesis ramp beyond the actuator's reach is refused before anything runs, with the
+        // operating point that centres it (docs/architecture.md §3.12).
+        let scenario = match crate::session::pipeline::simulation_scenario(&setup) {
+            Ok(sc) => sc,
+            Err(e) => {
+                self.say(
+                    Level::Error,
+                    format!("{e}: set the operating input u₀ in step 7's settings"),
+                );
+                return;
+            }
+        };
         let snapshot = self.session.clone();
         let keep_speed = self.sim.speed;
         // The last complete run is kept until the new one ends (Esc brings it back).
@@ -407,7 +420,6 @@ impl App {
         self.spawn(JobKind::Simulate, keep_speed.code(), move |ctx| {
             let rest = setup.rest_delta_r()?;
             let static_gain = setup.static_gain()?;
-            let scenario = Scenario::thesis(rest);
             let ts = pid.config().ts;
             // The baseline first (a full run, ~50 ms), then the live run.
             let baseline = baseline_result_until(&snapshot, &setup, &scenario, &|| ctx.cancelled())
@@ -451,7 +463,7 @@ impl App {
         }
         let setup = self.finger_setup();
         self.spawn(JobKind::Sweep, 0, move |ctx| {
-            let scenario = Scenario::thesis(setup.rest_delta_r()?);
+            let scenario = setup.thesis_scenario()?;
             let vars = default_variations(&setup);
             let rows = sweep(
                 &setup,

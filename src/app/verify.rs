@@ -240,12 +240,21 @@ impl App {
                     c.candidate.name, c.metrics.after_first_flip.rmse
                 ),
             ),
-            None => (
-                Level::Warn,
-                format!(
-                    "verified {n} candidates on the finger: none qualifies (all hunt, diverge, fail the step or are unstable on their model); [Adopt recommended] keeps the Tune controller, NOT VERIFIED"
+            None => match &v.reach {
+                // The ramp itself is beyond the actuator: say so, with the u₀ that centres it.
+                Some(why) => (
+                    Level::Warn,
+                    format!(
+                        "verified {n} candidates on the finger: none can track inside the actuator range: {why}; set operating u₀ in step 7 and verify again"
+                    ),
                 ),
-            ),
+                None => (
+                    Level::Warn,
+                    format!(
+                        "verified {n} candidates on the finger: none qualifies (all hunt, diverge, saturate, fail a step or are unstable on their model); [Adopt recommended] keeps the Tune controller, NOT VERIFIED"
+                    ),
+                ),
+            },
         };
         self.session.verification.result = Some(v);
         self.session.verification.adopted = None;

@@ -143,7 +143,8 @@ fn design_error(e: &DesignError) -> CliError {
         DesignError::NotFinite { field, .. }
         | DesignError::NotPositive { field, .. }
         | DesignError::Negative { field, .. }
-        | DesignError::NotMultipleOfTs { field, .. } => flag(field),
+        | DesignError::NotMultipleOfTs { field, .. }
+        | DesignError::OutsideRange { field, .. } => flag(field),
         DesignError::LevelsNotOrdered { .. } => "--low/--high",
         DesignError::RegisterLength(_) => "--register-length",
         DesignError::TooManySamples { .. } => "--duration",

@@ -63,6 +63,11 @@ pub struct Args {
     /// `friction-2,u0-20`; the plant command restarted per case with `--set KEY=VALUE`).
     #[arg(long, value_name = "all|CASES", requires = "plant")]
     pub cases: Option<String>,
+    /// The operating input u₀ [default: 27.5]: the PRBS runs at u₀ ± 2.5 after a warm-up at
+    /// u₀, and every closed loop starts from the finger at rest there (a finger too stiff for
+    /// the thesis ramp inside its input range is told which u₀ centres it).
+    #[arg(long, value_name = "U", allow_negative_numbers = true)]
+    pub u0: Option<f64>,
 }
 
 /// Run the subcommand.
@@ -71,6 +76,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let live = !args.json && std::io::stderr().is_terminal();
     let mut s = Session::default_scenario();
     s.finger.definition = def;
+    if let Some(u0) = args.u0 {
+        s.set_operating_input(u0)
+            .map_err(|e| CliError::bad(format!("--u0 {u0}: {e}")))?;
+    }
     s.simulation.settings.tune_on_plant = args.tune_on_plant;
     s.finger.source = args
         .finger
@@ -139,6 +148,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             s.experiment.source = crate::session::DataSource::External {
                 plant: d.meta.plant.clone().unwrap_or_else(|| cmd.clone()),
             };
+            pipeline::take_plant_range(s, &d);
             s.experiment.dataset = Some(d);
             Ok(())
         })?,
@@ -159,7 +169,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
         )?;
         pipeline::adopt(s, None)
     })?;
-    lap("simulation", &mut s, &pipeline::simulate)?;
+    // A thesis ramp beyond the actuator's reach: the adoption's verdict says why (NOT VERIFIED)
+    // and names the u₀ that centres it; the simulation would refuse it.
+    if !s
+        .verification
+        .result
+        .as_ref()
+        .is_some_and(|v| v.reach.is_some())
+    {
+        lap("simulation", &mut s, &pipeline::simulate)?;
+    }
     if let Some((cmd, opts)) = &plant {
         lap("qualification on the plant", &mut s, &|s: &mut Session| {
             if !s.verification.adopted.as_ref().is_some_and(|a| a.verified) {
@@ -292,6 +311,10 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
                 "gains": gains_json(&t.config),
             })),
             "skipped": v.skipped,
+            "input_range": s.finger.definition.input_range(),
+            "range": s.finger.range_words(),
+            "reach": v.reach,
+            "steps": v.steps,
             "plant": s.finger.plant,
             "on_plant": s.verification.on_plant.as_ref().map(|c| json!({
                 "controller": c.controller,
@@ -320,8 +343,19 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
             r.n
         );
     }
+    println!("{}", s.finger.range_words());
+    if let Some(why) = &v.reach {
+        println!("{why}");
+    }
+    for n in &v.steps {
+        println!("{n}");
+    }
     println!(
-        "candidates on the finger: thesis ramp (0.1 cm/s, flips every 5 s, 30 s), 10 s hold, 0.25 cm step\n"
+        "candidates on the finger: thesis ramp (0.1 cm/s, flips every 5 s, 30 s), 10 s hold, 0.25 cm step{}\n",
+        v.range.map_or(String::new(), |r| format!(
+            "; every candidate limited to {} with back-calculation anti-windup",
+            crate::sim::reach::range_text(r)
+        ))
     );
     let w = v
         .candidates
@@ -372,7 +406,9 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
             r.metrics.hold.map_or(0.0, |h| h.line_ptp()),
             r.robust.as_ref().map_or(0, |x| x.n_cases)
         ),
-        None => println!("recommended: none — every candidate hunts, diverges or fails the step"),
+        None => println!(
+            "recommended: none — every candidate hunts, diverges, saturates or fails a step"
+        ),
     }
     if let Some(a) = adopted {
         match a.kind {

@@ -61,15 +61,16 @@ pub struct Args {
     /// Integrator dead-band in cm (the integrators stop while |e| is below it).
     #[arg(long, default_value_t = 0.0)]
     pub dead_band: f64,
-    /// Input limits lo,hi of the controller.
-    #[arg(long, value_name = "LO,HI", allow_hyphen_values = true)]
+    /// Output limits lo,hi of the controller, or `none` to run it unlimited on purpose
+    /// [default: the finger's input range (an external plant's: the tighter of the two)].
+    #[arg(long, value_name = "LO,HI|none", allow_hyphen_values = true)]
     pub limits: Option<String>,
-    /// Anti-windup with --limits: none, clamping or back-calculation (tracking time --tt).
-    #[arg(long, default_value = "clamping")]
+    /// Anti-windup with the limits: none, clamping or back-calculation (tracking time --tt).
+    #[arg(long, default_value = "back-calculation")]
     pub anti_windup: String,
-    /// Tracking time of back-calculation, s.
-    #[arg(long, default_value_t = 0.1)]
-    pub tt: f64,
+    /// Tracking time of back-calculation, s [default: √(Ti·Td), Ti without a derivative].
+    #[arg(long)]
+    pub tt: Option<f64>,
     /// Operating input u0 (the loop starts from the finger at rest there).
     #[arg(long, default_value_t = 27.5, allow_negative_numbers = true)]
     pub u0: f64,
@@ -441,8 +442,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
             args.dead_band
         )));
     }
-    let limits = match &args.limits {
-        None => None,
+    let limits = match args.limits.as_deref().map(str::trim) {
+        None | Some("none") => None,
         Some(s) => {
             let v: Vec<f64> = s
                 .split(',')
@@ -457,13 +458,21 @@ pub fn run(args: Args) -> Result<(), CliError> {
             Some((v[0], v[1]))
         }
     };
-    let anti_windup = AntiWindup::from_name(&args.anti_windup, args.tt).ok_or_else(|| {
-        CliError::bad(format!(
-            "--anti-windup must be one of {}, got `{}`",
-            AntiWindup::NAMES.join(", "),
-            args.anti_windup
-        ))
-    })?;
+    if let Some(tt) = args.tt
+        && !(tt.is_finite() && tt > 0.0)
+    {
+        return Err(CliError::bad(format!(
+            "--tt must be a positive number of seconds, got {tt}"
+        )));
+    }
+    let anti_windup =
+        AntiWindup::from_name(&args.anti_windup, args.tt.unwrap_or(1.0)).ok_or_else(|| {
+            CliError::bad(format!(
+                "--anti-windup must be one of {}, got `{}`",
+                AntiWindup::NAMES.join(", "),
+                args.anti_windup
+            ))
+        })?;
     let on_model = match args.plant.as_str() {
         "finger" => false,
         "model" => true,
@@ -482,16 +491,19 @@ pub fn run(args: Args) -> Result<(), CliError> {
     } else {
         PidConfig::new(gains.kp, gains.ki, gains.kd, model.ts)
     };
-    let cfg = PidConfig {
+    let mut cfg = PidConfig {
         dead_band: args.dead_band,
         limits,
-        anti_windup: if limits.is_some() {
-            anti_windup
-        } else {
-            AntiWindup::None
-        },
+        anti_windup,
         ..base
     };
+    if args.tt.is_none()
+        && let AntiWindup::BackCalculation { .. } = cfg.anti_windup
+    {
+        cfg.anti_windup = AntiWindup::BackCalculation {
+            tt: cfg.default_tracking_time(),
+        };
+    }
     let pid = Pid::new(cfg.clone()).map_err(|e| CliError::bad(format!("--gains: {e}")))?;
     let baseline_model: Option<Model> = match (&args.baseline, &args.baseline_model) {
         (false, _) => None,
@@ -507,6 +519,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
         return run_external(&args, &pid, &model);
     }
     let def = finger_def(args.finger.as_deref(), &args.set)?;
+    // Without --limits the controller meets the finger's input range.
+    let pid = limited(&args, pid, def.input_range())?;
     let setup = FingerSetup {
         u0: args.u0,
         ..FingerSetup::new(def)
@@ -537,6 +551,20 @@ pub fn run(args: Args) -> Result<(), CliError> {
     scenario
         .validate()
         .map_err(|e| CliError::bad(format!("--reference: {e}")))?;
+    // A reference the actuator cannot reach is refused, with the operating point that centres it.
+    let (scenario, laid) = setup.lay_checks(&scenario)?;
+    if !on_model
+        && let Err(u) = setup.check_reach(
+            &scenario,
+            &format!(
+                "--reference {} from u₀ = {}",
+                args.reference,
+                crate::sim::reach::short(args.u0)
+            ),
+        )?
+    {
+        return Err(CliError::bad(u.to_string()));
+    }
 
     let run_one = |pid: &Pid, m: &Model| -> Result<Evaluation, CliError> {
         if on_model {
@@ -573,6 +601,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
             Some((bcfg, bev, predicted_err, measured, on_model_err))
         }
     };
+    notes.extend(laid);
+    if let Some((lo, hi)) = pid.config().limits {
+        notes.push(format!(
+            "output limited to {} with {}",
+            crate::sim::reach::range_text((lo, hi)),
+            pid.config().anti_windup.describe()
+        ));
+    } else if setup.def.input_range().is_some() {
+        notes.push("output limits removed on purpose (--limits none): the finger clamps its input to its range while the controller's integrator runs free".into());
+    }
     if ev.trace.diverged() {
         notes.push(format!(
             "the loop diverged at t = {:.2} s ({:?})",
@@ -840,8 +878,23 @@ fn finish_external(
 
 /// One controller on an external plant (`--plant exec:…` with `--model` and `--gains`): the
 /// reference starts at the plant's own rest ΔR at `--u0`; the model's prediction beside it.
+/// `pid` with the output limits of the input `range` when `--limits` is not given (its
+/// anti-windup as the flags say); unchanged with `--limits LO,HI` or `--limits none`.
+fn limited(args: &Args, pid: Pid, range: Option<(f64, f64)>) -> Result<Pid, CliError> {
+    match (args.limits.is_none(), range) {
+        (true, Some(r)) => Pid::new(PidConfig {
+            limits: Some(r),
+            ..pid.config().clone()
+        })
+        .map_err(|e| CliError::bad(format!("--gains: {e}"))),
+        _ => Ok(pid),
+    }
+}
+
 fn run_external(args: &Args, pid: &Pid, model: &Model) -> Result<(), CliError> {
     let mut plant = start_external(args, model.ts)?;
+    let hello = &plant.hello().input;
+    let pid = &limited(args, pid.clone(), Some((hello.min, hello.max)))?;
     // Validate the reference before the plant moves.
     reference_from(&args.reference, 0.0)?;
     let scenario_at = |r0: f64| {

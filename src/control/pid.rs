@@ -175,6 +175,18 @@ impl AntiWindup {
         }
     }
 
+    /// The scheme in words: "no anti-windup", "clamping anti-windup", "back-calculation
+    /// anti-windup, Tt = 0.0235 s".
+    pub fn describe(self) -> String {
+        match self {
+            AntiWindup::None => "no anti-windup".into(),
+            AntiWindup::Clamping => "clamping anti-windup".into(),
+            AntiWindup::BackCalculation { tt } => {
+                format!("back-calculation anti-windup, Tt = {tt:.4} s")
+            }
+        }
+    }
+
     /// Position of this scheme in [`AntiWindup::NAMES`].
     pub fn index(self) -> usize {
         match self {

@@ -30,6 +30,20 @@ use thiserror::Error;
 /// Errors of an invalid design; each names the field at fault.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum DesignError {
+    /// A level of the design lies outside the plant's input range.
+    #[error(
+        "`{field}` = {value} lies outside the plant's input range {lo}–{hi}: choose PRBS levels inside it"
+    )]
+    OutsideRange {
+        /// The level (`low`, `high`, `warmup_level`).
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// The range's lower end.
+        lo: f64,
+        /// The range's upper end.
+        hi: f64,
+    },
     /// A value is NaN or infinite.
     #[error("`{field}` = {value} is not a finite number")]
     NotFinite {
@@ -287,6 +301,30 @@ fn whole_samples(field: &'static str, x: f64, ts: f64) -> Result<usize, DesignEr
 }
 
 impl PrbsDesign {
+    /// Check the design's levels (low, high, the warm-up level) against an input `range`
+    /// (`None`: any input): a level outside it is refused with the numbers.
+    pub fn check_range(&self, range: Option<(f64, f64)>) -> Result<(), DesignError> {
+        let Some((lo, hi)) = range else {
+            return Ok(());
+        };
+        let levels = [
+            ("low", self.low),
+            ("high", self.high),
+            ("warmup_level", self.warmup_level),
+        ];
+        for (field, value) in levels {
+            if !(value >= lo && value <= hi) {
+                return Err(DesignError::OutsideRange {
+                    field,
+                    value,
+                    lo,
+                    hi,
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// A random binary design with the thesis warm-up and sample time.
     pub fn random(seed: u64, hold: f64, duration: f64, low: f64, high: f64) -> Self {
         Self {

@@ -76,6 +76,9 @@ pub fn play<P: Plant + ?Sized>(
     if meta.plant.is_none() {
         meta.plant = plant.provenance();
     }
+    if meta.input_range.is_none() {
+        meta.input_range = plant.input_range();
+    }
     let names = plant.channel_names();
     let mut channels: Vec<Channel> = names
         .iter()
@@ -189,6 +192,7 @@ pub fn run_design_with_progress<P: Plant + ?Sized>(
     finger: Option<&str>,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Dataset, RunError> {
+    design.check_range(plant.input_range())?;
     let u = design.samples()?;
     let warmup = design.warmup_samples()?;
     let meta = DatasetMeta {

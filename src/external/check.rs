@@ -33,7 +33,7 @@ use crate::sim::SimError;
 use crate::sim::evaluate::FingerSetup;
 use crate::sim::metrics::run_metrics;
 use crate::sim::qualify::{
-    PlantCase, PlantResult, QualifyPlant, case_setup, run_plant, run_plant_on,
+    PlantCase, PlantResult, QualifyPlant, StepPlan, case_setup, run_plant, run_plant_on,
 };
 use crate::sim::runner::{ClosedLoop, LoopOptions, RunOutcome, Trace};
 use crate::sim::{CandidateResult, Evaluation, RunMetrics, Scenario};
@@ -384,16 +384,23 @@ pub fn qualify_on_plants(
                         ProcessPlant::start_for(&cmd, opts, ts, s.u0).map_err(|e| e.to_string())
                     }
                 };
-                // The twin takes the plant's declared input range when the finger sets none, so
-                // both clamp alike and a difference is the plant's physics.
+                // The twin takes the tighter of its own and the plant's declared input range,
+                // so both clamp alike and a difference is the plant's physics.
                 let twin_setup = setup.map(|mut s| {
-                    if let (Ok(p), None) = (&started, s.def.input_range()) {
+                    if let Ok(p) = &started {
                         let i = &p.hello().input;
-                        s.def.actuation.u_min = Some(i.min);
-                        s.def.actuation.u_max = Some(i.max);
+                        let (lo, hi) = tighter(s.def.input_range(), (i.min, i.max));
+                        s.def.actuation.u_min = Some(lo);
+                        s.def.actuation.u_max = Some(hi);
                     }
                     s
                 });
+                // The controller meets that range too (limits and anti-windup).
+                let pid = &match twin_setup.as_ref().ok().and_then(|s| s.def.input_range()) {
+                    Some(r) => Pid::new(pid.config().clone().limited_to(Some(r)))
+                        .unwrap_or_else(|_| pid.clone()),
+                    None => pid.clone(),
+                };
                 let twin_result = twin_setup
                     .as_ref()
                     .map_err(Clone::clone)
@@ -478,23 +485,29 @@ impl PlantCheck {
 pub const RESULT_HEAD: [&str; 7] = [
     "rmse>flip",
     "hold 2A",
-    "+rest",
-    "−rest",
-    "+top",
+    "rest",
+    "down",
+    "top",
     "contact",
     "verdict",
 ];
 
 /// One plant's (or twin's) results as table cells, under [`RESULT_HEAD`]: the ramp RMSE after
-/// the first flip and the hold's 2A (cm, 5 decimals), the steps +0.25 cm from the rest,
-/// −0.25 cm from the rest and +0.25 cm from the ramp's top (`ok`, `DIVERGES`, `SAT`: failed
-/// with the input saturated, `FAILS`, `—`: not run), the contact's largest |mean error| from
+/// the first flip and the hold's 2A (cm, 5 decimals), the thesis step from the rest, the step
+/// after the contact and the step from the ramp's top, as laid inside the reachable band
+/// (+0.25, −0.25, +0.25 cm when they fit; `ok`, `DIVERGES`, `SAT`: failed with the input
+/// saturated, `FAILS`, `—`: not run or beyond the range), the contact's largest |mean error| from
 /// 2 s after it (cm), the verdict ("passes" or the failures); an error fills the verdict.
 pub fn result_cells(r: &Result<PlantResult, String>) -> [String; 7] {
     let step = |s: Option<crate::sim::metrics::StepCheck>| match s {
         Some(s) if s.ok => "ok".to_string(),
         Some(s) if s.diverged => "DIVERGES".to_string(),
-        Some(s) if s.saturated_fraction > 0.5 => "SAT".to_string(),
+        Some(s)
+            if s.saturated_fraction > 0.0
+                || s.saturated_s > crate::sim::metrics::STEP_SATURATION_MAX =>
+        {
+            "SAT".to_string()
+        }
         Some(_) => "FAILS".to_string(),
         None => "—".to_string(),
     };
@@ -526,6 +539,17 @@ pub fn result_cells(r: &Result<PlantResult, String>) -> [String; 7] {
     }
 }
 
+/// The tighter of a finger's input range and a plant's declared one: their intersection, the
+/// declared one when the finger has none or they do not overlap.
+pub fn tighter(finger: Option<(f64, f64)>, declared: (f64, f64)) -> (f64, f64) {
+    match finger {
+        Some((a, b)) if a.max(declared.0) < b.min(declared.1) => {
+            (a.max(declared.0), b.min(declared.1))
+        }
+        _ => declared,
+    }
+}
+
 /// "the contact moves it −0.0412 cm open-loop (twin −0.0398 cm)", when measured.
 pub fn contact_size(r: &PlantQualification) -> Option<String> {
     let p = r.contact_open_loop?;
@@ -553,17 +577,37 @@ pub fn qualification_table(check: &PlantCheck) -> String {
         .rows
         .iter()
         .find_map(|r| r.input_range)
-        .map_or(String::new(), |(lo, hi)| {
-            format!(" (declared: [{lo}, {hi}])")
+        .map_or(String::new(), |r| {
+            format!(" (declared: {})", crate::sim::reach::range_text(r))
         });
+    let plan = check.rows.iter().find_map(|r| {
+        r.twin
+            .as_ref()
+            .ok()
+            .map(|t| t.plan.clone().unwrap_or_else(StepPlan::as_asked))
+    });
+    let plan = plan.unwrap_or_else(StepPlan::as_asked);
+    let h = |l: &crate::sim::reach::Laid| {
+        l.height()
+            .map_or("beyond the range".to_string(), crate::sim::reach::signed)
+    };
     let mut out = format!(
         "qualification of {} on `{}` (plant) beside the session's finger (twin)\n\
-         ramp RMSE after the first flip and hold 2A in cm; steps +0.25 from the rest, −0.25 from the rest, +0.25 from the ramp's top;\n\
+         ramp RMSE after the first flip and hold 2A in cm; steps {} from the rest, {} from the rest, {} from the ramp's top;\n\
          contact: largest |mean error| from 2 s after it (≤ 0.005 cm to recover); SAT: a step failed with the input saturated\n\
-         the twin takes the plant's declared input range when the finger sets none{declared}\n\n\
-         {:<9} {:>9} {:>9} {:>6} {:>6} {:>6} {:>9}  {}\n",
+         the twin and the controller take the tighter of the finger's and the plant's input range{declared}\n",
         check.controller,
         check.command,
+        h(&plan.thesis),
+        h(&plan.down),
+        h(&plan.top),
+    );
+    for n in &plan.notes {
+        let _ = writeln!(out, "{n}");
+    }
+    let _ = write!(
+        out,
+        "\n{:<9} {:>9} {:>9} {:>6} {:>6} {:>6} {:>9}  {}\n",
         "",
         RESULT_HEAD[0],
         RESULT_HEAD[1],

@@ -586,6 +586,10 @@ impl Drop for ProcessPlant {
 }
 
 impl Plant for ProcessPlant {
+    fn input_range(&self) -> Option<(f64, f64)> {
+        Some((self.hello.input.min, self.hello.input.max))
+    }
+
     fn channel_names(&self) -> Vec<String> {
         self.hello.channels.clone()
     }

@@ -28,6 +28,10 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
             widgets::fmt(v.delta_r_at_input, 3)
         ));
     });
+    ui.label(&v.range);
+    if let Some(r) = &v.reach {
+        ui.label(r);
+    }
     if let Some(e) = &v.error {
         widgets::error_label(ui, e);
     }

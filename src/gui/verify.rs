@@ -76,6 +76,9 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
                 .strong(),
         ),
     };
+    if let Some(why) = &v.reach {
+        widgets::error_label(ui, why);
+    }
     ui.label(v.count_line());
     if let Some(c) = &ss.verification.on_plant {
         ui.label(

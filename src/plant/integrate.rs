@@ -435,6 +435,11 @@ fn effective_steps(chain: &Chain, s: &SimSettings) -> (f64, f64) {
 }
 
 impl Plant for Finger {
+    fn input_range(&self) -> Option<(f64, f64)> {
+        let (lo, hi) = self.u_range;
+        (lo.is_finite() && hi.is_finite()).then_some((lo, hi))
+    }
+
     fn channel_names(&self) -> Vec<String> {
         let mut names: Vec<String> = (1..=self.chain.n).map(|i| format!("q{i}")).collect();
         names.push("tip_x".into());

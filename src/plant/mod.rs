@@ -50,6 +50,11 @@ pub trait Plant {
     fn provenance(&self) -> Option<String> {
         None
     }
+    /// The input range the plant clamps to (the finger's `actuation.u_min/u_max`, an
+    /// external plant's declared range); `None` (the default) when it takes any input.
+    fn input_range(&self) -> Option<(f64, f64)> {
+        None
+    }
 }
 
 /// A plant borrowed mutably is a plant (so a loop can run on a plant the caller keeps, e.g. an
@@ -72,6 +77,9 @@ impl<P: Plant + ?Sized> Plant for &mut P {
     }
     fn provenance(&self) -> Option<String> {
         (**self).provenance()
+    }
+    fn input_range(&self) -> Option<(f64, f64)> {
+        (**self).input_range()
     }
 }
 
@@ -105,6 +113,9 @@ impl<P: Plant + ?Sized> Plant for Cancellable<'_, P> {
     }
     fn provenance(&self) -> Option<String> {
         self.plant.provenance()
+    }
+    fn input_range(&self) -> Option<(f64, f64)> {
+        self.plant.input_range()
     }
 }
 

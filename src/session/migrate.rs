@@ -8,15 +8,20 @@
 //!   (`[kp, ki, kd]` or null), `extra_integrator` and `notes`.
 //! * **1** — one section per step (finger, experiment, identification, controller,
 //!   simulation).
-//! * **2** — the current layout of [`super::Session`]: adds `verification` (the candidate
-//!   table on the plant and which controller was adopted), between `controller` and
-//!   `simulation`.
+//! * **2** — adds `verification` (the candidate table on the plant and which controller was
+//!   adopted), between `controller` and `simulation`.
+//! * **3** — the current layout of [`super::Session`]: the finger has an input range
+//!   (`finger.definition.actuation.u_min/u_max`) and says where it comes from
+//!   (`finger.range_source`, docs/architecture.md §3.12).
 //!
 //! v0 → v1 moves each field into its step; the v0 gains become manual gains
 //! ([`super::TuningMethod::Manual`]) since v0 did not record how they were obtained; the
 //! finger simulation settings (absent in v0) are the defaults. v1 → v2 inserts an empty
 //! `verification` section: the controller of a v1 file was never verified on the plant, and
-//! a [`Warning`] says so (run the verification step to get the candidate table).
+//! a [`Warning`] says so (run the verification step to get the candidate table). v2 → v3 gives
+//! a finger without an input range the default finger's (0–40), records it as migrated, and
+//! warns: the stored controller and candidate table were made without it (run Tune and Verify
+//! again to get a controller limited to it).
 
 use serde_json::{Map, Value, json};
 
@@ -36,6 +41,7 @@ pub fn migrate(
         doc = match v {
             0 => v0_to_v1(doc, file, warnings)?,
             1 => v1_to_v2(doc, file, warnings)?,
+            2 => v2_to_v3(doc, warnings),
             _ => {
                 return Err(SessionError::Field {
                     file: file.into(),
@@ -60,6 +66,31 @@ fn to_value<T: serde::Serialize>(t: &T, file: &str) -> Result<Value, SessionErro
         file: file.into(),
         msg: e.to_string(),
     })
+}
+
+fn v2_to_v3(mut doc: Value, warnings: &mut Vec<Warning>) -> Value {
+    let default = crate::plant::FingerDef::default_finger().input_range();
+    let act = doc
+        .get_mut("finger")
+        .and_then(|f| f.get_mut("definition"))
+        .and_then(|d| d.get_mut("actuation"))
+        .and_then(Value::as_object_mut);
+    if let (Some(act), Some((lo, hi))) = (act, default)
+        && !(act.contains_key("u_min") && act.contains_key("u_max"))
+    {
+        act.insert("u_min".into(), json!(lo));
+        act.insert("u_max".into(), json!(hi));
+        if let Some(f) = doc.get_mut("finger").and_then(Value::as_object_mut) {
+            f.insert("range_source".into(), json!({"kind": "migrated"}));
+        }
+        warnings.push(Warning {
+            path: "finger.definition.actuation".into(),
+            message: format!(
+                "this session predates input ranges: the finger gets the default finger's range {lo}–{hi}; its controller and candidate table were made without it, so run Tune and Verify again for a controller limited to it"
+            ),
+        });
+    }
+    doc
 }
 
 fn v1_to_v2(doc: Value, file: &str, warnings: &mut Vec<Warning>) -> Result<Value, SessionError> {

@@ -12,7 +12,7 @@
 //!
 //! File format (schema version [`SCHEMA_VERSION`]):
 //!
-//! * JSON, `"format": "softpid-session"`, `"schema_version": 2`, keys in the declaration
+//! * JSON, `"format": "softpid-session"`, `"schema_version": 3`, keys in the declaration
 //!   order of the structs (no hash maps), so files diff cleanly and a second save of a
 //!   loaded file is byte-identical;
 //! * floats round-trip exactly (shortest representation on write, serde_json's correctly
@@ -35,7 +35,7 @@
 //! * [`finite`] — the generic check that no number anywhere in a session is NaN or ±∞.
 //! * [`json`] — the JSON reader: serde_json (`float_roundtrip`) plus one validating pass
 //!   (duplicate keys rejected, nesting capped).
-//! * [`migrate`] — schema migrations (v0 → v1 → v2).
+//! * [`migrate`] — schema migrations (v0 → v1 → v2 → v3).
 //! * [`pipeline`] — re-run a session's steps from its settings and seeds (reproducibility,
 //!   the example session).
 //! * [`plausibility`] — the finger work of each step, for the warnings before long work.
@@ -66,7 +66,7 @@ pub use store::{Autosave, DEFAULT_DIR, MAX_FILE_BYTES};
 pub const FORMAT: &str = "softpid-session";
 
 /// The schema version this softpid writes (and the newest it reads).
-pub const SCHEMA_VERSION: u32 = 2;
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// The softpid version compiled into this binary (written to `softpid_version`).
 pub const SOFTPID_VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -136,6 +136,104 @@ pub struct FingerStep {
     /// candidates qualify on it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plant: Option<String>,
+    /// Where the definition's input range (`actuation.u_min/u_max`) comes from (schema 3).
+    #[serde(default, skip_serializing_if = "RangeSource::is_finger")]
+    pub range_source: RangeSource,
+}
+
+/// Where the session's input range comes from; the range itself is the finger definition's
+/// `[actuation] u_min/u_max`, the one fact every step honours (docs/architecture.md §3.12).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum RangeSource {
+    /// The finger definition.
+    #[default]
+    Finger,
+    /// An external plant declared a range that differs from the finger's: the tighter of the
+    /// two is the session's.
+    Plant {
+        /// The plant's name, as its hello gives it.
+        plant: String,
+        /// The range the plant declared.
+        declared: (f64, f64),
+        /// The finger's own range before (`None`: it had none).
+        finger: Option<(f64, f64)>,
+    },
+    /// A session written before input ranges existed (schema 2): the default finger's range
+    /// was given on load.
+    Migrated,
+}
+
+impl RangeSource {
+    /// The range is the finger definition's own.
+    pub fn is_finger(&self) -> bool {
+        *self == RangeSource::Finger
+    }
+}
+
+impl FingerStep {
+    /// The session's input range and where it comes from, in words: "input range 0–40 (the
+    /// finger definition)", "input range 0–35: the plant `…` declares 0–35, tighter than the
+    /// finger's 0–40", or "no input range: the controller is not limited".
+    pub fn range_words(&self) -> String {
+        use crate::sim::reach::range_text;
+        let Some(r) = self.definition.input_range() else {
+            return "no input range (the finger sets no actuation.u_min/u_max): the controller is not limited".into();
+        };
+        match &self.range_source {
+            RangeSource::Finger => format!("input range {} (the finger definition)", range_text(r)),
+            RangeSource::Plant {
+                plant,
+                declared,
+                finger,
+            } => match finger {
+                Some(_) if r != *declared => format!(
+                    "input range {}: the finger's, tighter than the {} the plant `{plant}` declares",
+                    range_text(r),
+                    range_text(*declared)
+                ),
+                Some(f) => format!(
+                    "input range {}: the plant `{plant}` declares it, tighter than the finger's {}",
+                    range_text(r),
+                    range_text(*f)
+                ),
+                None => format!(
+                    "input range {}: the plant `{plant}` declares it (the finger sets none)",
+                    range_text(r)
+                ),
+            },
+            RangeSource::Migrated => format!(
+                "input range {}: the default finger's, given to this session written before input ranges",
+                range_text(r)
+            ),
+        }
+    }
+
+    /// Take an external plant's declared input range: when it differs from the definition's,
+    /// the tighter of the two (their intersection; the declared one when they do not overlap
+    /// or the finger has none) becomes the definition's range and [`RangeSource::Plant`]
+    /// records why. Returns whether the range changed.
+    pub fn take_plant_range(&mut self, plant: &str, declared: (f64, f64)) -> bool {
+        let finger = self.definition.input_range();
+        let tighter = match finger {
+            Some((a, b)) if a.max(declared.0) < b.min(declared.1) => {
+                (a.max(declared.0), b.min(declared.1))
+            }
+            _ => declared,
+        };
+        if finger == Some(tighter) && finger == Some(declared) {
+            return false;
+        }
+        let changed = finger != Some(tighter);
+        self.definition.actuation.u_min = Some(tighter.0);
+        self.definition.actuation.u_max = Some(tighter.1);
+        self.range_source = RangeSource::Plant {
+            plant: plant.to_string(),
+            declared,
+            finger,
+        };
+        changed
+    }
 }
 
 /// Where the experiment's dataset comes from.
@@ -494,6 +592,7 @@ impl Session {
                 definition: FingerDef::default_finger(),
                 sim: SimSettings::default(),
                 plant: None,
+                range_source: RangeSource::Finger,
             },
             experiment: ExperimentStep {
                 source: DataSource::Generated,
@@ -509,6 +608,25 @@ impl Session {
             simulation: SimulationStep::default(),
             report: ReportStep::default(),
         }
+    }
+
+    /// Move the session's operating point to the input `u0`: the loops start from the finger
+    /// at rest there, and the PRBS runs at u0 ± 2.5 (the thesis design's half-swing) after a
+    /// warm-up at u0. Refused when those levels leave the finger's input range.
+    pub fn set_operating_input(&mut self, u0: f64) -> Result<(), String> {
+        if !u0.is_finite() {
+            return Err("the operating input must be a finite number".into());
+        }
+        let half = 0.5 * (self.experiment.design.high - self.experiment.design.low);
+        let mut d = self.experiment.design.clone();
+        d.low = u0 - half;
+        d.high = u0 + half;
+        d.warmup_level = u0;
+        d.check_range(self.finger.definition.input_range())
+            .map_err(|e| e.to_string())?;
+        self.experiment.design = d;
+        self.simulation.settings.u0 = u0;
+        Ok(())
     }
 
     /// Mark the session as modified now by this softpid (sets `timestamps.modified`, and

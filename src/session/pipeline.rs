@@ -543,6 +543,26 @@ fn finite_or(step: &'static str, what: &str, e: &Evaluation) -> Result<(), StepE
     })
 }
 
+/// The simulation's scenario on `setup`'s finger: the thesis scenario from its rest ΔR, its
+/// step laid inside the reachable band; refused (naming the input it needs and the u₀ that
+/// centres it) when the ramp leaves the band (docs/architecture.md §3.12). The Simulate step
+/// (both front ends), the sweep and [`simulate`] call it.
+pub fn simulation_scenario(setup: &FingerSetup) -> Result<Scenario, StepError> {
+    let f = failed("simulation");
+    let scenario = setup.thesis_scenario().map_err(|e| f(e.to_string()))?;
+    let what = format!(
+        "the thesis ramp from u₀ = {}",
+        crate::sim::reach::short(setup.u0)
+    );
+    match setup
+        .check_reach(&scenario, &what)
+        .map_err(|e| f(e.to_string()))?
+    {
+        Ok(()) => Ok(scenario),
+        Err(u) => Err(f(u.to_string())),
+    }
+}
+
 /// Run the session's controller on the finger in the thesis scenario (and the baseline, and
 /// the robustness sweep, per the settings); stores the result.
 pub fn simulate(s: &mut Session) -> Result<(), StepError> {
@@ -555,17 +575,7 @@ pub fn simulate(s: &mut Session) -> Result<(), StepError> {
     let setup = finger_setup(s);
     let rest = setup.rest_delta_r().map_err(|e| f(e.to_string()))?;
     let static_gain = setup.static_gain().map_err(|e| f(e.to_string()))?;
-    let scenario = setup.thesis_scenario().map_err(|e| f(e.to_string()))?;
-    let what = format!(
-        "the thesis ramp from u₀ = {}",
-        crate::sim::reach::short(setup.u0)
-    );
-    if let Err(u) = setup
-        .check_reach(&scenario, &what)
-        .map_err(|e| f(e.to_string()))?
-    {
-        return Err(f(u.to_string()));
-    }
+    let scenario = simulation_scenario(&setup)?;
     let controller = setup
         .simulate(&pid, &scenario)
         .map_err(|e| f(e.to_string()))?;
@@ -758,6 +768,24 @@ pub fn qualify_on_plant(
         command: cmd.line,
         rows,
     })
+}
+
+/// Take the input range an external plant declared while recording `d` (its
+/// `meta.input_range`): when it differs from the finger's, the tighter one becomes the
+/// session's ([`super::FingerStep::take_plant_range`]) and the controller settings follow it.
+/// Returns the range in words when it changed anything.
+pub fn take_plant_range(s: &mut Session, d: &Dataset) -> Option<String> {
+    let declared = d.meta.input_range?;
+    let plant = d.meta.plant.clone().unwrap_or_else(|| "the plant".into());
+    let name = plant.split(" (").next().unwrap_or(&plant).to_string();
+    let before = s.finger.definition.input_range();
+    s.finger.take_plant_range(&name, declared);
+    let after = s.finger.definition.input_range();
+    if before == after && s.finger.range_source.is_finger() {
+        return None;
+    }
+    s.controller.settings = s.controller.settings.clone().honouring(after);
+    Some(s.finger.range_words())
 }
 
 /// The experiment `design` played on the plant process `command` (the Finger step's external

@@ -155,6 +155,24 @@ impl FingerSetup {
         }
     }
 
+    /// `scenario` with its step check laid inside the reachable band from the main
+    /// reference's last value ([`super::reach::lay_step`]), and why it was laid, when it was.
+    pub fn lay_checks(&self, scenario: &Scenario) -> Result<(Scenario, Option<String>), SimError> {
+        let (Some(h), Some(band)) = (scenario.step, self.band()?) else {
+            return Ok((scenario.clone(), None));
+        };
+        let last = scenario.main.value(scenario.main.duration());
+        let laid = super::reach::lay_step(&band, &self.static_map()?, last, h)?;
+        let note = laid.note("after the hold", &band);
+        Ok((
+            Scenario {
+                step: laid.height(),
+                ..scenario.clone()
+            },
+            note,
+        ))
+    }
+
     /// Check that `scenario`'s main reference stays in the reachable band (`what` names it in
     /// the refusal); `Ok(Ok(()))` also for a finger without a range.
     pub fn check_reach(

@@ -10,7 +10,8 @@
 //! **Band.** With the actuator range [u_min, u_max] and a margin μ = [`RANGE_MARGIN`]·(u_max −
 //! u_min) kept free for the feedback (the Coulomb friction each flip must climb, the
 //! correction of errors, the plant cases), the inputs a reference may need are
-//! [u_min + μ, u_max − μ] and the reachable band is their image [r_lo, r_hi]. μ is 5 % of the
+//! [u_min + μ, u_max − μ] and the reachable band is their image [r_lo, r_hi] (the least and
+//! largest of the map at [`BAND_SAMPLES`] + 1 evenly spaced inputs: the ends for a monotone map). μ is 5 % of the
 //! range (2 units of 0–40): the thesis ramp on the SoMo finger at u₀ = 27.5 needs u = 37.6 at
 //! its top (38.0 with the friction), so a 10 % margin would refuse the thesis's own scenario,
 //! while 5 % still covers twice the finger's friction bound (0.8 units).
@@ -35,6 +36,9 @@ use super::SimError;
 
 /// Share of the input range kept free for the feedback at either end (see the module header).
 pub const RANGE_MARGIN: f64 = 0.05;
+
+/// Intervals of the inputs allowed on which the map is sampled for the band.
+pub const BAND_SAMPLES: usize = 40;
 
 /// How many times the bracket of [`input_for`] may widen by the range's width.
 pub const MAX_WIDENINGS: usize = 8;
@@ -125,13 +129,20 @@ pub fn band(range: (f64, f64), margin_share: f64, map: &StaticMap<'_>) -> Result
         )));
     }
     let margin = (margin_share.clamp(0.0, 0.45)) * (hi - lo);
-    let a = map(lo + margin)?;
-    let b = map(hi - margin)?;
+    let (a, b) = (lo + margin, hi - margin);
+    // The image of [a, b] under the continuous map is [min m, max m]: sampled, so a map that
+    // is not monotone over a wide range (a finger folding past half a turn) is still right.
+    let (mut r_lo, mut r_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for i in 0..=BAND_SAMPLES {
+        let r = map(a + (b - a) * i as f64 / BAND_SAMPLES as f64)?;
+        r_lo = r_lo.min(r);
+        r_hi = r_hi.max(r);
+    }
     Ok(Band {
         range,
         margin,
-        r_lo: a.min(b),
-        r_hi: a.max(b),
+        r_lo,
+        r_hi,
     })
 }
 

@@ -608,6 +608,9 @@ impl App {
         // The structure from the working copy, in one place (`ControllerSettings::of_config`),
         // then how its gains were obtained.
         c.settings = crate::session::ControllerSettings::of_config(&cfg);
+        // Limits off on a finger with a range: an explicit choice, which the report states.
+        c.settings.unlimited =
+            cfg.limits.is_none() && self.session.finger.definition.input_range().is_some();
         c.settings.method = match self.tune.method {
             GainSource::Optimise => TuningMethod::Optimise {
                 ms_max: Some(self.tune.ms_max),

@@ -90,6 +90,25 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) -> Result<Option<String>,
             format!("{}", cfg.dead_band),
         ],
         vec!["ts (s)".into(), fmt_num(cfg.ts)],
+        vec![
+            "output limits".into(),
+            match cfg.limits {
+                Some(l) => format!("{} (actuation units)", crate::sim::reach::range_text(l)),
+                None if s.finger.definition.input_range().is_some() => format!(
+                    "none: removed on purpose, although the finger's {}",
+                    s.finger.range_words()
+                ),
+                None => "none (the finger declares no input range)".into(),
+            },
+        ],
+        vec![
+            "anti-windup".into(),
+            if cfg.limits.is_some() {
+                cfg.anti_windup.describe()
+            } else {
+                "inactive without output limits".into()
+            },
+        ],
     ];
     if let Some(u) = &r.ultimate {
         rows.push(vec!["ultimate gain ku".into(), fmt_num(u.ku)]);

@@ -161,6 +161,18 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) {
             f.name
         ),
     );
+    // The one input range every step honours (docs/architecture.md §3.12), its source and
+    // what it reaches at the operating point.
+    let setup = crate::session::pipeline::finger_setup(s);
+    let reach = match setup.band() {
+        Ok(Some(band)) => format!(
+            " At the operating input u₀ = {}: {} (a 5 % margin kept free for the feedback at either end).",
+            crate::sim::reach::short(setup.u0),
+            band.describe()
+        ),
+        _ => String::new(),
+    };
+    p(b, format!("Actuator: {}.{reach}", s.finger.range_words()));
     if let Some(d) = diffs.filter(|d| !d.is_empty()) {
         table(
             b,

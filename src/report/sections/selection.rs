@@ -176,7 +176,7 @@ fn on_plant_table(s: &Session, b: &mut Vec<Block>) {
     }
     table(
         b,
-        "The adopted controller on the external plant and on its twin (cm; +rest, −rest, +top: the steps +0.25 cm and −0.25 cm from the rest and +0.25 cm from the ramp's top; contact: largest |mean error| from 2 s after it)",
+        "The adopted controller on the external plant and on its twin (cm; rest, down, top: the step from the rest after the hold, the step after the contact and the step from the ramp's top, laid inside the reachable band (+0.25, −0.25, +0.25 cm where they fit); contact: largest |mean error| from 2 s after it)",
         &head,
         rows,
         None,

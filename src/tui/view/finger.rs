@@ -54,7 +54,11 @@ pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
                 .join(", ")
         )),
         Line::from(format!("ΔR at u: {} cm", f(v.delta_r_at_input, 3))),
+        Line::from(v.range.clone()),
     ];
+    if let Some(r) = &v.reach {
+        lines.push(Line::from(r.clone()));
+    }
     if let Some(e) = &v.error {
         lines.push(Line::styled(e.clone(), Style::new().fg(Color::Red)));
     }
