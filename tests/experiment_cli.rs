@@ -137,12 +137,14 @@ fn design_warnings_go_to_stderr() {
         ],
         dir.path(),
     );
-    assert!(o.status.success(), "{}", stderr(&o));
+    // A level outside the finger's input range is refused with the numbers, nothing written.
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(
-        stderr(&o).contains("`high` = 30 is outside the actuator range [0, 28]"),
+        stderr(&o).contains("--high: `high` = 30 lies outside the plant's input range 0–28"),
         "{}",
         stderr(&o)
     );
+    assert!(!dir.path().join("sat.csv").exists());
 }
 
 #[test]

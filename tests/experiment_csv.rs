@@ -244,6 +244,7 @@ fn sample_dataset() -> Dataset {
         seed: Some(7),
         design: Some("random binary 25/30, hold 0.1 s".into()),
         plant: Some("test plant (softpid plant --model m.json)".into()),
+        input_range: None,
         partial: Some("plant `p` at sample 4: no reply within 5 s".into()),
     };
     d

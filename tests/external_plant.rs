@@ -420,9 +420,9 @@ fn the_example_sessions_controller_qualifies_on_pybullet_with_the_contact_and_ev
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    // PyBullet does not saturate; the step from the ramp's top needs u ≈ 42.5, above the
-    // adapter's default declared range 0–40.
-    let plant = format!("{} --range 0,60", pybullet_plant());
+    // At the adapter's range 0–40 (the finger TOML's): the step from the ramp's top, which up
+    // would need u ≈ 42.7, is laid down on the plant as on the twin.
+    let plant = pybullet_plant();
     let o = qualify_example(&plant, &["--json"], dir.path());
     assert!(o.status.success(), "{}", stderr(&o));
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -444,6 +444,41 @@ fn the_example_sessions_controller_qualifies_on_pybullet_with_the_contact_and_ev
     assert!(contact["max_error_after"].as_f64().unwrap() <= 0.005);
     assert_eq!(doc["all_pass"], true, "{doc}");
     assert_eq!(doc["verdicts_agree"], true, "{doc}");
+    assert_eq!(r["plan"]["top"]["kind"], "flipped", "{}", r["plan"]);
+    assert_eq!(nominal["input_range"], serde_json::json!([0.0, 40.0]));
+}
+
+#[test]
+fn the_example_controller_passes_every_check_on_the_served_finger_at_its_range() {
+    // `softpid plant` serves the built-in finger and declares its range 0–40: the shipped
+    // controller (limits 0–40, back-calculation) passes every check there and on the twin.
+    let dir = tempfile::tempdir().unwrap();
+    let o = qualify_example(&format!("exec:{BIN} plant"), &["--json"], dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(doc["all_pass"], true, "{doc}");
+    assert_eq!(doc["verdicts_agree"], true, "{doc}");
+    let row = &doc["plants"][0];
+    assert_eq!(row["input_range"], serde_json::json!([0.0, 40.0]));
+    for who in ["plant", "twin"] {
+        let r = &row[who]["Ok"];
+        for step in [&r["thesis"]["step"], &r["step_down"], &r["step_top"]] {
+            assert_eq!(step["ok"], true, "{who}: {step}");
+            assert_eq!(step["saturated_s"], 0.0, "{who}: {step}");
+        }
+        assert_eq!(r["thesis"]["main"]["saturated_s"], 0.0, "{who}");
+        assert_eq!(r["contact"]["ok"], true, "{who}");
+        // The +0.25 cm step from the ramp's top would need u ≈ 42.7: laid down to −0.25 cm.
+        let top = &r["plan"]["top"];
+        assert_eq!(top["kind"], "flipped", "{top}");
+        assert_eq!(top["height"], -0.25, "{top}");
+        let needs = top["needs_u"].as_f64().unwrap();
+        assert!((needs - 42.7).abs() < 0.2, "{needs}");
+    }
+    assert_eq!(
+        row["plant"], row["twin"],
+        "the served finger is the twin, bit for bit"
+    );
 }
 
 /// The example session's controller and finger.

@@ -286,6 +286,10 @@ fn stiff_app(dir: &Path, session: Session) -> App {
         dir.join("sessions"),
     );
     a.autosave_enabled = false;
+    // Without an input range: a ramp on a finger this stiff is beyond any actuator's reach
+    // (docs/architecture.md §3.12), and these tests are about the time its sub-steps take.
+    a.session.finger.definition.actuation.u_min = None;
+    a.session.finger.definition.actuation.u_max = None;
     a.apply(Action::SetField(FieldId::STIFFNESS, "1e9".into()));
     assert_eq!(
         a.session.finger.definition.joints.stiffness.at(0),

@@ -118,7 +118,7 @@ fn generated_c_matches_the_rust_pid_on_a_test_signal() {
 }
 
 #[test]
-fn generated_c_of_the_example_session_controller_compiles_cleanly() {
+fn generated_c_of_the_example_session_controller_matches_the_rust_pid_through_its_limits() {
     if !common::tool_present_or_skip(
         cc_available(),
         "the C compiler `cc`",
@@ -133,5 +133,13 @@ fn generated_c_of_the_example_session_controller_compiles_cleanly() {
     .unwrap();
     let (s, _) = softpid::session::Session::from_json_str(&text, "example.json").unwrap();
     let cfg = s.controller.result.unwrap().pid;
+    // The shipped controller carries the finger's input range and back-calculation, and the
+    // test signal drives it into the lower limit (its feed-forward asks for u < 0 there).
+    assert_eq!(cfg.limits, Some((0.0, 40.0)));
+    assert!(
+        matches!(cfg.anti_windup, AntiWindup::BackCalculation { tt } if tt >= cfg.ts),
+        "{:?}",
+        cfg.anti_windup
+    );
     check(cfg, Some((27.5, 0.0)));
 }

@@ -65,7 +65,7 @@ fn schema_0_file_migrates_to_the_current_schema() {
     s.save(&p).unwrap();
     let text = std::fs::read_to_string(&p).unwrap();
     assert!(
-        text.contains("\"schema_version\": 2"),
+        text.contains("\"schema_version\": 3"),
         "saved as the current schema"
     );
     assert!(

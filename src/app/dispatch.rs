@@ -384,6 +384,9 @@ impl App {
                 self.tune.cfg.kp = gains.kp;
                 self.tune.cfg.ki = gains.ki;
                 self.tune.cfg.kd = gains.kd;
+                let mut cfg = self.tune.cfg.clone();
+                self.follow_tracking_time(&mut cfg);
+                self.tune.cfg = cfg;
                 self.tune.method = super::GainSource::Optimise;
                 self.set_tradeoff(tradeoff);
                 self.refresh_tune(false);

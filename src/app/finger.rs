@@ -46,6 +46,9 @@ pub struct FingerView {
     /// What the range reaches at the operating point: the band and whether the thesis ramp
     /// fits it (or the input it needs and the u₀ that centres it).
     pub reach: Option<String>,
+    /// The same in three short lines for a narrow pane ("range 0–40 (finger)", "reach ΔR
+    /// −0.010…1.791 cm", "ramp fits" or "ramp needs u ≈ 43.1: u₀ 12.3").
+    pub short: Vec<String>,
 }
 
 /// Finger-step view settings (the definition itself is in the session).
@@ -582,7 +585,9 @@ impl App {
             Err(e) => v.error = Some(e.to_string()),
         }
         v.range = self.session.finger.range_words();
-        v.reach = reach_words(&crate::session::pipeline::finger_setup(&self.session));
+        let setup = crate::session::pipeline::finger_setup(&self.session);
+        v.reach = reach_words(&setup);
+        v.short = short_reach(&self.session.finger, &setup);
         self.finger_view = v;
     }
 }
@@ -609,4 +614,35 @@ pub fn reach_words(setup: &crate::sim::FingerSetup) -> Option<String> {
             Err(e) => format!("reach not computed: {e}"),
         },
     )
+}
+
+/// [`FingerView::short`]: the range, the band and the ramp in three short lines.
+fn short_reach(step: &crate::session::FingerStep, setup: &crate::sim::FingerSetup) -> Vec<String> {
+    use crate::session::RangeSource;
+    use crate::sim::reach::{cm, range_text};
+    let Some(r) = step.definition.input_range() else {
+        return vec!["no input range".into()];
+    };
+    let from = match step.range_source {
+        RangeSource::Finger => "finger",
+        RangeSource::Plant { .. } => "plant",
+        RangeSource::Migrated => "default",
+    };
+    let mut out = vec![format!("range {} ({from})", range_text(r))];
+    if let Ok(Some(band)) = setup.band() {
+        out.push(format!("reach ΔR {}…{} cm", cm(band.r_lo), cm(band.r_hi)));
+        let fits = setup
+            .thesis_scenario()
+            .and_then(|sc| setup.check_reach(&sc, "the thesis ramp"));
+        out.push(match fits {
+            Ok(Ok(())) => "ramp fits".into(),
+            Ok(Err(u)) => match (u.needs_u, u.centre_u0) {
+                (Some(n), Some(c)) => format!("ramp needs u ≈ {n:.1}: u₀ {c:.1}"),
+                (Some(n), None) => format!("ramp needs u ≈ {n:.1}"),
+                _ => "ramp out of reach".into(),
+            },
+            Err(_) => "ramp not checked".into(),
+        });
+    }
+    out
 }

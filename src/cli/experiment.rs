@@ -460,6 +460,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
             model_order: Some(a.order),
             input_range: def.input_range(),
         };
+        // A level outside the finger's input range is refused (docs/architecture.md §3.12).
+        design
+            .check_range(def.input_range())
+            .map_err(|e| design_error(&e))?;
         for w in check_design(&design, &params).map_err(|e| design_error(&e))? {
             warn(w);
         }

@@ -95,8 +95,8 @@ pub struct DatasetMeta {
     /// reproducible bit for bit unless the plant says so), `None` for softpid's own finger.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plant: Option<String>,
-    /// The input range the plant declared or clamped to while recording (`None`: unknown or
-    /// unlimited); a session takes an external plant's tighter range from it.
+    /// The input range an external plant declared while recording (`None`: softpid's own
+    /// finger, or unknown); a session takes the tighter of it and the finger's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub input_range: Option<(f64, f64)>,
     /// Set when the run stopped early: why, in one sentence (the rows kept are those recorded

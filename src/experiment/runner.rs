@@ -76,7 +76,8 @@ pub fn play<P: Plant + ?Sized>(
     if meta.plant.is_none() {
         meta.plant = plant.provenance();
     }
-    if meta.input_range.is_none() {
+    // An external plant's declared range goes with its data (a session takes the tighter one).
+    if meta.input_range.is_none() && meta.plant.is_some() {
         meta.input_range = plant.input_range();
     }
     let names = plant.channel_names();

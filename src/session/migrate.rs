@@ -69,6 +69,9 @@ fn to_value<T: serde::Serialize>(t: &T, file: &str) -> Result<Value, SessionErro
 }
 
 fn v2_to_v3(mut doc: Value, warnings: &mut Vec<Warning>) -> Value {
+    if let Some(o) = doc.as_object_mut() {
+        o.insert("schema_version".into(), json!(3));
+    }
     let default = crate::plant::FingerDef::default_finger().input_range();
     let act = doc
         .get_mut("finger")

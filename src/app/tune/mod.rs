@@ -158,6 +158,7 @@ fn has_model(a: &App) -> bool {
 fn set_gains(app: &mut App, edit: impl FnOnce(&mut PidConfig)) -> Result<(), AppError> {
     let mut cfg = app.tune.cfg.clone();
     edit(&mut cfg);
+    app.follow_tracking_time(&mut cfg);
     let before = std::mem::replace(&mut app.tune.method, GainSource::Manual);
     app.try_controller(cfg, false)
         .inspect_err(|_| app.tune.method = before)?;
@@ -521,6 +522,18 @@ pub(super) static FIELDS: &[FieldDef] = &[
 impl App {
     /// Validate, analyse and store `cfg` as the working controller (`ultimate_too` when the
     /// P-only loop changed: the plant or the extra integrator).
+    /// New gains in `cfg`: back-calculation's Tt follows them while the session's settings
+    /// say so ([`crate::session::ControllerSettings::tt_auto`]), as the pipeline's design does.
+    pub(crate) fn follow_tracking_time(&self, cfg: &mut PidConfig) {
+        if self.session.controller.settings.tt_auto
+            && let AntiWindup::BackCalculation { .. } = cfg.anti_windup
+        {
+            cfg.anti_windup = AntiWindup::BackCalculation {
+                tt: cfg.default_tracking_time(),
+            };
+        }
+    }
+
     pub(crate) fn try_controller(
         &mut self,
         cfg: PidConfig,
@@ -577,6 +590,7 @@ impl App {
         cfg.kp = g.kp;
         cfg.ki = g.ki;
         cfg.kd = g.kd;
+        self.follow_tracking_time(&mut cfg);
         let before = std::mem::replace(&mut self.tune.method, GainSource::Rule(rule));
         self.try_controller(cfg, false)
             .inspect_err(|_| self.tune.method = before)?;
@@ -607,7 +621,11 @@ impl App {
         let c = &mut self.session.controller;
         // The structure from the working copy, in one place (`ControllerSettings::of_config`),
         // then how its gains were obtained.
+        let tt_auto = c.settings.tt_auto;
         c.settings = crate::session::ControllerSettings::of_config(&cfg);
+        // Tt keeps following the gains until it is set by hand.
+        c.settings.tt_auto = tt_auto
+            && matches!(cfg.anti_windup, AntiWindup::BackCalculation { tt } if tt == cfg.default_tracking_time());
         // Limits off on a finger with a range: an explicit choice, which the report states.
         c.settings.unlimited =
             cfg.limits.is_none() && self.session.finger.definition.input_range().is_some();

@@ -54,11 +54,8 @@ pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
                 .join(", ")
         )),
         Line::from(format!("ΔR at u: {} cm", f(v.delta_r_at_input, 3))),
-        Line::from(v.range.clone()),
     ];
-    if let Some(r) = &v.reach {
-        lines.push(Line::from(r.clone()));
-    }
+    lines.extend(v.short.iter().map(|l| Line::from(l.clone())));
     if let Some(e) = &v.error {
         lines.push(Line::styled(e.clone(), Style::new().fg(Color::Red)));
     }
