@@ -188,3 +188,51 @@ fn captions_and_headings_carry_no_raw_markup() {
         }
     }
 }
+
+#[test]
+fn the_report_and_the_exports_carry_the_fingers_input_range_and_the_anti_windup() {
+    let s = example();
+    let md = to_markdown(&render(&s).unwrap());
+    assert!(
+        md.contains("Actuator: input range 0–40 (the finger definition). At the operating input u₀ = 27.5: reachable ΔR −0.010 to 1.791 cm at u 2–38"),
+        "{}",
+        md.lines().find(|l| l.contains("Actuator")).unwrap_or("")
+    );
+    assert!(
+        md.contains("| output limits | 0–40 (actuation units) |"),
+        "limits row"
+    );
+    assert!(
+        md.contains("| anti-windup | back-calculation anti-windup, Tt = 0.0235 s |"),
+        "{}",
+        md.lines()
+            .find(|l| l.contains("| anti-windup"))
+            .unwrap_or("")
+    );
+    let cfg = &s.controller.result.as_ref().unwrap().pid;
+    let m = softpid::report::exports::controller_matlab(cfg).unwrap();
+    let py = softpid::report::exports::controller_python(cfg).unwrap();
+    for (text, c) in [(&m, "%"), (&py, "#")] {
+        assert!(text.contains("u_min = 0"), "{text}");
+        assert!(text.contains("u_max = 40"), "{text}");
+        assert!(
+            text.contains("Tt = 0.0235") && text.contains(&format!("{c} back-calculation")),
+            "{text}"
+        );
+    }
+}
+
+#[test]
+fn a_controller_whose_limits_were_removed_on_purpose_says_so_in_the_report() {
+    let mut s = example();
+    let r = s.controller.result.as_mut().unwrap();
+    r.pid.limits = None;
+    s.controller.settings.limits = None;
+    s.controller.settings.unlimited = true;
+    let md = to_markdown(&render(&s).unwrap());
+    assert!(
+        md.contains("| output limits | none: removed on purpose, although the finger's input range 0–40 (the finger definition) |"),
+        "{}",
+        md.lines().find(|l| l.contains("| output limits")).unwrap_or("")
+    );
+}

@@ -258,7 +258,7 @@ fn when_no_candidate_qualifies_session_report_and_c_say_not_verified() {
 }
 
 #[test]
-fn a_schema_1_session_migrates_to_2_and_reopens() {
+fn a_schema_1_session_migrates_to_the_current_schema_and_reopens() {
     let r = run_out();
     let text = std::fs::read_to_string(r.dir.join("s.json")).unwrap();
     let mut doc = softpid::session::json::parse(&text).unwrap();
@@ -267,7 +267,7 @@ fn a_schema_1_session_migrates_to_2_and_reopens() {
     o.insert("schema_version".into(), Value::from(1));
     let v1 = serde_json::to_string(&doc).unwrap();
     let (s, warnings) = Session::from_json_str(&v1, "v1.json").unwrap();
-    assert_eq!(s.schema_version, 2);
+    assert_eq!(s.schema_version, softpid::session::SCHEMA_VERSION);
     assert_eq!(s.verification, Default::default());
     assert!(
         warnings
@@ -275,7 +275,7 @@ fn a_schema_1_session_migrates_to_2_and_reopens() {
             .any(|w| w.path == "verification" && w.message.contains("not verified")),
         "{warnings:?}"
     );
-    // It saves as version 2 and opens again, the controller unchanged.
+    // It saves as the current version and opens again, the controller unchanged.
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("migrated.json");
     s.save(&p).unwrap();
@@ -285,7 +285,7 @@ fn a_schema_1_session_migrates_to_2_and_reopens() {
     assert!(
         std::fs::read_to_string(&p)
             .unwrap()
-            .contains("\"schema_version\": 2")
+            .contains("\"schema_version\": 3")
     );
 }
 

@@ -233,10 +233,10 @@ fn nonlinear_comment(cfg: &PidConfig, c: &str) -> String {
     let mut parts = Vec::new();
     if let Some((lo, hi)) = cfg.limits {
         parts.push(format!(
-            "the output limits [{}, {}] with anti-windup {}",
+            "the output limits [{}, {}] with {}",
             c_double(lo),
             c_double(hi),
-            cfg.anti_windup.name()
+            cfg.anti_windup.describe()
         ));
     }
     if cfg.dead_band > 0.0 {
@@ -291,6 +291,23 @@ fn gains(cfg: &PidConfig, end: &str) -> String {
     let _ = writeln!(o, "kd = {}{end}  % s", c_double(cfg.kd));
     if let Derivative::Filtered { n } = cfg.derivative {
         let _ = writeln!(o, "N = {}{end}  % derivative filter, rad/s", c_double(n));
+    }
+    // The output limits and the anti-windup, as numbers a saturation block and a
+    // back-calculation gain Kb = 1/Tt take (docs/architecture.md §3.12).
+    if let Some((lo, hi)) = cfg.limits {
+        let _ = writeln!(
+            o,
+            "u_min = {}{end}  % output limits, actuation units",
+            c_double(lo)
+        );
+        let _ = writeln!(o, "u_max = {}{end}", c_double(hi));
+        if let crate::control::AntiWindup::BackCalculation { tt } = cfg.anti_windup {
+            let _ = writeln!(
+                o,
+                "Tt = {}{end}  % back-calculation tracking time, s (Kb = 1/Tt)",
+                c_double(tt)
+            );
+        }
     }
     o
 }
