@@ -1462,3 +1462,36 @@ fn esc_during_a_restart_keeps_the_last_run_an_edit_marks_it_stale_and_sweep_rows
         a.status.text
     );
 }
+
+#[test]
+fn simulate_refuses_a_ramp_beyond_the_range_and_names_the_operating_point_that_centres_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = verify_app(tmp.path());
+    a.apply(Action::GoTo(Step::Finger));
+    a.apply(Action::SetField(FieldId::STIFFNESS, "260".into()));
+    // The Finger step says it before anything runs.
+    let short = a.finger_view.short.join(" · ");
+    assert!(
+        short.contains("range 0–40 (finger)") && short.contains("ramp needs u ≈ 43.1: u₀ 12.3"),
+        "{short}"
+    );
+    a.apply(Action::GoTo(Step::Simulate));
+    select(&mut a, FieldId::SIM_RUN);
+    a.apply(Action::Activate);
+    assert!(a.job(JobKind::Simulate).is_none(), "nothing runs");
+    assert!(
+        a.status.text.contains("needs u ≈ 43.1, range 0–40")
+            && a.status.text.contains("u₀ = 12.3 centres it"),
+        "{:?}",
+        a.status
+    );
+    // At that operating point it runs.
+    a.apply(Action::SetField(FieldId::SIM_U0, "12.3".into()));
+    select(&mut a, FieldId::SIM_RUN);
+    a.apply(Action::Activate);
+    if matches!(a.dialog, Some(Dialog::LongJob { .. })) {
+        a.apply(Action::Confirm(true));
+    }
+    assert!(a.job(JobKind::Simulate).is_some(), "{:?}", a.status);
+    assert!(a.wait_for_jobs(Duration::from_secs(120)), "{:?}", a.status);
+}

@@ -157,3 +157,56 @@ fn a_prbs_outside_the_fingers_range_is_refused_with_the_numbers() {
     );
     assert!(!out.exists(), "nothing written");
 }
+
+#[test]
+fn a_plant_declaring_a_tighter_range_makes_it_the_sessions_and_says_so() {
+    // The served finger declares 0–35: tighter than the finger's 0–40, so the session's range
+    // becomes 0–35, every candidate is limited to it, and the thesis ramp from u₀ = 27.5 (its
+    // top needs u = 37.6) is beyond it: NOT VERIFIED, naming the range.
+    let dir = tempfile::tempdir().unwrap();
+    let s_path = dir.path().join("s.json");
+    let plant = format!("exec:{} plant --range 0,35", env!("CARGO_BIN_EXE_softpid"));
+    let o = softpid(&[
+        "run",
+        "--plant",
+        &plant,
+        "--session-out",
+        s_path.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(doc["input_range"], serde_json::json!([0.0, 35.0]));
+    let range = doc["range"].as_str().unwrap();
+    assert!(
+        range.starts_with("input range 0–35: the plant `softpid finger somo-finger")
+            && range.ends_with("declares it, tighter than the finger's 0–40"),
+        "{range}"
+    );
+    let verdict = doc["adopted"]["verdict"].as_str().unwrap();
+    assert!(verdict.contains("range 0–35"), "{verdict}");
+    let (s, _) = softpid::session::Session::load(&s_path).unwrap();
+    assert_eq!(s.finger.definition.input_range(), Some((0.0, 35.0)));
+    assert!(matches!(
+        s.finger.range_source,
+        softpid::session::RangeSource::Plant {
+            declared: (0.0, 35.0),
+            finger: Some((0.0, 40.0)),
+            ..
+        }
+    ));
+    for c in &s.verification.result.as_ref().unwrap().candidates {
+        if c.candidate.name != softpid::sim::candidates::USER_CANDIDATE {
+            assert_eq!(
+                c.candidate.config.limits,
+                Some((0.0, 35.0)),
+                "{}",
+                c.candidate.name
+            );
+        }
+    }
+    assert_eq!(
+        s.controller.result.as_ref().unwrap().pid.limits,
+        Some((0.0, 35.0))
+    );
+}

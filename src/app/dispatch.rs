@@ -354,7 +354,7 @@ impl App {
                     Some(_) => crate::session::pipeline::take_plant_range(&mut self.session, &d),
                     None => None,
                 };
-                self.set_dataset(d);
+                self.set_dataset(*d);
                 self.session.experiment.source = match plant {
                     Some(plant) => crate::session::DataSource::External { plant },
                     None => crate::session::DataSource::Generated,

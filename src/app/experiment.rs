@@ -411,11 +411,11 @@ impl App {
                     },
                 )?;
                 match run {
-                    Ok(d) => Ok(JobOutput::Dataset(d)),
+                    Ok(d) => Ok(JobOutput::Dataset(Box::new(d))),
                     // What was recorded is kept, marked partial (the status line says why).
                     Err(crate::experiment::RunError::Plant {
                         partial: Some(d), ..
-                    }) => Ok(JobOutput::Dataset(*d)),
+                    }) => Ok(JobOutput::Dataset(d)),
                     Err(e) => Err(e.into()),
                 }
             });
@@ -440,7 +440,7 @@ impl App {
             if ctx.cancelled() {
                 return Err(AppError::Cancelled);
             }
-            Ok(JobOutput::Dataset(d))
+            Ok(JobOutput::Dataset(Box::new(d)))
         });
     }
 

@@ -25,7 +25,7 @@ use crate::plant::{Plant, PlantError};
 #[derive(Debug)]
 pub enum JobOutput {
     /// The experiment's dataset.
-    Dataset(Dataset),
+    Dataset(Box<Dataset>),
     /// Optimised gains with the trade-off curve (Ms bound, ramp RMSE or None).
     Optimised {
         /// Gains found.

@@ -171,11 +171,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
     })?;
     // A thesis ramp beyond the actuator's reach: the adoption's verdict says why (NOT VERIFIED)
     // and names the u₀ that centres it; the simulation would refuse it.
-    if !s
-        .verification
+    if s.verification
         .result
         .as_ref()
-        .is_some_and(|v| v.reach.is_some())
+        .is_none_or(|v| v.reach.is_none())
     {
         lap("simulation", &mut s, &pipeline::simulate)?;
     }

@@ -394,6 +394,7 @@ pub fn centring_u0(
 
 #[cfg(test)]
 mod tests {
+    #![allow(clippy::unwrap_used)]
     use super::*;
 
     fn linear(u: f64) -> Result<f64, SimError> {
