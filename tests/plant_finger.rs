@@ -546,3 +546,43 @@ fn other_fingers_and_seeds_agree_with_pybullet_at_the_fine_setting() {
         }
     }
 }
+
+#[test]
+fn an_input_dead_time_of_two_samples_shifts_the_response_by_two_samples() {
+    // At rest at u = 27.5, a step to 30: with actuation.delay = 0.02 s the finger does the
+    // same as without, two samples (0.02 s) later; before that it rests.
+    let run = |delay: &str| {
+        let mut def = FingerDef::default_finger();
+        def.set("actuation.delay", delay).unwrap();
+        def.set("actuation.lag", "0.01").unwrap();
+        let mut f = Finger::at_rest(&def, &SimSettings::default(), 27.5).unwrap();
+        let mut ch = Vec::new();
+        (0..300)
+            .map(|_| {
+                let y = f.measure(&mut ch);
+                f.advance(30.0, 0.01).unwrap();
+                y
+            })
+            .collect::<Vec<f64>>()
+    };
+    let (plain, delayed) = (run("0"), run("0.02"));
+    for k in 0..3 {
+        assert!(
+            (delayed[k] - plain[0]).abs() <= 1e-12,
+            "still at rest {k} samples in"
+        );
+    }
+    for k in 0..298 {
+        assert!(
+            (delayed[k + 2] - plain[k]).abs() <= 1e-12,
+            "sample {k}: {} vs {}",
+            delayed[k + 2],
+            plain[k]
+        );
+    }
+    assert!(plain[100] - plain[0] > 0.1, "the step moves the finger");
+    // A negative dead time is refused naming the field.
+    let mut def = FingerDef::default_finger();
+    let e = def.set("actuation.delay", "-0.01").unwrap_err().to_string();
+    assert!(e.contains("actuation.delay"), "{e}");
+}

@@ -51,6 +51,9 @@ link every physics step like ``environment.tip_force`` (the qualification's cont
     actuation.u_min, u_max          u_min, u_max          saturation; both set: hello range
     actuation.lag                   lag                   exact first-order lag per physics
                                                             step, torque from its step mean
+    actuation.delay                 delay                 input dead time, s: each physics
+                                                            step applies the input commanded
+                                                            delay s earlier (whole steps)
     environment.gravity             gravity               real m/s^2 = TOML value / X
     environment.orientation         orientation           name or degrees from horizontal
     environment.link_damping,       link_damping,         PyBullet's default multibody
@@ -90,6 +93,7 @@ sys.stdout = sys.stderr
 PROTO = os.fdopen(PROTO_FD, "w", encoding="utf-8", newline="\n", buffering=1)
 
 import argparse  # noqa: E402
+import collections  # noqa: E402
 import contextlib  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
@@ -143,6 +147,7 @@ FINGER = dict(
     u_min=None,                # input saturation (None: none)
     u_max=None,
     lag=0.0,                   # s, first-order pressure lag (0: none)
+    delay=0.0,                 # s, input dead time (0: none)
     link_damping=True,         # PyBullet's default multibody damping on/off
     linear_damping=0.04,       # PyBullet's defaults
     angular_damping=0.04,
@@ -174,7 +179,7 @@ TOML_KEYS = {
     "links": {"count", "length", "thickness", "width", "mass", "last_link",
               "neutral_axis_offset"},
     "joints": {"stiffness", "neutral_angle", "friction", "viscous_damping", "velocity_limit"},
-    "actuation": {"gain", "u_min", "u_max", "lag"},
+    "actuation": {"gain", "u_min", "u_max", "lag", "delay"},
     "environment": {"gravity", "orientation", "link_damping", "linear_damping",
                     "angular_damping", "tip_force"},
     "tip": {"mass", "radius", "inertia"},
@@ -255,6 +260,7 @@ def finger_from_toml(path, toml_sets=()):
             u_min=act.get("u_min"),
             u_max=act.get("u_max"),
             lag=float(act.get("lag", 0.0)),
+            delay=float(act.get("delay", 0.0)),
             gravity=float(env["gravity"]) / X,
             orientation=env.get("orientation", "horizontal"),
             link_damping=bool(env.get("link_damping", True)),
@@ -491,11 +497,14 @@ class Finger:
         self.u_hi = math.inf if f["u_max"] is None else float(f["u_max"])
         self.lag = float(f["lag"])
         self.pressure = 0.0                 # the lagged input (starts vented)
+        # the dead time in whole physics steps: the inputs commanded but not yet applied
+        self.delay_steps = int(round(float(f.get("delay", 0.0)) / dt))
+        self.pending = collections.deque([0.0] * self.delay_steps)
         self.tip_force = tuple(float(x) for x in f["tip_force"])
         # the reference's exact torque expression applies when nothing else is switched on
         self.simple = (len(set(self.negk)) == 1 and len(set(self.q0)) == 1
                        and not any(self.negc) and self.gain == 1.0 and self.lag == 0.0
-                       and self.tip_force == (0.0, 0.0))
+                       and self.delay_steps == 0 and self.tip_force == (0.0, 0.0))
         self.rng = np.random.default_rng(int(f["noise_seed"]))
         self.noise_std = float(f["noise_std"])
 
@@ -534,7 +543,11 @@ class Finger:
             return
         dt, lag = self.dt, self.lag
         e = math.exp(-dt / lag) if lag > 0.0 else 0.0
+        commanded = u
         for _ in range(steps):
+            if self.delay_steps:    # the input commanded delay_steps physics steps ago
+                self.pending.append(commanded)
+                u = self.pending.popleft()
             if lag > 0.0:   # exact first-order lag over the step; the torque uses its mean
                 mean = u + (self.pressure - u) * lag / dt * (1.0 - e)
                 self.pressure = u + (self.pressure - u) * e
@@ -621,6 +634,8 @@ class Session:
         self.finger = Finger(self.f, self.dt)       # straight, at rest, t = 0
         if rest is not None:                        # warm-up: held at the rest input
             self.finger.hold(rest, self.settle_steps)
+            # the dead time's pipe holds the rest input: a reset is at rest there
+            self.finger.pending = collections.deque([float(rest)] * self.finger.delay_steps)
         self.k = 0
         self.sample(0)
 

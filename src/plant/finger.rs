@@ -194,6 +194,14 @@ pub struct Actuation {
     /// Time constant of a first-order pressure lag in s (0 = none).
     #[serde(default)]
     pub lag: f64,
+    /// Input dead time in s (valve and tubing; 0 = none): the plant acts on the input
+    /// commanded `delay` s earlier (before the first command: the input it rested at).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub delay: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 fn one() -> f64 {
@@ -207,6 +215,7 @@ impl Default for Actuation {
             u_min: None,
             u_max: None,
             lag: 0.0,
+            delay: 0.0,
         }
     }
 }
@@ -560,6 +569,7 @@ impl FingerDef {
             ));
         }
         nonneg("actuation.lag", self.actuation.lag)?;
+        nonneg("actuation.delay", self.actuation.delay)?;
         nonneg("environment.gravity", self.environment.gravity)?;
         if self.environment.orientation.radians().is_none() {
             return Err(err(

@@ -1,7 +1,9 @@
 //! The simulated finger: integrator, zero-order hold, actuation, measurement.
 //!
 //! Each sample of length `ts` holds the input u (zero-order hold). The input is clamped to
-//! the actuator range, passed through the optional first-order pressure lag
+//! the actuator range, delayed by the optional dead time d (`actuation.delay`: each sub-step
+//! applies the input commanded at its midpoint minus d, the input the finger rested at
+//! before the first command), passed through the optional first-order pressure lag
 //! p' = (u − p)/τ (integrated exactly: the torque uses the exact mean of p over each sub-step),
 //! and applied as the torque g_u·p at every joint. Inside the sample, n = ⌈ts/h_max⌉ equal
 //! sub-steps of one of two schemes, both with friction as a velocity-level constraint on
@@ -164,6 +166,12 @@ pub struct Finger {
     t: f64,
     lag: f64,
     u_range: (f64, f64),
+    /// Input dead time d in s.
+    delay: f64,
+    /// Commanded inputs (start time, u) no older than the dead time needs, oldest first.
+    commands: std::collections::VecDeque<(f64, f64)>,
+    /// The input before the first command (the rest input).
+    u_before: f64,
     noise: Option<(ChaCha8Rng, Normal<f64>)>,
     a: Vec<f64>,
     r: Vec<f64>,
@@ -204,6 +212,9 @@ impl Finger {
             p: 0.0,
             t: 0.0,
             lag: def.actuation.lag,
+            delay: def.actuation.delay,
+            commands: std::collections::VecDeque::new(),
+            u_before: 0.0,
             u_range: (
                 def.actuation.u_min.unwrap_or(f64::NEG_INFINITY),
                 def.actuation.u_max.unwrap_or(f64::INFINITY),
@@ -233,6 +244,7 @@ impl Finger {
         let u = u.clamp(f.u_range.0, f.u_range.1);
         f.q = f.chain.equilibrium(u)?;
         f.p = u;
+        f.u_before = u;
         f.t = 0.0;
         f.settings.start_duration = 0.0;
         Ok(f)
@@ -354,6 +366,15 @@ impl Finger {
         self.iterations += rep.iterations as u64;
     }
 
+    /// The input commanded at time `t` (the rest input before the first command).
+    fn commanded_at(&self, t: f64) -> f64 {
+        self.commands
+            .iter()
+            .rev()
+            .find(|(t0, _)| *t0 <= t + 1e-12)
+            .map_or(self.u_before, |(_, u)| *u)
+    }
+
     /// One sub-step of length `h` with the commanded (saturated) input `u`.
     fn substep(&mut self, h: f64, scheme: OdeMethod, u: f64) {
         let n = self.chain.n;
@@ -473,8 +494,22 @@ impl Plant for Finger {
         };
         let nsub = ((ts / hmax) - 1e-9).ceil().max(1.0) as usize;
         let h = ts / nsub as f64;
-        for _ in 0..nsub {
-            self.substep(h, scheme, u);
+        if self.delay > 0.0 {
+            self.commands.push_back((self.t, u));
+            for i in 0..nsub {
+                let at = self.t + (i as f64 + 0.5) * h - self.delay;
+                let applied = self.commanded_at(at);
+                self.substep(h, scheme, applied);
+            }
+            // Keep the newest command at or before the oldest time still needed.
+            let oldest = self.t + ts - self.delay;
+            while self.commands.len() > 1 && self.commands[1].0 <= oldest {
+                self.commands.pop_front();
+            }
+        } else {
+            for _ in 0..nsub {
+                self.substep(h, scheme, u);
+            }
         }
         self.t += ts;
         // A joint past a full turn means the chain folded through itself, outside the model; a

@@ -17,12 +17,15 @@
 //!   [`candidates::verify`] is the plant verification every face calls.
 //! * [`reach`] — the reachable ΔR band of an input range at the operating point, steps laid
 //!   inside it, references refused with the input they need and the u₀ that centres them.
+//! * [`calibrate`] — the finger's physical parameters fitted to measured data by
+//!   simulation-error minimisation (grey-box calibration of the twin).
 //! * [`sweep`] — one controller over finger variations, in parallel, in a fixed order.
 //! * [`plausibility`] — before long work: does the step resolve the finger's modes, how long
 //!   will it take (warnings in words).
 //!
 //! Units: t and ts in s, y and r = ΔR in cm, u in actuation units (SoMo's `action1`).
 
+pub mod calibrate;
 pub mod candidates;
 pub mod evaluate;
 pub mod metrics;
