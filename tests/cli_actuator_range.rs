@@ -210,3 +210,98 @@ fn a_plant_declaring_a_tighter_range_makes_it_the_sessions_and_says_so() {
         Some((0.0, 35.0))
     );
 }
+
+#[test]
+fn calibrate_on_a_served_finger_with_a_dead_time_recovers_it_and_writes_a_loadable_finger() {
+    // E3 of the twin-calibration issue: gain 0.9, viscous damping 0.001, dead time 0.02 s.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("my-finger.toml");
+    let plant = format!(
+        "exec:{} plant --set actuation.gain=0.9 --set joints.viscous_damping=0.001 --set actuation.delay=0.02",
+        env!("CARGO_BIN_EXE_softpid")
+    );
+    let o = softpid(&[
+        "calibrate",
+        "--plant",
+        &plant,
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let get = |name: &str| {
+        doc["params"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == name)
+            .unwrap()["value"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!((get("gain") - 0.9).abs() <= 0.045, "{doc}");
+    assert!((get("stiffness") - 1.0).abs() <= 0.05, "{doc}");
+    assert!((get("delay") - 0.02).abs() <= 0.01, "{doc}");
+    assert!(doc["held_out_fit"].as_f64().unwrap() >= 95.0, "{doc}");
+    // The written finger loads, carries the fit and says where it came from.
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.starts_with("# Calibrated by softpid"), "{text}");
+    let def = softpid::plant::FingerDef::load(&out).unwrap();
+    assert!((def.actuation.gain - get("gain")).abs() < 1e-12);
+    assert!((def.actuation.delay - 0.02).abs() <= 0.01);
+    assert_eq!(def.input_range(), Some((0.0, 40.0)));
+    // Bad parameter names are refused, naming the ones there are.
+    let o = softpid(&["calibrate", "x.csv", "--params", "stiffness,colour"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("no parameter `colour`; the parameters are stiffness"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn run_on_the_served_finger_calibrates_its_twin_and_qualifies_the_adopted_controller_there() {
+    let dir = tempfile::tempdir().unwrap();
+    let s_path = dir.path().join("s.json");
+    let plant = format!("exec:{} plant", env!("CARGO_BIN_EXE_softpid"));
+    let o = softpid(&[
+        "run",
+        "--plant",
+        &plant,
+        "--session-out",
+        s_path.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let c = &doc["calibration"];
+    assert!(
+        c["summary"].as_str().unwrap().starts_with(
+            "twin: calibrated from the calibration experiment on `softpid finger somo-finger`"
+        ),
+        "{c}"
+    );
+    // The served finger is the nominal one: the fit finds it again.
+    for p in c["params"].as_array().unwrap() {
+        let (v, n) = (p["value"].as_f64().unwrap(), p["nominal"].as_f64().unwrap());
+        match p["name"].as_str().unwrap() {
+            "stiffness" | "gain" => assert!((v - n).abs() <= 0.03 * n, "{p}"),
+            "friction" => assert!((v - n).abs() <= 0.1 * n, "{p}"),
+            "lag" | "delay" => assert!(v <= 0.005, "{p}"),
+            "tip-mass" => assert!(v <= 0.001, "{p}"),
+            _ => {}
+        }
+    }
+    assert!(c["held_out_fit"].as_f64().unwrap() >= 99.0, "{c}");
+    assert_eq!(doc["adopted"]["verified"], true, "{}", doc["adopted"]);
+    assert_eq!(doc["on_plant"]["all_pass"], true, "{}", doc["on_plant"]);
+    let (s, _) = softpid::session::Session::load(&s_path).unwrap();
+    assert!(s.finger.nominal.is_some() && s.finger.calibration.is_some());
+    let md = softpid::report::to_markdown(&softpid::report::render(&s).unwrap());
+    assert!(
+        md.contains("The twin: calibrated from"),
+        "the report says so"
+    );
+}

@@ -606,6 +606,8 @@ fn run_with_the_served_finger_as_plant_recommends_the_finger_runs_controller_and
             "run",
             "--plant",
             &plant,
+            // The nominal finger as the twin: the same finger as the default run's.
+            "--no-calibrate",
             "--cases",
             "u0-20",
             "--session-out",

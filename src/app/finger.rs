@@ -585,6 +585,9 @@ impl App {
             Err(e) => v.error = Some(e.to_string()),
         }
         v.range = self.session.finger.range_words();
+        if let Some(c) = &self.session.finger.calibration {
+            v.range = format!("{}; {}", v.range, c.summary());
+        }
         let setup = crate::session::pipeline::finger_setup(&self.session);
         v.reach = reach_words(&setup);
         v.short = short_reach(&self.session.finger, &setup);
@@ -629,6 +632,9 @@ fn short_reach(step: &crate::session::FingerStep, setup: &crate::sim::FingerSetu
         RangeSource::Migrated => "default",
     };
     let mut out = vec![format!("range {} ({from})", range_text(r))];
+    if step.calibration.is_some() {
+        out.insert(0, "twin: calibrated".into());
+    }
     if let Ok(Some(band)) = setup.band() {
         out.push(format!("reach ΔR {}…{} cm", cm(band.r_lo), cm(band.r_hi)));
         let fits = setup

@@ -12,6 +12,7 @@ use clap::{Parser, Subcommand};
 
 use crate::app::AppError;
 
+pub mod calibrate;
 pub mod experiment;
 pub mod gui;
 pub mod identify;
@@ -139,6 +140,8 @@ pub enum Command {
     Simulate(simulate::Args),
     /// The whole pipeline, headless.
     Run(run::Args),
+    /// Fit the finger's physical parameters to data measured on the plant (the twin).
+    Calibrate(calibrate::Args),
     /// Serve the built-in finger or an identified model over the plant protocol (stdin/stdout),
     /// for `--plant exec:` runs and tests of softpid's error handling.
     Plant(plant::Args),
@@ -205,6 +208,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Some(Command::Tune(args)) => tune::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
         Some(Command::Run(args)) => run::run(args),
+        Some(Command::Calibrate(args)) => calibrate::run(args),
         Some(Command::Plant(args)) => plant::run(args),
         Some(Command::Report(args)) => report::run(args),
     }

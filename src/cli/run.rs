@@ -63,6 +63,11 @@ pub struct Args {
     /// `friction-2,u0-20`; the plant command restarted per case with `--set KEY=VALUE`).
     #[arg(long, value_name = "all|CASES", requires = "plant")]
     pub cases: Option<String>,
+    /// With --plant: keep the nominal finger as the twin instead of calibrating it to the plant
+    /// (by default the calibration experiment runs on the plant after the PRBS and the twin
+    /// becomes the calibrated finger, docs/architecture.md §3.13).
+    #[arg(long, requires = "plant")]
+    pub no_calibrate: bool,
     /// The operating input u₀ [default: 27.5]: the PRBS runs at u₀ ± 2.5 after a warm-up at
     /// u₀, and every closed loop starts from the finger at rest there (a finger too stiff for
     /// the thesis ramp inside its input range is told which u₀ centres it).
@@ -152,6 +157,26 @@ pub fn run(args: Args) -> Result<(), CliError> {
             s.experiment.dataset = Some(d);
             Ok(())
         })?,
+    }
+    if let (Some((cmd, opts)), false) = (&plant, args.no_calibrate) {
+        lap("calibration on the plant", &mut s, &|s: &mut Session| {
+            let range = s.finger.definition.input_range();
+            let u0 = s.simulation.settings.u0;
+            let d = pipeline::calibration_on_plant(cmd, opts, range, u0, 1).map_err(|e| {
+                pipeline::StepError::Failed {
+                    step: "calibration",
+                    msg: e.to_string(),
+                }
+            })??;
+            let name = d.meta.finger.clone().unwrap_or_else(|| cmd.clone());
+            let held = s.experiment.dataset.clone();
+            pipeline::calibrate_finger(
+                s,
+                &[d],
+                held.as_ref(),
+                &format!("the calibration experiment on `{name}` (held out: the PRBS experiment)"),
+            )
+        })?;
     }
     lap("identification", &mut s, &pipeline::identify)?;
     lap("design", &mut s, &pipeline::tune)?;
@@ -312,6 +337,20 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
             "skipped": v.skipped,
             "input_range": s.finger.definition.input_range(),
             "range": s.finger.range_words(),
+            "calibration": s.finger.calibration.as_ref().map(|c| json!({
+                "data": c.data,
+                "summary": c.summary(),
+                "params": c.result.params.iter().map(|f| json!({
+                    "name": f.param.name(),
+                    "nominal": num(f.nominal),
+                    "value": num(f.value),
+                    "std": f.std.map(num),
+                })).collect::<Vec<_>>(),
+                "noise_std": num(c.result.noise_std),
+                "fit_percent": c.result.fit_percent.iter().map(|f| num(*f)).collect::<Vec<_>>(),
+                "held_out_fit": c.held_out_fit.map(num),
+                "warnings": c.result.warnings(),
+            })),
             "reach": v.reach,
             "steps": v.steps,
             "plant": s.finger.plant,
@@ -343,6 +382,27 @@ fn print_result(s: &Session, timings: &[(String, f64)], json_out: bool) -> Resul
         );
     }
     println!("{}", s.finger.range_words());
+    match &s.finger.calibration {
+        Some(c) => {
+            println!("{}", c.summary());
+            for f in &c.result.params {
+                println!(
+                    "  {:<14} nominal {:>10.5}  fitted {:>10.5} ± {}",
+                    f.param.name(),
+                    f.nominal,
+                    f.value,
+                    f.std.map_or("—".to_string(), |x| format!("{x:.1e}"))
+                );
+            }
+            for w in c.result.warnings() {
+                println!("  warning: {w}");
+            }
+        }
+        None if s.finger.plant.is_some() => {
+            println!("twin: the nominal finger, not calibrated to the plant (--no-calibrate)");
+        }
+        None => {}
+    }
     if let Some(why) = &v.reach {
         println!("{why}");
     }

@@ -139,6 +139,43 @@ pub struct FingerStep {
     /// Where the definition's input range (`actuation.u_min/u_max`) comes from (schema 3).
     #[serde(default, skip_serializing_if = "RangeSource::is_finger")]
     pub range_source: RangeSource,
+    /// The nominal definition the calibration started from, once the twin is calibrated
+    /// (`definition` is then the calibrated one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nominal: Option<FingerDef>,
+    /// The calibration the twin comes from (`session::pipeline::calibrate_finger`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<CalibrationRecord>,
+}
+
+/// A calibration of the twin: the fit, from which data, and its held-out fit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationRecord {
+    /// The data's provenance in words (the plant, the files and their hashes).
+    pub data: String,
+    /// The fitted parameters, their uncertainty and the fit.
+    pub result: crate::sim::calibrate::Calibration,
+    /// NRMSE fit on held-out data, %.
+    pub held_out_fit: Option<f64>,
+}
+
+impl CalibrationRecord {
+    /// "twin: calibrated from <data> (fit 99.2 %, held out 99.0 %)".
+    pub fn summary(&self) -> String {
+        let fit = self
+            .result
+            .fit_percent
+            .iter()
+            .map(|f| format!("{f:.1} %"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        format!(
+            "twin: calibrated from {} (fit {fit}{})",
+            self.data,
+            self.held_out_fit
+                .map_or(String::new(), |h| format!(", held out {h:.1} %"))
+        )
+    }
 }
 
 /// Where the session's input range comes from; the range itself is the finger definition's
@@ -593,6 +630,8 @@ impl Session {
                 sim: SimSettings::default(),
                 plant: None,
                 range_source: RangeSource::Finger,
+                nominal: None,
+                calibration: None,
             },
             experiment: ExperimentStep {
                 source: DataSource::Generated,

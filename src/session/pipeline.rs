@@ -821,3 +821,89 @@ pub fn experiment_on_plant(
     plant.close();
     Ok(run)
 }
+
+/// The calibration experiment ([`crate::sim::calibrate::calibration_input`], PRBS seed `seed`)
+/// played on the plant process `command` at the operating input `u0` within its declared
+/// input range (tightened by `range` when given), from a fresh start; the one implementation
+/// behind `softpid calibrate --plant` and the calibration of `softpid run --plant`. The outer
+/// error: the plant could not start; the inner result is the run's (a failing plant keeps the
+/// rows recorded so far).
+pub fn calibration_on_plant(
+    command: &str,
+    opts: &crate::external::ExternalOptions,
+    range: Option<(f64, f64)>,
+    u0: f64,
+    seed: u64,
+) -> Result<Result<Dataset, StepError>, crate::external::ExternalError> {
+    let cmd = crate::external::PlantCommand::parse(command).map_err(|reason| {
+        crate::external::ExternalError::Spawn {
+            command: command.to_string(),
+            reason,
+        }
+    })?;
+    let ts = crate::experiment::PrbsDesign::default().ts;
+    let mut plant = crate::external::ProcessPlant::start_for(&cmd, opts, ts, u0)?;
+    let declared = (plant.hello().input.min, plant.hello().input.max);
+    let range = crate::external::check::tighter(range, declared);
+    let input = match crate::sim::calibrate::calibration_input(range, u0, ts, seed) {
+        Ok(i) => i,
+        Err(e) => {
+            plant.close();
+            return Ok(Err(failed("calibration")(e.to_string())));
+        }
+    };
+    plant.reset(None)?;
+    let name = plant.name().to_string();
+    let meta = crate::experiment::DatasetMeta {
+        source: "calibration experiment".to_string(),
+        finger: Some(name),
+        seed: Some(seed),
+        design: Some(format!(
+            "staircase {}, then a fast PRBS about u₀ = {u0} (hold 0.02 s, seed {seed})",
+            crate::sim::reach::range_text(range)
+        )),
+        ..crate::experiment::DatasetMeta::default()
+    };
+    let run = crate::experiment::play(&mut plant, &input.u, ts, input.warmup, meta, &mut |_, _| {});
+    plant.close();
+    Ok(run.map_err(|e| failed("calibration")(e.to_string())))
+}
+
+/// Calibrate the session's finger to `data` ([`crate::sim::calibrate::calibrate`]) and adopt
+/// the result as the session's twin: the definition becomes the calibrated one, the nominal
+/// definition is kept (`finger.nominal`), and the record says from which data, with the
+/// held-out fit on `held_out` when given. The controller's settings keep the range.
+pub fn calibrate_finger(
+    s: &mut Session,
+    data: &[Dataset],
+    held_out: Option<&Dataset>,
+    provenance: &str,
+) -> Result<(), StepError> {
+    let f = failed("calibration");
+    let nominal = s
+        .finger
+        .nominal
+        .clone()
+        .unwrap_or_else(|| s.finger.definition.clone());
+    let opts = crate::sim::calibrate::CalibrationOptions {
+        settings: s.finger.sim.clone(),
+        ..crate::sim::calibrate::CalibrationOptions::default()
+    };
+    let result =
+        crate::sim::calibrate::calibrate(&nominal, data, &opts).map_err(|e| f(e.to_string()))?;
+    let held_out_fit = match held_out {
+        Some(d) => Some(
+            crate::sim::calibrate::held_out_fit(&result.definition, &s.finger.sim, d)
+                .map_err(|e| f(e.to_string()))?,
+        ),
+        None => None,
+    };
+    s.finger.definition = result.definition.clone();
+    s.finger.nominal = Some(nominal);
+    s.finger.calibration = Some(super::CalibrationRecord {
+        data: provenance.to_string(),
+        result,
+        held_out_fit,
+    });
+    Ok(())
+}

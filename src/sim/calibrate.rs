@@ -19,6 +19,11 @@
 //! searched in z with θ = lo + (hi − lo)·σ(z), σ the logistic function, so every step stays
 //! inside the bounds.
 //!
+//! **Tip mass.** PyBullet's merged-link inertia (which the finger reproduces) jumps as soon
+//! as a tip exists, so with the tip mass among the parameters the search runs twice, without
+//! a tip and with one of at least 0.5 g, and keeps the better fit. Near an end of its box a
+//! parameter is that end exactly (the model switches paths at zero lag, damping, dead time).
+//!
 //! **Search.** Levenberg–Marquardt on z (damping λ·diag(JᵀJ), λ ×10 on a rejected step, ÷3
 //! on an accepted one; stop when the relative cost decrease over an accepted step is below
 //! 1e-6, the step below 1e-7, or after [`CalibrationOptions::max_iterations`]), the Jacobian by
@@ -465,9 +470,22 @@ struct Problem<'a> {
 
 impl Problem<'_> {
     fn theta(&self, z: &[f64]) -> Vec<f64> {
+        // Within 1e-5 of an end of the box the value is the end itself: the finger's model
+        // switches paths at zero (no lag, no damping, no dead time), so "almost zero" must be
+        // zero exactly for the nominal finger to be reproduced exactly.
         z.iter()
             .zip(&self.bounds)
-            .map(|(z, (lo, hi))| lo + (hi - lo) * logistic(*z))
+            .map(|(z, (lo, hi))| {
+                let s = logistic(*z);
+                let s = if s < 1e-5 {
+                    0.0
+                } else if s > 1.0 - 1e-5 {
+                    1.0
+                } else {
+                    s
+                };
+                lo + (hi - lo) * s
+            })
             .collect()
     }
 
@@ -616,6 +634,46 @@ fn halton(index: usize, p: usize) -> Vec<f64> {
         .collect()
 }
 
+/// One search: the parameters fitted and their boxes.
+type Branch = (Vec<Param>, Vec<(f64, f64)>);
+
+/// The multi-start search on `problem`: (z, cost, evaluations, the start kept).
+fn search(
+    problem: &Problem<'_>,
+    nominal: &FingerDef,
+    opts: &CalibrationOptions,
+) -> (Vec<f64>, f64, usize, usize) {
+    let p = problem.params.len();
+    let theta_nominal: Vec<f64> = problem
+        .params
+        .iter()
+        .zip(&problem.bounds)
+        .map(|(q, (lo, hi))| q.value(nominal, nominal).clamp(*lo, *hi))
+        .collect();
+    let mut starts = vec![problem.z(&theta_nominal)];
+    for s in 1..opts.starts.max(1) {
+        // Spread around the nominal: halfway between it and a Halton point of the box.
+        let h = halton(s, p);
+        let t: Vec<f64> = theta_nominal
+            .iter()
+            .zip(&problem.bounds)
+            .zip(&h)
+            .map(|((t, (lo, hi)), u)| 0.5 * t + 0.5 * (lo + (hi - lo) * u))
+            .collect();
+        starts.push(problem.z(&t));
+    }
+    let mut evaluations = 0;
+    let mut best = (Vec::new(), f64::INFINITY, 0);
+    for (i, z0) in starts.into_iter().enumerate() {
+        let (z, v, e) = lm(problem, z0, opts.max_iterations);
+        evaluations += e;
+        if v < best.1 {
+            best = (z, v, i);
+        }
+    }
+    (best.0, best.1, evaluations, best.2)
+}
+
 /// Calibrate `nominal` to `data` (see the module header).
 pub fn calibrate(
     nominal: &FingerDef,
@@ -641,43 +699,63 @@ pub fn calibrate(
             5 * p + 1
         )));
     }
-    let bounds: Vec<(f64, f64)> = opts.params.iter().map(|q| q.bounds(nominal)).collect();
+    // The tip mass: PyBullet's merged-link inertia (the model softpid's finger reproduces)
+    // jumps as soon as a tip exists, so the search runs twice, without a tip (the nominal
+    // one kept) and with one of at least 0.5 g, and keeps the better.
+    let branches: Vec<Branch> = if opts.params.contains(&Param::TipMass) {
+        let without: Vec<Param> = opts
+            .params
+            .iter()
+            .copied()
+            .filter(|q| *q != Param::TipMass)
+            .collect();
+        let with = opts.params.clone();
+        let bw: Vec<(f64, f64)> = with
+            .iter()
+            .map(|q| match q {
+                Param::TipMass => (0.0005, q.bounds(nominal).1),
+                _ => q.bounds(nominal),
+            })
+            .collect();
+        let bo: Vec<(f64, f64)> = without.iter().map(|q| q.bounds(nominal)).collect();
+        let mut v = Vec::new();
+        if !without.is_empty() {
+            v.push((without, bo));
+        }
+        v.push((with, bw));
+        v
+    } else {
+        let b = opts.params.iter().map(|q| q.bounds(nominal)).collect();
+        vec![(opts.params.clone(), b)]
+    };
+    // (parameters, boxes, θ, cost, the start kept)
+    let mut best: Option<(Branch, Vec<f64>, f64, usize)> = None;
+    let mut evaluations = 0;
+    for (params, bounds) in branches {
+        let problem = Problem {
+            nominal,
+            data,
+            params: &params,
+            bounds: bounds.clone(),
+            settings: &opts.settings,
+        };
+        let (z, v, evals, start) = search(&problem, nominal, opts);
+        evaluations += evals;
+        if best.as_ref().is_none_or(|b| v < b.2) {
+            let theta = problem.theta(&z);
+            best = Some(((params.clone(), bounds.clone()), theta, v, start));
+        }
+    }
+    let ((params, bounds), theta, v, best_start) =
+        best.ok_or_else(|| bad("no start ran".into()))?;
+    let p = params.len();
     let problem = Problem {
         nominal,
         data,
-        params: &opts.params,
+        params: &params,
         bounds: bounds.clone(),
         settings: &opts.settings,
     };
-    let theta_nominal: Vec<f64> = opts
-        .params
-        .iter()
-        .zip(&bounds)
-        .map(|(q, (lo, hi))| q.value(nominal, nominal).clamp(*lo, *hi))
-        .collect();
-    let mut starts = vec![problem.z(&theta_nominal)];
-    for s in 1..opts.starts.max(1) {
-        // Spread around the nominal: halfway between it and a Halton point of the box.
-        let h = halton(s, p);
-        let t: Vec<f64> = theta_nominal
-            .iter()
-            .zip(&bounds)
-            .zip(&h)
-            .map(|((t, (lo, hi)), u)| 0.5 * t + 0.5 * (lo + (hi - lo) * u))
-            .collect();
-        starts.push(problem.z(&t));
-    }
-    let results: Vec<(Vec<f64>, f64, usize)> = starts
-        .into_iter()
-        .map(|z0| lm(&problem, z0, opts.max_iterations))
-        .collect();
-    let evaluations = results.iter().map(|r| r.2).sum::<usize>();
-    let (best_start, (z, v, _)) = results
-        .into_iter()
-        .enumerate()
-        .min_by(|a, b| a.1.1.total_cmp(&b.1.1))
-        .ok_or_else(|| bad("no start ran".into()))?;
-    let theta = problem.theta(&z);
     let r = problem.residuals(&theta);
     let n = r.len();
     let sigma2 = 2.0 * v / (n.saturating_sub(p).max(1)) as f64;
@@ -706,8 +784,8 @@ pub fn calibrate(
                     let rho = c[(a, b)] / d;
                     if rho.abs() >= CORRELATION_WARN {
                         entangled.push(Entangled {
-                            a: opts.params[a],
-                            b: opts.params[b],
+                            a: params[a],
+                            b: params[b],
                             rho,
                         });
                     }
@@ -715,16 +793,15 @@ pub fn calibrate(
             }
         }
     }
-    let mut definition = apply(nominal, &opts.params, &theta);
+    let mut definition = apply(nominal, &params, &theta);
     let noise_std = sigma2.sqrt();
     definition.measurement.noise_std = noise_std;
     let mut fit = Vec::with_capacity(data.len());
-    let quiet = apply(nominal, &opts.params, &theta);
+    let quiet = apply(nominal, &params, &theta);
     for d in data {
         fit.push(held_out_fit(&quiet, &opts.settings, d)?);
     }
-    let params = opts
-        .params
+    let fitted: Vec<Fitted> = params
         .iter()
         .zip(&theta)
         .zip(&std)
@@ -737,9 +814,20 @@ pub fn calibrate(
             bounds: *b,
         })
         .collect();
+    let mut fitted = fitted;
+    if opts.params.contains(&Param::TipMass) && !params.contains(&Param::TipMass) {
+        // No tip fitted better than any tip of 0.5 g or more: the nominal tip stays.
+        fitted.push(Fitted {
+            param: Param::TipMass,
+            nominal: nominal.tip.mass,
+            value: nominal.tip.mass,
+            std: None,
+            bounds: Param::TipMass.bounds(nominal),
+        });
+    }
     Ok(Calibration {
         definition,
-        params,
+        params: fitted,
         noise_std,
         rmse: (2.0 * v / n.max(1) as f64).sqrt(),
         fit_percent: fit,

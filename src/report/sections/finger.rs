@@ -173,6 +173,37 @@ pub(crate) fn section(s: &Session, b: &mut Vec<Block>) {
         _ => String::new(),
     };
     p(b, format!("Actuator: {}.{reach}", s.finger.range_words()));
+    if let Some(c) = &s.finger.calibration {
+        p(
+            b,
+            format!(
+                "The {} — every run on the finger in this report is on it.",
+                c.summary()
+            ),
+        );
+        table(
+            b,
+            "Calibrated parameters (simulation-error fit, docs/architecture.md §3.13)",
+            &["parameter", "nominal", "fitted", "± std", "unit"],
+            c.result
+                .params
+                .iter()
+                .map(|f| {
+                    vec![
+                        f.param.name().to_string(),
+                        fmt_num(f.nominal),
+                        fmt_num(f.value),
+                        f.std.map_or("—".to_string(), fmt_num),
+                        f.param.unit().to_string(),
+                    ]
+                })
+                .collect(),
+            None,
+        );
+        for w in c.result.warnings() {
+            p(b, format!("Calibration warning: {w}."));
+        }
+    }
     if let Some(d) = diffs.filter(|d| !d.is_empty()) {
         table(
             b,
