@@ -122,6 +122,41 @@ fn benches(c: &mut Criterion) {
             black_box(s)
         })
     });
+    // Calibration of the twin (`softpid calibrate`) on the E1 finger (stiffness 200,
+    // friction 0.5, lag 0.04 s), the calibration experiment recorded on it: target ≤ 20 s.
+    let mut e1 = softpid::plant::FingerDef::default_finger();
+    for (k, v) in [
+        ("joints.stiffness", "200"),
+        ("joints.friction", "0.5"),
+        ("actuation.lag", "0.04"),
+    ] {
+        e1.set(k, v).expect("E1");
+    }
+    let input = softpid::sim::calibrate::calibration_input((0.0, 40.0), 27.5, 0.01, 1)
+        .expect("calibration input");
+    let data = softpid::experiment::play(
+        &mut softpid::plant::Finger::new(&e1, &softpid::plant::SimSettings::default())
+            .expect("E1 finger"),
+        &input.u,
+        0.01,
+        input.warmup,
+        softpid::experiment::DatasetMeta::default(),
+        &mut |_, _| {},
+    )
+    .expect("E1 data");
+    grp.measurement_time(Duration::from_secs(120));
+    grp.bench_function("calibrate_e1", |b| {
+        b.iter(|| {
+            black_box(
+                softpid::sim::calibrate::calibrate(
+                    &softpid::plant::FingerDef::default_finger(),
+                    std::slice::from_ref(&data),
+                    &softpid::sim::calibrate::CalibrationOptions::default(),
+                )
+                .expect("calibration"),
+            )
+        })
+    });
     grp.finish();
 }
 
