@@ -336,6 +336,46 @@ impl PlantQualification {
     pub fn verdicts_agree(&self) -> bool {
         self.passes() == self.twin.as_ref().is_ok_and(PlantResult::passes)
     }
+
+    /// The twin's prediction error, check by check, in words: "twin predicts ramp RMSE*
+    /// 0.00040 cm for 0.00119 (×0.34), hold 2A 0.00000 for 0.00004 cm, contact 0.00047 for
+    /// 0.00013 cm; the checks the plant fails and the twin passes: …" (`None` unless both ran).
+    pub fn prediction(&self) -> Option<String> {
+        let (p, t) = (self.plant.as_ref().ok()?, self.twin.as_ref().ok()?);
+        let (rp, rt) = (
+            p.thesis.after_first_flip.rmse,
+            t.thesis.after_first_flip.rmse,
+        );
+        let ratio = if rp > 0.0 {
+            format!(" (×{:.2})", rt / rp)
+        } else {
+            String::new()
+        };
+        let two_a = |r: &PlantResult| r.thesis.hold.map(|h| h.line_ptp());
+        let mut out = format!("twin predicts ramp RMSE* {rt:.5} cm for the plant's {rp:.5}{ratio}");
+        if let (Some(a), Some(b)) = (two_a(t), two_a(p)) {
+            out.push_str(&format!(", hold 2A {a:.5} for {b:.5} cm"));
+        }
+        if let (Some(a), Some(b)) = (
+            t.contact.and_then(|c| c.max_error_after),
+            p.contact.and_then(|c| c.max_error_after),
+        ) {
+            out.push_str(&format!(", contact {a:.5} for {b:.5} cm"));
+        }
+        let twin_fails = t.failures();
+        let missed: Vec<String> = p
+            .failures()
+            .into_iter()
+            .filter(|f| !twin_fails.contains(f))
+            .collect();
+        if !missed.is_empty() {
+            out.push_str(&format!(
+                "; the plant fails where the twin passes: {} — recalibrate the twin with this data",
+                missed.join("; ")
+            ));
+        }
+        Some(out)
+    }
 }
 
 /// `command` for `case`: its finger overrides appended as `--set KEY=VALUE` words.
@@ -632,6 +672,9 @@ pub fn qualification_table(check: &PlantCheck) -> String {
         let _ = writeln!(out, "{}", line("twin", &r.twin));
         if let Some(c) = contact_size(r) {
             let _ = writeln!(out, "  {c}");
+        }
+        if let Some(p) = r.prediction() {
+            let _ = writeln!(out, "  {p}");
         }
     }
     let _ = writeln!(out, "\n{}", check.summary());

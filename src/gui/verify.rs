@@ -79,6 +79,9 @@ pub fn show(ui: &mut egui::Ui, s: &mut StepUi<'_>) {
     if let Some(why) = &v.reach {
         widgets::error_label(ui, why);
     }
+    if let Some(c) = &app.session.finger.calibration {
+        ui.label(c.summary());
+    }
     ui.label(v.count_line());
     if let Some(c) = &ss.verification.on_plant {
         ui.label(

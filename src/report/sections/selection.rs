@@ -134,8 +134,11 @@ fn on_plant_table(s: &Session, b: &mut Vec<Block>) {
         .rows
         .iter()
         .find_map(|r| r.input_range)
-        .map_or(String::new(), |(lo, hi)| {
-            format!(" The plant declares the input range [{lo}, {hi}]; the twin clamps to it too when the finger sets none.")
+        .map_or(String::new(), |r| {
+            format!(
+                " The plant declares the input range {}; the twin and the controller take the tighter of it and the finger's.",
+                crate::sim::reach::range_text(r)
+            )
         });
     p(
         b,
@@ -174,6 +177,11 @@ fn on_plant_table(s: &Session, b: &mut Vec<Block>) {
             rows.push(row);
         }
     }
+    let predictions: Vec<String> = c
+        .rows
+        .iter()
+        .filter_map(|r| r.prediction().map(|p| format!("{}: {p}", r.case.name)))
+        .collect();
     table(
         b,
         "The adopted controller on the external plant and on its twin (cm; rest, down, top: the step from the rest after the hold, the step after the contact and the step from the ramp's top, laid inside the reachable band (+0.25, −0.25, +0.25 cm where they fit); contact: largest |mean error| from 2 s after it)",
@@ -181,6 +189,15 @@ fn on_plant_table(s: &Session, b: &mut Vec<Block>) {
         rows,
         None,
     );
+    if !predictions.is_empty() {
+        p(
+            b,
+            format!(
+                "The twin's prediction error, plant by plant: {}.",
+                predictions.join("; ")
+            ),
+        );
+    }
 }
 
 /// The robust qualification per plant case: one row per candidate that ran the cases, the

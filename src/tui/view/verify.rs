@@ -65,6 +65,9 @@ fn summary(app: &App) -> Vec<Line<'static>> {
             if let Some(why) = &v.reach {
                 info.push(Line::from(why.clone()).fg(Color::Red));
             }
+            if let Some(c) = &app.session.finger.calibration {
+                info.push(Line::from(c.summary()));
+            }
             if let Some(c) = &app.session.verification.on_plant {
                 info.push(
                     Line::from(format!("on the external plant: {}", c.summary())).fg(
