@@ -32,8 +32,7 @@
 //! the nominal values and from [`CalibrationOptions::starts`] − 1 deterministic points spread
 //! over the box (a fixed low-discrepancy sequence), the best result kept.
 //!
-//! **Uncertainty.** σ² = 2V/(N − p) (the residual variance, also the fitted measurement noise
-//! σ), cov(θ) = σ²(J_θᵀJ_θ)⁻¹ with J_θ the Jacobian in θ at the optimum; the standard
+//! **Uncertainty.** σ² = 2V/(N − p) (the residual variance), cov(θ) = σ²(J_θᵀJ_θ)⁻¹ with J_θ the Jacobian in θ at the optimum; the standard
 //! deviations are √diag and the correlations cov_ij/(σ_i σ_j). A pair with |ρ| ≥
 //! [`CORRELATION_WARN`] is reported as one the data cannot separate.
 //!
@@ -41,6 +40,11 @@
 //! that the statics and the first mode separate stiffness, gain and mass; a PRBS about one
 //! operating point alone leaves the stiffness and the gain correlated (|ρ| ≈ 0.99), which the
 //! warnings say.
+//!
+//! **Noise.** The twin's measurement noise comes from the data's plateaus (the median over
+//! the last 0.5 s of every run of ≥ 1 s at a constant input after the warm-up, where the
+//! friction holds the finger still: the spread of y there is the sensor's), else from the white part of the residual,
+//! rms(e_k − e_{k−1})/√2; a model error is not mistaken for noise.
 //!
 //! **Fit.** NRMSE fit = 100·(1 − ‖y − ŷ‖/‖y − ȳ‖) % per dataset (and on held-out data,
 //! [`held_out_fit`]).
@@ -275,7 +279,7 @@ pub struct Calibration {
     pub definition: FingerDef,
     /// The fitted parameters with their uncertainty.
     pub params: Vec<Fitted>,
-    /// The measurement noise σ (cm): the residual standard deviation at the optimum.
+    /// The measurement noise σ (cm): the white part of the residual at the optimum.
     pub noise_std: f64,
     /// RMS simulation error (cm).
     pub rmse: f64,
@@ -634,6 +638,35 @@ fn halton(index: usize, p: usize) -> Vec<f64> {
         .collect()
 }
 
+/// The measurement noise from the data's plateaus: over the last 0.5 s of every run of at
+/// least 1 s at a constant input after the warm-up (the staircase's levels, where the
+/// friction holds the finger still), the spread of y about its mean; the median over the
+/// plateaus (one still ringing does not count); `None` without such a run.
+fn plateau_noise(data: &[Dataset]) -> Option<f64> {
+    let mut spreads = Vec::new();
+    for d in data {
+        let need = (1.0 / d.ts).round() as usize;
+        let tail = (0.5 / d.ts).round() as usize;
+        let mut start = d.warmup.min(d.len());
+        for k in start + 1..=d.len() {
+            if k == d.len() || d.u[k] != d.u[start] {
+                if k - start >= need && tail >= 2 {
+                    let y = &d.y[k - tail..k];
+                    let mean = y.iter().sum::<f64>() / tail as f64;
+                    let ss = y.iter().map(|v| (v - mean).powi(2)).sum::<f64>();
+                    spreads.push((ss / (tail - 1) as f64).sqrt());
+                }
+                start = k;
+            }
+        }
+    }
+    if spreads.is_empty() {
+        return None;
+    }
+    spreads.sort_by(f64::total_cmp);
+    Some(spreads[spreads.len() / 2])
+}
+
 /// One search: the parameters fitted and their boxes.
 type Branch = (Vec<Param>, Vec<(f64, f64)>);
 
@@ -794,7 +827,26 @@ pub fn calibrate(
         }
     }
     let mut definition = apply(nominal, &params, &theta);
-    let noise_std = sigma2.sqrt();
+    // The measurement noise: the white part of the residual. White noise of σ gives first
+    // differences of variance 2σ², a smooth model error almost none, so σ = rms(Δe)/√2 (over
+    // each dataset's rows, not across the joins).
+    let noise_std = plateau_noise(data).unwrap_or_else(|| {
+        let (mut sum, mut count, mut at) = (0.0, 0usize, 0usize);
+        for d in data {
+            let m = d.len().saturating_sub(d.warmup);
+            let e = &r[at..(at + m).min(r.len())];
+            for w in e.windows(2) {
+                sum += (w[1] - w[0]).powi(2);
+                count += 1;
+            }
+            at += m;
+        }
+        if count > 0 {
+            (sum / count as f64 / 2.0).sqrt()
+        } else {
+            sigma2.sqrt()
+        }
+    });
     definition.measurement.noise_std = noise_std;
     let mut fit = Vec::with_capacity(data.len());
     let quiet = apply(nominal, &params, &theta);

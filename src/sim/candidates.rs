@@ -50,7 +50,9 @@
 //!    the cases, and one whose RMSE on a case reaches it stops there; the table says so (such
 //!    a row does not qualify: it was not run on every case).
 //!
-//! Choice ([`recommend`]): among the candidates that pass both stages, the lowest worst-case
+//! Choice ([`recommend`]): nothing when the thesis ramp leaves the actuator's reachable band
+//! ([`Verification::reach`]: a row can then only "pass" by lagging behind the ramp); else,
+//! among the candidates that pass both stages, the lowest worst-case
 //! ramp RMSE ([`super::qualify::worst_case_rmse`]: after the first flip, over the nominal
 //! finger and every noise-free case; ties: the earlier candidate). None qualifies → no
 //! recommendation (the table still shows all). A loop that is unstable on its model but held
@@ -765,6 +767,12 @@ impl Verification {
     /// more passed what they ran but cannot beat the best worst case" (their remaining plant
     /// cases were not run: [`CandidateResult::outranked`]).
     pub fn count_line(&self) -> String {
+        if self.reach.is_some() {
+            return format!(
+                "none of {} can track the thesis ramp inside the actuator range (it leaves the reachable band): move the operating point",
+                self.candidates.len()
+            );
+        }
         let q = self.candidates.iter().filter(|c| c.qualifies()).count();
         let o = self.candidates.iter().filter(|c| c.outranked()).count();
         let mut s = format!(
@@ -858,7 +866,11 @@ pub fn verify(
         evaluate_cancellable(setup, models, &cands, &scenario, &stage1, cancelled)?;
     let stage2 = |d: usize, t: usize| progress(n + (d * n) / t.max(1), 2 * n);
     qualify_robust(setup, &mut candidates, &stage2, cancelled)?;
-    let mut recommended = recommend(&candidates);
+    // A thesis ramp beyond the actuator's reach cannot be tracked: a row that "passes" only
+    // lags behind it without reaching the limit. Nothing is recommended (the adoption is then
+    // NOT VERIFIED, naming the range and the operating point that centres the ramp).
+    let reachable = reach.is_none();
+    let mut recommended = recommend(&candidates).filter(|_| reachable);
     let mut plant_tuning = None;
     if tune_on_plant && let Some(i) = recommended {
         let start = candidates[i].candidate.clone();
@@ -878,7 +890,7 @@ pub fn verify(
             candidates.len()
         };
         candidates.splice(at..at, row);
-        recommended = recommend(&candidates);
+        recommended = recommend(&candidates).filter(|_| reachable);
         plant_tuning = Some(tuned);
     }
     Ok(Verification {
