@@ -113,13 +113,8 @@ pub fn calibrated_toml(
         crate::session::SOFTPID_VERSION
     ));
     head.push_str(&format!(
-        "# Fit {}{}; simulation RMSE {:.5} cm; {} finger simulations.\n# parameter: nominal -> fitted ± std\n",
-        c.fit_percent
-            .iter()
-            .map(|f| format!("{f:.2} %"))
-            .collect::<Vec<_>>()
-            .join(", "),
-        held_out.map_or(String::new(), |h| format!(", held out {h:.2} %")),
+        "# Fit {}; simulation RMSE {:.5} cm; {} finger simulations.\n# parameter: nominal -> fitted ± std\n",
+        c.fit_text(held_out, 2),
         c.rmse,
         c.evaluations
     ));
@@ -273,13 +268,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
         c.noise_std, c.rmse
     );
     println!(
-        "fit {}{}; {} finger simulations in {seconds:.1} s",
-        c.fit_percent
-            .iter()
-            .map(|f| format!("{f:.2} %"))
-            .collect::<Vec<_>>()
-            .join(", "),
-        held_out.map_or(String::new(), |h| format!(", held out {h:.2} %")),
+        "fit {}; {} finger simulations in {seconds:.1} s",
+        c.fit_text(held_out, 2),
         c.evaluations
     );
     for w in c.warnings() {

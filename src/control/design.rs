@@ -125,16 +125,13 @@ impl ControllerSettings {
     /// of the two where both are set) and an unlimited integrator gets back-calculation with
     /// the gains' tracking time.
     pub fn honouring(mut self, range: Option<(f64, f64)>) -> Self {
-        let Some((lo, hi)) = range else {
+        let Some(range) = range else {
             return self;
         };
         if self.unlimited {
             return self;
         }
-        self.limits = Some(match self.limits {
-            Some((a, b)) if a.max(lo) < b.min(hi) => (a.max(lo), b.min(hi)),
-            _ => (lo, hi),
-        });
+        self.limits = Some(crate::plant::FingerDef::tighter_range(self.limits, range));
         if self.anti_windup == AntiWindup::None {
             self.anti_windup = AntiWindup::BackCalculation { tt: 1.0 };
             self.tt_auto = true;

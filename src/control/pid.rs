@@ -283,13 +283,10 @@ impl PidConfig {
     /// back-calculation with [`PidConfig::default_tracking_time`]. The one rule by which every
     /// designed controller meets the finger's range (docs/architecture.md §3.12).
     pub fn limited_to(mut self, range: Option<(f64, f64)>) -> Self {
-        let Some((lo, hi)) = range else {
+        let Some(range) = range else {
             return self;
         };
-        self.limits = Some(match self.limits {
-            Some((a, b)) if a.max(lo) < b.min(hi) => (a.max(lo), b.min(hi)),
-            _ => (lo, hi),
-        });
+        self.limits = Some(crate::plant::FingerDef::tighter_range(self.limits, range));
         if self.anti_windup == AntiWindup::None {
             self.anti_windup = AntiWindup::BackCalculation {
                 tt: self.default_tracking_time(),

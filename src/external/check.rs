@@ -429,7 +429,10 @@ pub fn qualify_on_plants(
                 let twin_setup = setup.map(|mut s| {
                     if let Ok(p) = &started {
                         let i = &p.hello().input;
-                        let (lo, hi) = tighter(s.def.input_range(), (i.min, i.max));
+                        let (lo, hi) = crate::plant::FingerDef::tighter_range(
+                            s.def.input_range(),
+                            (i.min, i.max),
+                        );
                         s.def.actuation.u_min = Some(lo);
                         s.def.actuation.u_max = Some(hi);
                     }
@@ -576,17 +579,6 @@ pub fn result_cells(r: &Result<PlantResult, String>) -> [String; 7] {
                 },
             ]
         }
-    }
-}
-
-/// The tighter of a finger's input range and a plant's declared one: their intersection, the
-/// declared one when the finger has none or they do not overlap.
-pub fn tighter(finger: Option<(f64, f64)>, declared: (f64, f64)) -> (f64, f64) {
-    match finger {
-        Some((a, b)) if a.max(declared.0) < b.min(declared.1) => {
-            (a.max(declared.0), b.min(declared.1))
-        }
-        _ => declared,
     }
 }
 

@@ -464,6 +464,17 @@ impl FingerDef {
         self.input_range().unwrap_or(DEFAULT_MAP_RANGE)
     }
 
+    /// The tighter of an input range `own` and another one `other` (docs/architecture.md
+    /// §3.12): their intersection, `other` when `own` is absent or they do not overlap. The one
+    /// rule by which a controller's limits meet a finger's range and a finger's range meets a
+    /// plant's declared one.
+    pub fn tighter_range(own: Option<(f64, f64)>, other: (f64, f64)) -> (f64, f64) {
+        match own {
+            Some((a, b)) if a.max(other.0) < b.min(other.1) => (a.max(other.0), b.min(other.1)),
+            _ => other,
+        }
+    }
+
     /// Input range of the actuator, when saturation is configured on both sides.
     pub fn input_range(&self) -> Option<(f64, f64)> {
         match (self.actuation.u_min, self.actuation.u_max) {

@@ -162,18 +162,10 @@ pub struct CalibrationRecord {
 impl CalibrationRecord {
     /// "twin: calibrated from <data> (fit 99.2 %, held out 99.0 %)".
     pub fn summary(&self) -> String {
-        let fit = self
-            .result
-            .fit_percent
-            .iter()
-            .map(|f| format!("{f:.1} %"))
-            .collect::<Vec<_>>()
-            .join(", ");
         format!(
-            "twin: calibrated from {} (fit {fit}{})",
+            "twin: calibrated from {} (fit {})",
             self.data,
-            self.held_out_fit
-                .map_or(String::new(), |h| format!(", held out {h:.1} %"))
+            self.result.fit_text(self.held_out_fit, 1)
         )
     }
 }
@@ -252,12 +244,7 @@ impl FingerStep {
     /// records why. Returns whether the range changed.
     pub fn take_plant_range(&mut self, plant: &str, declared: (f64, f64)) -> bool {
         let finger = self.definition.input_range();
-        let tighter = match finger {
-            Some((a, b)) if a.max(declared.0) < b.min(declared.1) => {
-                (a.max(declared.0), b.min(declared.1))
-            }
-            _ => declared,
-        };
+        let tighter = FingerDef::tighter_range(finger, declared);
         if finger == Some(tighter) && finger == Some(declared) {
             return false;
         }

@@ -844,7 +844,7 @@ pub fn calibration_on_plant(
     let ts = crate::experiment::PrbsDesign::default().ts;
     let mut plant = crate::external::ProcessPlant::start_for(&cmd, opts, ts, u0)?;
     let declared = (plant.hello().input.min, plant.hello().input.max);
-    let range = crate::external::check::tighter(range, declared);
+    let range = crate::plant::FingerDef::tighter_range(range, declared);
     let input = match crate::sim::calibrate::calibration_input(range, u0, ts, seed) {
         Ok(i) => i,
         Err(e) => {

@@ -294,6 +294,20 @@ pub struct Calibration {
 }
 
 impl Calibration {
+    /// The fit in words: "99.92 %, held out 99.92 %" (per dataset, then the held-out one).
+    pub fn fit_text(&self, held_out: Option<f64>, decimals: usize) -> String {
+        let fits: Vec<String> = self
+            .fit_percent
+            .iter()
+            .map(|f| format!("{f:.decimals$} %"))
+            .collect();
+        format!(
+            "{}{}",
+            fits.join(", "),
+            held_out.map_or(String::new(), |h| format!(", held out {h:.decimals$} %"))
+        )
+    }
+
     /// The warnings in words: parameters the data cannot separate, parameters at a bound.
     pub fn warnings(&self) -> Vec<String> {
         let mut w: Vec<String> = self
@@ -761,34 +775,30 @@ pub fn calibrate(
         let b = opts.params.iter().map(|q| q.bounds(nominal)).collect();
         vec![(opts.params.clone(), b)]
     };
-    // (parameters, boxes, θ, cost, the start kept)
-    let mut best: Option<(Branch, Vec<f64>, f64, usize)> = None;
-    let mut evaluations = 0;
-    for (params, bounds) in branches {
-        let problem = Problem {
+    let problems: Vec<Problem<'_>> = branches
+        .iter()
+        .map(|(params, bounds)| Problem {
             nominal,
             data,
-            params: &params,
+            params,
             bounds: bounds.clone(),
             settings: &opts.settings,
-        };
-        let (z, v, evals, start) = search(&problem, nominal, opts);
+        })
+        .collect();
+    // (the branch, θ, cost, the start kept)
+    let mut best: Option<(usize, Vec<f64>, f64, usize)> = None;
+    let mut evaluations = 0;
+    for (i, problem) in problems.iter().enumerate() {
+        let (z, v, evals, start) = search(problem, nominal, opts);
         evaluations += evals;
         if best.as_ref().is_none_or(|b| v < b.2) {
-            let theta = problem.theta(&z);
-            best = Some(((params.clone(), bounds.clone()), theta, v, start));
+            best = Some((i, problem.theta(&z), v, start));
         }
     }
-    let ((params, bounds), theta, v, best_start) =
-        best.ok_or_else(|| bad("no start ran".into()))?;
+    let (branch, theta, v, best_start) = best.ok_or_else(|| bad("no start ran".into()))?;
+    let problem = &problems[branch];
+    let (params, bounds) = (problem.params, &problem.bounds);
     let p = params.len();
-    let problem = Problem {
-        nominal,
-        data,
-        params: &params,
-        bounds: bounds.clone(),
-        settings: &opts.settings,
-    };
     let r = problem.residuals(&theta);
     let n = r.len();
     let sigma2 = 2.0 * v / (n.saturating_sub(p).max(1)) as f64;
@@ -826,7 +836,7 @@ pub fn calibrate(
             }
         }
     }
-    let mut definition = apply(nominal, &params, &theta);
+    let mut definition = apply(nominal, params, &theta);
     // The measurement noise: the white part of the residual. White noise of σ gives first
     // differences of variance 2σ², a smooth model error almost none, so σ = rms(Δe)/√2 (over
     // each dataset's rows, not across the joins).
@@ -849,7 +859,7 @@ pub fn calibrate(
     });
     definition.measurement.noise_std = noise_std;
     let mut fit = Vec::with_capacity(data.len());
-    let quiet = apply(nominal, &params, &theta);
+    let quiet = apply(nominal, params, &theta);
     for d in data {
         fit.push(held_out_fit(&quiet, &opts.settings, d)?);
     }
@@ -857,7 +867,7 @@ pub fn calibrate(
         .iter()
         .zip(&theta)
         .zip(&std)
-        .zip(&bounds)
+        .zip(bounds)
         .map(|(((q, t), s), b)| Fitted {
             param: *q,
             nominal: q.value(nominal, nominal),
